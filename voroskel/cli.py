@@ -1,0 +1,175 @@
+"""The ``voroskel`` command: ``extract`` a mesh's skeleton and features, or run a ``demo``.
+
+Every field of :class:`voroskel.params.Params` is an option of ``extract`` and
+``demo``, with the paper's default and the help text written beside the field.
+Errors caused by the input print one line and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from voroskel import __version__
+from voroskel.errors import VoroskelError
+from voroskel.params import PARAM_FIELDS, Params
+
+EXIT_INPUT = 2
+
+
+def _option(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def _add_param_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group(
+        "method parameters (defaults from the paper; section numbers in brackets)"
+    )
+    for f in dataclasses.fields(Params):
+        meta = f.metadata
+        help_text = f"{meta['help']} [sec. {meta['section']}]"
+        kw: dict[str, Any] = {"dest": f.name, "default": argparse.SUPPRESS, "help": help_text}
+        if f.type in ("bool", bool):
+            kw["action"] = argparse.BooleanOptionalAction
+        else:
+            base = {"int": int, "float": float, "str": str}
+            type_name = str(f.type).split("|")[0].strip()
+            kw["type"] = base.get(type_name, str)
+            kw["metavar"] = type_name.upper() if "choices" not in meta else None
+            if "choices" in meta:
+                kw["choices"] = meta["choices"]
+            default = f.default
+            kw["help"] += f" (default: {'auto' if default is None else default})"
+        group.add_argument(_option(f.name), **kw)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``voroskel`` command."""
+    parser = argparse.ArgumentParser(
+        prog="voroskel",
+        description="Voronoi-based skeleton, ridges and ravines of triangle meshes "
+        "(Yoshizawa, Belyaev, Seidel, Pacific Graphics 2002).",
+    )
+    parser.add_argument("--version", action="version", version=f"voroskel {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    ex = sub.add_parser(
+        "extract", help="skeletal meshes, ridges and ravines of one mesh",
+        description="Run the whole method on MESH and write the inner and outer skeletal "
+        "meshes, the surface with ridge/ravine edge labels, the polylines and a JSON summary "
+        "to OUTDIR.",
+    )
+    ex.add_argument("mesh", metavar="MESH", help="triangle mesh (.obj, .off, .ply, .stl)")
+    ex.add_argument("-o", "--output", metavar="OUTDIR", required=True,
+                    help="output folder (created if missing)")
+    _common(ex)
+
+    demo = sub.add_parser(
+        "demo", help="run the whole pipeline on a built-in analytic shape",
+        description="Run the method on a built-in three-lobed blob (no data needed) and "
+        "write its outputs.",
+    )
+    demo.add_argument("-o", "--output", metavar="OUTDIR", default=None,
+                      help="output folder (default: ./voroskel-demo)")
+    _common(demo)
+    return parser
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-f", "--force", action="store_true",
+                   help="replace outputs that already exist")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    p.add_argument("--debug", action="store_true",
+                   help="show the traceback of unexpected errors")
+    _add_param_options(p)
+
+
+class _Progress:
+    """Prints one line per finished stage to stderr, and the stage being run on a TTY."""
+
+    def __init__(self, stream: Any) -> None:
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.t0 = time.perf_counter()
+
+    def __call__(self, stage: str, seconds: float | None, message: str) -> None:
+        detail = f" ({message})" if message else ""
+        if seconds is None:
+            if self.tty:
+                self.stream.write(f"  ... {stage}{detail}\r")
+                self.stream.flush()
+            return
+        line = f"  {stage:<16} {seconds:8.2f} s{detail}"
+        pad = " " * 10 if self.tty else ""
+        self.stream.write(f"{line}{pad}\n")
+        self.stream.flush()
+
+
+def _params(args: argparse.Namespace) -> Params:
+    given = {k: getattr(args, k) for k in PARAM_FIELDS if hasattr(args, k)}
+    return Params(**given)
+
+
+def _run(args: argparse.Namespace, mesh: Any, out: Path, label: str) -> int:
+    from voroskel.output import check_output_dir, write_outputs
+    from voroskel.pipeline import extract
+
+    params = _params(args)
+    inputs = (mesh,) if isinstance(mesh, (str, Path)) else ()
+    check_output_dir(out, args.force, inputs)  # fail before the long stages
+    progress = None if args.quiet else _Progress(sys.stderr)
+    if progress:
+        print(f"voroskel {__version__}: {label}", file=sys.stderr)
+    t0 = time.perf_counter()
+    result = extract(mesh, params, progress=progress)
+    paths = write_outputs(result, out, force=args.force, inputs=inputs)
+    for w in result.warnings:
+        print(f"voroskel: warning: {w}", file=sys.stderr)
+    s = result.summary()
+    f = s["features"]
+    print(f"{s['mesh']['vertices']:,} vertices ({s['mesh']['subdivision_rounds']} Loop rounds), "
+          f"{f['ridge_edges']} ridge edges in {f['ridge_polylines']} polylines, "
+          f"{f['ravine_edges']} ravine edges in {f['ravine_polylines']} polylines, "
+          f"{time.perf_counter() - t0:.1f} s")
+    print(f"outputs written to {out.resolve()}/:")
+    for p in paths.values():
+        print(f"  {p.name}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``voroskel`` command; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "extract":
+            return _run(args, args.mesh, Path(args.output), f"extract {args.mesh}")
+        from voroskel.shapes import demo_shape
+
+        out = Path(args.output) if args.output else Path("voroskel-demo")
+        return _run(args, demo_shape(), out, "demo on the built-in three-lobed blob")
+    except VoroskelError as exc:
+        print(f"voroskel: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("voroskel: interrupted; no partial output was left", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print("voroskel: error: out of memory (try fewer --min-vertices or --subdivide 0)",
+              file=sys.stderr)
+        return 1
+    except Exception as exc:  # a bug of ours: say so in one line, keep the trace for --debug
+        if args.debug:
+            raise
+        print(f"voroskel: internal error: {type(exc).__name__}: {exc} "
+              "(rerun with --debug for the traceback, and please report it)", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

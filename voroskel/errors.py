@@ -1,0 +1,29 @@
+"""Exceptions raised by voroskel.
+
+Every failure that a user's input can cause is a :class:`VoroskelError` with a
+one-line message naming the problem; the command line prints it and exits with 2.
+"""
+
+
+class VoroskelError(Exception):
+    """Base class of every error voroskel raises on purpose."""
+
+
+class InputError(VoroskelError, ValueError):
+    """The input mesh, file or parameter cannot be processed as given."""
+
+
+class MeshReadError(InputError):
+    """A mesh file is missing, unreadable, empty or not a triangle mesh."""
+
+
+class DegenerateInputError(InputError):
+    """The points span no volume (coplanar, collinear, too few), so no Delaunay exists."""
+
+
+class OutputError(VoroskelError, OSError):
+    """An output cannot be written (exists without --force, or would overwrite an input)."""
+
+
+class MeshWarning(UserWarning):
+    """A repair or oddity of the input mesh that the pipeline handled (also in the summary)."""

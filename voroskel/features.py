@@ -1,0 +1,115 @@
+"""Distance filter, ridges and ravines, and their polylines (paper, section 4, Fig. 18).
+
+Conventions
+-----------
+* The distance of a skeletal vertex is its distance to its own surface vertex (after
+  smoothing, the smoothed position's). ``T_dist`` is the given percentile of the
+  distances of all vertices of valid skeletal triangles, computed separately for the
+  inner and the outer skeleton. A sharp edge survives the filter when both its
+  vertices are closer than ``T_dist``: the most salient ridges and ravines are those
+  whose skeletal edges come closest to the surface.
+* Ridges are the surface edges under the kept **inner** skeletal edges, ravines
+  those under the kept **outer** ones (the skeletal mesh has the surface's edges).
+* A polyline is a maximal chain of feature edges through vertices where exactly two
+  feature edges meet; chains end at endpoints and junctions. A closed loop repeats
+  its first vertex at the end.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components, depth_first_order
+
+
+def skeleton_distances(X: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """Distance of every skeletal vertex to its surface vertex, (n,) (NaN if undefined)."""
+    return np.linalg.norm(X - V, axis=1)
+
+
+def distance_threshold(distances: np.ndarray, F: np.ndarray, valid_faces: np.ndarray,
+                       percentile: float) -> float:
+    """``T_dist``: the percentile of the distances of the vertices of valid triangles.
+
+    Returns NaN when there is no valid triangle.
+    """
+    used = np.zeros(len(distances), dtype=bool)
+    used[F[valid_faces].ravel()] = True
+    d = distances[used & np.isfinite(distances)]
+    return float(np.percentile(d, percentile)) if d.size else float("nan")
+
+
+def distance_filter(edge_vertices: np.ndarray, sharp: np.ndarray, distances: np.ndarray,
+                    threshold: float) -> np.ndarray:
+    """Sharp edges whose two skeletal vertices are closer than ``threshold`` to the surface."""
+    close = np.zeros(len(distances), dtype=bool)
+    np.less(distances, threshold, out=close, where=np.isfinite(distances))
+    return sharp & close[edge_vertices[:, 0]] & close[edge_vertices[:, 1]]
+
+
+def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int) -> list[np.ndarray]:
+    """Chain the selected edges into polylines of vertex indices.
+
+    Parameters
+    ----------
+    edge_vertices : (k, 2) int array
+    mask : (k,) bool array
+        The feature edges.
+    n_vertices : int
+
+    Returns
+    -------
+    list of int arrays
+        Each at least two vertices long, ordered along the chain; sorted by first
+        vertex so that the output does not depend on evaluation order.
+
+    Notes
+    -----
+    Junction and end vertices (feature degree other than 2) are split into one copy
+    per incident feature edge, which leaves disjoint simple paths and cycles. A single
+    depth-first search from a virtual root joined to one end of every path and to one
+    vertex of every cycle then lists each chain contiguously and in order.
+    """
+    e = edge_vertices[mask].astype(np.int64)
+    k = len(e)
+    if k == 0:
+        return []
+    deg = np.bincount(e.ravel(), minlength=n_vertices)
+    # node id for each edge end: the vertex itself if it has degree 2, else a copy
+    ends = e.ravel()
+    split = deg[ends] != 2
+    node = np.where(split, n_vertices + np.arange(2 * k), ends)
+    a, b = node[0::2], node[1::2]
+    n_nodes = n_vertices + 2 * k + 1
+    root = n_nodes - 1
+    g = sp.coo_matrix((np.ones(k), (a, b)), shape=(n_nodes, n_nodes)).tocsr()
+    g = g + g.T
+    n_comp, label = connected_components(g, directed=False)
+    present = np.zeros(n_nodes, dtype=bool)
+    present[a] = present[b] = True
+    # one start per component: a path end (split copy) if there is one, else the
+    # smallest node (a cycle)
+    is_end = np.zeros(n_nodes, dtype=bool)
+    is_end[node[split]] = True
+    cand = np.flatnonzero(present)
+    key = np.where(is_end[cand], 0, 1) * n_nodes + cand
+    order = np.lexsort((key, label[cand]))
+    first = np.r_[True, label[cand][order][1:] != label[cand][order][:-1]]
+    starts = cand[order][first]
+    starts = starts[np.argsort(label[starts])]
+    rows = np.concatenate([np.full(len(starts), root), starts])
+    cols = np.concatenate([starts, np.full(len(starts), root)])
+    g = g + sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_nodes, n_nodes)).tocsr()
+    seq = depth_first_order(g, root, directed=False, return_predecessors=False)[1:]
+    orig = np.arange(n_nodes)
+    orig[n_vertices : n_vertices + 2 * k] = ends  # copies map back to their vertex
+    lab = label[seq]
+    cuts = np.flatnonzero(lab[1:] != lab[:-1]) + 1
+    out = []
+    for chain in np.split(seq, cuts):
+        verts = orig[chain]
+        if not is_end[chain[0]]:  # a cycle: close it
+            verts = np.append(verts, verts[0])
+        out.append(verts)
+    out.sort(key=lambda p: (int(p[0]), int(p[-1]), len(p)))
+    return out

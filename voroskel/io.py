@@ -1,0 +1,380 @@
+"""Reading and checking triangle meshes, writing results.
+
+Reading goes through OpenMesh (OBJ, OFF, PLY, STL; polygons are triangulated by
+OpenMesh's reader). Writing is ours, in binary little-endian PLY and plain OBJ, so
+that custom per-vertex and per-edge properties reach MeshLab, trimesh and pyvista.
+
+Every writer writes to a temporary file in the target folder and renames it into
+place, so an interrupted run never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import igl
+import numpy as np
+import openmesh as om
+
+from voroskel.errors import InputError, MeshReadError
+
+SUPPORTED_SUFFIXES = (".obj", ".off", ".ply", ".stl")
+
+
+@dataclass
+class MeshReport:
+    """What :func:`repair_mesh` found and repaired, for the summary and as warnings."""
+
+    input_vertices: int = 0
+    input_faces: int = 0
+    merged_duplicate_vertices: int = 0
+    removed_unreferenced_vertices: int = 0
+    removed_degenerate_faces: int = 0
+    components: int = 0
+    boundary_edges: int = 0
+    nonmanifold_edges: int = 0
+    flipped_faces: int = 0
+    flipped_components: int = 0
+    nonorientable_components: int = 0
+    warnings: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able copy."""
+        return dict(self.__dict__)
+
+
+def read_mesh_arrays(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Read a mesh file as it is stored: ``(V, F)`` with polygons triangulated.
+
+    Parameters
+    ----------
+    path : path-like
+        An ``.obj``, ``.off``, ``.ply`` or ``.stl`` file.
+
+    Returns
+    -------
+    V : (n, 3) float64 array
+    F : (m, 3) int64 array
+        No vertex is merged and nothing is repaired (see :func:`repair_mesh`).
+
+    Raises
+    ------
+    MeshReadError
+        If the file is missing, of an unsupported kind, unreadable, or holds no
+        triangle.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise MeshReadError(f"{p}: no such file")
+    if not p.is_file():
+        raise MeshReadError(f"{p}: not a file")
+    if p.suffix.lower() not in SUPPORTED_SUFFIXES:
+        raise MeshReadError(
+            f"{p}: unsupported format {p.suffix or '(no suffix)'!r}; "
+            f"expected one of {', '.join(SUPPORTED_SUFFIXES)}"
+        )
+    if p.stat().st_size == 0:
+        raise MeshReadError(f"{p}: the file is empty")
+    try:
+        V, F = igl.read_triangle_mesh(str(p))
+    except (RuntimeError, ValueError):
+        raise MeshReadError(
+            f"{p}: cannot be read as a {p.suffix[1:].upper()} triangle mesh"
+        ) from None
+    V = np.asarray(V, dtype=np.float64).reshape(-1, 3)
+    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
+    if len(V) == 0 or len(F) == 0:
+        raise MeshReadError(f"{p}: no triangles could be read from the file")
+    if F.min() < 0 or F.max() >= len(V):
+        raise MeshReadError(f"{p}: faces index vertices that do not exist")
+    return V, F
+
+
+def load_mesh(path: str | os.PathLike[str]) -> om.TriMesh:
+    """Read a mesh file, repair it (:func:`repair_mesh`) and return an OpenMesh ``TriMesh``.
+
+    Raises
+    ------
+    MeshReadError, InputError
+        If the file cannot be read or the mesh cannot be repaired.
+    """
+    V, F, _ = repair_mesh(*read_mesh_arrays(path))
+    return mesh_from_arrays(V, F)
+
+
+def mesh_from_arrays(V: np.ndarray, F: np.ndarray) -> om.TriMesh:
+    """Build a ``TriMesh`` from a vertex array ``V`` (n, 3) and triangles ``F`` (m, 3).
+
+    Raises
+    ------
+    InputError
+        If the arrays have the wrong shape or ``F`` indexes past ``V``.
+    """
+    V, F = check_arrays(V, F)
+    return om.TriMesh(np.ascontiguousarray(V), np.ascontiguousarray(F, dtype=np.int32))
+
+
+def check_arrays(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Validate shapes and indices of ``(V, F)``; return float64 and int64 copies."""
+    V = np.array(V, dtype=np.float64)
+    F = np.array(F)
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise InputError(f"vertices must have shape (n, 3), got {V.shape}")
+    if F.ndim != 2 or F.shape[1] != 3:
+        raise InputError(f"faces must have shape (m, 3) triangles, got {F.shape}")
+    if F.size and (F.dtype.kind not in "iu"):
+        raise InputError(f"face indices must be integers, got {F.dtype}")
+    F = F.astype(np.int64)
+    if F.size and (F.min() < 0 or F.max() >= len(V)):
+        raise InputError("faces index vertices that do not exist")
+    return V, F
+
+
+def mesh_arrays(mesh: om.TriMesh) -> tuple[np.ndarray, np.ndarray]:
+    """``(V, F)`` arrays of a ``TriMesh`` (copies: float64 (n, 3), int64 (m, 3))."""
+    return np.array(mesh.points(), dtype=np.float64), mesh.fv_indices().astype(np.int64)
+
+
+def repair_mesh(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, MeshReport]:
+    """Check a raw triangle mesh and repair what can be repaired without guessing.
+
+    In order: refuse non-finite coordinates; merge exactly coincident vertices (STL
+    files store every triangle on its own, and duplicate points have no Voronoi cell
+    of their own); drop triangles that repeat a vertex or have zero area (they have no
+    normal); drop vertices no triangle uses; orient every component consistently
+    (:func:`voroskel.orientation.orient_consistently`). Every repair is recorded in
+    the report's ``warnings``.
+
+    Returns
+    -------
+    V : (n, 3) float64 array
+    F : (m, 3) int64 array
+    report : MeshReport
+
+    Raises
+    ------
+    InputError
+        If the coordinates are not finite or no triangle survives.
+    """
+    from voroskel.orientation import orient_consistently
+
+    V, F = check_arrays(V, F)
+    report = MeshReport(input_vertices=len(V), input_faces=len(F))
+    if len(F) == 0:
+        raise InputError("the mesh has no triangles")
+    if not np.isfinite(V).all():
+        bad = int((~np.isfinite(V).all(axis=1)).sum())
+        raise InputError(f"{bad} vertices have NaN or infinite coordinates")
+    uniq, inverse = np.unique(V, axis=0, return_inverse=True)
+    if len(uniq) < len(V):
+        report.merged_duplicate_vertices = len(V) - len(uniq)
+        report.warnings.append(f"merged {report.merged_duplicate_vertices} duplicate vertices")
+        # keep the first occurrence's position in the original order
+        first = np.full(len(uniq), len(V), dtype=np.int64)
+        np.minimum.at(first, inverse.ravel(), np.arange(len(V)))
+        order = np.argsort(first)
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        V, F = uniq[order], rank[inverse.ravel()][F]
+    repeated = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
+    area2 = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+    scale = float(np.ptp(V, axis=0).max())
+    degenerate = repeated | (area2 <= (scale * 1e-12) ** 2)
+    if degenerate.any():
+        F = F[~degenerate]
+        report.removed_degenerate_faces = int(degenerate.sum())
+        report.warnings.append(f"removed {report.removed_degenerate_faces} zero-area triangles")
+        if len(F) == 0:
+            raise InputError("every triangle of the mesh has zero area")
+    used = np.zeros(len(V), dtype=bool)
+    used[F.ravel()] = True
+    if not used.all():
+        report.removed_unreferenced_vertices = int((~used).sum())
+        report.warnings.append(
+            f"removed {report.removed_unreferenced_vertices} vertices that no triangle uses"
+        )
+        remap = np.cumsum(used) - 1
+        V, F = V[used], remap[F]
+    F, orient = orient_consistently(F)
+    report.components = orient.components
+    report.flipped_faces = orient.flipped_faces
+    report.nonorientable_components = orient.nonorientable_components
+    report.nonmanifold_edges = orient.nonmanifold_edges
+    report.boundary_edges = orient.boundary_edges
+    if orient.flipped_faces:
+        report.warnings.append(
+            f"flipped {orient.flipped_faces} triangles to orient their components consistently"
+        )
+    if orient.nonorientable_components:
+        report.warnings.append(
+            f"{orient.nonorientable_components} components are not orientable; their "
+            "normals are unreliable"
+        )
+    if orient.nonmanifold_edges:
+        report.warnings.append(f"{orient.nonmanifold_edges} edges are shared by more than two "
+                               "triangles (non-manifold)")
+    return V, F, report
+
+
+def as_arrays(mesh_or_path: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Accept a path, an OpenMesh ``TriMesh`` or a ``(V, F)`` pair; return raw ``(V, F)``."""
+    if isinstance(mesh_or_path, om.TriMesh):
+        return mesh_arrays(mesh_or_path)
+    if isinstance(mesh_or_path, (str, os.PathLike)):
+        return read_mesh_arrays(mesh_or_path)
+    if isinstance(mesh_or_path, tuple) and len(mesh_or_path) == 2:
+        return check_arrays(*mesh_or_path)
+    raise InputError(
+        f"expected a mesh path, an openmesh.TriMesh or a (V, F) pair, got "
+        f"{type(mesh_or_path).__name__}"
+    )
+
+
+# --------------------------------------------------------------------------------------
+# writing
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[Any]]:
+    """Open a temporary file beside ``path`` and rename it to ``path`` on success."""
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    try:
+        with os.fdopen(fd, mode) as fh:
+            yield fh
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+_PLY_TYPES = {
+    np.dtype(np.float32): "float",
+    np.dtype(np.float64): "double",
+    np.dtype(np.int32): "int",
+    np.dtype(np.uint8): "uchar",
+}
+
+
+def _ply_element(name: str, columns: Mapping[str, np.ndarray], n: int) -> tuple[str, np.ndarray]:
+    """Header lines and a structured array for one PLY element of scalar properties."""
+    fields = []
+    for key, col in columns.items():
+        col = np.asarray(col)
+        if col.dtype == bool:
+            col = col.astype(np.uint8)
+        elif col.dtype.kind == "i":
+            col = col.astype(np.int32)
+        if col.shape != (n,):
+            raise ValueError(f"PLY {name}.{key}: expected shape ({n},), got {col.shape}")
+        fields.append((key, col))
+    dtype = np.dtype([(k, c.dtype.newbyteorder("<")) for k, c in fields])
+    data = np.empty(n, dtype=dtype)
+    for k, c in fields:
+        data[k] = c
+    header = f"element {name} {n}\n" + "".join(
+        f"property {_PLY_TYPES[c.dtype]} {k}\n" for k, c in fields
+    )
+    return header, data
+
+
+def write_ply(
+    path: str | os.PathLike[str],
+    V: np.ndarray,
+    F: np.ndarray | None = None,
+    vertex_data: Mapping[str, np.ndarray] | None = None,
+    edges: np.ndarray | None = None,
+    edge_data: Mapping[str, np.ndarray] | None = None,
+    comments: Sequence[str] = (),
+) -> None:
+    """Write a binary little-endian PLY with optional faces, edges and properties.
+
+    Parameters
+    ----------
+    path : path-like
+    V : (n, 3) float array
+    F : (m, 3) int array, optional
+    vertex_data : mapping of name to (n,) array, optional
+        Extra scalar vertex properties (bool is written as ``uchar``).
+    edges : (k, 2) int array, optional
+        Written as the standard ``edge`` element (``vertex1``, ``vertex2``).
+    edge_data : mapping of name to (k,) array, optional
+        Extra scalar edge properties.
+    comments : sequence of str
+        Header comment lines.
+    """
+    V = np.asarray(V, dtype=np.float64)
+    if not np.isfinite(V).all():
+        raise ValueError(f"{path}: refusing to write non-finite vertex coordinates")
+    cols: dict[str, np.ndarray] = {"x": V[:, 0], "y": V[:, 1], "z": V[:, 2]}
+    cols.update(vertex_data or {})
+    vh, vd = _ply_element("vertex", cols, len(V))
+    parts = [vh]
+    blobs = [vd.tobytes()]
+    if F is not None:
+        F = np.asarray(F, dtype=np.int32)
+        fd = np.empty(len(F), dtype=[("n", "u1"), ("v", "<i4", (3,))])
+        fd["n"] = 3
+        fd["v"] = F
+        parts.append(f"element face {len(F)}\nproperty list uchar int vertex_indices\n")
+        blobs.append(fd.tobytes())
+    if edges is not None:
+        edges = np.asarray(edges)
+        ecols: dict[str, np.ndarray] = {"vertex1": edges[:, 0], "vertex2": edges[:, 1]}
+        ecols.update(edge_data or {})
+        eh, ed = _ply_element("edge", ecols, len(edges))
+        parts.append(eh)
+        blobs.append(ed.tobytes())
+    header = "ply\nformat binary_little_endian 1.0\n"
+    header += "".join(f"comment {c}\n" for c in comments)
+    header += "".join(parts) + "end_header\n"
+    with atomic_write(path) as fh:
+        fh.write(header.encode("ascii"))
+        for b in blobs:
+            fh.write(b)
+
+
+def write_polylines_obj(
+    path: str | os.PathLike[str], V: np.ndarray, polylines: Sequence[np.ndarray], name: str
+) -> None:
+    """Write polylines (each an array of indices into ``V``) as OBJ ``l`` lines.
+
+    Only the vertices the polylines use are written, renumbered.
+    """
+    V = np.asarray(V, dtype=np.float64)
+    used = np.unique(np.concatenate(polylines)) if len(polylines) else np.zeros(0, np.int64)
+    remap = np.full(len(V), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used)) + 1  # OBJ indices start at 1
+    lines = [f"# voroskel {name}: {len(polylines)} polylines\n", f"o {name}\n"]
+    lines.append("".join(f"v {x:.9g} {y:.9g} {z:.9g}\n" for x, y, z in V[used]))
+    lines.append("".join("l " + " ".join(map(str, remap[p])) + "\n" for p in polylines))
+    with atomic_write(path, "w") as fh:
+        fh.write("".join(lines))
+
+
+def write_json(path: str | os.PathLike[str], data: Any) -> None:
+    """Write ``data`` as indented JSON (numpy scalars and arrays converted)."""
+
+    def default(o: Any) -> Any:
+        if isinstance(o, np.generic):
+            return o.item()
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        if isinstance(o, Path):
+            return str(o)
+        raise TypeError(f"not JSON serializable: {type(o).__name__}")
+
+    with atomic_write(path, "w") as fh:
+        json.dump(data, fh, indent=2, default=default, allow_nan=False)
+        fh.write("\n")

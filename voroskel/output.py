@@ -1,0 +1,166 @@
+"""Writing a :class:`~voroskel.pipeline.Result` to a folder of standard files.
+
+=========================  ==============================================================
+file                       content
+=========================  ==============================================================
+``surface.ply``            the processed surface; vertex properties ``nx ny nz``,
+                           ``radius_inner``, ``radius_outer`` (-1 where the pole is
+                           undefined); an ``edge`` element with every edge and its
+                           ``ridge`` and ``ravine`` labels (0/1)
+``inner_skeleton.ply``     the inner skeletal mesh: only vertices with a pole and only
+                           valid triangles; vertex properties ``surface_vertex`` (index
+                           into ``surface.ply``) and ``distance``; an ``edge`` element
+                           with ``cos_phi``, ``strong``, ``weak``, ``hysteresis``,
+                           ``kept`` for every edge that has a cos phi
+``outer_skeleton.ply``     the same for the outer skeleton
+``ridges.obj``             ridge polylines (OBJ ``l`` lines)
+``ravines.obj``            ravine polylines
+``summary.json``           counts, every threshold used, warnings, timings per stage
+=========================  ==============================================================
+
+Every file is written under a temporary name and renamed when complete. Nothing is
+written before all checks pass: an existing output is replaced only with
+``force=True``, and an output path that is an input file is refused.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from voroskel import properties as prop
+from voroskel.errors import OutputError
+from voroskel.io import write_json, write_ply, write_polylines_obj
+
+OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",
+                "ridges.obj", "ravines.obj", "summary.json")
+
+
+def _skeleton_arrays(result: Any, side: str) -> dict[str, np.ndarray]:
+    """Compacted arrays of one skeletal mesh: valid vertices, valid faces, edges."""
+    sk = result.inner if side == "inner" else result.outer
+    mesh = sk.mesh
+    X = np.array(mesh.points())
+    valid_v = sk.array(prop.V_VALID)
+    valid_f = sk.array(prop.F_VALID)
+    remap = np.full(len(X), -1, dtype=np.int64)
+    remap[valid_v] = np.arange(int(valid_v.sum()))
+    F = mesh.fv_indices()[valid_f]
+    ev = mesh.ev_indices()
+    cos = sk.array(prop.E_COS_PHI)
+    has = np.isfinite(cos)
+    return {
+        "V": X[valid_v],
+        "F": remap[F],
+        "surface_vertex": np.flatnonzero(valid_v).astype(np.int32),
+        "distance": sk.array(prop.V_DISTANCE)[valid_v],
+        "edges": remap[ev[has]],
+        "cos_phi": cos[has],
+        "strong": sk.array(prop.E_STRONG)[has],
+        "weak": sk.array(prop.E_WEAK)[has],
+        "hysteresis": sk.array(prop.E_HYSTERESIS)[has],
+        "kept": sk.array(prop.E_KEPT)[has],
+    }
+
+
+def skeleton_arrays(result: Any, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(V, F, surface_vertex)`` of a skeletal mesh without its undefined poles.
+
+    Parameters
+    ----------
+    result : Result
+    side : {'inner', 'outer'}
+
+    Returns
+    -------
+    V : (k, 3) float array
+    F : (f, 3) int array
+    surface_vertex : (k,) int array
+        The surface vertex of each skeletal vertex.
+    """
+    a = _skeleton_arrays(result, side)
+    return a["V"], a["F"], a["surface_vertex"]
+
+
+def check_output_dir(
+    outdir: str | os.PathLike[str], force: bool = False, inputs: tuple[Any, ...] = ()
+) -> Path:
+    """Refuse an output folder whose files exist (unless ``force``) or include an input."""
+    out = Path(outdir)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a folder")
+    targets = [out / name for name in OUTPUT_FILES]
+    for inp in inputs:
+        if isinstance(inp, (str, os.PathLike)) and Path(inp).exists():
+            for t in targets:
+                if t.exists() and os.path.samefile(t, inp):
+                    raise OutputError(f"{t}: refusing to overwrite the input file")
+    existing = [t.name for t in targets if t.exists()]
+    if existing and not force:
+        raise OutputError(
+            f"{out}: already holds {', '.join(existing)}; use --force to replace them"
+        )
+    return out
+
+
+def write_outputs(
+    result: Any, outdir: str | os.PathLike[str], force: bool = False,
+    inputs: tuple[Any, ...] = (),
+) -> dict[str, Path]:
+    """Write the surface, both skeletal meshes, the polylines and the summary.
+
+    Parameters
+    ----------
+    result : Result
+    outdir : path-like
+        Created if missing.
+    force : bool
+        Replace existing outputs.
+    inputs : tuple
+        Input paths that must never be overwritten.
+
+    Returns
+    -------
+    dict
+        File role (``surface``, ``inner_skeleton``, ...) to path.
+
+    Raises
+    ------
+    OutputError
+        If outputs exist and ``force`` is False, or an output would overwrite an input.
+    """
+    out = check_output_dir(outdir, force, inputs)
+    out.mkdir(parents=True, exist_ok=True)
+    s = result.surface
+    V = np.array(s.points())
+    F = s.fv_indices()
+    ev = s.ev_indices()
+    paths = {name.split(".")[0]: out / name for name in OUTPUT_FILES}
+    normals = prop.get_array(s, prop.V_NORMAL)
+    r_in = np.nan_to_num(prop.get_array(s, prop.V_RADIUS_INNER), nan=-1.0)
+    r_out = np.nan_to_num(prop.get_array(s, prop.V_RADIUS_OUTER), nan=-1.0)
+    comments = [f"voroskel {result.summary()['voroskel_version']}"]
+    write_ply(paths["surface"], V, F,
+              vertex_data={"nx": normals[:, 0], "ny": normals[:, 1], "nz": normals[:, 2],
+                           "radius_inner": r_in, "radius_outer": r_out},
+              edges=ev,
+              edge_data={"ridge": prop.get_array(s, prop.E_RIDGE),
+                         "ravine": prop.get_array(s, prop.E_RAVINE)},
+              comments=comments + ["radius -1: pole undefined"])
+    for side in ("inner", "outer"):
+        a = _skeleton_arrays(result, side)
+        write_ply(paths[f"{side}_skeleton"], a["V"], a["F"],
+                  vertex_data={"surface_vertex": a["surface_vertex"], "distance": a["distance"]},
+                  edges=a["edges"],
+                  edge_data={k: a[k] for k in ("cos_phi", "strong", "weak", "hysteresis",
+                                               "kept")},
+                  comments=comments + [f"{side} skeletal mesh"])
+    write_polylines_obj(paths["ridges"], V, result.ridges, "ridges")
+    write_polylines_obj(paths["ravines"], V, result.ravines, "ravines")
+    summary = result.summary()
+    summary["outputs"] = {k: str(v) for k, v in paths.items()}
+    write_json(paths["summary"], summary)
+    return paths

@@ -1,0 +1,195 @@
+"""Every threshold of the method, with the paper's default and where it comes from.
+
+The paper is Yoshizawa, Belyaev, Seidel, "A 3D Voronoi-based Skeleton and Associated
+Surface Features", Pacific Graphics 2002. Section and figure numbers below refer to it.
+Where the paper gives no number (the smoothing step size and iteration count, the
+numerical safeguards) the default is ours and the help text says so.
+
+The command line is generated from this file: each field becomes one ``--option``
+whose help is the field's ``help`` metadata, so the two can never drift apart.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from voroskel.errors import InputError
+
+Backend = Literal["qhull"]
+Weights = Literal["uniform", "cotangent"]
+
+
+def _f(default: Any, help: str, section: str, **kw: Any) -> Any:
+    return field(default=default, metadata={"help": help, "section": section, **kw})
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of the whole pipeline, defaults from the paper.
+
+    Percentiles are given in percent (``3.0`` means 3 %). ``None`` for a percentile
+    means "the paper's choice for the current smoothing setting" and is resolved by
+    :meth:`resolved_percentiles`; the value actually used is reported in the summary.
+    """
+
+    # --- Section 3: sampling density -------------------------------------------------
+    subdivide: int | None = _f(
+        None,
+        "Loop subdivision rounds. Default: as many as needed to reach --min-vertices "
+        "(the paper subdivides the 689-vertex mannequin twice, to 10,883 vertices, "
+        "Fig. 10); 0 turns subdivision off.",
+        "3, Fig. 10",
+    )
+    min_vertices: int = _f(
+        10_000,
+        "With automatic subdivision, subdivide a mesh with fewer vertices than this "
+        "until it has at least this many (the poles approximate the skeleton only "
+        "for dense sampling).",
+        "3, Fig. 10",
+    )
+    # --- Section 2: Voronoi poles ------------------------------------------------------
+    backend: str = _f(
+        "qhull",
+        "Delaunay tetrahedralization backend: 'qhull' (scipy.spatial.Delaunay, exact).",
+        "2",
+        choices=("qhull",),
+    )
+    degenerate_tolerance: float = _f(
+        1e-10,
+        "Tetrahedra whose volume relative to the cube of their longest edge is below "
+        "this have no reliable circumcenter and are ignored when choosing poles "
+        "(a numerical safeguard, not in the paper).",
+        "2",
+    )
+    max_pole_radius: float = _f(
+        100.0,
+        "A pole farther from its vertex than this many bounding-box diagonals is "
+        "marked undefined instead of kept (a numerical safeguard, not in the paper).",
+        "2",
+    )
+    # --- Section 4: Laplacian smoothing flow ---------------------------------------------
+    smooth_iterations: int = _f(
+        10,
+        "Iterations of the Laplacian smoothing flow on the skeletal meshes (Fig. 15); "
+        "0 turns smoothing off. The paper gives no count; 10 is ours.",
+        "4, Fig. 15",
+    )
+    smooth_step: float = _f(
+        0.5,
+        "Step size (the 'positive scale factor') of the Laplacian smoothing flow, "
+        "in (0, 1]. The paper gives no value; 0.5 is ours.",
+        "4, Fig. 15",
+    )
+    smooth_weights: str = _f(
+        "uniform",
+        "Laplacian weights: 'uniform' (the paper's average of the neighbours) or "
+        "'cotangent' (libigl's cotmatrix, normalised per vertex).",
+        "4",
+        choices=("uniform", "cotangent"),
+    )
+    # --- Section 4: sharp skeletal edges, hysteresis -----------------------------------
+    strong_percentile: float | None = _f(
+        None,
+        "Strong sharp edges: cos(phi) below this percentile of all interior skeletal "
+        "edges. Default 3 without smoothing (Fig. 13), 1 with it (Fig. 17).",
+        "4, Fig. 13/17",
+    )
+    weak_percentile: float | None = _f(
+        None,
+        "Weak sharp edges, kept when their chain holds a strong edge (hysteresis). "
+        "Default 5 without smoothing (Fig. 14), 3 with it (Fig. 17).",
+        "4, Fig. 14/17",
+    )
+    # --- Section 4: distance filter ----------------------------------------------------
+    distance_filter: bool = _f(
+        True,
+        "Keep only sharp edges whose skeletal vertices are close to their surface "
+        "vertices (Fig. 18, right); --no-distance-filter turns it off.",
+        "4, Fig. 18",
+    )
+    inner_distance_percentile: float = _f(
+        40.0,
+        "T_dist for the inner skeleton: percentile of the skeletal vertex to surface "
+        "vertex distances (paper: 40).",
+        "4, Fig. 18",
+    )
+    outer_distance_percentile: float = _f(
+        50.0,
+        "T_dist for the outer skeleton (paper: 50).",
+        "4, Fig. 18",
+    )
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise :class:`~voroskel.errors.InputError` naming the first bad value."""
+        if self.subdivide is not None and not 0 <= self.subdivide <= 8:
+            raise InputError(f"subdivide must be between 0 and 8, got {self.subdivide}")
+        if self.min_vertices < 0:
+            raise InputError(f"min_vertices must be >= 0, got {self.min_vertices}")
+        if self.backend not in _choices("backend"):
+            raise InputError(
+                f"unknown backend {self.backend!r}; available: {', '.join(_choices('backend'))}"
+            )
+        if self.smooth_weights not in _choices("smooth_weights"):
+            raise InputError(
+                f"smooth_weights must be 'uniform' or 'cotangent', got {self.smooth_weights!r}"
+            )
+        if self.smooth_iterations < 0:
+            raise InputError(f"smooth_iterations must be >= 0, got {self.smooth_iterations}")
+        if not 0.0 < self.smooth_step <= 1.0:
+            raise InputError(f"smooth_step must be in (0, 1], got {self.smooth_step}")
+        if not self.degenerate_tolerance >= 0.0:
+            raise InputError("degenerate_tolerance must be >= 0")
+        if not self.max_pole_radius > 0.0:
+            raise InputError("max_pole_radius must be > 0")
+        for name in ("inner_distance_percentile", "outer_distance_percentile"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 100.0:
+                raise InputError(f"{name} must be in [0, 100], got {v}")
+        strong, weak = self.resolved_percentiles()
+        if not 0.0 <= strong <= 100.0 or not 0.0 <= weak <= 100.0:
+            raise InputError("sharpness percentiles must be in [0, 100]")
+        if weak < strong:
+            raise InputError(
+                f"weak_percentile ({weak}) must be >= strong_percentile ({strong}): "
+                "weak edges include the strong ones"
+            )
+
+    @property
+    def smoothing(self) -> bool:
+        """True when the Laplacian smoothing flow runs."""
+        return self.smooth_iterations > 0
+
+    def resolved_percentiles(self) -> tuple[float, float]:
+        """The (strong, weak) percentiles in use: the paper's pair for the smoothing setting.
+
+        Returns
+        -------
+        tuple of float
+            (3, 5) without smoothing, (1, 3) with it, unless set explicitly.
+        """
+        strong_default, weak_default = (1.0, 3.0) if self.smoothing else (3.0, 5.0)
+        strong = strong_default if self.strong_percentile is None else self.strong_percentile
+        weak = weak_default if self.weak_percentile is None else self.weak_percentile
+        return float(strong), float(weak)
+
+    def replace(self, **changes: Any) -> Params:
+        """A copy with some fields changed (validated)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """All fields, plus the resolved percentiles, as plain JSON-able values."""
+        d = dataclasses.asdict(self)
+        d["strong_percentile_used"], d["weak_percentile_used"] = self.resolved_percentiles()
+        return d
+
+
+def _choices(name: str) -> tuple[str, ...]:
+    return PARAM_FIELDS[name].metadata["choices"]
+
+
+PARAM_FIELDS: dict[str, dataclasses.Field] = {f.name: f for f in dataclasses.fields(Params)}

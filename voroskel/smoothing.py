@@ -1,0 +1,89 @@
+"""Laplacian smoothing flow on a skeletal mesh (paper, section 4, Fig. 15).
+
+"[The flow] repeatedly and simultaneously moves each mesh vertex by a displacement
+equal to a positive scale factor times the difference between the average of the
+neighboring vertices and the vertex itself":
+
+    x  <-  x + step * (sum_j w_ij x_j / sum_j w_ij  -  x)
+
+with ``w_ij = 1`` for the paper's uniform weights, or libigl's cotangent weights
+(recomputed at every iteration, so the flow follows the moving mesh). Only valid
+triangles (all three poles defined) take part: a vertex moves toward its neighbours
+across valid triangles only, and a vertex in no valid triangle stays where it is.
+Negative cotangent weights (obtuse skeletal triangles, which are common) are clipped
+to zero so every step is a convex average and the flow cannot blow up.
+"""
+
+from __future__ import annotations
+
+import igl
+import numpy as np
+import scipy.sparse as sp
+
+
+def _uniform_weights(F: np.ndarray, n: int) -> sp.csr_matrix:
+    i = np.concatenate([F[:, 0], F[:, 1], F[:, 2], F[:, 1], F[:, 2], F[:, 0]])
+    j = np.concatenate([F[:, 1], F[:, 2], F[:, 0], F[:, 0], F[:, 1], F[:, 2]])
+    W = sp.csr_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+    W.data[:] = 1.0  # an edge shared by two triangles counts once
+    return W
+
+
+def _cotangent_weights(X: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+    L = igl.cotmatrix(X, F).tocsr()
+    L.setdiag(0)
+    L.eliminate_zeros()
+    L.data[~np.isfinite(L.data)] = 0.0
+    np.clip(L.data, 0.0, None, out=L.data)
+    return L
+
+
+def laplacian_smooth(
+    X: np.ndarray,
+    F: np.ndarray,
+    valid_faces: np.ndarray,
+    iterations: int,
+    step: float = 0.5,
+    weights: str = "uniform",
+) -> np.ndarray:
+    """Run the Laplacian smoothing flow on the vertices of a skeletal mesh.
+
+    Parameters
+    ----------
+    X : (n, 3) float array
+        Skeletal vertex positions (NaN for undefined poles).
+    F : (m, 3) int array
+        Triangles (the surface's).
+    valid_faces : (m,) bool array
+        Triangles taking part.
+    iterations : int
+        Number of explicit steps; 0 returns a copy of ``X``.
+    step : float
+        The positive scale factor, in (0, 1].
+    weights : {'uniform', 'cotangent'}
+
+    Returns
+    -------
+    (n, 3) float array
+        Smoothed positions; NaN stays NaN.
+    """
+    X = np.array(X, dtype=np.float64)
+    if iterations <= 0:
+        return X
+    Fv = np.asarray(F, dtype=np.int64)[valid_faces]
+    n = len(X)
+    if len(Fv) == 0:
+        return X
+    finite = np.isfinite(X).all(axis=1)
+    Y = np.where(finite[:, None], X, 0.0)
+    W = _uniform_weights(Fv, n) if weights == "uniform" else None
+    for _ in range(iterations):
+        if weights == "cotangent":
+            W = _cotangent_weights(Y, Fv)
+        total = np.asarray(W.sum(axis=1)).ravel()
+        moving = total > 0
+        avg = W @ Y
+        avg[moving] /= total[moving, None]
+        Y[moving] += step * (avg[moving] - Y[moving])
+    Y[~finite] = np.nan
+    return Y

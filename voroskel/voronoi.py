@@ -1,0 +1,219 @@
+"""Delaunay tetrahedralization of the vertices; circumcenters are the Voronoi vertices.
+
+Paper, section 2. The Voronoi vertices of a point set are the circumcenters of its
+Delaunay tetrahedra, and the Voronoi cell of a point has as vertices the
+circumcenters of the tetrahedra incident to it. A point on the convex hull has an
+unbounded cell; the outward normal of the hull there gives the direction in which
+the cell goes to infinity.
+
+Conventions
+-----------
+* ``tets`` is (m, 4) int32, indices into the input points.
+* ``hull_facets`` is (h, 3) int32, the triangles of the convex hull.
+* A tetrahedron whose volume is tiny compared with the cube of its longest edge
+  (coplanar or cocircular points, which Qhull returns by the thousand on symmetric
+  input) has no reliable circumcenter: :func:`circumcenters` marks it not ``ok`` and
+  gives it a NaN centre and radius, so it can never become a pole.
+
+Backends are registered in :data:`BACKENDS` by name; each takes the (n, 3) points
+and returns a :class:`Tetrahedralization`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import Delaunay, QhullError
+
+from voroskel.errors import DegenerateInputError
+
+
+@dataclass
+class Tetrahedralization:
+    """A Delaunay tetrahedralization of ``n_points`` points.
+
+    Attributes
+    ----------
+    tets : (m, 4) int32 array
+    hull_facets : (h, 3) int32 array
+        Convex-hull triangles (any winding).
+    missing : (k,) int array
+        Points left out of the tetrahedralization (coincident with another point).
+    n_points : int
+    """
+
+    tets: np.ndarray
+    hull_facets: np.ndarray
+    missing: np.ndarray
+    n_points: int
+
+
+def _check_points(points: np.ndarray) -> np.ndarray:
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise DegenerateInputError(f"points must have shape (n, 3), got {points.shape}")
+    if len(points) < 5:
+        raise DegenerateInputError(
+            f"{len(points)} points are too few for a 3D Delaunay tetrahedralization (need 5)"
+        )
+    centred = points - points.mean(axis=0)
+    # The smallest singular value measures the thickness of the point set.
+    sv = np.linalg.svd(centred[:: max(1, len(points) // 100_000)], compute_uv=False)
+    if sv[-1] <= 1e-12 * sv[0]:
+        kind = "collinear" if sv[1] <= 1e-12 * sv[0] else "coplanar"
+        raise DegenerateInputError(f"all vertices are {kind}: the points span no volume")
+    return points
+
+
+def delaunay_qhull(points: np.ndarray) -> Tetrahedralization:
+    """Delaunay tetrahedralization with scipy's Qhull (exact, always available).
+
+    Parameters
+    ----------
+    points : (n, 3) float array
+
+    Returns
+    -------
+    Tetrahedralization
+
+    Raises
+    ------
+    DegenerateInputError
+        If the points are too few or span no volume.
+    """
+    points = _check_points(points)
+    centred = points - points.mean(axis=0)
+    try:
+        tri = Delaunay(centred)
+    except QhullError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "Qhull error"
+        raise DegenerateInputError(f"no Delaunay tetrahedralization: {first}") from None
+    tets = tri.simplices.astype(np.int32, copy=False)
+    hull = tri.convex_hull.astype(np.int32, copy=False)
+    missing = np.setdiff1d(np.arange(len(points)), np.unique(tets))
+    return Tetrahedralization(tets=tets, hull_facets=hull, missing=missing,
+                              n_points=len(points))
+
+
+BACKENDS: dict[str, Callable[[np.ndarray], Tetrahedralization]] = {
+    "qhull": delaunay_qhull,
+}
+
+
+def delaunay(points: np.ndarray, backend: str = "qhull") -> Tetrahedralization:
+    """Delaunay tetrahedralization of ``points`` with the named backend.
+
+    Parameters
+    ----------
+    points : (n, 3) float array
+    backend : str
+        A key of :data:`BACKENDS`.
+
+    Returns
+    -------
+    Tetrahedralization
+    """
+    try:
+        fn = BACKENDS[backend]
+    except KeyError:
+        raise ValueError(f"unknown Delaunay backend {backend!r}; have {sorted(BACKENDS)}") from None
+    return fn(points)
+
+
+def circumcenters(
+    points: np.ndarray,
+    tets: np.ndarray,
+    degenerate_tolerance: float = 1e-10,
+    chunk: int = 1 << 20,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Circumcenters and circumradii of tetrahedra: the Voronoi vertices.
+
+    Parameters
+    ----------
+    points : (n, 3) float array
+    tets : (m, 4) int array
+    degenerate_tolerance : float
+        A tetrahedron is degenerate when ``6 |volume| / l_max**3`` is below this
+        (``l_max`` its longest edge); its centre and radius are NaN.
+    chunk : int
+        Tetrahedra processed at a time, to bound the temporaries' memory.
+
+    Returns
+    -------
+    centers : (m, 3) float64 array
+    radii : (m,) float64 array
+    ok : (m,) bool array
+        False for degenerate tetrahedra.
+
+    Notes
+    -----
+    With ``b, c, d`` the edge vectors from the first corner ``a``, the centre is
+    ``a + (|b|² c×d + |c|² d×b + |d|² b×c) / (2 b·(c×d))``; working relative to ``a``
+    keeps the round-off proportional to the tetrahedron's size, not its position.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    m = len(tets)
+    centers = np.empty((m, 3))
+    radii = np.empty(m)
+    ok = np.empty(m, dtype=bool)
+    for s in range(0, m, chunk):
+        t = tets[s : s + chunk]
+        a = points[t[:, 0]]
+        b = points[t[:, 1]] - a
+        c = points[t[:, 2]] - a
+        d = points[t[:, 3]] - a
+        cd = np.cross(c, d)
+        det = np.einsum("ij,ij->i", b, cd)
+        bb = np.einsum("ij,ij->i", b, b)
+        cc = np.einsum("ij,ij->i", c, c)
+        dd = np.einsum("ij,ij->i", d, d)
+        lmax2 = np.maximum.reduce([bb, cc, dd,
+                                   np.einsum("ij,ij->i", c - b, c - b),
+                                   np.einsum("ij,ij->i", d - b, d - b),
+                                   np.einsum("ij,ij->i", d - c, d - c)])
+        good = np.abs(det) > degenerate_tolerance * lmax2**1.5
+        num = bb[:, None] * cd + cc[:, None] * np.cross(d, b) + dd[:, None] * np.cross(b, c)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            off = num / (2.0 * det)[:, None]
+        off[~good] = np.nan
+        centers[s : s + chunk] = a + off
+        radii[s : s + chunk] = np.linalg.norm(off, axis=1)
+        ok[s : s + chunk] = good
+    return centers, radii, ok
+
+
+def hull_vertex_normals(points: np.ndarray, hull_facets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outward unit normal of the convex hull at each hull vertex.
+
+    Parameters
+    ----------
+    points : (n, 3) float array
+    hull_facets : (h, 3) int array
+
+    Returns
+    -------
+    normals : (n, 3) float array
+        Area-weighted average of the outward normals of the hull triangles around
+        each hull vertex; zero for vertices not on the hull.
+    on_hull : (n,) bool array
+    """
+    points = np.asarray(points, dtype=np.float64)
+    n = len(points)
+    p0 = points[hull_facets[:, 0]]
+    fn = np.cross(points[hull_facets[:, 1]] - p0, points[hull_facets[:, 2]] - p0)
+    # The centroid of all points is inside the hull: outward points away from it.
+    centre = points.mean(axis=0)
+    fc = (p0 + points[hull_facets[:, 1]] + points[hull_facets[:, 2]]) / 3.0
+    sign = np.sign(np.einsum("ij,ij->i", fn, fc - centre))
+    fn *= sign[:, None]
+    normals = np.zeros((n, 3))
+    for k in range(3):  # the three corners of each facet
+        for c in range(3):
+            normals[:, c] += np.bincount(hull_facets[:, k], weights=fn[:, c], minlength=n)
+    on_hull = np.zeros(n, dtype=bool)
+    on_hull[hull_facets.ravel()] = True
+    length = np.linalg.norm(normals, axis=1)
+    normals[on_hull] /= np.where(length[on_hull] > 0, length[on_hull], 1.0)[:, None]
+    return normals, on_hull
