@@ -84,7 +84,7 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int) -> l
     root = n_nodes - 1
     g = sp.coo_matrix((np.ones(k), (a, b)), shape=(n_nodes, n_nodes)).tocsr()
     g = g + g.T
-    n_comp, label = connected_components(g, directed=False)
+    _n_comp, label = connected_components(g, directed=False)
     present = np.zeros(n_nodes, dtype=bool)
     present[a] = present[b] = True
     # one start per component: a path end (split copy) if there is one, else the

@@ -110,7 +110,7 @@ def orient_consistently(F: np.ndarray) -> tuple[np.ndarray, OrientationReport]:
     out[flip] = out[flip][:, ::-1]
     comp = face_components(F)
     n_comp = int(comp.max()) + 1 if m else 0
-    bad_comps = int(len(np.unique(comp[nonorientable]))) if nonorientable.any() else 0
+    bad_comps = len(np.unique(comp[nonorientable])) if nonorientable.any() else 0
     return out, OrientationReport(
         components=n_comp,
         flipped_faces=int(flip.sum()),

@@ -149,7 +149,7 @@ def write_outputs(
               edges=ev,
               edge_data={"ridge": prop.get_array(s, prop.E_RIDGE),
                          "ravine": prop.get_array(s, prop.E_RAVINE)},
-              comments=comments + ["radius -1: pole undefined"])
+              comments=[*comments, "radius -1: pole undefined"])
     for side in ("inner", "outer"):
         a = _skeleton_arrays(result, side)
         write_ply(paths[f"{side}_skeleton"], a["V"], a["F"],
@@ -157,7 +157,7 @@ def write_outputs(
                   edges=a["edges"],
                   edge_data={k: a[k] for k in ("cos_phi", "strong", "weak", "hysteresis",
                                                "kept")},
-                  comments=comments + [f"{side} skeletal mesh"])
+                  comments=[*comments, f"{side} skeletal mesh"])
     write_polylines_obj(paths["ridges"], V, result.ridges, "ridges")
     write_polylines_obj(paths["ravines"], V, result.ravines, "ravines")
     summary = result.summary()

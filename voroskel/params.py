@@ -63,12 +63,6 @@ class Params:
         "(a numerical safeguard, not in the paper).",
         "2",
     )
-    max_pole_radius: float = _f(
-        100.0,
-        "A pole farther from its vertex than this many bounding-box diagonals is "
-        "marked undefined instead of kept (a numerical safeguard, not in the paper).",
-        "2",
-    )
     # --- Section 4: Laplacian smoothing flow ---------------------------------------------
     smooth_iterations: int = _f(
         10,
@@ -144,8 +138,6 @@ class Params:
             raise InputError(f"smooth_step must be in (0, 1], got {self.smooth_step}")
         if not self.degenerate_tolerance >= 0.0:
             raise InputError("degenerate_tolerance must be >= 0")
-        if not self.max_pole_radius > 0.0:
-            raise InputError("max_pole_radius must be > 0")
         for name in ("inner_distance_percentile", "outer_distance_percentile"):
             v = getattr(self, name)
             if not 0.0 <= v <= 100.0:

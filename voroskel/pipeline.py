@@ -221,12 +221,12 @@ def compute_poles(
             )
         normals = orientation.vertex_normals(V, F2)
     with timer.stage("poles"):
-        plus, plus_dir, minus, _ = voronoi_poles(V, tet.tets, centers, radii, ok,
-                                                 hull_n, on_hull)
-        del centers, radii
+        plus, plus_dir, minus, usable, check = voronoi_poles(
+            V, tet.tets, centers, radii, ok, hull_n, on_hull, tet.neighbors)
+        poles, n_fallback = classify_poles(V, normals, plus, plus_dir, minus, on_hull,
+                                           tet.tets, centers, radii, usable)
+        del centers, radii, usable
         diag = float(np.linalg.norm(np.ptp(V, axis=0)))
-        poles = classify_poles(V, normals, plus, plus_dir, minus, on_hull,
-                               max_radius=params.max_pole_radius * diag)
     if len(tet.missing):
         report.warnings.append(f"{len(tet.missing)} points are not in the tetrahedralization")
     for name, val in ((prop.V_NORMAL, normals), (prop.V_POLE_INNER, poles.inner),
@@ -240,6 +240,8 @@ def compute_poles(
     stats = {
         "tetrahedra": len(tet.tets),
         "degenerate_tetrahedra": int((~ok).sum()),
+        "non_delaunay_tetrahedra": check["non_delaunay_tetrahedra"],
+        "tangent_plane_fallback_vertices": n_fallback,
         "hull_vertices": int(on_hull.sum()),
         "points_not_tetrahedralized": len(tet.missing),
         "inner_poles": int(poles.inner_valid.sum()),

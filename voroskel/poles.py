@@ -12,10 +12,18 @@ Conventions
   (with the direction at infinity for hull vertices). It is undefined when no cell
   vertex is on that side.
 * The outward surface normal ``n`` sorts them: the pole with ``(p - v) . n < 0`` is
-  the **inner** pole, the other the **outer** one. The distance from ``v`` to a pole
+  the **inner** pole, the other the **outer** one. Where both fall on one side of
+  the tangent plane (a fraction of a percent of the vertices, in thin parts), the
+  tangent plane itself splits the cell: see :func:`classify_poles`. The distance from ``v`` to a pole
   is the radius of the (approximate) medial ball touching the surface at ``v``.
 * An undefined pole is NaN in the position and radius arrays and False in the
   ``*_valid`` masks; nothing is ever made up in its place.
+* Every pole is checked to be a locally Delaunay circumcenter: the ball centred at
+  it through its vertex holds none of the four vertices opposite it in the
+  neighbouring tetrahedra (to a relative 1e-6 of its radius). A backend that merges
+  nearly cospherical points and triangulates the merged cells may return tetrahedra
+  that are not Delaunay; one whose centre fails the check is dropped and the poles
+  of its vertices are chosen again.
 """
 
 from __future__ import annotations
@@ -81,7 +89,9 @@ def voronoi_poles(
     ok: np.ndarray,
     hull_normals: np.ndarray,
     on_hull: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    neighbors: np.ndarray | None = None,
+    max_checks: int = 20,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, int]]:
     """The two Voronoi poles ``p+`` and ``p-`` of every point.
 
     Parameters
@@ -93,6 +103,11 @@ def voronoi_poles(
         From :func:`voroskel.voronoi.circumcenters`.
     hull_normals, on_hull : arrays (n, 3), (n,)
         From :func:`voroskel.voronoi.hull_vertex_normals`.
+    neighbors : (m, 4) int array, optional
+        ``neighbors[t, k]``: the tetrahedron across the face opposite corner k of t,
+        -1 on the hull. Without it the Delaunay check is skipped.
+    max_checks : int
+        Rounds of the empty-ball check (each drops the tetrahedra that fail it).
 
     Returns
     -------
@@ -103,11 +118,54 @@ def voronoi_poles(
         where there is no ``p+`` at all.
     minus : (n, 3) float array
         ``p-``; NaN where undefined.
-    minus_radius : (n,) float array
+    usable : (m,) bool array
+        Tetrahedra whose circumcenters passed the checks (``ok`` and empty ball).
+    stats : dict
+        ``non_delaunay_tetrahedra``: tetrahedra dropped by the empty-ball check.
     """
     points = np.asarray(points, dtype=np.float64)
     n = len(points)
-    r = np.where(ok, radii, -np.inf)
+    usable = ok.copy()
+    dropped = 0
+    for _ in range(max_checks):
+        plus, plus_dir, minus, t_plus, t_minus = _poles_once(
+            points, tets, centers, radii, usable, hull_normals, on_hull)
+        if neighbors is None:
+            break
+        chosen = np.unique(np.concatenate([t_plus[(t_plus >= 0) & ~on_hull],
+                                           t_minus[t_minus >= 0]]))
+        bad = chosen[~_locally_delaunay(points, tets, neighbors, centers, radii, chosen)]
+        if len(bad) == 0:
+            break
+        usable[bad] = False
+        dropped += len(bad)
+    return plus, plus_dir, minus, usable, {"non_delaunay_tetrahedra": dropped}
+
+
+def _locally_delaunay(
+    points: np.ndarray, tets: np.ndarray, neighbors: np.ndarray, centers: np.ndarray,
+    radii: np.ndarray, chosen: np.ndarray,
+) -> np.ndarray:
+    """For each chosen tetrahedron: no opposite neighbour vertex inside its circumsphere."""
+    good = np.ones(len(chosen), dtype=bool)
+    for k in range(4):  # the four faces of each chosen tetrahedron
+        nb = neighbors[chosen, k]
+        has = nb >= 0
+        t, nb = chosen[has], nb[has]
+        # the corner of nb opposite the shared face is the one whose neighbour is t
+        j = np.argmax(neighbors[nb] == t[:, None], axis=1)
+        opp = tets[nb, j]
+        dist = np.linalg.norm(points[opp] - centers[t], axis=1)
+        good[np.flatnonzero(has)[dist < radii[t] * (1.0 - 1e-6)]] = False
+    return good
+
+
+def _poles_once(
+    points: np.ndarray, tets: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+    usable: np.ndarray, hull_normals: np.ndarray, on_hull: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    n = len(points)
+    r = np.where(usable, radii, -np.inf)
     t_plus = _farthest(n, tets, r)
     has_plus = (t_plus >= 0) & ~on_hull
     plus = np.full((n, 3), np.nan)
@@ -122,13 +180,12 @@ def voronoi_poles(
     for k in range(4):
         v = tets[:, k]
         side = np.einsum("ij,ij->i", centers - points[v], plus_dir[v])
-        other_side.append(ok & (side < 0))
+        other_side.append(usable & (side < 0))
     t_minus = _farthest(n, tets, r, other_side)
     has_minus = t_minus >= 0
     minus = np.full((n, 3), np.nan)
     minus[has_minus] = centers[t_minus[has_minus]]
-    minus_radius = np.linalg.norm(minus - points, axis=1)
-    return plus, plus_dir, minus, minus_radius
+    return plus, plus_dir, minus, t_plus, t_minus
 
 
 def classify_poles(
@@ -138,8 +195,11 @@ def classify_poles(
     plus_dir: np.ndarray,
     minus: np.ndarray,
     on_hull: np.ndarray,
-    max_radius: float = np.inf,
-) -> Poles:
+    tets: np.ndarray | None = None,
+    centers: np.ndarray | None = None,
+    radii: np.ndarray | None = None,
+    usable: np.ndarray | None = None,
+) -> tuple[Poles, int]:
     """Sort ``p+`` and ``p-`` into inner and outer poles with the outward normals.
 
     Parameters
@@ -149,24 +209,66 @@ def classify_poles(
     plus, plus_dir, minus : (n, 3) float arrays
         From :func:`voronoi_poles`.
     on_hull : (n,) bool array
-    max_radius : float
-        Poles farther than this from their vertex are marked undefined (a guard
-        against numerically meaningless Voronoi vertices).
+    tets, centers, radii, usable : arrays, optional
+        The tetrahedra, their circumcenters and radii, and the mask of those allowed
+        as poles (from :func:`voronoi_poles`). When given, a vertex whose pole lies on
+        the wrong side of its tangent plane for its role gets, for that role, the
+        farthest cell vertex on the right side instead (see Notes).
 
     Returns
     -------
-    Poles
+    poles : Poles
+    n_fallback : int
+        Vertices whose poles came from the tangent-plane fallback.
+
+    Notes
+    -----
+    ``p-`` is chosen on the far side of the plane normal to ``p+ - v``, so where the
+    surface normal leans far from that direction (thin parts such as ears, sharp
+    corners of the hull) ``p+`` and ``p-`` can both lie on the same side of the
+    tangent plane: one of them is then not a pole of the role the normal gives it.
+    For those few vertices the inner pole is taken as the farthest cell vertex
+    with ``(c - v) . n < 0`` and the outer as the farthest with ``(c - v) . n > 0``
+    (at infinity on the hull); for a bounded cell both always exist.
     """
     plus_outer = np.einsum("ij,ij->i", plus_dir, normals) > 0
     inner = np.where(plus_outer[:, None], minus, plus)
     outer = np.where(plus_outer[:, None], plus, minus)
+    with np.errstate(invalid="ignore"):
+        in_wrong = np.einsum("ij,ij->i", inner - points, normals) >= 0
+        out_wrong = np.einsum("ij,ij->i", outer - points, normals) <= 0
+    # hull vertices: the outer pole is at infinity, which is on the right side
+    # exactly when the hull normal leans the same way as the surface normal
+    out_wrong &= ~(on_hull & plus_outer)
+    fallback = in_wrong | out_wrong
+    n_fallback = 0
+    if tets is not None and fallback.any():
+        assert centers is not None and radii is not None and usable is not None
+        r = np.where(usable, radii, -np.inf)
+        sides = [np.einsum("ij,ij->i", centers - points[tets[:, k]], normals[tets[:, k]])
+                 for k in range(4)]
+        n = len(points)
+        t_in = _farthest(n, tets, r, [usable & (sd < 0) for sd in sides])
+        t_out = _farthest(n, tets, r, [usable & (sd > 0) for sd in sides])
+        fb_in = fallback & (t_in >= 0)
+        fb_out = fallback & (t_out >= 0) & ~on_hull
+        inner[fallback] = np.nan
+        inner[fb_in] = centers[t_in[fb_in]]
+        keep_inf = fallback & on_hull & plus_outer
+        outer[fallback & ~keep_inf] = np.nan
+        outer[fb_out] = centers[t_out[fb_out]]
+        n_fallback = int(fallback.sum())
+        with np.errstate(invalid="ignore"):
+            in_wrong = np.einsum("ij,ij->i", inner - points, normals) >= 0
+            out_wrong = np.einsum("ij,ij->i", outer - points, normals) <= 0
     r_in = np.linalg.norm(inner - points, axis=1)
     r_out = np.linalg.norm(outer - points, axis=1)
-    in_ok = np.isfinite(r_in) & (r_in <= max_radius)
-    out_ok = np.isfinite(r_out) & (r_out <= max_radius)
+    in_ok = np.isfinite(r_in) & ~in_wrong
+    out_ok = np.isfinite(r_out) & ~out_wrong
     inner[~in_ok] = np.nan
     outer[~out_ok] = np.nan
     r_in[~in_ok] = np.nan
     r_out[~out_ok] = np.nan
-    return Poles(inner=inner, outer=outer, inner_valid=in_ok, outer_valid=out_ok,
-                 radius_inner=r_in, radius_outer=r_out, on_hull=on_hull.copy())
+    poles = Poles(inner=inner, outer=outer, inner_valid=in_ok, outer_valid=out_ok,
+                  radius_inner=r_in, radius_outer=r_out, on_hull=on_hull.copy())
+    return poles, n_fallback

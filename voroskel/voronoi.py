@@ -42,12 +42,16 @@ class Tetrahedralization:
     missing : (k,) int array
         Points left out of the tetrahedralization (coincident with another point).
     n_points : int
+    neighbors : (m, 4) int32 array or None
+        ``neighbors[t, k]`` is the tetrahedron across the face opposite corner k of
+        t, -1 on the hull; None if the backend does not give it.
     """
 
     tets: np.ndarray
     hull_facets: np.ndarray
     missing: np.ndarray
     n_points: int
+    neighbors: np.ndarray | None = None
 
 
 def _check_points(points: np.ndarray) -> np.ndarray:
@@ -94,7 +98,8 @@ def delaunay_qhull(points: np.ndarray) -> Tetrahedralization:
     hull = tri.convex_hull.astype(np.int32, copy=False)
     missing = np.setdiff1d(np.arange(len(points)), np.unique(tets))
     return Tetrahedralization(tets=tets, hull_facets=hull, missing=missing,
-                              n_points=len(points))
+                              n_points=len(points),
+                              neighbors=tri.neighbors.astype(np.int32, copy=False))
 
 
 BACKENDS: dict[str, Callable[[np.ndarray], Tetrahedralization]] = {
@@ -184,7 +189,9 @@ def circumcenters(
     return centers, radii, ok
 
 
-def hull_vertex_normals(points: np.ndarray, hull_facets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def hull_vertex_normals(
+    points: np.ndarray, hull_facets: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Outward unit normal of the convex hull at each hull vertex.
 
     Parameters
