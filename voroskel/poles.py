@@ -14,8 +14,8 @@ Conventions
 * The outward surface normal ``n`` sorts them: the pole with ``(p - v) . n < 0`` is
   the **inner** pole, the other the **outer** one. Where both fall on one side of
   the tangent plane (a fraction of a percent of the vertices, in thin parts), the
-  tangent plane itself splits the cell: see :func:`classify_poles`. The distance from ``v`` to a pole
-  is the radius of the (approximate) medial ball touching the surface at ``v``.
+  tangent plane itself splits the cell: see :func:`classify_poles`. The distance
+  from ``v`` to a pole is the radius of the (approximate) medial ball touching the surface at ``v``.
 * An undefined pole is NaN in the position and radius arrays and False in the
   ``*_valid`` masks; nothing is ever made up in its place.
 * Every pole is checked to be a locally Delaunay circumcenter: the ball centred at
@@ -124,7 +124,6 @@ def voronoi_poles(
         ``non_delaunay_tetrahedra``: tetrahedra dropped by the empty-ball check.
     """
     points = np.asarray(points, dtype=np.float64)
-    n = len(points)
     usable = ok.copy()
     dropped = 0
     for _ in range(max_checks):
