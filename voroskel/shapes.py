@@ -49,10 +49,22 @@ def icosphere(level: int) -> tuple[np.ndarray, np.ndarray]:
     return V, F
 
 
-def ellipsoid(a: float = 3.0, b: float = 2.0, c: float = 1.0, level: int = 5
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """Ellipsoid ``x²/a² + y²/b² + z²/c² = 1`` from a scaled :func:`icosphere`."""
+def ellipsoid(a: float = 3.0, b: float = 2.0, c: float = 1.0, level: int = 5,
+              seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Ellipsoid ``x²/a² + y²/b² + z²/c² = 1`` from a scaled :func:`icosphere`.
+
+    With ``seed`` the sphere is first turned by a random rotation, so the sampling
+    shares no symmetry with the ellipsoid (without it, the mirror symmetries make the
+    Delaunay tetrahedralization massively degenerate: a hard case of its own).
+    """
     V, F = icosphere(level)
+    if seed is not None:
+        q = np.random.default_rng(seed).normal(size=(3, 3))
+        Q, R = np.linalg.qr(q)
+        Q *= np.sign(np.diag(R))
+        if np.linalg.det(Q) < 0:
+            Q[:, 0] *= -1
+        V = V @ Q.T
     return V * np.array([a, b, c]), F
 
 
@@ -75,12 +87,20 @@ def ellipsoid_medial_distance(p: np.ndarray, a: float = 3.0, b: float = 2.0, c: 
     return np.hypot(in_plane, z)
 
 
-def torus(R: float = 2.0, r: float = 0.6, n_major: int = 160, n_minor: int = 64
-          ) -> tuple[np.ndarray, np.ndarray]:
-    """Torus around the z axis, a regular (u, v) grid of ``n_major × n_minor`` vertices."""
-    u = np.arange(n_major) * (2 * np.pi / n_major)
-    v = np.arange(n_minor) * (2 * np.pi / n_minor)
-    uu, vv = np.meshgrid(u, v, indexing="ij")
+def torus(R: float = 2.0, r: float = 0.6, n_major: int = 160, n_minor: int = 64,
+          jitter: float = 0.0, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Torus around the z axis, a (u, v) grid of ``n_major × n_minor`` vertices.
+
+    ``jitter`` moves every vertex along the surface by up to that fraction of a grid
+    step in each parameter (vertices stay exactly on the torus), which breaks the
+    grid's symmetry.
+    """
+    uu, vv = np.meshgrid(np.arange(n_major) * (2 * np.pi / n_major),
+                         np.arange(n_minor) * (2 * np.pi / n_minor), indexing="ij")
+    if jitter:
+        rng = np.random.default_rng(seed)
+        uu = uu + rng.uniform(-jitter, jitter, uu.shape) * (2 * np.pi / n_major)
+        vv = vv + rng.uniform(-jitter, jitter, vv.shape) * (2 * np.pi / n_minor)
     V = np.stack([(R + r * np.cos(vv)) * np.cos(uu),
                   (R + r * np.cos(vv)) * np.sin(uu),
                   r * np.sin(vv)], axis=-1).reshape(-1, 3)

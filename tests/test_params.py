@@ -1,0 +1,44 @@
+"""The parameters object: the paper's defaults and validation."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from voroskel.errors import InputError
+from voroskel.params import PARAM_FIELDS, Params
+
+
+def test_paper_percentiles_follow_smoothing() -> None:
+    assert Params(smooth_iterations=0).resolved_percentiles() == (3.0, 5.0)  # Fig. 13/14
+    assert Params(smooth_iterations=5).resolved_percentiles() == (1.0, 3.0)  # Fig. 17
+    assert Params(strong_percentile=2, weak_percentile=7).resolved_percentiles() == (2.0, 7.0)
+
+
+def test_paper_distance_percentiles() -> None:
+    p = Params()
+    assert (p.inner_distance_percentile, p.outer_distance_percentile) == (40.0, 50.0)
+    assert p.min_vertices == 10_000
+
+
+def test_every_field_documented_with_a_section() -> None:
+    for name, f in PARAM_FIELDS.items():
+        assert f.metadata["help"], name
+        assert f.metadata["section"], name
+
+
+@pytest.mark.parametrize("bad", [
+    {"smooth_step": 0.0}, {"smooth_step": 1.5}, {"smooth_iterations": -1},
+    {"subdivide": -1}, {"inner_distance_percentile": 120}, {"backend": "cgal?"},
+    {"smooth_weights": "mean"}, {"strong_percentile": 10, "weak_percentile": 5},
+])
+def test_invalid_values_raise_input_error(bad: dict) -> None:
+    with pytest.raises(InputError):
+        Params(**bad)
+
+
+def test_to_dict_is_json_and_has_resolved_percentiles() -> None:
+    d = Params().to_dict()
+    json.dumps(d)
+    assert d["strong_percentile_used"] == 1.0 and d["weak_percentile_used"] == 3.0

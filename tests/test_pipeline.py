@@ -1,0 +1,165 @@
+"""The whole method end to end, on analytic shapes and on the paper's models."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import voroskel
+from voroskel import properties as prop
+from voroskel import shapes
+from voroskel.io import mesh_from_arrays
+
+
+@pytest.fixture(scope="module")
+def lens_result():
+    V, F, crease = shapes.lens()
+    return V, crease, voroskel.extract((V, F), voroskel.Params(subdivide=0))
+
+
+def test_lens_crease_is_found_as_a_ridge(lens_result) -> None:
+    V, crease, r = lens_result
+    ev = r.surface.ev_indices()
+    on = np.zeros(len(V), bool)
+    on[crease] = True
+    crease_edges = on[ev].all(axis=1)
+    ridge = prop.get_array(r.surface, prop.E_RIDGE)
+    recall = (ridge & crease_edges).sum() / crease_edges.sum()
+    assert recall > 0.9
+    # the ridge edges lie on or next to the crease: within two edge lengths
+    rc = np.hypot(*V[crease[0], :2])
+    dist = np.hypot(np.hypot(V[:, 0], V[:, 1]) - rc, V[:, 2])
+    h = np.linalg.norm(V[ev[:, 0]] - V[ev[:, 1]], axis=1).mean()
+    assert (dist[ev[ridge]].max(axis=1) < 2 * h).mean() > 0.95
+    # a convex lens has no ravine; its crease is one loop, split at most at a few
+    # junctions where a stray edge joins it
+    assert prop.get_array(r.surface, prop.E_RAVINE).sum() == 0
+    assert len(r.ridges) <= 6
+    assert sum(len(p) - 1 for p in r.ridges) == ridge.sum()
+
+
+def test_ellipsoid_ridges_lie_on_its_equator() -> None:
+    # the rim of the medial disk maps to the z = 0 section: the ellipsoid's ridge
+    V, F = shapes.ellipsoid(seed=3)
+    r = voroskel.extract((V, F))
+    ev = r.surface.ev_indices()
+    ridge = prop.get_array(r.surface, prop.E_RIDGE)
+    assert ridge.sum() > 100
+    z = np.abs(np.array(r.surface.points())[ev[ridge]][:, :, 2]).max(axis=1)
+    assert (z < 0.1).mean() > 0.95  # c = 1: within 10 % of the half-height
+    # the rim is long: ridges reach all around it
+    ang = np.arctan2(V[ev[ridge][:, 0], 1] / 2, V[ev[ridge][:, 0], 0] / 3)
+    assert len(np.unique(np.floor((ang + np.pi) / (2 * np.pi) * 12))) == 12
+
+
+def test_result_structure_and_summary(lens_result) -> None:
+    V, _, r = lens_result
+    s = r.summary()
+    json.dumps(s, allow_nan=False)
+    assert s["mesh"]["vertices"] == len(V)
+    for side in ("inner", "outer"):
+        sk = getattr(r, side)
+        t = s[side]["thresholds"]
+        assert t["strong_percentile"] == 1.0 and t["weak_percentile"] == 3.0
+        cos = sk.array(prop.E_COS_PHI)
+        finite = cos[np.isfinite(cos)]
+        if finite.size:
+            assert np.mean(finite < t["T_strong"]) == pytest.approx(0.01, abs=0.01)
+            c = s[side]["counts"]
+            assert c["strong_edges"] <= c["weak_edges"]
+            assert c["kept_edges"] <= c["hysteresis_edges"] <= c["weak_edges"]
+        # skeletal meshes share the surface's indices
+        np.testing.assert_array_equal(sk.mesh.ev_indices(), r.surface.ev_indices())
+        assert sk.mesh.n_faces() == r.surface.n_faces()
+    assert set(s["timings_s"]) >= {"delaunay", "poles", "smoothing", "sharpness"}
+    assert s["features"]["ridge_edges"] == int(prop.get_array(r.surface, prop.E_RIDGE).sum())
+
+
+def test_kept_edges_pass_the_distance_threshold(lens_result) -> None:
+    _, _, r = lens_result
+    for sk in (r.inner, r.outer):
+        kept = sk.array(prop.E_KEPT)
+        d = sk.array(prop.V_DISTANCE)
+        ev = sk.mesh.ev_indices()
+        assert (d[ev[kept]] < sk.thresholds["T_dist"]).all()
+        assert not (kept & ~sk.array(prop.E_HYSTERESIS)).any()
+
+
+def test_invalid_poles_exclude_their_triangles() -> None:
+    V, F = shapes.torus(n_major=60, n_minor=24, jitter=0.2)
+    r = voroskel.extract((V, F), voroskel.Params(subdivide=0))
+    out = r.outer
+    valid_v = out.array(prop.V_VALID)
+    assert 0 < valid_v.sum() < len(V)
+    valid_f = out.array(prop.F_VALID)
+    Fs = out.mesh.fv_indices()
+    assert not valid_f[~valid_v[Fs].all(axis=1)].any()
+    cos = out.array(prop.E_COS_PHI)
+    ef = out.mesh.ef_indices()
+    touching_invalid = ~(valid_f[ef].all(axis=1) & (ef >= 0).all(axis=1))
+    assert np.isnan(cos[touching_invalid]).all()
+
+
+def test_accepts_openmesh_and_arrays_alike() -> None:
+    V, F = shapes.torus(n_major=40, n_minor=16)
+    p = voroskel.Params(subdivide=0)
+    a = voroskel.extract((V, F), p)
+    b = voroskel.extract(mesh_from_arrays(V, F), p)
+    np.testing.assert_array_equal(prop.get_array(a.surface, prop.E_RIDGE),
+                                  prop.get_array(b.surface, prop.E_RIDGE))
+
+
+def test_deterministic() -> None:
+    V, F = shapes.demo_shape(4)
+    a = voroskel.extract((V, F))
+    b = voroskel.extract((V, F))
+    for name in (prop.E_RIDGE, prop.E_RAVINE):
+        np.testing.assert_array_equal(prop.get_array(a.surface, name),
+                                      prop.get_array(b.surface, name))
+    assert [p.tolist() for p in a.ridges] == [p.tolist() for p in b.ridges]
+
+
+def test_demo_shape_has_ridges_and_ravines() -> None:
+    r = voroskel.extract(shapes.demo_shape())
+    f = r.summary()["features"]
+    assert f["ridge_edges"] > 50 and f["ravine_edges"] > 50
+
+
+def test_progress_callback_sees_every_stage() -> None:
+    seen: list[tuple[str, float | None]] = []
+    voroskel.extract(shapes.torus(n_major=40, n_minor=16), voroskel.Params(subdivide=0),
+                     progress=lambda s, t, m: seen.append((s, t)))
+    started = [s for s, t in seen if t is None]
+    ended = [s for s, t in seen if t is not None]
+    assert started == ended
+    assert {"load", "delaunay", "poles", "hysteresis", "features"} <= set(ended)
+
+
+@pytest.mark.data
+def test_mannequin_two_rounds_gives_paper_count(data_dir) -> None:
+    r = voroskel.extract(data_dir / "mannequin_hoppe_open.off")  # default: auto density
+    s = r.summary()
+    assert s["mesh"]["input_vertices"] == 689
+    assert s["mesh"]["subdivision_rounds"] == 2
+    assert s["mesh"]["vertices"] == 10_883
+    assert s["mesh"]["boundary_edges"] == 21  # the open neck, kept open
+    assert s["features"]["ridge_edges"] > 0 and s["features"]["ravine_edges"] > 0
+    # every threshold that was used is reported
+    for side in ("inner", "outer"):
+        assert all(v is not None for v in s[side]["thresholds"].values())
+
+
+@pytest.mark.data
+def test_mannequin_without_smoothing_uses_3_and_5_percent(data_dir) -> None:
+    r = voroskel.extract(data_dir / "mannequin_hoppe_open.off",
+                         voroskel.Params(smooth_iterations=0))
+    t = r.inner.thresholds
+    assert (t["strong_percentile"], t["weak_percentile"]) == (3.0, 5.0)
+    cos = r.inner.array(prop.E_COS_PHI)
+    finite = cos[np.isfinite(cos)]
+    assert np.mean(finite < t["T_strong"]) == pytest.approx(0.03, abs=0.002)
+    assert np.mean(finite < t["T_weak"]) == pytest.approx(0.05, abs=0.002)
+    # sharp skeletal edges fold back: the strongest are far from flat
+    assert t["T_strong"] < 0.5
