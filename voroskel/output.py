@@ -139,16 +139,17 @@ def write_outputs(
     F = s.fv_indices()
     ev = s.ev_indices()
     paths = {name.split(".")[0]: out / name for name in OUTPUT_FILES}
-    normals = prop.get_array(s, prop.V_NORMAL)
-    r_in = np.nan_to_num(prop.get_array(s, prop.V_RADIUS_INNER), nan=-1.0)
-    r_out = np.nan_to_num(prop.get_array(s, prop.V_RADIUS_OUTER), nan=-1.0)
-    comments = [f"voroskel {result.summary()['voroskel_version']}"]
+    normals = result.array(prop.V_NORMAL)
+    r_in = np.nan_to_num(result.array(prop.V_RADIUS_INNER), nan=-1.0)
+    r_out = np.nan_to_num(result.array(prop.V_RADIUS_OUTER), nan=-1.0)
+    summary = result.summary()
+    comments = [f"voroskel {summary['voroskel_version']}"]
     write_ply(paths["surface"], V, F,
               vertex_data={"nx": normals[:, 0], "ny": normals[:, 1], "nz": normals[:, 2],
                            "radius_inner": r_in, "radius_outer": r_out},
               edges=ev,
-              edge_data={"ridge": prop.get_array(s, prop.E_RIDGE),
-                         "ravine": prop.get_array(s, prop.E_RAVINE)},
+              edge_data={"ridge": result.array(prop.E_RIDGE),
+                         "ravine": result.array(prop.E_RAVINE)},
               comments=[*comments, "radius -1: pole undefined"])
     for side in ("inner", "outer"):
         a = _skeleton_arrays(result, side)
@@ -160,7 +161,6 @@ def write_outputs(
                   comments=[*comments, f"{side} skeletal mesh"])
     write_polylines_obj(paths["ridges"], V, result.ridges, "ridges")
     write_polylines_obj(paths["ravines"], V, result.ravines, "ravines")
-    summary = result.summary()
     summary["outputs"] = {k: str(v) for k, v in paths.items()}
     write_json(paths["summary"], summary)
     return paths

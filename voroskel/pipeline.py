@@ -75,10 +75,17 @@ class SkeletonResult:
     mesh: om.TriMesh
     thresholds: dict[str, float]
     counts: dict[str, int]
+    arrays: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def array(self, name: str) -> np.ndarray:
-        """A property of the skeletal mesh as an array (see :mod:`voroskel.properties`)."""
-        return prop.get_array(self.mesh, name)
+        """A property of the skeletal mesh as an array (see :mod:`voroskel.properties`).
+
+        Served from the arrays the pipeline stored (reading OpenMesh properties back
+        costs tens of milliseconds per million elements); treat it as read-only.
+        """
+        if name not in self.arrays:
+            self.arrays[name] = prop.get_array(self.mesh, name)
+        return self.arrays[name]
 
 
 @dataclass
@@ -113,6 +120,16 @@ class Result:
     report: MeshReport
     stats: dict[str, Any] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
+    arrays: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def array(self, name: str) -> np.ndarray:
+        """A property of the surface as an array (see :mod:`voroskel.properties`).
+
+        Served from the arrays the pipeline stored; treat it as read-only.
+        """
+        if name not in self.arrays:
+            self.arrays[name] = prop.get_array(self.surface, name)
+        return self.arrays[name]
 
     @property
     def warnings(self) -> list[str]:
@@ -130,7 +147,6 @@ class Result:
             "thresholds": {k: finite(v) for k, v in s.thresholds.items()},
             "counts": s.counts,
         }
-        e = self.surface
         return {
             "voroskel_version": __version__,
             "input": self.stats.get("input"),
@@ -140,8 +156,8 @@ class Result:
             "inner": side(self.inner),
             "outer": side(self.outer),
             "features": {
-                "ridge_edges": int(prop.get_array(e, prop.E_RIDGE).sum()),
-                "ravine_edges": int(prop.get_array(e, prop.E_RAVINE).sum()),
+                "ridge_edges": int(self.array(prop.E_RIDGE).sum()),
+                "ravine_edges": int(self.array(prop.E_RAVINE).sum()),
                 "ridge_polylines": len(self.ridges),
                 "ravine_polylines": len(self.ravines),
             },
@@ -237,6 +253,7 @@ def compute_poles(
                       (prop.V_RADIUS_OUTER, poles.radius_outer),
                       (prop.V_ON_HULL, poles.on_hull)):
         prop.set_array(surface, name, val)
+    poles.normals = normals
     stats = {
         "tetrahedra": len(tet.tets),
         "degenerate_tetrahedra": int((~ok).sum()),
@@ -276,7 +293,7 @@ def process_skeleton(
     ev = surface.ev_indices().astype(np.int64)
     with timer.stage("skeleton", side):
         mesh = skeleton.skeletal_mesh(surface, pos, valid)
-        valid_f = prop.get_array(mesh, prop.F_VALID)
+        valid_f = valid[F].all(axis=1)
     with timer.stage("smoothing", f"{side}, {params.smooth_iterations} iterations"):
         X = smoothing.laplacian_smooth(pos, F, valid_f, params.smooth_iterations,
                                        params.smooth_step, params.smooth_weights)
@@ -300,10 +317,11 @@ def process_skeleton(
         t_dist = features.distance_threshold(dist, F, valid_f, pct)
         kept = features.distance_filter(ev, hyst, dist, t_dist) if params.distance_filter \
             else hyst.copy()
-    for name, val in ((prop.V_DISTANCE, dist), (prop.F_NORMAL, normals),
-                      (prop.F_VALID, valid_f & np.isfinite(normals).all(axis=1)),
-                      (prop.E_COS_PHI, cos), (prop.E_STRONG, strong), (prop.E_WEAK, weak),
-                      (prop.E_HYSTERESIS, hyst), (prop.E_KEPT, kept)):
+    arrays = {prop.V_VALID: valid, prop.V_DISTANCE: dist, prop.F_NORMAL: normals,
+              prop.F_VALID: valid_f & np.isfinite(normals).all(axis=1),
+              prop.E_COS_PHI: cos, prop.E_STRONG: strong, prop.E_WEAK: weak,
+              prop.E_HYSTERESIS: hyst, prop.E_KEPT: kept}
+    for name, val in arrays.items():
         prop.set_array(mesh, name, val)
     thresholds = {
         "strong_percentile": p_strong, "T_strong": t_strong,
@@ -319,15 +337,23 @@ def process_skeleton(
         "hysteresis_edges": int(hyst.sum()),
         "kept_edges": int(kept.sum()),
     }
-    return SkeletonResult(side=side, mesh=mesh, thresholds=thresholds, counts=counts)
+    return SkeletonResult(side=side, mesh=mesh, thresholds=thresholds, counts=counts,
+                          arrays=arrays)
 
 
 def extract_features(
     surface: om.TriMesh, inner: SkeletonResult, outer: SkeletonResult
-) -> tuple[list[np.ndarray], list[np.ndarray]]:
+) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray]]:
     """Ridges (under kept inner edges) and ravines (under kept outer edges).
 
-    Sets ``e:ridge`` and ``e:ravine`` on ``surface`` and returns their polylines.
+    Sets ``e:ridge`` and ``e:ravine`` on ``surface``.
+
+    Returns
+    -------
+    ridge, ravine : (m,) bool arrays
+        Per surface edge.
+    ridges, ravines : lists of int arrays
+        Their polylines.
     """
     ev = surface.ev_indices()
     ridge = inner.array(prop.E_KEPT)
@@ -335,7 +361,7 @@ def extract_features(
     prop.set_array(surface, prop.E_RIDGE, ridge)
     prop.set_array(surface, prop.E_RAVINE, ravine)
     n = surface.n_vertices()
-    return features.polylines(ev, ridge, n), features.polylines(ev, ravine, n)
+    return ridge, ravine, features.polylines(ev, ridge, n), features.polylines(ev, ravine, n)
 
 
 def extract(
@@ -379,6 +405,12 @@ def extract(
     inner = process_skeleton(surface, poles, "inner", params, timer)
     outer = process_skeleton(surface, poles, "outer", params, timer)
     with timer.stage("features"):
-        ridges, ravines = extract_features(surface, inner, outer)
+        ridge, ravine, ridges, ravines = extract_features(surface, inner, outer)
+    arrays = {prop.V_NORMAL: poles.normals, prop.V_POLE_INNER: poles.inner,
+              prop.V_POLE_OUTER: poles.outer, prop.V_POLE_INNER_VALID: poles.inner_valid,
+              prop.V_POLE_OUTER_VALID: poles.outer_valid,
+              prop.V_RADIUS_INNER: poles.radius_inner, prop.V_RADIUS_OUTER: poles.radius_outer,
+              prop.V_ON_HULL: poles.on_hull, prop.E_RIDGE: ridge, prop.E_RAVINE: ravine}
     return Result(surface=surface, inner=inner, outer=outer, ridges=ridges, ravines=ravines,
-                  params=params, report=report, stats=stats, timings=timer.timings)
+                  params=params, report=report, stats=stats, timings=timer.timings,
+                  arrays=arrays)

@@ -46,6 +46,8 @@ class Poles:
         Distance from the vertex to its pole, NaN where undefined.
     on_hull : (n,) bool array
         Vertex on the convex hull (its ``p+`` is at infinity).
+    normals : (n, 3) float array or None
+        The outward unit normals that sorted the poles (set by the pipeline).
     """
 
     inner: np.ndarray
@@ -55,6 +57,7 @@ class Poles:
     radius_inner: np.ndarray
     radius_outer: np.ndarray
     on_hull: np.ndarray
+    normals: np.ndarray | None = None
 
 
 def _farthest(
@@ -269,5 +272,6 @@ def classify_poles(
     r_in[~in_ok] = np.nan
     r_out[~out_ok] = np.nan
     poles = Poles(inner=inner, outer=outer, inner_valid=in_ok, outer_valid=out_ok,
-                  radius_inner=r_in, radius_outer=r_out, on_hull=on_hull.copy())
+                  radius_inner=r_in, radius_outer=r_out, on_hull=on_hull.copy(),
+                  normals=normals)
     return poles, n_fallback
