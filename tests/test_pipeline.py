@@ -163,3 +163,35 @@ def test_mannequin_without_smoothing_uses_3_and_5_percent(data_dir) -> None:
     assert np.mean(finite < t["T_weak"]) == pytest.approx(0.05, abs=0.002)
     # sharp skeletal edges fold back: the strongest are far from flat
     assert t["T_strong"] < 0.5
+
+
+def test_several_components_each_get_their_own_skeleton() -> None:
+    # two disjoint tori, the second shifted and inverted: both are handled, the
+    # inverted one is turned outward and reported
+    V1, F1 = shapes.torus(2.0, 0.6, n_major=80, n_minor=32, jitter=0.2)
+    shift = np.array([10.0, 0.0, 0.0])
+    V = np.vstack([V1, V1 + shift])
+    F = np.vstack([F1, F1[:, ::-1] + len(V1)])
+    r = voroskel.extract((V, F), voroskel.Params(subdivide=0))
+    assert r.report.components == 2
+    assert r.report.flipped_components == 1
+    assert any("flipped 1" in w for w in r.warnings)
+    inner = r.array(prop.V_POLE_INNER)
+    assert r.array(prop.V_POLE_INNER_VALID).all()
+    first = shapes.torus_core_distance(inner[: len(V1)])
+    second = shapes.torus_core_distance(inner[len(V1):] - shift)
+    assert max(first.max(), second.max()) < 0.01
+
+
+def test_open_mesh_is_processed_and_stays_open() -> None:
+    # the upper half of a torus (cut at z = 0): boundary edges are kept, and the
+    # inner poles of the remaining vertices still lie near the core circle
+    V, F = shapes.torus(2.0, 0.6, n_major=120, n_minor=48, jitter=0.2)
+    keep = (V[F][:, :, 2] > 0.05).all(axis=1)
+    r = voroskel.extract((V, F[keep]), voroskel.Params(subdivide=0))
+    assert r.report.boundary_edges > 0
+    assert (r.surface.ef_indices() < 0).any()
+    iv = r.array(prop.V_POLE_INNER_VALID)
+    assert iv.mean() > 0.95
+    core = shapes.torus_core_distance(r.array(prop.V_POLE_INNER)[iv])
+    assert np.median(core) < 0.01
