@@ -1,7 +1,9 @@
 """Reading and checking triangle meshes, writing results.
 
-Reading goes through OpenMesh (OBJ, OFF, PLY, STL; polygons are triangulated by
-OpenMesh's reader). Writing is ours, in binary little-endian PLY and plain OBJ, so
+Reading goes through libigl (OBJ, OFF, STL) and, for PLY, a small reader of ours
+(libigl's aborts the process on some valid PLY files); polygons are fan-triangulated
+and nothing is merged, since OpenMesh would tear apart neighbours with clashing
+windings. Writing is ours, in binary little-endian PLY and plain OBJ, so
 that custom per-vertex and per-edge properties reach MeshLab, trimesh and pyvista.
 
 Every writer writes to a temporary file in the target folder and renames it into

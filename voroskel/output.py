@@ -26,6 +26,8 @@ written before all checks pass: an existing output is replaced only with
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -134,11 +136,26 @@ def write_outputs(
     """
     out = check_output_dir(outdir, force, inputs)
     out.mkdir(parents=True, exist_ok=True)
+    # Write everything into a hidden folder beside the outputs and move the files into
+    # place only when all are complete: an interrupted run leaves no partial set of
+    # outputs (and, with force, the previous set as it was).
+    stage = Path(tempfile.mkdtemp(prefix=".voroskel-", dir=out))
+    try:
+        staged = _write_files(result, stage, out)
+        for p in staged.values():
+            os.replace(p, out / p.name)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    return {k: out / p.name for k, p in staged.items()}
+
+
+def _write_files(result: Any, stage: Path, out: Path) -> dict[str, Path]:
+    """Write every output file into ``stage``; the summary names their places in ``out``."""
     s = result.surface
     V = np.array(s.points())
     F = s.fv_indices()
     ev = s.ev_indices()
-    paths = {name.split(".")[0]: out / name for name in OUTPUT_FILES}
+    paths = {name.split(".")[0]: stage / name for name in OUTPUT_FILES}
     normals = result.array(prop.V_NORMAL)
     r_in = np.nan_to_num(result.array(prop.V_RADIUS_INNER), nan=-1.0)
     r_out = np.nan_to_num(result.array(prop.V_RADIUS_OUTER), nan=-1.0)
@@ -161,6 +178,6 @@ def write_outputs(
                   comments=[*comments, f"{side} skeletal mesh"])
     write_polylines_obj(paths["ridges"], V, result.ridges, "ridges")
     write_polylines_obj(paths["ravines"], V, result.ravines, "ravines")
-    summary["outputs"] = {k: str(v) for k, v in paths.items()}
+    summary["outputs"] = {k: str(out / v.name) for k, v in paths.items()}
     write_json(paths["summary"], summary)
     return paths
