@@ -176,7 +176,7 @@ def test_surface_ply_matches_summary(demo_dir: Path, summary: dict[str, Any]) ->
     for prop in ("nx", "ny", "nz", "radius_inner", "radius_outer"):
         assert f"property double {prop}" in lines
     assert {"property uchar ridge", "property uchar ravine"} <= set(lines)
-    v, f, e = el["vertex"], el["face"], el["edge"]
+    v, f, e = el["vertex"], el["face"], el["mesh_edge"]
     assert len(v) == summary["mesh"]["vertices"]
     assert len(f) == summary["mesh"]["faces"]
     assert len(e) == summary["mesh"]["edges"]
@@ -203,7 +203,7 @@ def test_skeleton_ply_matches_summary(demo_dir: Path, summary: dict[str, Any], s
     _, surf = read_ply(demo_dir / "surface.ply")
     _, el = read_ply(demo_dir / f"{side}_skeleton.ply")
     counts = summary[side]["counts"]
-    v, e = el["vertex"], el["edge"]
+    v, e = el["vertex"], el["skeletal_edge"]
     assert len(v) == counts["valid_vertices"]
     assert len(el["face"]) == counts["valid_faces"]
     assert len(e) == counts["edges_with_cos_phi"]
@@ -240,7 +240,7 @@ def test_polylines_cover_labelled_edges(demo_dir: Path, summary: dict[str, Any],
     pairs = [tuple(sorted((int(idx[a]), int(idx[b])))) for p in lines
              for a, b in itertools.pairwise(p)]
     assert len(pairs) == len(set(pairs))
-    e = surf["edge"]
+    e = surf["mesh_edge"]
     labelled = {tuple(sorted(map(int, q))) for q in
                 zip(e["vertex1"][e[label] == 1], e["vertex2"][e[label] == 1], strict=True)}
     assert set(pairs) == labelled
@@ -652,3 +652,20 @@ def test_console_script_subprocess(tmp_path: Path) -> None:
     assert sorted(p.name for p in out.iterdir()) == sorted(OUTPUT_FILES)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["mesh"]["vertices"] == 640
+
+
+@pytest.mark.parametrize("name", ["surface.ply", "inner_skeleton.ply", "outer_skeleton.ply"])
+def test_outputs_open_in_trimesh_and_pyvista(demo_dir: Path, name: str) -> None:
+    """The PLY outputs load as triangle meshes in trimesh and pyvista."""
+    import pyvista as pv
+    import trimesh
+
+    _, el = read_ply(demo_dir / name)
+    m = trimesh.load(demo_dir / name, process=False)
+    assert isinstance(m, trimesh.Trimesh)
+    assert m.faces.shape == (len(el["face"]), 3)
+    assert m.vertices.shape == (len(el["vertex"]), 3)
+    raw = m.metadata["_ply_raw"]
+    assert ("mesh_edge" if name == "surface.ply" else "skeletal_edge") in raw
+    p = pv.read(demo_dir / name)
+    assert p.n_points == len(el["vertex"]) and p.n_cells == len(el["face"])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -11,7 +13,7 @@ from voroskel import features
 def as_edge_set(lines: list[np.ndarray]) -> set[tuple[int, int]]:
     out = set()
     for p in lines:
-        for a, b in zip(p[:-1], p[1:], strict=True):
+        for a, b in itertools.pairwise(p):
             out.add((min(a, b), max(a, b)))
     return out
 

@@ -83,7 +83,8 @@ def test_poles_opposite_sides_and_empty_balls() -> None:
     assert (np.einsum("ij,ij->i", poles.inner[iv] - V[iv], n[iv]) < 0).all()
     assert (np.einsum("ij,ij->i", poles.outer[ov] - V[ov], n[ov]) > 0).all()
     tree = cKDTree(V)
-    for P, rad, ok in ((poles.inner, poles.radius_inner, iv), (poles.outer, poles.radius_outer, ov)):
+    sides = ((poles.inner, poles.radius_inner, iv), (poles.outer, poles.radius_outer, ov))
+    for P, rad, ok in sides:
         nearest, _ = tree.query(P[ok])
         # no vertex strictly inside the ball through its own vertex
         assert (nearest >= rad[ok] * (1 - 1e-7)).all()
@@ -126,7 +127,7 @@ def test_fallback_fixes_poles_on_wrong_side() -> None:
 @pytest.mark.data
 def test_bunny_every_interior_vertex_has_both_poles_on_the_right_side(data_dir) -> None:
     V, F = read_mesh_arrays(data_dir / "bunny_hoppe_closed.off")
-    surface, poles, stats = poles_of(V, F)
+    surface, poles, _stats = poles_of(V, F)
     assert surface.n_vertices() == 34_817
     interior = ~poles.on_hull
     assert (poles.inner_valid & poles.outer_valid)[interior].all()

@@ -12,7 +12,8 @@ def grid(n: int = 20) -> tuple[np.ndarray, np.ndarray]:
     x, y = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float), indexing="ij")
     V = np.c_[x.ravel(), y.ravel(), np.zeros(n * n)]
     idx = np.arange(n * n).reshape(n, n)
-    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
+    c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
     return V, np.r_[np.c_[a, b, c], np.c_[a, c, d]]
 
 

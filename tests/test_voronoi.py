@@ -99,7 +99,7 @@ def test_hull_normals_of_a_cube_with_inner_points() -> None:
 def test_symmetric_input_degenerate_tetrahedra_are_flagged_not_nan_poles() -> None:
     V, _ = icosphere(3)
     tet = voronoi.delaunay(V)
-    c, r, ok = voronoi.circumcenters(V, tet.tets)
+    c, _r, ok = voronoi.circumcenters(V, tet.tets)
     assert np.isfinite(c[ok]).all()
     # all points are on the unit sphere: every good circumcenter is near the centre
     # or the sphere's own, so none is huge

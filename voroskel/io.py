@@ -421,6 +421,7 @@ def write_ply(
     edges: np.ndarray | None = None,
     edge_data: Mapping[str, np.ndarray] | None = None,
     comments: Sequence[str] = (),
+    edge_element: str = "edge",
 ) -> None:
     """Write a binary little-endian PLY with optional faces, edges and properties.
 
@@ -432,11 +433,15 @@ def write_ply(
     vertex_data : mapping of name to (n,) array, optional
         Extra scalar vertex properties (bool is written as ``uchar``).
     edges : (k, 2) int array, optional
-        Written as the standard ``edge`` element (``vertex1``, ``vertex2``).
+        Written as an element of ``vertex1``, ``vertex2`` (see ``edge_element``).
     edge_data : mapping of name to (k,) array, optional
         Extra scalar edge properties.
     comments : sequence of str
         Header comment lines.
+    edge_element : str
+        Name of the edge element. trimesh refuses an ``edge`` element with properties
+        beyond the two indices; under another name every reader skips what it does
+        not know and still loads the mesh.
     """
     V = np.asarray(V, dtype=np.float64)
     if not np.isfinite(V).all():
@@ -457,7 +462,7 @@ def write_ply(
         edges = np.asarray(edges)
         ecols: dict[str, np.ndarray] = {"vertex1": edges[:, 0], "vertex2": edges[:, 1]}
         ecols.update(edge_data or {})
-        eh, ed = _ply_element("edge", ecols, len(edges))
+        eh, ed = _ply_element(edge_element, ecols, len(edges))
         parts.append(eh)
         blobs.append(ed.tobytes())
     header = "ply\nformat binary_little_endian 1.0\n"

@@ -5,18 +5,22 @@ file                       content
 =========================  ==============================================================
 ``surface.ply``            the processed surface; vertex properties ``nx ny nz``,
                            ``radius_inner``, ``radius_outer`` (-1 where the pole is
-                           undefined); an ``edge`` element with every edge and its
-                           ``ridge`` and ``ravine`` labels (0/1)
+                           undefined); a ``mesh_edge`` element with every edge and
+                           its ``ridge`` and ``ravine`` labels (0/1)
 ``inner_skeleton.ply``     the inner skeletal mesh: only vertices with a pole and only
                            valid triangles; vertex properties ``surface_vertex`` (index
-                           into ``surface.ply``) and ``distance``; an ``edge`` element
-                           with ``cos_phi``, ``strong``, ``weak``, ``hysteresis``,
+                           into ``surface.ply``) and ``distance``; a ``skeletal_edge``
+                           element with ``cos_phi``, ``strong``, ``weak``, ``hysteresis``,
                            ``kept`` for every edge that has a cos phi
 ``outer_skeleton.ply``     the same for the outer skeleton
 ``ridges.obj``             ridge polylines (OBJ ``l`` lines)
 ``ravines.obj``            ravine polylines
 ``summary.json``           counts, every threshold used, warnings, timings per stage
 =========================  ==============================================================
+
+The edge elements are not named ``edge``: trimesh refuses an ``edge`` element with
+extra properties, while every reader skips an element it does not know (trimesh keeps
+it in ``mesh.metadata["_ply_raw"]``).
 
 Every file is written under a temporary name and renamed when complete. Nothing is
 written before all checks pass: an existing output is replaced only with
@@ -164,7 +168,7 @@ def _write_files(result: Any, stage: Path, out: Path) -> dict[str, Path]:
     write_ply(paths["surface"], V, F,
               vertex_data={"nx": normals[:, 0], "ny": normals[:, 1], "nz": normals[:, 2],
                            "radius_inner": r_in, "radius_outer": r_out},
-              edges=ev,
+              edges=ev, edge_element="mesh_edge",
               edge_data={"ridge": result.array(prop.E_RIDGE),
                          "ravine": result.array(prop.E_RAVINE)},
               comments=[*comments, "radius -1: pole undefined"])
@@ -172,7 +176,7 @@ def _write_files(result: Any, stage: Path, out: Path) -> dict[str, Path]:
         a = _skeleton_arrays(result, side)
         write_ply(paths[f"{side}_skeleton"], a["V"], a["F"],
                   vertex_data={"surface_vertex": a["surface_vertex"], "distance": a["distance"]},
-                  edges=a["edges"],
+                  edges=a["edges"], edge_element="skeletal_edge",
                   edge_data={k: a[k] for k in ("cos_phi", "strong", "weak", "hysteresis",
                                                "kept")},
                   comments=[*comments, f"{side} skeletal mesh"])
