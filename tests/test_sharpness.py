@@ -25,7 +25,8 @@ def test_skeletal_normals_point_toward_surface() -> None:
     for Xw in (X, X[[0, 2, 1]]):  # the second maps the triangle mirrored (wound down)
         n_in = sharpness.skeletal_normals(Xw, V, F, np.array([True]), "inner")
         assert n_in[0] @ [0, 0, 1] == pytest.approx(1.0)
-    n_out = sharpness.skeletal_normals([*V, 0, 0, 1], V, F, np.array([True]), "outer")
+    above = V + np.array([0.0, 0.0, 1.0])
+    n_out = sharpness.skeletal_normals(above, V, F, np.array([True]), "outer")
     assert n_out[0] @ [0, 0, -1] == pytest.approx(1.0)  # outer skeleton above: down
 
 
