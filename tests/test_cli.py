@@ -643,11 +643,12 @@ def test_console_script_subprocess(tmp_path: Path) -> None:
     )
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
-    assert proc.stderr.startswith(f"voroskel {voroskel.__version__}: extract ")
-    # one line per finished stage: "  <stage>   <seconds> s ..."
+    # one line per finished stage: "  <stage>   <seconds> s ...", and nothing else
     stage_lines = [ln for ln in proc.stderr.splitlines()
                    if re.match(r"^  \S.*\s\d+\.\d\d s\b", ln)]
     assert len(stage_lines) >= 3
+    assert stage_lines == proc.stderr.splitlines()
+    assert stage_lines[0].split()[0] == "load"
     assert f"outputs written to {out.resolve()}/:" in proc.stdout
     assert sorted(p.name for p in out.iterdir()) == sorted(OUTPUT_FILES)
     summary = json.loads((out / "summary.json").read_text())

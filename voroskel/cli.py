@@ -123,8 +123,6 @@ def _run(args: argparse.Namespace, mesh: Any, out: Path, label: str) -> int:
     inputs = (mesh,) if isinstance(mesh, (str, Path)) else ()
     check_output_dir(out, args.force, inputs)  # fail before the long stages
     progress = None if args.quiet else _Progress(sys.stderr)
-    if progress:
-        print(f"voroskel {__version__}: {label}", file=sys.stderr)
     t0 = time.perf_counter()
     result = extract(mesh, params, progress=progress)
     paths = write_outputs(result, out, force=args.force, inputs=inputs)

@@ -16,6 +16,7 @@ import contextlib
 import json
 import os
 import re
+import sys
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -91,10 +92,11 @@ def read_mesh_arrays(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarr
             # process on faces of mixed sizes or vertex properties of mixed types.
             V, F = _read_ply(p)
         else:
-            V, F = igl.read_triangle_mesh(str(p))
+            with _silenced_c_output():
+                V, F = igl.read_triangle_mesh(str(p))
     except (RuntimeError, ValueError, KeyError, IndexError):
         raise MeshReadError(
-            f"{p}: cannot be read as a {p.suffix[1:].upper()} triangle mesh"
+            f"{p}: cannot be read: not a valid {p.suffix[1:].upper()} triangle mesh file"
         ) from None
     V = np.asarray(V, dtype=np.float64).reshape(-1, 3)
     F = _fan_triangulate(np.asarray(F, dtype=np.int64))
@@ -219,6 +221,28 @@ def _read_ply(p: Path) -> tuple[np.ndarray, np.ndarray]:
         owner.append(np.repeat(idx, max(k - 2, 0)))
     order = np.argsort(np.concatenate(owner), kind="stable")
     return V, np.concatenate(tris)[order]
+
+
+@contextlib.contextmanager
+def _silenced_c_output() -> Iterator[None]:
+    """Swallow what C++ code prints to stdout and stderr (libigl's readers chatter).
+
+    Our own message says what went wrong; libigl's, printed past Python's streams and
+    without a newline, would only garble it.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in saved:
+            os.close(fd)
 
 
 def load_mesh(path: str | os.PathLike[str]) -> om.TriMesh:
