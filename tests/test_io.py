@@ -472,11 +472,21 @@ def test_repair_merges_soup() -> None:
 def test_repair_merge_keeps_first_position() -> None:
     """Duplicates map to the first occurrence, which keeps its place."""
     V = np.array([[0, 0, 0], [1, 0, 0], [0, 0, 0], [0, 1, 0], [1, 0, 0], [0, 0, 1]], float)
-    F = np.array([[0, 1, 3], [2, 3, 4], [5, 0, 4]])
+    F = np.array([[0, 1, 3], [2, 3, 5], [4, 0, 5]])
     V2, F2, report = repair_mesh(V, F)
     np.testing.assert_array_equal(V2, V[[0, 1, 3, 5]])
     np.testing.assert_array_equal(V2[F2], V[F])
     assert report.merged_duplicate_vertices == 2
+
+
+def test_repair_merges_near_duplicates_and_drops_repeated_triangles() -> None:
+    """Vertices 1e-14 diagonals apart are one; a triangle repeated (either winding) goes."""
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1e-14, 0, 0]], float)
+    F = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2], [4, 2, 1]])
+    V2, F2, report = repair_mesh(V, F)
+    assert len(V2) == 4 and report.merged_duplicate_vertices == 1
+    assert len(F2) == 4 and report.removed_duplicate_faces == 1
+    assert any("repeat another" in w for w in report.warnings)
 
 
 def test_repair_drops_degenerate_triangles() -> None:
