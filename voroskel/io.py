@@ -125,12 +125,21 @@ _PLY_SCALARS = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
                 "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
 
 
-def _read_ply(p: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and fan-triangulated faces of an ASCII or binary PLY file.
+def read_ply_elements(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
+    """Every element of an ASCII or binary PLY file, as columns.
 
-    Raises ValueError, KeyError or IndexError on a malformed or truncated file.
+    Returns
+    -------
+    dict
+        Element name to a dict of property name to an array (lists: an (n, k) array
+        when all rows have k entries, else a list of arrays).
+
+    Raises
+    ------
+    ValueError, KeyError, IndexError
+        On a malformed or truncated file.
     """
-    data = p.read_bytes()
+    data = Path(path).read_bytes()
     head = re.match(rb"ply\r?\n(.*?)end_header[ \t]*\r?\n", data, re.S)
     if head is None:
         raise ValueError("no PLY header")
@@ -208,6 +217,15 @@ def _read_ply(p: Path) -> tuple[np.ndarray, np.ndarray]:
                         rows[i].append(c)
                 cols = {k: rows[i] for i, (k, _) in enumerate(props)}
         values[name] = cols
+    return values
+
+
+def _read_ply(p: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and fan-triangulated faces of an ASCII or binary PLY file.
+
+    Raises ValueError, KeyError or IndexError on a malformed or truncated file.
+    """
+    values = read_ply_elements(p)
     V = np.stack([np.asarray(values["vertex"][c], dtype=np.float64) for c in "xyz"], axis=1)
     face = values.get("face", {})
     polys = face.get("vertex_indices", face.get("vertex_index", []))

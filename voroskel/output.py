@@ -39,7 +39,7 @@ import numpy as np
 
 from voroskel import properties as prop
 from voroskel.errors import OutputError
-from voroskel.io import write_json, write_ply, write_polylines_obj
+from voroskel.io import read_ply_elements, write_json, write_ply, write_polylines_obj
 
 OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",
                 "ridges.obj", "ravines.obj", "summary.json")
@@ -185,3 +185,70 @@ def _write_files(result: Any, stage: Path, out: Path) -> dict[str, Path]:
     summary["outputs"] = {k: str(out / v.name) for k, v in paths.items()}
     write_json(paths["summary"], summary)
     return paths
+
+
+def read_polylines_obj(path: str | os.PathLike[str]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Vertices and polylines (0-based index arrays) of an OBJ of ``l`` lines."""
+    verts: list[list[float]] = []
+    lines: list[np.ndarray] = []
+    for row in Path(path).read_text().splitlines():
+        w = row.split()
+        if w and w[0] == "v":
+            verts.append([float(x) for x in w[1:4]])
+        elif w and w[0] == "l":
+            lines.append(np.array([int(x.split("/")[0]) - 1 for x in w[1:]], dtype=np.int64))
+    return np.array(verts, dtype=np.float64).reshape(-1, 3), lines
+
+
+def read_outputs(outdir: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read back a folder written by :func:`write_outputs`.
+
+    Returns
+    -------
+    dict
+        ``surface``: ``V``, ``F``, ``normals``, ``radius_inner``, ``radius_outer``
+        (NaN where undefined), ``edges``, ``ridge``, ``ravine``;
+        ``inner`` / ``outer``: ``V``, ``F``, ``surface_vertex``, ``distance``,
+        ``edges``, ``cos_phi``, ``strong``, ``weak``, ``hysteresis``, ``kept``;
+        ``ridges`` / ``ravines``: polylines as surface vertex indices;
+        ``summary``: the JSON summary.
+    """
+    import json
+
+    from scipy.spatial import cKDTree
+
+    out = Path(outdir)
+    el = read_ply_elements(out / "surface.ply")
+    v, e = el["vertex"], el["mesh_edge"]
+    V = np.stack([v["x"], v["y"], v["z"]], axis=1)
+
+    def undefined_as_nan(r: np.ndarray) -> np.ndarray:
+        return np.where(r == -1, np.nan, r)
+
+    res: dict[str, Any] = {"surface": {
+        "V": V, "F": np.asarray(el["face"]["vertex_indices"], dtype=np.int64),
+        "normals": np.stack([v["nx"], v["ny"], v["nz"]], axis=1),
+        "radius_inner": undefined_as_nan(v["radius_inner"]),
+        "radius_outer": undefined_as_nan(v["radius_outer"]),
+        "edges": np.stack([e["vertex1"], e["vertex2"]], axis=1).astype(np.int64),
+        "ridge": e["ridge"].astype(bool), "ravine": e["ravine"].astype(bool),
+    }}
+    for side in ("inner", "outer"):
+        el = read_ply_elements(out / f"{side}_skeleton.ply")
+        v, e = el["vertex"], el["skeletal_edge"]
+        res[side] = {
+            "V": np.stack([v["x"], v["y"], v["z"]], axis=1),
+            "F": np.asarray(el["face"]["vertex_indices"], dtype=np.int64).reshape(-1, 3),
+            "surface_vertex": v["surface_vertex"].astype(np.int64),
+            "distance": v["distance"],
+            "edges": np.stack([e["vertex1"], e["vertex2"]], axis=1).astype(np.int64),
+            "cos_phi": e["cos_phi"],
+            **{k: e[k].astype(bool) for k in ("strong", "weak", "hysteresis", "kept")},
+        }
+    tree = cKDTree(V)
+    for kind in ("ridges", "ravines"):
+        W, lines = read_polylines_obj(out / f"{kind}.obj")
+        idx = tree.query(W)[1] if len(W) else np.zeros(0, dtype=np.int64)
+        res[kind] = [idx[p] for p in lines]
+    res["summary"] = json.loads((out / "summary.json").read_text())
+    return res
