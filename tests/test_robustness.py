@@ -277,7 +277,7 @@ PROCESSED: list[tuple[str, Callable[[], tuple[np.ndarray, np.ndarray]], str]] = 
     ("unreferenced vertices", _unreferenced, "no triangle uses"),
     ("zero-area triangles", _degenerate_triangles, "zero-area"),
     ("non-manifold edge", _nonmanifold_edge, "non-manifold"),
-    ("non-manifold vertex", _nonmanifold_vertex, ""),
+    ("non-manifold vertex", _nonmanifold_vertex, "non-manifold"),
     ("inconsistent orientation", _inconsistent, "flipped"),
     ("fully inverted", _inverted, "flipped 1 inward-facing"),
     ("open with holes", _with_holes, ""),
