@@ -52,9 +52,11 @@ class Params:
     # --- Section 2: Voronoi poles ------------------------------------------------------
     backend: str = _f(
         "qhull",
-        "Delaunay tetrahedralization backend: 'qhull' (scipy.spatial.Delaunay, exact).",
+        "Delaunay tetrahedralization backend: 'qhull' (scipy.spatial.Delaunay, always "
+        "installed) or 'tetgen' (TetGen's exact predicates through tetgenpy, about 7x "
+        "faster, same tetrahedra; pip install 'voroskel[fast]').",
         "2",
-        choices=("qhull",),
+        choices=("qhull", "tetgen"),
     )
     degenerate_tolerance: float = _f(
         1e-10,

@@ -1,0 +1,73 @@
+"""The TetGen backend gives Qhull's tetrahedralization and poles."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import voroskel
+from voroskel import properties as prop
+from voroskel import shapes, voronoi
+from voroskel.errors import DegenerateInputError
+
+pytest.importorskip("tetgenpy")
+
+
+def tet_set(t: np.ndarray) -> set[tuple[int, ...]]:
+    return set(map(tuple, np.sort(t, axis=1).tolist()))
+
+
+def test_same_tetrahedra_as_qhull_on_random_points() -> None:
+    pts = np.random.default_rng(0).normal(size=(3000, 3))
+    a, b = voronoi.delaunay(pts, "qhull"), voronoi.delaunay(pts, "tetgen")
+    assert tet_set(a.tets) == tet_set(b.tets)
+    assert tet_set(a.hull_facets) == tet_set(b.hull_facets)
+
+
+def test_neighbors_are_opposite_their_corner() -> None:
+    pts = np.random.default_rng(1).uniform(size=(500, 3))
+    t = voronoi.delaunay(pts, "tetgen")
+    for k in range(4):
+        has = t.neighbors[:, k] >= 0
+        face = np.delete(t.tets[has], k, axis=1)
+        nb = t.tets[t.neighbors[has, k]]
+        assert (face[:, :, None] == nb[:, None, :]).any(axis=2).all()
+
+
+def test_coincident_points_are_mapped_back_and_reported() -> None:
+    pts = np.random.default_rng(2).normal(size=(300, 3))
+    pts = np.vstack([pts[:10], pts[:3], pts[10:]])  # duplicates in the middle
+    t = voronoi.delaunay(pts, "tetgen")
+    assert len(t.missing) == 3
+    # every listed tetrahedron is still Delaunay in the caller's numbering
+    c, r, ok = voronoi.circumcenters(pts, t.tets)
+    d = np.linalg.norm(pts[None, :, :] - c[ok][:, None, :], axis=2)
+    assert (d >= r[ok][:, None] * (1 - 1e-9)).all()
+
+
+def test_degenerate_input_refused_before_tetgen() -> None:
+    flat = np.c_[np.random.default_rng(3).uniform(size=(40, 2)), np.zeros(40)]
+    with pytest.raises(DegenerateInputError, match="coplanar"):
+        voronoi.delaunay(flat, "tetgen")
+
+
+def test_symmetric_input_gives_exact_poles() -> None:
+    V, F = shapes.ellipsoid(level=4)
+    r = voroskel.extract((V, F), voroskel.Params(subdivide=0, backend="tetgen"))
+    d = shapes.ellipsoid_medial_distance(r.array(prop.V_POLE_INNER))
+    assert r.array(prop.V_POLE_INNER_VALID).all()
+    assert d.max() < 0.01 * r.stats["bbox_diagonal"]
+
+
+@pytest.mark.data
+@pytest.mark.parametrize("name", ["bunny_hoppe_closed.off", "mannequin_hoppe_open.off",
+                                  "mechpart.off"])
+def test_same_poles_as_qhull_on_real_meshes(data_dir, name: str) -> None:
+    rq = voroskel.extract(data_dir / name, voroskel.Params(backend="qhull"))
+    rt = voroskel.extract(data_dir / name, voroskel.Params(backend="tetgen"))
+    interior = ~rq.array(prop.V_ON_HULL)
+    np.testing.assert_array_equal(rq.array(prop.V_ON_HULL), rt.array(prop.V_ON_HULL))
+    for p in (prop.V_POLE_INNER, prop.V_POLE_OUTER):
+        np.testing.assert_array_equal(rq.array(p)[interior], rt.array(p)[interior])
+    np.testing.assert_array_equal(rq.array(prop.E_RIDGE), rt.array(prop.E_RIDGE))
+    np.testing.assert_array_equal(rq.array(prop.E_RAVINE), rt.array(prop.E_RAVINE))
