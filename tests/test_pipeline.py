@@ -33,11 +33,12 @@ def test_lens_crease_is_found_as_a_ridge(lens_result) -> None:
     dist = np.hypot(np.hypot(V[:, 0], V[:, 1]) - rc, V[:, 2])
     h = np.linalg.norm(V[ev[:, 0]] - V[ev[:, 1]], axis=1).mean()
     assert (dist[ev[ridge]].max(axis=1) < 2 * h).mean() > 0.95
-    # a convex lens has no ravine; its crease is one loop, split at most at a few
-    # junctions where a stray edge joins it
+    # a convex lens has no ravine; its crease is one loop, split only where a stray
+    # edge joins it, so the polylines are few and long
     assert prop.get_array(r.surface, prop.E_RAVINE).sum() == 0
-    assert len(r.ridges) <= 6
+    assert (ridge & ~crease_edges).sum() <= 0.05 * crease_edges.sum()
     assert sum(len(p) - 1 for p in r.ridges) == ridge.sum()
+    assert sum(len(p) - 1 for p in r.ridges if len(p) > 5) > 0.9 * crease_edges.sum()
 
 
 def test_ellipsoid_ridges_lie_on_its_equator() -> None:
