@@ -8,7 +8,6 @@ import pytest
 from scipy.spatial import cKDTree
 
 from voroskel import orientation, shapes, voronoi
-from voroskel import properties as prop
 from voroskel.io import read_mesh_arrays
 from voroskel.params import Params
 from voroskel.pipeline import compute_poles, prepare_surface
@@ -74,11 +73,11 @@ def test_sphere_inner_poles_at_centre_radius_one() -> None:
 
 def test_poles_opposite_sides_and_empty_balls() -> None:
     V, F = shapes.torus(jitter=0.3, n_major=80, n_minor=32)
-    surface, poles, _ = poles_of(V, F)
+    _surface, poles, _ = poles_of(V, F)
     both = poles.inner_valid & poles.outer_valid
     dot = np.einsum("ij,ij->i", poles.inner[both] - V[both], poles.outer[both] - V[both])
     assert (dot < 0).all()
-    n = prop.get_array(surface, prop.V_NORMAL)
+    n = poles.normals
     iv, ov = poles.inner_valid, poles.outer_valid
     assert (np.einsum("ij,ij->i", poles.inner[iv] - V[iv], n[iv]) < 0).all()
     assert (np.einsum("ij,ij->i", poles.outer[ov] - V[ov], n[ov]) > 0).all()

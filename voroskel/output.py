@@ -48,14 +48,13 @@ OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",
 def _skeleton_arrays(result: Any, side: str) -> dict[str, np.ndarray]:
     """Compacted arrays of one skeletal mesh: valid vertices, valid faces, edges."""
     sk = result.inner if side == "inner" else result.outer
-    mesh = sk.mesh
-    X = np.array(mesh.points())
+    X = sk.points
     valid_v = sk.array(prop.V_VALID)
     valid_f = sk.array(prop.F_VALID)
     remap = np.full(len(X), -1, dtype=np.int64)
     remap[valid_v] = np.arange(int(valid_v.sum()))
-    F = mesh.fv_indices()[valid_f]
-    ev = mesh.ev_indices()
+    F = sk.faces[valid_f]
+    ev = result.mesh.ev_indices()
     cos = sk.array(prop.E_COS_PHI)
     has = np.isfinite(cos)
     return {
@@ -155,7 +154,7 @@ def write_outputs(
 
 def _write_files(result: Any, stage: Path, out: Path) -> dict[str, Path]:
     """Write every output file into ``stage``; the summary names their places in ``out``."""
-    s = result.surface
+    s = result.mesh
     V = np.array(s.points())
     F = s.fv_indices()
     ev = s.ev_indices()

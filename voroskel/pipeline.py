@@ -34,6 +34,33 @@ STAGES = (
 )
 
 
+@dataclass
+class Topology:
+    """Index arrays of a surface ``TriMesh``, extracted once and shared by the stages.
+
+    Attributes
+    ----------
+    V : (n, 3) float array
+    F : (f, 3) int64 array
+    ev : (m, 2) int64 array
+        Edge vertices (OpenMesh edge order).
+    ef : (m, 2) int array
+        Edge faces, -1 on the boundary.
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    ev: np.ndarray
+    ef: np.ndarray
+
+    @classmethod
+    def of(cls, mesh: om.TriMesh) -> Topology:
+        """Extract the arrays of ``mesh``."""
+        return cls(V=np.array(mesh.points(), dtype=np.float64),
+                   F=mesh.fv_indices().astype(np.int64),
+                   ev=mesh.ev_indices().astype(np.int64), ef=mesh.ef_indices())
+
+
 class _Timer:
     """Times stages into a dict and reports them to an optional progress callback."""
 
@@ -60,31 +87,41 @@ class SkeletonResult:
     Attributes
     ----------
     side : {'inner', 'outer'}
-    mesh : openmesh.TriMesh
-        Same indices as the surface; properties ``v:valid``, ``v:distance``,
-        ``f:valid``, ``f:normal``, ``e:cos_phi``, ``e:strong``, ``e:weak``,
-        ``e:hysteresis``, ``e:kept`` (see :mod:`voroskel.properties`).
+    points : (n, 3) float array
+        Skeletal vertex positions after smoothing (NaN where the pole is undefined).
+    faces : (f, 3) int array
+        The surface's triangles.
     thresholds : dict
         ``T_strong``, ``T_weak``, ``T_dist`` and the percentiles they come from.
     counts : dict
         Valid vertices and triangles, interior edges with a cos phi, and the strong,
         weak, hysteresis and kept edges.
+    arrays : dict
+        Every per-element result by property name (see :mod:`voroskel.properties`).
     """
 
     side: str
-    mesh: om.TriMesh
+    points: np.ndarray
+    faces: np.ndarray
     thresholds: dict[str, float]
     counts: dict[str, int]
     arrays: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    _mesh: om.TriMesh | None = field(default=None, repr=False)
+
+    @property
+    def mesh(self) -> om.TriMesh:
+        """The skeletal mesh as an OpenMesh ``TriMesh`` carrying every property.
+
+        Same vertex, edge and face indices as the surface. Built on first access
+        (with the properties of :attr:`arrays`), since the pipeline itself works on
+        the arrays and most runs never need the half-edge structure.
+        """
+        if self._mesh is None:
+            self._mesh = skeleton.skeletal_mesh_from_arrays(self.points, self.faces, self.arrays)
+        return self._mesh
 
     def array(self, name: str) -> np.ndarray:
-        """A property of the skeletal mesh as an array (see :mod:`voroskel.properties`).
-
-        Served from the arrays the pipeline stored (reading OpenMesh properties back
-        costs tens of milliseconds per million elements); treat it as read-only.
-        """
-        if name not in self.arrays:
-            self.arrays[name] = prop.get_array(self.mesh, name)
+        """A per-element result by property name (read-only; see :mod:`voroskel.properties`)."""
         return self.arrays[name]
 
 
@@ -96,7 +133,8 @@ class Result:
     ----------
     surface : openmesh.TriMesh
         The (repaired, subdivided, outward-oriented) surface with pole and feature
-        properties: ``v:normal``, ``v:pole_inner``, ``v:pole_outer``,
+        properties (``mesh`` is the same mesh before they are attached):
+        ``v:normal``, ``v:pole_inner``, ``v:pole_outer``,
         ``v:pole_inner_valid``, ``v:pole_outer_valid``, ``v:radius_inner``,
         ``v:radius_outer``, ``v:on_hull``, ``e:ridge``, ``e:ravine``.
     inner, outer : SkeletonResult
@@ -111,7 +149,7 @@ class Result:
         Seconds per stage.
     """
 
-    surface: om.TriMesh
+    mesh: om.TriMesh
     inner: SkeletonResult
     outer: SkeletonResult
     ridges: list[np.ndarray]
@@ -121,14 +159,23 @@ class Result:
     stats: dict[str, Any] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
     arrays: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    _attached: bool = field(default=False, repr=False)
+
+    @property
+    def surface(self) -> om.TriMesh:
+        """The surface ``TriMesh``, with every ``v:`` and ``e:`` property attached.
+
+        The properties are copied onto the mesh on first access (OpenMesh stores them
+        element by element, which costs more than the rest of a small run).
+        """
+        if not self._attached:
+            for name, val in self.arrays.items():
+                prop.set_array(self.mesh, name, val)
+            self._attached = True
+        return self.mesh
 
     def array(self, name: str) -> np.ndarray:
-        """A property of the surface as an array (see :mod:`voroskel.properties`).
-
-        Served from the arrays the pipeline stored; treat it as read-only.
-        """
-        if name not in self.arrays:
-            self.arrays[name] = prop.get_array(self.surface, name)
+        """A per-element result on the surface by property name (read-only)."""
         return self.arrays[name]
 
     @property
@@ -205,8 +252,8 @@ def compute_poles(
 ) -> tuple[om.TriMesh, Poles, dict[str, Any]]:
     """Delaunay, circumcenters, outward orientation and the inner/outer poles.
 
-    The surface may be rebuilt with some components flipped (outward orientation);
-    the returned mesh carries the ``v:`` pole properties.
+    The surface may be rebuilt with some components flipped (outward orientation).
+    The poles are returned as arrays (:func:`pole_arrays` names them as properties).
 
     Returns
     -------
@@ -245,14 +292,6 @@ def compute_poles(
         diag = float(np.linalg.norm(np.ptp(V, axis=0)))
     if len(tet.missing):
         report.warnings.append(f"{len(tet.missing)} points are not in the tetrahedralization")
-    for name, val in ((prop.V_NORMAL, normals), (prop.V_POLE_INNER, poles.inner),
-                      (prop.V_POLE_OUTER, poles.outer),
-                      (prop.V_POLE_INNER_VALID, poles.inner_valid),
-                      (prop.V_POLE_OUTER_VALID, poles.outer_valid),
-                      (prop.V_RADIUS_INNER, poles.radius_inner),
-                      (prop.V_RADIUS_OUTER, poles.radius_outer),
-                      (prop.V_ON_HULL, poles.on_hull)):
-        prop.set_array(surface, name, val)
     poles.normals = normals
     stats = {
         "tetrahedra": len(tet.tets),
@@ -268,9 +307,18 @@ def compute_poles(
     return surface, poles, stats
 
 
+def pole_arrays(poles: Poles) -> dict[str, np.ndarray]:
+    """The surface's ``v:`` properties from the poles, by property name."""
+    return {prop.V_NORMAL: poles.normals, prop.V_POLE_INNER: poles.inner,
+            prop.V_POLE_OUTER: poles.outer, prop.V_POLE_INNER_VALID: poles.inner_valid,
+            prop.V_POLE_OUTER_VALID: poles.outer_valid,
+            prop.V_RADIUS_INNER: poles.radius_inner, prop.V_RADIUS_OUTER: poles.radius_outer,
+            prop.V_ON_HULL: poles.on_hull}
+
+
 def process_skeleton(
     surface: om.TriMesh, poles: Poles, side: str, params: Params,
-    timer: _Timer | None = None,
+    timer: _Timer | None = None, topology: Topology | None = None,
 ) -> SkeletonResult:
     """Skeletal mesh of one side, smoothed, with its sharp and kept edges.
 
@@ -280,28 +328,29 @@ def process_skeleton(
     poles : Poles
     side : {'inner', 'outer'}
     params : Params
+    timer : optional
+        Collects the stage timings.
+    topology : Topology, optional
+        The surface's index arrays, if already extracted.
 
     Returns
     -------
     SkeletonResult
     """
     timer = timer or _Timer(None)
+    top = topology or Topology.of(surface)
     pos = poles.inner if side == "inner" else poles.outer
     valid = poles.inner_valid if side == "inner" else poles.outer_valid
-    V = np.array(surface.points(), dtype=np.float64)
-    F = surface.fv_indices().astype(np.int64)
-    ev = surface.ev_indices().astype(np.int64)
+    V, F, ev = top.V, top.F, top.ev
     with timer.stage("skeleton", side):
-        mesh = skeleton.skeletal_mesh(surface, pos, valid)
         valid_f = valid[F].all(axis=1)
     with timer.stage("smoothing", f"{side}, {params.smooth_iterations} iterations"):
         X = smoothing.laplacian_smooth(pos, F, valid_f, params.smooth_iterations,
                                        params.smooth_step, params.smooth_weights)
-        mesh.points()[:] = X
     p_strong, p_weak = params.resolved_percentiles()
     with timer.stage("sharpness", side):
         normals = sharpness.skeletal_normals(X, V, F, valid_f, side)
-        cos = sharpness.cos_phi(normals, mesh.ef_indices())
+        cos = sharpness.cos_phi(normals, top.ef)
         t_strong, t_weak = sharpness.percentile_thresholds(cos, p_strong, p_weak)
         finite = np.isfinite(cos)
         strong = np.zeros(len(cos), dtype=bool)
@@ -321,8 +370,6 @@ def process_skeleton(
               prop.F_VALID: valid_f & np.isfinite(normals).all(axis=1),
               prop.E_COS_PHI: cos, prop.E_STRONG: strong, prop.E_WEAK: weak,
               prop.E_HYSTERESIS: hyst, prop.E_KEPT: kept}
-    for name, val in arrays.items():
-        prop.set_array(mesh, name, val)
     thresholds = {
         "strong_percentile": p_strong, "T_strong": t_strong,
         "weak_percentile": p_weak, "T_weak": t_weak,
@@ -337,7 +384,7 @@ def process_skeleton(
         "hysteresis_edges": int(hyst.sum()),
         "kept_edges": int(kept.sum()),
     }
-    return SkeletonResult(side=side, mesh=mesh, thresholds=thresholds, counts=counts,
+    return SkeletonResult(side=side, points=X, faces=F, thresholds=thresholds, counts=counts,
                           arrays=arrays)
 
 
@@ -345,8 +392,6 @@ def extract_features(
     surface: om.TriMesh, inner: SkeletonResult, outer: SkeletonResult
 ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray]]:
     """Ridges (under kept inner edges) and ravines (under kept outer edges).
-
-    Sets ``e:ridge`` and ``e:ravine`` on ``surface``.
 
     Returns
     -------
@@ -358,8 +403,6 @@ def extract_features(
     ev = surface.ev_indices()
     ridge = inner.array(prop.E_KEPT)
     ravine = outer.array(prop.E_KEPT)
-    prop.set_array(surface, prop.E_RIDGE, ridge)
-    prop.set_array(surface, prop.E_RAVINE, ravine)
     n = surface.n_vertices()
     return ridge, ravine, features.polylines(ev, ridge, n), features.polylines(ev, ravine, n)
 
@@ -402,15 +445,12 @@ def extract(
     surface, report, stats = prepare_surface(mesh_or_path, params, timer)
     surface, poles, pstats = compute_poles(surface, params, report, timer)
     stats.update(pstats)
-    inner = process_skeleton(surface, poles, "inner", params, timer)
-    outer = process_skeleton(surface, poles, "outer", params, timer)
+    top = Topology.of(surface)
+    inner = process_skeleton(surface, poles, "inner", params, timer, top)
+    outer = process_skeleton(surface, poles, "outer", params, timer, top)
     with timer.stage("features"):
         ridge, ravine, ridges, ravines = extract_features(surface, inner, outer)
-    arrays = {prop.V_NORMAL: poles.normals, prop.V_POLE_INNER: poles.inner,
-              prop.V_POLE_OUTER: poles.outer, prop.V_POLE_INNER_VALID: poles.inner_valid,
-              prop.V_POLE_OUTER_VALID: poles.outer_valid,
-              prop.V_RADIUS_INNER: poles.radius_inner, prop.V_RADIUS_OUTER: poles.radius_outer,
-              prop.V_ON_HULL: poles.on_hull, prop.E_RIDGE: ridge, prop.E_RAVINE: ravine}
-    return Result(surface=surface, inner=inner, outer=outer, ridges=ridges, ravines=ravines,
+    arrays = {**pole_arrays(poles), prop.E_RIDGE: ridge, prop.E_RAVINE: ravine}
+    return Result(mesh=surface, inner=inner, outer=outer, ridges=ridges, ravines=ravines,
                   params=params, report=report, stats=stats, timings=timer.timings,
                   arrays=arrays)

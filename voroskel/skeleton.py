@@ -39,11 +39,26 @@ def skeletal_mesh(surface: om.TriMesh, poles: np.ndarray, valid: np.ndarray) -> 
         ``f:valid`` set.
     """
     F = surface.fv_indices()
-    mesh = om.TriMesh(np.ascontiguousarray(poles, dtype=np.float64), F)
-    if mesh.n_edges() != surface.n_edges() or not np.array_equal(
-        mesh.ev_indices(), surface.ev_indices()
-    ):
-        raise RuntimeError("skeletal mesh edges do not match the surface's")  # pragma: no cover
-    prop.set_array(mesh, prop.V_VALID, valid)
-    prop.set_array(mesh, prop.F_VALID, valid[F].all(axis=1))
+    return skeletal_mesh_from_arrays(poles, F, {prop.V_VALID: valid,
+                                                prop.F_VALID: valid[F].all(axis=1)})
+
+
+def skeletal_mesh_from_arrays(
+    points: np.ndarray, faces: np.ndarray, arrays: dict[str, np.ndarray]
+) -> om.TriMesh:
+    """A ``TriMesh`` of skeletal positions and the surface's faces, with properties.
+
+    Parameters
+    ----------
+    points : (n, 3) float array
+        Skeletal positions (NaN where undefined).
+    faces : (f, 3) int array
+        The surface's triangles, in the surface's order (so the edge indices match).
+    arrays : dict
+        Property name to per-element array, attached to the mesh.
+    """
+    mesh = om.TriMesh(np.ascontiguousarray(points, dtype=np.float64),
+                      np.ascontiguousarray(faces, dtype=np.int32))
+    for name, val in arrays.items():
+        prop.set_array(mesh, name, val)
     return mesh
