@@ -43,7 +43,7 @@ SURFACE_DARK = "#98a9bd"   # surface under white/black feature lines (needs mid 
 SKELETON = "#8fb5de"       # inner skeletal surface, front faces
 SKELETON_BACK = "#cfcfc4"  # its back faces: shows the two-sidedness
 STRONG = "#d62728"         # strong sharp edges
-WEAK = "#ffd21f"           # weak edges added by hysteresis
+WEAK = "#f5a300"           # weak edges added by hysteresis
 INNER = "#1f5fbf"          # inner poles
 OUTER = "#d1495b"          # outer poles
 POINTS = "#303030"         # sample points
@@ -254,20 +254,25 @@ def params_record(p: voroskel.Params, result: voroskel.Result | None = None
 
 def side_numbers(result: voroskel.Result, side: str, prefix: str = ""
                  ) -> dict[str, Any]:
-    """Thresholds and edge counts of one skeleton, as flat gallery numbers."""
+    """Thresholds and edge counts of one skeleton, as flat gallery numbers.
+
+    T_dist and the kept edges are listed only when the distance filter ran.
+    """
     sk = result.inner if side == "inner" else result.outer
     t, c = sk.thresholds, sk.counts
     s, w = t["strong_percentile"], t["weak_percentile"]
-    return {
+    out = {
         f"{prefix}T{s:g}% (T_strong)": t["T_strong"],
         f"{prefix}T{w:g}% (T_weak)": t["T_weak"],
-        f"{prefix}T_dist ({t['distance_percentile']:g}%)": t["T_dist"],
         f"{prefix}edges with cos phi": c["edges_with_cos_phi"],
         f"{prefix}strong edges": c["strong_edges"],
         f"{prefix}weak edges": c["weak_edges"],
         f"{prefix}hysteresis edges": c["hysteresis_edges"],
-        f"{prefix}kept edges": c["kept_edges"],
     }
+    if result.params.distance_filter:
+        out[f"{prefix}T_dist ({t['distance_percentile']:g}%)"] = t["T_dist"]
+        out[f"{prefix}kept edges"] = c["kept_edges"]
+    return out
 
 
 def edge_chains(edges: np.ndarray, mask: np.ndarray, n_vertices: int) -> tuple[int, int]:
@@ -304,9 +309,13 @@ def clean(x: Any) -> Any:
 
 
 def write_record(ctx: Context, record: dict[str, Any]) -> Path:
-    """Write a figure's record as ``<id>.json`` (sorted keys, so reruns give equal bytes)."""
+    """Write a figure's record as ``<id>.json``.
+
+    Keys keep the order the script gave them (the gallery shows them in that order);
+    that order is fixed by the code, so reruns give the same bytes.
+    """
     path = ctx.path(f"{record['id']}.json")
-    text = json.dumps(clean(record), indent=1, sort_keys=True) + "\n"
+    text = json.dumps(clean(record), indent=1, ensure_ascii=False) + "\n"
     path.write_text(text, encoding="utf-8")
     return path
 

@@ -33,33 +33,36 @@ def make(ctx: c.Context) -> dict[str, Any]:
     sc.surface(V, F, c.SURFACE)
     sc.look(V, view)
     panels = [sc.image()]
-    # each cloud framed by its bulk (1st to 99th percentile per axis): a few outer
-    # poles of nearly flat regions lie hundreds of head sizes away
+    # each cloud framed by its bulk (inner: 1st to 99th percentile per axis, outer:
+    # 5th to 95th): outer poles of nearly flat regions lie hundreds of head sizes away
     shown = {}
+    q = {"inner": 1.0, "outer": 5.0}
     for name, P, col in (("inner", inner, c.INNER), ("outer", outer, c.OUTER)):
-        box = c.robust_box(P, 1.0)
-        shown[name] = int(c.inside_box(P, (box.min(axis=0), box.max(axis=0))).sum())
+        box = c.robust_box(P, q[name])
+        lo, hi = box.min(axis=0), box.max(axis=0)
+        shown[name] = int(c.inside_box(P, (lo, hi)).sum())
+        # leave out the far-flung ones (they are off the frame anyway): with them the
+        # depth range is so deep that the near clipping plane cuts the whole cloud
+        mid, half = (lo + hi) / 2, (hi - lo) / 2
         sc = c.Scene(size)
-        sc.points(P, col, 2.0)
+        sc.points(P[c.inside_box(P, (mid - 3 * half, mid + 3 * half))], col, 2.0)
         sc.look(box, view)
         panels.append(sc.image())
     diag = float(np.linalg.norm(np.ptp(V, axis=0)))
-    ext_in = float(np.linalg.norm(np.ptp(c.robust_box(inner, 1.0), axis=0)))
-    ext_out = float(np.linalg.norm(np.ptp(c.robust_box(outer, 1.0), axis=0)))
-    panels[1] = c.annotate(panels[1], [f"frame diagonal {ext_in / diag:.2f} x head"],
-                           corner="bottom-left")
-    panels[2] = c.annotate(panels[2], [f"frame diagonal {ext_out / diag:.1f} x head"],
-                           corner="bottom-left")
-    c.save_png(c.compose([panels], [[ctx.sources["head"].name, "inner poles",
-                                     "outer poles"]]), ctx.path(IMAGE))
+    ext_in = float(np.linalg.norm(np.ptp(c.robust_box(inner, q["inner"]), axis=0)))
+    ext_out = float(np.linalg.norm(np.ptp(c.robust_box(outer, q["outer"]), axis=0)))
+    c.save_png(c.compose([panels], [[ctx.sources["head"].name,
+                                     f"inner poles (frame {ext_in / diag:.2f} x head)",
+                                     f"outer poles (frame {ext_out / diag:.1f} x head)"]]),
+               ctx.path(IMAGE), colors=128)  # point clouds compress badly: fewer colours
     n_hull = int(r.array(prop.V_ON_HULL).sum())
     numbers = {
         "surface vertices": len(V),
         "inner poles": len(inner),
         "outer poles": len(outer),
         "vertices on the convex hull (outer pole at infinity)": n_hull,
-        "inner poles in the frame box (1-99 %)": shown["inner"],
-        "outer poles in the frame box (1-99 %)": shown["outer"],
+        "inner poles in the frame box (1st-99th percentile)": shown["inner"],
+        "outer poles in the frame box (5th-95th percentile)": shown["outer"],
         "frame diagonal / head diagonal: inner": ext_in / diag,
         "frame diagonal / head diagonal: outer": ext_out / diag,
         "median inner radius / head diagonal":
@@ -70,8 +73,8 @@ def make(ctx: c.Context) -> dict[str, Any]:
     caption = (f"The {ctx.sources['head'].label}, {len(V):,} vertices, and the clouds of its "
                f"{len(inner):,} inner and {len(outer):,} outer Voronoi poles, seen from the "
                "same direction but, as in the paper, at different scales: each cloud is "
-               "framed by the box between the 1st and 99th percentiles of its coordinates "
-               "(the outer frame is "
+               "framed by the box between low and high percentiles of its coordinates "
+               "(1st-99th inner, 5th-95th outer; the outer frame is "
                f"{ext_out / diag:.1f} times the head's size). The paper shows the Cyberware "
                "Venus head; that model is not available and the file venus-original.off is "
                f"the Igea head (see SOURCES.md). The {n_hull:,} "

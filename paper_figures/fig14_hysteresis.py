@@ -60,7 +60,7 @@ def make(ctx: c.Context) -> dict[str, Any]:
     panels, r, numbers = hysteresis_panels(ctx, params, "three_quarter")
     panels[0] = c.annotate(panels[0], ["red: cos φ < T3%"])
     panels[1] = c.annotate(panels[1], ["red: strong (cos φ < T3%)",
-                                       "yellow: weak (T3% ≤ cos φ < T5%), kept"])
+                                       "amber: weak (T3% ≤ cos φ < T5%), kept"])
     c.save_png(c.compose([panels[:2], panels[2:]],
                          [["T3% only (Fig. 13)", "hysteresis T3% / T5%"],
                           ["close-up, front view", "close-up, front view"]]),
@@ -68,7 +68,7 @@ def make(ctx: c.Context) -> dict[str, Any]:
     caption = (f"Left: the strong edges of Fig. 13 ({numbers['strong edges']:,} edges in "
                f"{numbers['chains: strong only']:,} chains). Right: hysteresis "
                f"thresholding keeps the weak edges (cos φ < T5% = "
-               f"{numbers['T5% (T_weak)']:.3f}, yellow) whose chain of weak edges holds a "
+               f"{numbers['T5% (T_weak)']:.3f}, amber) whose chain of weak edges holds a "
                f"strong one: {numbers['kept by hysteresis']:,} edges in "
                f"{numbers['chains: after hysteresis']:,} chains, "
                f"{numbers['mean edges per chain: after hysteresis']:.1f} edges per chain "

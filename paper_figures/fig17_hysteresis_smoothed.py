@@ -17,7 +17,7 @@ def make(ctx: c.Context) -> dict[str, Any]:
     panels, r, numbers = hysteresis_panels(ctx, params, "three_quarter")
     panels[0] = c.annotate(panels[0], ["red: cos φ < T1%"])
     panels[1] = c.annotate(panels[1], ["red: strong (cos φ < T1%)",
-                                       "yellow: weak (T1% ≤ cos φ < T3%), kept"])
+                                       "amber: weak (T1% ≤ cos φ < T3%), kept"])
     c.save_png(c.compose([panels[:2], panels[2:]],
                          [["T1% only", "hysteresis T1% / T3%"],
                           ["close-up, front view", "close-up, front view"]]),
