@@ -346,3 +346,23 @@ def test_vertex_normals_area_weighted() -> None:
     np.testing.assert_allclose(n[2], [0, 0, 1])
     np.testing.assert_allclose(n[3], [0, 1, 0])
     np.testing.assert_array_equal(n[4], [0, 0, 0])  # unused vertex: no normal, no NaN
+
+
+def test_orient_outward_with_openmesh_edge_faces_agrees() -> None:
+    """The fast path through OpenMesh's edge-face table decides exactly as the array path."""
+    import openmesh as om
+
+    from voroskel import shapes, voronoi
+    from voroskel.orientation import orient_outward
+
+    V1, F1 = shapes.torus(n_major=40, n_minor=16, jitter=0.2)
+    keep = (V1[F1][:, :, 2] > 0.1).all(axis=1)  # an open cap, inverted, plus a closed torus
+    V = np.vstack([V1, V1 + [6.0, 0, 0]])
+    F = np.vstack([F1[keep][:, ::-1], F1[:, ::-1] + len(V1)])
+    tet = voronoi.delaunay(V)
+    hn, on_hull = voronoi.hull_vertex_normals(V, tet.hull_facets)
+    ef = om.TriMesh(V, F.astype(np.int32)).ef_indices()
+    a = orient_outward(V, F, hn, on_hull)
+    b = orient_outward(V, F, hn, on_hull, ef)
+    np.testing.assert_array_equal(a[0], b[0])
+    assert a[1:] == b[1:] == (2, 0)

@@ -357,7 +357,11 @@ def repair_mesh(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, M
         report.warnings.append(f"removed {report.removed_degenerate_faces} zero-area triangles")
         if len(F) == 0:
             raise InputError("every triangle of the mesh has zero area")
-    _, first = np.unique(np.sort(F, axis=1), axis=0, return_index=True)
+    Fs = np.sort(F, axis=1)
+    if len(V) < 2**21:  # one int64 key per triangle: far faster than unique rows
+        _, first = np.unique((Fs[:, 0] << 42) | (Fs[:, 1] << 21) | Fs[:, 2], return_index=True)
+    else:
+        _, first = np.unique(Fs, axis=0, return_index=True)
     if len(first) < len(F):
         report.removed_duplicate_faces = len(F) - len(first)
         report.warnings.append(

@@ -122,7 +122,16 @@ def orient_consistently(F: np.ndarray) -> tuple[np.ndarray, OrientationReport]:
 
 def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Area-weighted face normals (cross products, length twice the area), (m, 3)."""
-    return np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    X, Y, Z = np.ascontiguousarray(np.asarray(V, dtype=np.float64).T)
+    a, b, c = F[:, 0], F[:, 1], F[:, 2]
+    ux, uy, uz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+    vx, vy, vz = X[c] - X[a], Y[c] - Y[a], Z[c] - Z[a]
+    out = np.empty((len(F), 3))
+    # written out: np.cross on (m, 3) arrays is several times slower
+    out[:, 0] = uy * vz - uz * vy
+    out[:, 1] = uz * vx - ux * vz
+    out[:, 2] = ux * vy - uy * vx
+    return out
 
 
 def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -141,6 +150,7 @@ def orient_outward(
     F: np.ndarray,
     hull_normals: np.ndarray,
     on_hull: np.ndarray,
+    edge_faces: np.ndarray | None = None,
 ) -> tuple[np.ndarray, int, int]:
     """Flip whole components so that their normals point out of the solid.
 
@@ -153,6 +163,9 @@ def orient_outward(
         Outward unit normal of the convex hull at hull vertices (ignored elsewhere).
     on_hull : (n,) bool array
         Vertices on the convex hull of the point set.
+    edge_faces : (k, 2) int array, optional
+        The two faces of every edge, -1 on the boundary (OpenMesh ``ef_indices``);
+        saves finding the edges again.
 
     Returns
     -------
@@ -162,7 +175,21 @@ def orient_outward(
     undecided_components : int
         Open components with no hull vertex: left as they were.
     """
-    comp = face_components(F)
+    m = len(F)
+    if edge_faces is not None:
+        inner_e = (edge_faces >= 0).all(axis=1)
+        a, b = edge_faces[inner_e, 0], edge_faces[inner_e, 1]
+        g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(m, m))
+        comp = connected_components(g, directed=False)[1]
+        open_face = np.zeros(m, dtype=bool)
+        open_face[edge_faces[~inner_e].max(axis=1)] = True
+    else:
+        comp = face_components(F)
+        tail, head, face = _halfedges(F)
+        lo, hi = np.minimum(tail, head), np.maximum(tail, head)
+        _, inv, cnt = np.unique(lo * len(V) + hi, return_inverse=True, return_counts=True)
+        open_face = np.zeros(m, dtype=bool)
+        np.logical_or.at(open_face, face, cnt[inv] == 1)
     n_comp = int(comp.max()) + 1
     fn = face_normals(V, F)
     centroid = (V[F[:, 0]] + V[F[:, 1]] + V[F[:, 2]]) / 3.0
@@ -174,14 +201,7 @@ def orient_outward(
     ref /= np.bincount(comp, minlength=n_comp)[:, None]
     volume = np.bincount(comp, weights=np.einsum("ij,ij->i", centroid - ref[comp], fn),
                          minlength=n_comp)
-    # Closedness per component: every edge used twice.
-    tail, head, face = _halfedges(F)
-    lo, hi = np.minimum(tail, head), np.maximum(tail, head)
-    n = len(V)
-    key = lo * n + hi
-    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
-    open_face = np.zeros(len(F), dtype=bool)
-    np.logical_or.at(open_face, face, cnt[inv] == 1)
+    # a component is open when one of its faces has a boundary edge
     is_open = np.bincount(comp, weights=open_face, minlength=n_comp) > 0
     # Hull vote: agreement of face normals with the hull's outward normal at corners.
     vote = np.zeros(n_comp)

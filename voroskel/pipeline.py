@@ -272,7 +272,8 @@ def compute_poles(
     with timer.stage("orient"):
         hull_n, on_hull = voronoi.hull_vertex_normals(V, tet.hull_facets)
         F = surface.fv_indices().astype(np.int64)
-        F2, flipped, undecided = orientation.orient_outward(V, F, hull_n, on_hull)
+        F2, flipped, undecided = orientation.orient_outward(V, F, hull_n, on_hull,
+                                                            surface.ef_indices())
         if flipped:
             report.flipped_components += flipped
             report.warnings.append(f"flipped {flipped} inward-facing components outward")
@@ -285,7 +286,8 @@ def compute_poles(
         normals = orientation.vertex_normals(V, F2)
     with timer.stage("poles"):
         plus, plus_dir, minus, usable, check = voronoi_poles(
-            V, tet.tets, centers, radii, ok, hull_n, on_hull, tet.neighbors)
+            V, tet.tets, centers, radii, ok, hull_n, on_hull,
+            None if tet.exact else tet.neighbors)
         poles, n_fallback = classify_poles(V, normals, plus, plus_dir, minus, on_hull,
                                            tet.tets, centers, radii, usable)
         del centers, radii, usable

@@ -162,6 +162,19 @@ def _locally_delaunay(
     return good
 
 
+def _sides(points: np.ndarray, tets: np.ndarray, centers: np.ndarray, directions: np.ndarray
+           ) -> list[np.ndarray]:
+    """``(c_t - v) . d_v`` for each corner v of each tetrahedron t, one array per corner."""
+    cx, cy, cz = np.ascontiguousarray(centers.T)
+    X, Y, Z = np.ascontiguousarray(points.T)
+    DX, DY, DZ = np.ascontiguousarray(directions.T)
+    out = []
+    for k in range(4):  # the four corners, columns written out (einsum on (m, 3) is slower)
+        v = tets[:, k]
+        out.append((cx - X[v]) * DX[v] + (cy - Y[v]) * DY[v] + (cz - Z[v]) * DZ[v])
+    return out
+
+
 def _poles_once(
     points: np.ndarray, tets: np.ndarray, centers: np.ndarray, radii: np.ndarray,
     usable: np.ndarray, hull_normals: np.ndarray, on_hull: np.ndarray,
@@ -178,11 +191,7 @@ def _poles_once(
     plus_dir[has_plus] = d / np.where(length > 0, length, 1.0)[:, None]
     plus_dir[on_hull] = hull_normals[on_hull]
     # p-: farthest cell vertex on the far side of the plane through v normal to p+ - v.
-    other_side = []
-    for k in range(4):
-        v = tets[:, k]
-        side = np.einsum("ij,ij->i", centers - points[v], plus_dir[v])
-        other_side.append(usable & (side < 0))
+    other_side = [usable & (s < 0) for s in _sides(points, tets, centers, plus_dir)]
     t_minus = _farthest(n, tets, r, other_side)
     has_minus = t_minus >= 0
     minus = np.full((n, 3), np.nan)
@@ -246,12 +255,17 @@ def classify_poles(
     n_fallback = 0
     if tets is not None and fallback.any():
         assert centers is not None and radii is not None and usable is not None
-        r = np.where(usable, radii, -np.inf)
-        sides = [np.einsum("ij,ij->i", centers - points[tets[:, k]], normals[tets[:, k]])
-                 for k in range(4)]
+        # only the cells of the few fallback vertices matter
+        near = np.flatnonzero(fallback[tets].any(axis=1))
+        sub, c_sub = tets[near], centers[near]
+        r = np.where(usable[near], radii[near], -np.inf)
+        sides = _sides(points, sub, c_sub, normals)
         n = len(points)
-        t_in = _farthest(n, tets, r, [usable & (sd < 0) for sd in sides])
-        t_out = _farthest(n, tets, r, [usable & (sd > 0) for sd in sides])
+        ok_sub = usable[near]
+        t_in = _farthest(n, sub, r, [ok_sub & (sd < 0) for sd in sides])
+        t_out = _farthest(n, sub, r, [ok_sub & (sd > 0) for sd in sides])
+        t_in = np.where(t_in >= 0, near[np.maximum(t_in, 0)], -1)
+        t_out = np.where(t_out >= 0, near[np.maximum(t_out, 0)], -1)
         fb_in = fallback & (t_in >= 0)
         fb_out = fallback & (t_out >= 0) & ~on_hull
         inner[fallback] = np.nan

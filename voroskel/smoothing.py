@@ -76,14 +76,19 @@ def laplacian_smooth(
         return X
     finite = np.isfinite(X).all(axis=1)
     Y = np.where(finite[:, None], X, 0.0)
-    W = _uniform_weights(Fv, n) if weights == "uniform" else None
+    M = _step_operator(_uniform_weights(Fv, n), step) if weights == "uniform" else None
     for _ in range(iterations):
         if weights == "cotangent":
-            W = _cotangent_weights(Y, Fv)
-        total = np.asarray(W.sum(axis=1)).ravel()
-        moving = total > 0
-        avg = W @ Y
-        avg[moving] /= total[moving, None]
-        Y[moving] += step * (avg[moving] - Y[moving])
+            M = _step_operator(_cotangent_weights(Y, Fv), step)
+        Y = M @ Y
     Y[~finite] = np.nan
     return Y
+
+
+def _step_operator(W: sp.csr_matrix, step: float) -> sp.csr_matrix:
+    """``I + step (D^-1 W - I)`` as one sparse matrix; rows without neighbours stay put."""
+    total = np.asarray(W.sum(axis=1)).ravel()
+    moving = total > 0
+    scale = np.divide(step, total, out=np.zeros_like(total), where=moving)
+    keep = np.where(moving, 1.0 - step, 1.0)
+    return (sp.diags(scale) @ W + sp.diags(keep)).tocsr()

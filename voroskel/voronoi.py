@@ -45,6 +45,10 @@ class Tetrahedralization:
     neighbors : (m, 4) int32 array or None
         ``neighbors[t, k]`` is the tetrahedron across the face opposite corner k of
         t, -1 on the hull; None if the backend does not give it.
+    exact : bool
+        The backend decides with exact predicates, so every tetrahedron is Delaunay
+        (TetGen); Qhull merges nearly degenerate facets instead, so its poles are
+        checked (:func:`voroskel.poles.voronoi_poles`).
     """
 
     tets: np.ndarray
@@ -52,6 +56,7 @@ class Tetrahedralization:
     missing: np.ndarray
     n_points: int
     neighbors: np.ndarray | None = None
+    exact: bool = False
 
 
 def _check_points(points: np.ndarray) -> np.ndarray:
@@ -142,7 +147,8 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
         tets = index[tets].astype(np.int32)
     missing = np.setdiff1d(np.arange(len(points)), np.unique(tets))
     return Tetrahedralization(tets=tets, hull_facets=_hull_facets_from_neighbors(tets, neighbors),
-                              missing=missing, n_points=len(points), neighbors=neighbors)
+                              missing=missing, n_points=len(points), neighbors=neighbors,
+                              exact=True)
 
 
 def _tetgen_available() -> bool:
@@ -189,7 +195,7 @@ def circumcenters(
     points: np.ndarray,
     tets: np.ndarray,
     degenerate_tolerance: float = 1e-10,
-    chunk: int = 1 << 20,
+    chunk: int = 1 << 18,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Circumcenters and circumradii of tetrahedra: the Voronoi vertices.
 
@@ -216,36 +222,42 @@ def circumcenters(
     ``a + (|b|² c×d + |c|² d×b + |d|² b×c) / (2 b·(c×d))``; working relative to ``a``
     keeps the round-off proportional to the tetrahedron's size, not its position.
     """
-    points = np.asarray(points, dtype=np.float64)
     m = len(tets)
     centers = np.empty((m, 3))
     radii = np.empty(m)
     ok = np.empty(m, dtype=bool)
+    X, Y, Z = np.ascontiguousarray(np.asarray(points, dtype=np.float64).T)
     for s in range(0, m, chunk):
         # sorted corners: the same tetrahedron gives bit-identical results whichever
         # backend listed it, in whatever corner order
-        t = np.sort(tets[s : s + chunk], axis=1)
-        a = points[t[:, 0]]
-        b = points[t[:, 1]] - a
-        c = points[t[:, 2]] - a
-        d = points[t[:, 3]] - a
-        cd = np.cross(c, d)
-        det = np.einsum("ij,ij->i", b, cd)
-        bb = np.einsum("ij,ij->i", b, b)
-        cc = np.einsum("ij,ij->i", c, c)
-        dd = np.einsum("ij,ij->i", d, d)
-        lmax2 = np.maximum.reduce([bb, cc, dd,
-                                   np.einsum("ij,ij->i", c - b, c - b),
-                                   np.einsum("ij,ij->i", d - b, d - b),
-                                   np.einsum("ij,ij->i", d - c, d - c)])
-        good = np.abs(det) > degenerate_tolerance * lmax2**1.5
-        num = bb[:, None] * cd + cc[:, None] * np.cross(d, b) + dd[:, None] * np.cross(b, c)
+        t0, t1, t2, t3 = np.sort(tets[s : s + chunk], axis=1).T
+        ax, ay, az = X[t0], Y[t0], Z[t0]
+        bx, by, bz = X[t1] - ax, Y[t1] - ay, Z[t1] - az
+        cx, cy, cz = X[t2] - ax, Y[t2] - ay, Z[t2] - az
+        dx, dy, dz = X[t3] - ax, Y[t3] - ay, Z[t3] - az
+        # cross products c x d, d x b, b x c written out: np.cross is several times slower
+        u1, u2, u3 = cy * dz - cz * dy, cz * dx - cx * dz, cx * dy - cy * dx
+        v1, v2, v3 = dy * bz - dz * by, dz * bx - dx * bz, dx * by - dy * bx
+        w1, w2, w3 = by * cz - bz * cy, bz * cx - bx * cz, bx * cy - by * cx
+        det = bx * u1 + by * u2 + bz * u3
+        bb = bx * bx + by * by + bz * bz
+        cc = cx * cx + cy * cy + cz * cz
+        dd = dx * dx + dy * dy + dz * dz
+        lmax2 = np.maximum.reduce([bb, cc, dd, (cx - bx) ** 2 + (cy - by) ** 2 + (cz - bz) ** 2,
+                                   (dx - bx) ** 2 + (dy - by) ** 2 + (dz - bz) ** 2,
+                                   (dx - cx) ** 2 + (dy - cy) ** 2 + (dz - cz) ** 2])
+        good = np.abs(det) > degenerate_tolerance * lmax2 * np.sqrt(lmax2)
         with np.errstate(divide="ignore", invalid="ignore"):
-            off = num / (2.0 * det)[:, None]
-        off[~good] = np.nan
-        centers[s : s + chunk] = a + off
-        radii[s : s + chunk] = np.linalg.norm(off, axis=1)
-        ok[s : s + chunk] = good
+            inv = np.where(good, 0.5 / det, np.nan)
+        ox = (bb * u1 + cc * v1 + dd * w1) * inv
+        oy = (bb * u2 + cc * v2 + dd * w2) * inv
+        oz = (bb * u3 + cc * v3 + dd * w3) * inv
+        sl = slice(s, s + chunk)
+        centers[sl, 0] = ax + ox
+        centers[sl, 1] = ay + oy
+        centers[sl, 2] = az + oz
+        radii[sl] = np.sqrt(ox * ox + oy * oy + oz * oz)
+        ok[sl] = good
     return centers, radii, ok
 
 
