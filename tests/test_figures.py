@@ -86,13 +86,18 @@ def test_histogram_threshold_is_the_percentile(made: tuple[Path, dict]) -> None:
     r = blob_run(smooth_iterations=0, distance_filter=False)
     cos = r.inner.array(prop.E_COS_PHI)
     cos = cos[np.isfinite(cos)]
-    t3, t5 = nums["T3% (T_strong)"], nums["T5% (T_weak)"]
-    assert nums["interior edges with cos phi"] == len(cos)
-    # T3% is stored to 6 significant digits: edges that close to it may fall either way
-    near = int((np.abs(cos - t3) <= 1e-5 * max(1.0, abs(t3))).sum())
-    assert abs(int((cos < t3).sum()) - nums["strong edges"]) <= near
-    assert abs((cos < t3).mean() - 0.03) <= 1.0 / len(cos) + near / len(cos)
-    assert abs((cos < t5).mean() - 0.05) <= 2.0 / len(cos)
+    n = len(cos)
+    assert nums["interior edges with cos phi"] == n
+    for key, p in (("T3% (T_strong)", 0.03), ("T5% (T_weak)", 0.05)):
+        t = nums[key]
+        eps = 1e-5 * max(1.0, abs(t))  # the JSON keeps 6 significant digits
+        # a percentile splits the sorted values at p (ties, e.g. from the blob's
+        # threefold symmetry, may sit on either side of it)
+        assert (cos < t - eps).mean() <= p + 1.0 / n, key
+        assert (cos <= t + eps).mean() >= p - 1.0 / n, key
+    t3 = nums["T3% (T_strong)"]
+    eps = 1e-5 * max(1.0, abs(t3))
+    assert (cos < t3 - eps).sum() <= nums["strong edges"] <= (cos < t3 + eps).sum()
     assert nums["median cos phi"] == pytest.approx(np.median(cos), rel=1e-5, abs=1e-6)
 
 
