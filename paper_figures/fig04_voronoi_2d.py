@@ -48,25 +48,24 @@ def make(ctx: c.Context) -> dict[str, Any]:
     fine = curve(np.linspace(0, 2 * np.pi, 2000))
     inside_v = MplPath(fine).contains_points(vor.vertices)
     mid_inside = MplPath(fine).contains_points(segs.mean(axis=1))
-    # unbounded ridges: from the finite vertex outward, away from the samples' centre
-    rays = []
-    centre = P.mean(axis=0)
+    # unbounded ridges: rays from their finite vertex, along the normal of the two
+    # samples' segment that points away from the samples' centre
+    pts = vor.ridge_points[~finite]
+    rv = ridges[~finite]
+    start = vor.vertices[rv.max(axis=1)]  # the finite one (the other is -1)
+    tang = P[pts[:, 1]] - P[pts[:, 0]]
+    normal = np.column_stack([-tang[:, 1], tang[:, 0]])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    side = np.einsum("ij,ij->i", P[pts].mean(axis=1) - P.mean(axis=0), normal)
+    normal *= np.where(side < 0, -1.0, 1.0)[:, None]
     far = 4.0 * np.ptp(P, axis=0).max()
-    for (i, j), rv in zip(vor.ridge_points[~finite], ridges[~finite], strict=True):
-        v = rv[rv >= 0][0]
-        tang = P[j] - P[i]
-        normal = np.array([-tang[1], tang[0]]) / np.linalg.norm(tang)
-        mid = (P[i] + P[j]) / 2
-        normal *= np.sign((mid - centre) @ normal) or 1.0
-        rays.append([vor.vertices[v], vor.vertices[v] + normal * far])
+    rays = np.stack([start, start + normal * far], axis=1)
 
     fig, ax = plt.subplots(figsize=(7.2, 5.6), constrained_layout=True)
     ax.plot(fine[:, 0], fine[:, 1], color="0.75", lw=1.0, label="curve")
     ax.add_collection(LineCollection(segs[mid_inside], colors=c.INNER, lw=0.8, alpha=0.7,
                                      label="Voronoi edges inside"))
-    ax.add_collection(LineCollection(np.concatenate([segs[~mid_inside],
-                                                     np.array(rays).reshape(-1, 2, 2)])
-                                     if rays else segs[~mid_inside],
+    ax.add_collection(LineCollection(np.concatenate([segs[~mid_inside], rays]),
                                      colors=c.OUTER, lw=0.8, alpha=0.6,
                                      label="Voronoi edges outside"))
     Vv = vor.vertices

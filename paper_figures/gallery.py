@@ -44,7 +44,7 @@ def load_records(folder: Path) -> list[dict[str, Any]]:
 
 
 def write_gallery(records: Sequence[dict[str, Any]], path: Path, images: Path,
-                  command: str = "python -m paper_figures --data DIR") -> Path:
+                  command: str = ".venv/bin/python -m paper_figures --data DIR") -> Path:
     """Write the gallery page ``path`` with the images of folder ``images`` embedded.
 
     Parameters
@@ -95,9 +95,15 @@ def write_gallery(records: Sequence[dict[str, Any]], path: Path, images: Path,
         command,
         "```",
         "",
-        "(the data folder holds the meshes listed in its `SOURCES.md`; they are not part "
-        "of this repository). This page is generated: edit the scripts in "
-        "`paper_figures/`, not the page.",
+        "run from the repository root (the data folder holds the meshes listed in its "
+        "`SOURCES.md`; they are not part of this repository). It takes under half a "
+        "minute on two cores and remakes the PNGs, one JSON file of numbers per figure "
+        "(`images/figNN.json`) and this page, identically from run to run. "
+        "`--only fig12 fig14` remakes some figures (the page is rebuilt from all the "
+        "JSON files); `--out DIR` writes elsewhere. One script per figure: "
+        "`paper_figures/figNN_*.py`, each with `make(ctx)`; shared rendering and "
+        "cached pipeline runs in `paper_figures/common.py`. This page is generated: "
+        "edit the scripts, not the page.",
         "",
         "| Fig. | content | image |",
         "|---|---|---|",
