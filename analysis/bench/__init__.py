@@ -1,0 +1,1 @@
+"""Benchmarks of voroskel: stage timings and peak memory over a size series."""

@@ -1,0 +1,243 @@
+"""Time every stage of voroskel and its peak memory over a size series; write a report.
+
+    python -m analysis.bench --data ../shared/data/meshes --out analysis/results
+    python -m analysis.bench --smoke --out /tmp/bench      # a small built-in shape
+
+The series is the closed Stanford bunny (34,817 vertices) and the Igea head (134,345)
+with 0, 1 and 2 Loop rounds, for every Delaunay backend installed. Each case runs in a
+process of its own (:mod:`analysis.bench.worker`) so its peak resident memory is its
+own. The report (``benchmark.md``), the raw numbers (``benchmark.json``), a log-log plot
+of time against vertex count per stage (``benchmark.png``) and the profile of the
+139k-vertex case go to the output folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from voroskel.pipeline import STAGES
+from voroskel.voronoi import available_backends
+
+SERIES = (("bunny_hoppe_closed.off", (0, 1, 2)), ("igea.ply", (0, 1, 2)))
+ALL_STAGES = (*STAGES, "write")
+NON_DELAUNAY = tuple(s for s in ALL_STAGES if s != "delaunay")
+PROFILE_CASE = ("bunny_hoppe_closed.off", 1)  # 139,262 vertices
+CGAL_S = 0.71  # CGAL C++ Delaunay with circumcenters on that case, measured here
+
+
+def run_case(mesh: Path, rounds: int, backend: str, tmp: Path, profile: Path | None = None
+             ) -> dict:
+    """Run one case in a subprocess; returns the worker's numbers."""
+    out = tmp / f"{mesh.stem}-{rounds}-{backend}.json"
+    cmd = [sys.executable, "-m", "analysis.bench.worker", str(mesh), str(rounds), backend,
+           str(out)]
+    if profile:
+        cmd += ["--profile", str(profile)]
+    subprocess.run(cmd, check=True, cwd=Path(__file__).resolve().parents[2])
+    return json.loads(out.read_text())
+
+
+def machine() -> dict:
+    """Cores, memory, processor, Python and package versions."""
+    info = {"cores": os.cpu_count(), "python": platform.python_version(),
+            "platform": platform.platform()}
+    try:
+        mem = Path("/proc/meminfo").read_text().split("\n")[0].split()[1]
+        info["memory_gib"] = round(int(mem) / 2**20, 1)
+        cpu = [ln for ln in Path("/proc/cpuinfo").read_text().splitlines()
+               if ln.startswith("model name")]
+        info["cpu"] = cpu[0].split(":", 1)[1].strip() if cpu else "?"
+    except OSError:
+        pass
+    import voroskel
+
+    info["voroskel"] = voroskel.__version__
+    for pkg in ("numpy", "scipy", "openmesh", "libigl", "tetgenpy"):
+        try:
+            info[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            info[pkg] = "not installed"
+    return info
+
+
+def slopes(rows: list[dict]) -> dict[str, float]:
+    """Log-log slope of time against vertex count per stage (least squares)."""
+    out = {}
+    n = np.array([r["vertices"] for r in rows], dtype=float)
+    for stage in ALL_STAGES:
+        t = np.array([r["timings"].get(stage, np.nan) for r in rows], dtype=float)
+        ok = np.isfinite(t) & (t > 1e-3)  # below a millisecond the clock dominates
+        if ok.sum() >= 3:
+            out[stage] = float(np.polyfit(np.log(n[ok]), np.log(t[ok]), 1)[0])
+    return out
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    """Log-log time against vertices, one panel per backend, one line per stage."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    backends = sorted({r["backend"] for r in rows})
+    fig, axes = plt.subplots(1, len(backends), figsize=(6.5 * len(backends), 5), squeeze=False,
+                             sharey=True)
+    for ax, b in zip(axes[0], backends, strict=True):
+        rs = sorted((r for r in rows if r["backend"] == b), key=lambda r: r["vertices"])
+        n = [r["vertices"] for r in rs]
+        for stage in ALL_STAGES:
+            t = [max(r["timings"].get(stage, 0.0), 1e-4) for r in rs]
+            ax.loglog(n, t, marker="o", ms=3, lw=2.2 if stage == "delaunay" else 1.0,
+                      label=stage)
+        ax.loglog(n, [r["total_s"] for r in rs], "k--", lw=1.5, label="total")
+        ax.set_title(f"backend {b}")
+        ax.set_xlabel("vertices after subdivision")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("seconds")
+    axes[0][-1].legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def report(rows: list[dict], info: dict, profiles: dict[str, str], deterministic: dict,
+           path: Path) -> None:
+    """Write the Markdown report."""
+    lines = ["# voroskel benchmark", "",
+             "Regenerate with `python -m analysis.bench --data ../shared/data/meshes "
+             "--out analysis/results` (about ten minutes; every case in its own process).",
+             "", "## Machine", ""]
+    lines += [f"- {k}: {v}" for k, v in info.items()]
+    lines += ["", "## Seconds per stage", "",
+              "Paper defaults (Laplacian smoothing on, distance filter on), outputs written "
+              "to a temporary folder (`write`). Peak = peak resident memory of the process.",
+              ""]
+    head = ["mesh", "rounds", "backend", "vertices", "tets", *ALL_STAGES, "total",
+            "non-Delaunay / Delaunay", "peak MB"]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        t = r["timings"]
+        other = sum(t.get(s, 0.0) for s in NON_DELAUNAY)
+        cells = [r["mesh"], str(r["rounds"]), r["backend"], f"{r['vertices']:,}",
+                 f"{r['tetrahedra']:,}", *(f"{t.get(s, 0.0):.2f}" for s in ALL_STAGES),
+                 f"{r['total_s']:.2f}", f"{other / t['delaunay']:.2f}",
+                 f"{r['peak_mb']:.0f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "## Scaling", "",
+              "Log-log slope of time against vertex count (1 = linear), over the six "
+              "sizes of each backend:", ""]
+    backends = sorted({r["backend"] for r in rows})
+    per = {b: slopes([r for r in rows if r["backend"] == b]) for b in backends}
+    lines += ["| stage | " + " | ".join(backends) + " |", "|---|" + "---|" * len(backends)]
+    for stage in ALL_STAGES:
+        lines.append(f"| {stage} | " + " | ".join(
+            f"{per[b][stage]:.2f}" if stage in per[b] else "-" for b in backends) + " |")
+    lines += ["", "![time against vertices](benchmark.png)", "", "## Targets", ""]
+    name, k = PROFILE_CASE
+    for r in rows:
+        if r["mesh"] == name and r["rounds"] == k:
+            t = r["timings"]
+            other = sum(t.get(s, 0.0) for s in NON_DELAUNAY)
+            lines.append(
+                f"- {r['backend']}, bunny after one round ({r['vertices']:,} vertices): "
+                f"Delaunay {t['delaunay']:.2f} s, every other stage together {other:.2f} s "
+                f"({other / t['delaunay']:.2f} of it; target at most 0.5 for qhull), total "
+                f"{r['total_s']:.2f} s = {r['total_s'] / CGAL_S:.1f} x CGAL's {CGAL_S} s "
+                f"(target within 3x for the fast backend), peak {r['peak_mb']:.0f} MB "
+                "(target under 1 GB).")
+    big = [r for r in rows if r["vertices"] > 1_500_000]
+    for r in big:
+        lines.append(f"- {r['backend']}, {r['mesh']} after {r['rounds']} rounds "
+                     f"({r['vertices']:,} vertices): {r['total_s']:.1f} s, peak "
+                     f"{r['peak_mb'] / 1024:.1f} GB.")
+    lines += ["", "## Determinism", ""]
+    lines += [f"- {b}: two runs of the same case gave "
+              f"{'identical' if same else 'DIFFERENT'} poles and features (SHA-256 of the "
+              "arrays)." for b, same in deterministic.items()]
+    for b, text in profiles.items():
+        lines += ["", f"## Profile of the 139k case, backend {b} (cProfile, by own time)", "",
+                  "```", *text.strip().splitlines()[:40], "```"]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def smoke_mesh(tmp: Path) -> Path:
+    """A small built-in shape written as OFF, for the smoke run."""
+    from voroskel.shapes import demo_shape
+
+    V, F = demo_shape(3)
+    p = tmp / "blob.off"
+    rows = [f"{x:.17g} {y:.17g} {z:.17g}" for x, y, z in V]
+    rows += [f"3 {a} {b} {c}" for a, b, c in F]
+    p.write_text(f"OFF\n{len(V)} {len(F)} 0\n" + "\n".join(rows) + "\n")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: run the series, write the report."""
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", default=os.environ.get("VOROSKEL_DATA"),
+                    help="folder of the real meshes (default: $VOROSKEL_DATA)")
+    ap.add_argument("--out", default="analysis/results", help="report folder")
+    ap.add_argument("--backends", nargs="*", default=None,
+                    help=f"backends to run (default: all installed: {available_backends()})")
+    ap.add_argument("--max-rounds", type=int, default=2, help="largest Loop round count")
+    ap.add_argument("--smoke", action="store_true",
+                    help="a quick run on a small built-in shape (no data needed)")
+    a = ap.parse_args(argv)
+    backends = a.backends or available_backends()
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict] = []
+    profiles: dict[str, str] = {}
+    deterministic: dict[str, bool] = {}
+    with tempfile.TemporaryDirectory() as tmpdir:
+        tmp = Path(tmpdir)
+        if a.smoke:
+            series = [(smoke_mesh(tmp), (0, 1, 2))]
+        else:
+            if not a.data:
+                ap.error("give --data DIR or set VOROSKEL_DATA (or use --smoke)")
+            series = [(Path(a.data) / m, rs) for m, rs in SERIES]
+        t_all = time.perf_counter()
+        for mesh, rounds in series:
+            for k in rounds:
+                if k > a.max_rounds:
+                    continue
+                for b in backends:
+                    print(f"[{time.perf_counter() - t_all:7.1f} s] {mesh.name}, {k} rounds, "
+                          f"backend {b}", file=sys.stderr, flush=True)
+                    prof = None
+                    if (mesh.name, k) == PROFILE_CASE:
+                        prof = tmp / f"profile-{b}.txt"
+                    rows.append(run_case(mesh, k, b, tmp, prof))
+                    if prof:
+                        profiles[b] = prof.read_text()
+        first = series[0][0]
+        for b in backends:  # the smallest case once more: same output?
+            again = run_case(first, 0, b, tmp)
+            ref = next(r for r in rows if r["backend"] == b and r["rounds"] == 0
+                       and r["mesh"] == first.name)
+            deterministic[b] = again["output_sha256"] == ref["output_sha256"]
+    info = machine()
+    (out / "benchmark.json").write_text(json.dumps({"machine": info, "cases": rows,
+                                                    "deterministic": deterministic}, indent=1))
+    plot(rows, out / "benchmark.png")
+    report(rows, info, profiles, deterministic, out / "benchmark.md")
+    print(f"report written to {out / 'benchmark.md'}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
