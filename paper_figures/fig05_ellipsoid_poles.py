@@ -70,6 +70,9 @@ def make(ctx: c.Context) -> dict[str, Any]:
                                 ["edge-on (the skeleton is the plane z = 0)", "edge-on"]]),
                ctx.path(IMAGE))
     d_all = shapes.ellipsoid_medial_distance(C[in_ell], a, b, cc)
+    # every Voronoi vertex, inside or not (the distance formula holds everywhere)
+    near = shapes.ellipsoid_medial_distance(C, a, b, cc) < 0.05 * cc
+    near_all, far = float(near.mean()), int((~near).sum())
     d_in = shapes.ellipsoid_medial_distance(inner[np.isfinite(inner).all(axis=1)], a, b, cc)
     numbers = {
         "samples": len(V),
@@ -85,17 +88,20 @@ def make(ctx: c.Context) -> dict[str, Any]:
         "fraction within 0.05 c of the skeleton: Voronoi vertices inside":
             float(np.mean(d_all < 0.05 * cc)),
         "fraction within 0.05 c of the skeleton: inner poles": float(np.mean(d_in < 0.05 * cc)),
+        "fraction within 0.05 c of the skeleton: all Voronoi vertices": near_all,
     }
     caption = (f"{len(V):,} points spread uniformly over an ellipsoid with semi-axes "
                f"{a:g}, {b:g}, {cc:g} (an icosphere, turned at random with a fixed seed, "
-               "then scaled). Left: the Voronoi vertices (circumcentres of the Delaunay "
-               f"tetrahedra) within 1.25 times the ellipsoid's box, {int(shown.sum()):,} "
-               f"of {len(tet.tets):,}; many are far from the skeleton, the flat region "
-               "inside the green ellipse. Right: the Voronoi poles, the two farthest "
-               "vertices of each Voronoi cell, one on either side; the inner poles "
-               f"(blue) lie on the skeleton: median distance {np.median(d_in) / cc:.3f} c "
-               f"against {np.median(d_all) / cc:.3f} c for all Voronoi vertices inside. "
-               "The ellipsoid is convex, so it has no outer skeleton: its outer poles are "
-               "far away or at infinity (on the convex hull). Bottom: the same, edge-on.")
+               "then scaled). Its skeleton is the flat region inside the green ellipse. "
+               "Left: the Voronoi vertices (circumcentres of the Delaunay tetrahedra) "
+               f"within 1.25 times the ellipsoid's box, {int(shown.sum()):,} of "
+               f"{len(tet.tets):,}. With this even sampling most of them are near the "
+               f"skeleton too, but {far:,} ({1 - near_all:.0%}) are farther than 0.05 c: "
+               "those near the surface and outside it. Right: the Voronoi poles, the two "
+               "farthest vertices of each Voronoi cell, one on either side; every inner "
+               f"pole (blue) is within 0.05 c of the skeleton (median "
+               f"{np.median(d_in) / cc:.4f} c). The ellipsoid is convex, so it has no "
+               "outer skeleton: all its points are on the convex hull and their outer "
+               "poles are at infinity. Bottom: the same, edge-on.")
     return c.record(ID, NUMBER, "Voronoi vertices and poles of an ellipsoid", caption, IMAGE,
                     c.params_record(params, r), numbers)
