@@ -165,13 +165,11 @@ def _locally_delaunay(
 def _sides(points: np.ndarray, tets: np.ndarray, centers: np.ndarray, directions: np.ndarray
            ) -> list[np.ndarray]:
     """``(c_t - v) . d_v`` for each corner v of each tetrahedron t, one array per corner."""
-    cx, cy, cz = np.ascontiguousarray(centers.T)
-    X, Y, Z = np.ascontiguousarray(points.T)
-    DX, DY, DZ = np.ascontiguousarray(directions.T)
+    offset = np.einsum("ij,ij->i", points, directions)
     out = []
-    for k in range(4):  # the four corners, columns written out (einsum on (m, 3) is slower)
+    for k in range(4):  # the four corners; whole-row gathers are the cache-friendly ones
         v = tets[:, k]
-        out.append((cx - X[v]) * DX[v] + (cy - Y[v]) * DY[v] + (cz - Z[v]) * DZ[v])
+        out.append(np.einsum("ij,ij->i", centers, directions[v]) - offset[v])
     return out
 
 

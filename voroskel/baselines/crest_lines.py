@@ -179,7 +179,7 @@ def crest_candidates(V: np.ndarray, F: np.ndarray, radius: int = DEFAULT_RADIUS,
 
 
 def _candidates(V: np.ndarray, F: np.ndarray, topo: MeshTopology, curv: Curvature,
-                kind: str) -> CrestCandidates:
+                kind: str, join_snapped: bool = True) -> CrestCandidates:
     """Zero crossings, segments, lines and their ridgeness for one kind."""
     assert curv.e_max is not None and curv.e_min is not None
     if kind == "ridge":
@@ -237,13 +237,20 @@ def _candidates(V: np.ndarray, F: np.ndarray, topo: MeshTopology, curv: Curvatur
     points, node_k = points[used], node_k[used]
     q = len(used)
     if len(segments):
-        g = sp.coo_matrix((np.ones(len(segments)), (segments[:, 0], segments[:, 1])),
-                          shape=(q, q))
-        n_lines, label = connected_components(g, directed=False)
+        a, b = segments[:, 0], segments[:, 1]
+        if join_snapped:
+            # also join every crossing to its snapped vertex (nodes q..q+n-1): lines
+            # broken by a sign flip of e next to the crest meet again there
+            is_cross = used < m
+            a = np.concatenate([a, np.flatnonzero(is_cross)])
+            b = np.concatenate([b, q + snap[used[is_cross]]])
+        n_graph = q + len(V)
+        g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n_graph, n_graph))
+        _, label = connected_components(g, directed=False)
         line = label[segments[:, 0]]
         length = np.linalg.norm(points[segments[:, 0]] - points[segments[:, 1]], axis=1)
         w = length * 0.5 * (np.abs(node_k[segments[:, 0]]) + np.abs(node_k[segments[:, 1]]))
-        ridgeness = np.bincount(line, w, n_lines)
+        ridgeness = np.bincount(line, w, n_graph)
     else:
         line = np.zeros(0, dtype=np.int64)
         ridgeness = np.zeros(0)
