@@ -71,3 +71,11 @@ def test_same_poles_as_qhull_on_real_meshes(data_dir, name: str) -> None:
         np.testing.assert_array_equal(rq.array(p)[interior], rt.array(p)[interior])
     np.testing.assert_array_equal(rq.array(prop.E_RIDGE), rt.array(prop.E_RIDGE))
     np.testing.assert_array_equal(rq.array(prop.E_RAVINE), rt.array(prop.E_RAVINE))
+
+
+def test_tetgen_runs_are_deterministic() -> None:
+    V, F = shapes.torus(n_major=60, n_minor=24, jitter=0.3)
+    p = voroskel.Params(subdivide=0, backend="tetgen")
+    a, b = voroskel.extract((V, F), p), voroskel.extract((V, F), p)
+    for name in (prop.V_POLE_INNER, prop.V_POLE_OUTER, prop.E_RIDGE, prop.E_RAVINE):
+        np.testing.assert_array_equal(a.array(name), b.array(name))
