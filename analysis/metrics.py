@@ -10,7 +10,8 @@ Conventions
   no longer than ``spacing`` and represented by the pieces' midpoints, each weighted
   by its length. Distances between curves are distances between these samples: the
   truth is sampled at ``h/10`` for distances (error below ``h/20``) and at ``h/4`` for
-  recall, detected edges at ``h/4`` (error below ``h/8``).
+  recall; detected edges at ``h/4`` for matching (error below ``h/8``) and at ``h/10``
+  with their end points for distances.
 * ``tol`` and every distance are in units of ``h``, the average edge length of the
   reference (input) mesh, which :class:`Truth` carries.
 * **Precision**: the fraction of detected length within ``tol`` of the truth;
@@ -176,8 +177,9 @@ class Evaluator:
         self.near = sp.csr_matrix((len(self.rec_p), m))
         if self.tree is None or m == 0:
             return
-        mid_d, _ = self.tree.query(0.5 * (P0 + P1))
-        cand = np.flatnonzero(mid_d <= radius + 0.5 * self.edge_length + h)
+        reach = radius + 0.5 * self.edge_length + h  # farther midpoints cannot match
+        mid_d, _ = self.tree.query(0.5 * (P0 + P1), distance_upper_bound=float(reach.max()))
+        cand = np.flatnonzero(mid_d <= reach)
         dp, dw, down = sample_segments(P0[cand], P1[cand], h / 4)
         down = cand[down]
         hit_any = np.zeros(len(dp), dtype=bool)
@@ -193,9 +195,9 @@ class Evaluator:
         # coarse true sample -> detected edges within tol (sparse incidence), for recall
         pairs = cKDTree(self.rec_p).sparse_distance_matrix(cKDTree(dp), radius,
                                                            output_type="ndarray")
-        key = np.unique(pairs["i"].astype(np.int64) * m + down[pairs["j"]])
-        self.near = sp.csr_matrix((np.ones(len(key)), (key // m, key % m)),
-                                  shape=(len(self.rec_p), m))
+        # duplicates (several samples of one edge) just add up: only > 0 matters
+        self.near = sp.coo_matrix((np.ones(len(pairs)), (pairs["i"], down[pairs["j"]])),
+                                  shape=(len(self.rec_p), m)).tocsr()
 
     def scores(self, ridge: np.ndarray, ravine: np.ndarray) -> dict[str, float]:
         """Precision, recall and F1 (typed, untyped, per class) of one labelling."""
@@ -225,9 +227,12 @@ class Evaluator:
         return out
 
     def _labelled_samples(self, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Samples of the labelled edges at ``h/10``, plus their end points (weight 0),
+        so that distances to the detection are exact to ``h/20`` up to its very ends."""
         e = self.edges[mask]
-        p, w, _ = sample_segments(self.V[e[:, 0]], self.V[e[:, 1]], self.truth.h / 4)
-        return p, w
+        p, w, _ = sample_segments(self.V[e[:, 0]], self.V[e[:, 1]], self.truth.h / 10)
+        ends = self.V[np.unique(e)]
+        return np.concatenate([p, ends]), np.concatenate([w, np.zeros(len(ends))])
 
     def distances(self, ridge: np.ndarray, ravine: np.ndarray) -> dict[str, float]:
         """Mean and 95th percentile distances both ways, in units of ``h``."""

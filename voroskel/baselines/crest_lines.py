@@ -16,10 +16,12 @@ Conventions
   ``e_i ((d_i + d_j) . (p_j - p_i)) > 0``; for ravines the inequality is reversed. The
   dominance condition must hold at both ends.
 * In a triangle with two crossed edges the two crossing points are joined by a
-  segment; with three, each is joined to their centroid. Connected segments form
-  lines. The **ridgeness** of a line is ``∫ |k| ds`` along it (``k`` linearly
-  interpolated at the crossing points), a dimensionless number, unchanged by scaling;
-  lines below the threshold are dropped.
+  segment; with three, each is joined to their centroid. Segments sharing a crossing
+  point form lines; so do crossings snapped to the same vertex (see below), which
+  rejoins a line that a sign flip of ``e`` next to the crest has cut. The
+  **ridgeness** of a line is ``∫ |k| ds`` along it (``k`` linearly interpolated at the
+  crossing points), a dimensionless number, unchanged by scaling; lines below the
+  threshold are dropped.
 * **Edge labels** (the common form of :mod:`voroskel.baselines.common`): each crossing
   is snapped to the nearer end of its edge, and a segment labels the mesh edge between
   the snapped ends of its two crossings when these differ (both lie in the segment's
@@ -47,9 +49,11 @@ from voroskel.baselines.curvature import (
     principal_curvatures,
 )
 
-#: Ridgeness threshold (``∫|k| ds``, dimensionless). Chosen once on the demo blob
-#: (:func:`voroskel.shapes.demo_shape`), which is not one of the benchmark shapes.
-DEFAULT_RIDGENESS = 4.0
+#: Ridgeness threshold (``∫|k| ds``, dimensionless). One value for every mesh and noise
+#: level; we picked it by looking at the noise-free CAD meshes of the comparison
+#: (``analysis/``), where it is about the best single value: if anything this favours
+#: the baseline.
+DEFAULT_RIDGENESS = 1.0
 
 
 @dataclass

@@ -60,6 +60,16 @@ def detect(V: np.ndarray, F: np.ndarray, percentile: float = DEFAULT_PERCENTILE,
 
 def select(V: np.ndarray, edges: np.ndarray, curv: Curvature, percentile: float) -> Features:
     """Features for one percentile from precomputed curvatures."""
+    ridge, ravine, t_ridge, t_ravine = masks(edges, curv, percentile)
+    return Features.from_masks("curvature_threshold", V, edges, ridge, ravine,
+                               params={"percentile": float(percentile),
+                                       "k_max_threshold": t_ridge,
+                                       "minus_k_min_threshold": t_ravine})
+
+
+def masks(edges: np.ndarray, curv: Curvature, percentile: float
+          ) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Ridge and ravine edge masks for one percentile, and the curvature thresholds."""
     good = ~curv.bad
     t_ridge = float(np.percentile(curv.k_max[good], percentile)) if good.any() else np.inf
     t_ravine = float(np.percentile(-curv.k_min[good], percentile)) if good.any() else np.inf
@@ -67,7 +77,4 @@ def select(V: np.ndarray, edges: np.ndarray, curv: Curvature, percentile: float)
     ravine_v = good & (curv.k_min < 0) & (-curv.k_min >= t_ravine)
     ridge = ridge_v[edges[:, 0]] & ridge_v[edges[:, 1]]
     ravine = ravine_v[edges[:, 0]] & ravine_v[edges[:, 1]]
-    return Features.from_masks("curvature_threshold", V, edges, ridge, ravine,
-                               params={"percentile": float(percentile),
-                                       "k_max_threshold": t_ridge,
-                                       "minus_k_min_threshold": t_ravine})
+    return ridge, ravine, t_ridge, t_ravine

@@ -81,7 +81,14 @@ def detect(V: np.ndarray, F: np.ndarray, angle: float = DEFAULT_ANGLE) -> Featur
 def select(V: np.ndarray, edges: np.ndarray, angle_deg: np.ndarray, convex: np.ndarray,
            angle: float) -> Features:
     """Features for one threshold from precomputed :func:`edge_dihedral` output."""
-    sharp = np.zeros(len(edges), dtype=bool)
-    np.greater(angle_deg, angle, out=sharp, where=np.isfinite(angle_deg))
-    return Features.from_masks("dihedral", V, edges, sharp & convex, sharp & ~convex,
+    ridge, ravine = masks(angle_deg, convex, angle)
+    return Features.from_masks("dihedral", V, edges, ridge, ravine,
                                params={"angle_deg": float(angle)})
+
+
+def masks(angle_deg: np.ndarray, convex: np.ndarray, angle: float
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """Ridge (convex sharp) and ravine (concave sharp) edge masks for one threshold."""
+    sharp = np.zeros(len(angle_deg), dtype=bool)
+    np.greater(angle_deg, angle, out=sharp, where=np.isfinite(angle_deg))
+    return sharp & convex, sharp & ~convex

@@ -1,0 +1,313 @@
+"""Compare voroskel's ridges and ravines with curvature-extrema and threshold detectors.
+
+Run ``python -m analysis.compare --data DIR --out analysis/results`` (``--data``
+defaults to ``$VOROSKEL_DATA``; without a data folder only the analytic shapes run).
+``--quick`` runs a small version on one built-in shape (what the test suite does).
+It writes ``comparison.md`` (tables and plots), ``results.csv`` and ``results.json``
+(one row per shape, condition, noise level, seed and method) and the PNG plots.
+
+Protocol
+--------
+* **Shapes and truth**: :mod:`analysis.truth` (analytic shapes whose ridges are known
+  in closed form; mechpart's tagged sharp edges; fandisk's creases).
+* **Conditions**: Gaussian noise added to every vertex coordinate with standard
+  deviation ``σ`` (in percent of the bounding-box diagonal; :data:`SIGMAS`), for
+  :data:`SEEDS` seeds (``σ = 0`` once); one round of midpoint subdivision
+  (``igl.upsample``: the same surface, four times the triangles); for the analytic
+  shapes, a different tessellation of the same surface.
+* **Judging noisy detections**: noise moves vertices, not indices, so every detected
+  edge is judged where its vertices are on the *clean* surface (the truth's); for
+  voroskel, which Loop-subdivides small meshes, the same subdivision applied to the
+  clean vertices gives the clean position of every vertex of its surface (checked on
+  every run; the row says ``judged_by`` which way it went). The metric measures which
+  part of the surface a method marks, not the noise displacement itself.
+* **Metrics**: :mod:`analysis.metrics`, tolerance :data:`TOL` average edge lengths of
+  the input mesh. The headline is the typed F1 (ridges must match ridges, ravines
+  ravines).
+* **Fairness**: every method runs with one parameter set for all shapes and noise
+  levels: voroskel with its defaults (the paper's, Loop subdivision to 10,000
+  vertices included), each baseline with its module's ``DEFAULT_*``. For each
+  baseline the best F1 over a sweep of its threshold (:data:`SWEEPS`), chosen on the
+  truth of each case, is reported too, as an upper bound that no real use can reach.
+* **Time**: wall-clock seconds of each method on each mesh (same machine, one core
+  busy per method, other jobs possibly running).
+"""
+
+# ruff: noqa: RUF001  (the report is written with σ, ×, – and − on purpose)
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import igl
+import numpy as np
+
+import voroskel
+from analysis import truth as truths
+from analysis.metrics import Evaluator, Truth
+from voroskel.baselines import common, crest_lines, curvature_threshold, dihedral
+from voroskel.baselines.curvature import principal_curvatures
+
+#: Noise levels, percent of the bounding-box diagonal (per-coordinate std).
+SIGMAS = (0.0, 0.1, 0.25, 0.5, 1.0)
+#: Seeds per non-zero noise level.
+SEEDS = 3
+#: The small run (``--quick``, the test suite): one built-in shape, two noise levels.
+QUICK_SIGMAS = (0.0, 0.5)
+QUICK_SEEDS = 1
+#: Matching tolerance, in average edge lengths of the input mesh.
+TOL = 2.0
+METHODS = ("voroskel", "crest_lines", "curvature_threshold", "dihedral")
+#: Threshold sweeps for the per-case tuned upper bound of each baseline.
+SWEEPS: dict[str, tuple[float, ...]] = {
+    "crest_lines": (0.0, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0),
+    "curvature_threshold": (50.0, 60.0, 70.0, 75.0, 80.0, 85.0, 90.0, 92.5, 95.0, 97.5, 99.0),
+    "dihedral": (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0, 70.0, 80.0),
+}
+THRESHOLD_NAME = {"crest_lines": "ridgeness", "curvature_threshold": "percentile",
+                  "dihedral": "angle_deg"}
+DEFAULTS = {"crest_lines": crest_lines.DEFAULT_RIDGENESS,
+            "curvature_threshold": curvature_threshold.DEFAULT_PERCENTILE,
+            "dihedral": dihedral.DEFAULT_ANGLE}
+
+
+@dataclass
+class Shape:
+    """A mesh with its truth, and how to build other tessellations of the same surface."""
+
+    name: str
+    V: np.ndarray
+    F: np.ndarray
+    truth: Truth
+    retessellate: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None
+
+
+@dataclass
+class Case:
+    """One input to every method: a mesh, where its vertices are judged, and its truth."""
+
+    shape: str
+    condition: str  # 'noise', 'midpoint', 'retessellated'
+    sigma_pct: float
+    seed: int
+    V: np.ndarray
+    F: np.ndarray
+    V_judge: np.ndarray
+    truth: Truth
+
+
+def load_shapes(data: Path | None, quick: bool = False) -> list[Shape]:
+    """The benchmark shapes: analytic ones always, the CAD meshes when ``data`` is given."""
+    if quick:
+        V, F, t = truths.lens_case(n_rings=12, n_around=48)
+        return [Shape("lens", V, F, t, lambda: truths.lens_case(n_rings=15, n_around=40)[:2])]
+    out = []
+    V, F, t = truths.ellipsoid_case(level=4, seed=3)
+    out.append(Shape("ellipsoid", V, F, t,
+                     lambda: truths.ellipsoid_case(level=4, seed=11)[:2]))
+    V, F, t = truths.lens_case()
+    out.append(Shape("lens", V, F, t, lambda: truths.lens_case(n_rings=31, n_around=80)[:2]))
+    V, F, t = truths.twin_case()
+    out.append(Shape("twin", V, F, t, lambda: truths.twin_case(n_rings=41, n_around=80)[:2]))
+    if data is not None:
+        for fn in (truths.mechpart_case, truths.fandisk_case):
+            V, F, t = fn(data)
+            out.append(Shape(t.name, V, F, t))
+    return out
+
+
+def cases(shape: Shape, sigmas: tuple[float, ...], seeds: int) -> Iterator[Case]:
+    """Noisy copies, the midpoint-subdivided mesh and another tessellation of a shape."""
+    diag = float(np.linalg.norm(np.ptp(shape.V, axis=0)))
+    for sigma in sigmas:
+        for seed in range(seeds if sigma > 0 else 1):
+            rng = np.random.default_rng(1000 * seed + 7)
+            V = shape.V + rng.normal(size=shape.V.shape) * (sigma / 100.0 * diag)
+            yield Case(shape.name, "noise", sigma, seed, V, shape.F, shape.V, shape.truth)
+    Vu, Fu = igl.upsample(shape.V, shape.F)
+    Vu, Fu = np.asarray(Vu, dtype=np.float64), np.asarray(Fu, dtype=np.int64)
+    yield Case(shape.name, "midpoint", 0.0, 0, Vu, Fu, Vu, shape.truth)
+    if shape.retessellate is not None:
+        Vr, Fr = shape.retessellate()
+        yield Case(shape.name, "retessellated", 0.0, 0, Vr, Fr, Vr, shape.truth)
+
+
+def voroskel_judge_positions(result: voroskel.Result, case: Case) -> tuple[np.ndarray, str]:
+    """Clean positions of voroskel's surface vertices, and how they were found.
+
+    libigl's Loop subdivision, which voroskel uses, keeps the input's vertices first
+    and is linear in the positions: subdividing the clean vertices with the same
+    triangles gives the clean counterpart of every subdivided vertex. We check that
+    subdividing the actual input reproduces voroskel's surface; if not (a repair
+    changed the mesh), its own positions are used.
+    """
+    own = np.array(result.surface.points(), dtype=np.float64)
+    rounds = int(result.stats.get("subdivision_rounds", 0))
+    if rounds:
+        expect = np.asarray(igl.loop(case.V, case.F, rounds)[0])
+    else:
+        expect = case.V
+    diag = float(np.linalg.norm(np.ptp(case.V, axis=0)))
+    if expect.shape == own.shape and np.abs(expect - own).max() <= 1e-9 * diag:
+        if case.V_judge is case.V:
+            return own, "own"
+        judge = np.asarray(igl.loop(case.V_judge, case.F, rounds)[0]) if rounds \
+            else case.V_judge
+        return judge, "clean (loop of clean vertices)" if rounds else "clean"
+    return own, "own (mesh changed by repair)"
+
+
+def _row(case: Case, method: str) -> dict[str, Any]:
+    return {"shape": case.shape, "condition": case.condition, "sigma_pct": case.sigma_pct,
+            "seed": case.seed, "method": method, "input_vertices": len(case.V)}
+
+
+def run_case(case: Case, tol: float = TOL) -> list[dict[str, Any]]:
+    """Every method on one case: its scores, tuned upper bound and time."""
+    rows = []
+    # voroskel, with the paper's defaults
+    t0 = time.perf_counter()
+    res = voroskel.extract((case.V, case.F))
+    dt = time.perf_counter() - t0
+    feat = common.from_voroskel(res, dt)
+    judge, how = voroskel_judge_positions(res, case)
+    ev = Evaluator(case.truth, judge, feat.edges, tol)
+    row = _row(case, "voroskel")
+    row.update(ev.evaluate(feat.ridge, feat.ravine))
+    row.update(time_s=dt, method_vertices=len(feat.V), judged_by=how,
+               threshold_name="", threshold=float("nan"), tuned_f1=float("nan"),
+               tuned_threshold=float("nan"), **feat.counts())
+    rows.append(row)
+    del res
+    # baselines on the input mesh, one evaluator for the three
+    edges = common.mesh_edges(case.F, len(case.V)).edges
+    ev = Evaluator(case.truth, case.V_judge, edges, tol)
+
+    t0 = time.perf_counter()
+    det = crest_lines.crest_candidates(case.V, case.F)
+    feat = det.select(DEFAULTS["crest_lines"])
+    dt = time.perf_counter() - t0
+    m = len(edges)
+    sweep = [(t, ev.scores(det.ridge.edge_mask(t, m), det.ravine.edge_mask(t, m))["f1"])
+             for t in SWEEPS["crest_lines"]]
+    rows.append(_baseline_row(case, "crest_lines", feat, ev, dt, sweep))
+
+    t0 = time.perf_counter()
+    curv = principal_curvatures(case.V, case.F)
+    feat = curvature_threshold.select(case.V, edges, curv, DEFAULTS["curvature_threshold"])
+    dt = time.perf_counter() - t0
+    sweep = [(t, ev.scores(*curvature_threshold.masks(edges, curv, t)[:2])["f1"])
+             for t in SWEEPS["curvature_threshold"]]
+    rows.append(_baseline_row(case, "curvature_threshold", feat, ev, dt, sweep))
+
+    t0 = time.perf_counter()
+    e, ang, convex = dihedral.edge_dihedral(case.V, case.F)
+    feat = dihedral.select(case.V, e, ang, convex, DEFAULTS["dihedral"])
+    dt = time.perf_counter() - t0
+    sweep = [(t, ev.scores(*dihedral.masks(ang, convex, t))["f1"]) for t in SWEEPS["dihedral"]]
+    rows.append(_baseline_row(case, "dihedral", feat, ev, dt, sweep))
+    return rows
+
+
+def _baseline_row(case: Case, method: str, feat: common.Features, ev: Evaluator, dt: float,
+                  sweep: list[tuple[float, float]]) -> dict[str, Any]:
+    row = _row(case, method)
+    row.update(ev.evaluate(feat.ridge, feat.ravine))
+    best_t, best_f1 = max(sweep, key=lambda tf: tf[1])
+    row.update(time_s=dt, method_vertices=len(feat.V), judged_by="clean"
+               if case.V_judge is not case.V else "own",
+               threshold_name=THRESHOLD_NAME[method], threshold=float(DEFAULTS[method]),
+               tuned_f1=float(best_f1), tuned_threshold=float(best_t), **feat.counts())
+    return row
+
+
+def run(out: Path, data: Path | None, quick: bool = False,
+        sigmas: tuple[float, ...] | None = None, seeds: int | None = None, tol: float = TOL,
+        log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run the whole comparison and write the report, CSV, JSON and plots to ``out``.
+
+    ``sigmas`` and ``seeds`` default to :data:`SIGMAS`, :data:`SEEDS` (or the
+    ``QUICK_*`` values with ``quick``).
+
+    Returns
+    -------
+    dict
+        What ``results.json`` holds: ``config``, ``shapes``, ``rows``, ``runtime_s``.
+    """
+    from analysis import report
+
+    t_start = time.perf_counter()
+    sigmas = tuple(sigmas) if sigmas is not None else (QUICK_SIGMAS if quick else SIGMAS)
+    seeds = int(seeds) if seeds is not None else (QUICK_SEEDS if quick else SEEDS)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    shapes = load_shapes(data, quick)
+    all_cases = [c for s in shapes for c in cases(s, sigmas, seeds)]
+    log(f"{len(shapes)} shapes, {len(all_cases)} cases, {len(METHODS)} methods -> {out}")
+    rows: list[dict[str, Any]] = []
+    for k, case in enumerate(all_cases, 1):
+        t0 = time.perf_counter()
+        case_rows = run_case(case, tol)
+        rows += case_rows
+        summary = "  ".join(f"{r['method']} {r['f1']:.2f}" for r in case_rows)
+        log(f"[{k:3d}/{len(all_cases)}] {case.shape:9s} {case.condition:13s} "
+            f"σ={case.sigma_pct:.2f}% seed {case.seed}: F1 {summary}  "
+            f"({time.perf_counter() - t0:.1f} s)")
+    results = {
+        "config": {
+            "command": "python -m analysis.compare" + (" --quick" if quick else ""),
+            "data": str(data) if data is not None else None,
+            "sigmas_pct": list(sigmas), "seeds": seeds, "tol_h": tol, "quick": quick,
+            "defaults": {"voroskel": voroskel.Params().to_dict(),
+                         **{k: {THRESHOLD_NAME[k]: v} for k, v in DEFAULTS.items()}},
+            "sweeps": {k: list(v) for k, v in SWEEPS.items()},
+            "voroskel_version": voroskel.__version__,
+        },
+        "shapes": {s.name: {"description": s.truth.description, "vertices": len(s.V),
+                            "faces": len(s.F), "h": s.truth.h,
+                            "true_length_h": s.truth.length() / s.truth.h}
+                   for s in shapes},
+        "rows": rows,
+    }
+    results["runtime_s"] = time.perf_counter() - t_start
+    report.write_all(results, out)
+    log(f"wrote {out / 'comparison.md'} in {results['runtime_s']:.0f} s")
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: ``python -m analysis.compare [--data DIR] [--out DIR] [--quick]``."""
+    p = argparse.ArgumentParser(prog="python -m analysis.compare", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", default=os.environ.get("VOROSKEL_DATA"),
+                   help="folder of the real meshes (default: $VOROSKEL_DATA); without "
+                        "it only the analytic shapes run")
+    p.add_argument("--out", default="analysis/results", help="output folder")
+    p.add_argument("--quick", action="store_true",
+                   help="small run on one built-in shape (no data needed)")
+    p.add_argument("--seeds", type=int, default=None,
+                   help=f"seeds per noise level (default {SEEDS}; {QUICK_SEEDS} with --quick)")
+    p.add_argument("--sigmas", type=float, nargs="+", default=None,
+                   help="noise levels in percent of the bounding-box diagonal (default "
+                        f"{' '.join(map(str, SIGMAS))})")
+    p.add_argument("--tol", type=float, default=TOL,
+                   help="matching tolerance in average edge lengths")
+    a = p.parse_args(argv)
+    data = Path(a.data) if a.data and not a.quick else None
+    if data is not None and not data.is_dir():
+        print(f"analysis.compare: error: data folder {data} does not exist", file=sys.stderr)
+        return 2
+    run(Path(a.out), data, a.quick, tuple(a.sigmas) if a.sigmas else None, a.seeds, a.tol,
+        log=lambda s: print(s, flush=True))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

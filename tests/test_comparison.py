@@ -1,0 +1,181 @@
+"""The metrics on hand-made cases with known answers, and the small comparison run."""
+
+# ruff: noqa: RUF001  (the report is written with σ, ×, – and − on purpose)
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+
+import numpy as np
+import pytest
+
+from analysis import compare, metrics
+from analysis.metrics import RAVINE, RIDGE, Truth, evaluate
+
+
+def line_truth(length: float = 10.0, label: int = RIDGE) -> Truth:
+    """One true segment from the origin along x, h = 1."""
+    seg = np.array([[[0.0, 0.0, 0.0], [length, 0.0, 0.0]]])
+    return Truth("line", seg, np.array([label]), h=1.0)
+
+
+def chain(x0: float, x1: float, y: float = 0.0, n: int = 8, start: int = 0):
+    """Vertices and edges of a straight chain of ``n`` edges from (x0, y) to (x1, y)."""
+    x = np.linspace(x0, x1, n + 1)
+    V = np.stack([x, np.full_like(x, y), np.zeros_like(x)], 1)
+    E = np.stack([np.arange(n), np.arange(1, n + 1)], 1) + start
+    return V, E
+
+
+def two_chains(*specs):
+    Vs, Es, k = [], [], 0
+    for x0, x1, y in specs:
+        V, E = chain(x0, x1, y, start=k)
+        Vs.append(V)
+        Es.append(E)
+        k += len(V)
+    return np.concatenate(Vs), np.concatenate(Es)
+
+
+def test_half_on_half_off_gives_known_precision_and_recall() -> None:
+    # detected: x in [0, 4] on the truth, and [0, 4] far away (y = 10);
+    # tolerance 1: the true part within 1 of the detection is x in [0, 5]
+    V, E = two_chains((0, 4, 0.0), (0, 4, 10.0))
+    on = np.ones(len(E), bool)
+    r = evaluate(line_truth(), V, E, on, ~on, tol=1.0)
+    assert r["precision"] == pytest.approx(0.5, abs=1e-9)
+    assert r["recall"] == pytest.approx(0.5, abs=0.03)  # sampling: within h/4
+    assert r["f1"] == pytest.approx(0.5, abs=0.02)
+    assert r["precision_ridge"] == pytest.approx(0.5, abs=1e-9)
+    assert np.isnan(r["f1_ravine"])  # no true ravine
+    # half the detected length is on the truth (distance 0), half at distance 10
+    assert r["det_to_true_mean"] == pytest.approx(5.0, abs=0.05)
+    assert r["det_to_true_p95"] == pytest.approx(10.0, abs=0.05)
+    # the truth beyond x = 4 is up to 6 away from the detection
+    assert r["true_to_det_mean"] == pytest.approx((0.4 * 0 + 0.6 * 3.0), abs=0.05)
+    assert r["conf_ridge_as_ridge"] == pytest.approx(0.5, abs=1e-9)
+    assert r["conf_ridge_as_none"] == pytest.approx(0.5, abs=1e-9)
+
+
+def test_tolerance_decides_matching_of_an_offset_detection() -> None:
+    V, E = chain(0, 10, y=1.5)  # parallel, 1.5 h away, full length
+    on = np.ones(len(E), bool)
+    far = evaluate(line_truth(), V, E, on, ~on, tol=1.0)
+    near = evaluate(line_truth(), V, E, on, ~on, tol=2.0)
+    assert far["precision"] == 0 and far["recall"] == 0 and far["f1"] == 0
+    assert near["precision"] == pytest.approx(1.0) and near["recall"] == pytest.approx(1.0)
+    assert near["det_to_true_mean"] == pytest.approx(1.5, abs=0.01)  # truth sampled at h/10
+    assert near["true_to_det_p95"] == pytest.approx(1.5, abs=0.01)
+
+
+def test_wrong_label_fails_typed_but_not_untyped_measures() -> None:
+    V, E = chain(0, 10)
+    on = np.ones(len(E), bool)
+    r = evaluate(line_truth(label=RIDGE), V, E, ~on, on, tol=1.0)  # detected as ravine
+    assert r["f1"] == 0 and r["precision"] == 0 and r["recall"] == 0
+    assert r["f1_any"] == pytest.approx(1.0)
+    assert r["conf_ravine_as_ridge"] == pytest.approx(1.0)
+    assert r["label_confusion"] == pytest.approx(1.0)
+    ok = evaluate(line_truth(label=RIDGE), V, E, on, ~on, tol=1.0)
+    assert ok["f1"] == pytest.approx(1.0) and ok["label_confusion"] == 0
+
+
+def test_typed_scores_pool_both_classes_by_length() -> None:
+    # truth: a ridge [0, 10] at y = 0 and a ravine [0, 10] at y = 20;
+    # detection: the ridge fully as ridge, the ravine's first half as ridge (wrong)
+    seg = np.array([[[0, 0, 0], [10, 0, 0]], [[0, 20, 0], [10, 20, 0]]], float)
+    truth = Truth("two", seg, np.array([RIDGE, RAVINE]), h=1.0)
+    V, E = two_chains((0, 10, 0.0), (0, 5, 20.0))
+    ridge = np.ones(len(E), bool)
+    r = evaluate(truth, V, E, ridge, ~ridge, tol=0.5)
+    assert r["precision"] == pytest.approx(10 / 15)
+    assert r["recall"] == pytest.approx(10 / 20, abs=0.02)
+    assert r["recall_ridge"] == pytest.approx(1.0) and r["recall_ravine"] == 0
+    assert r["precision_any"] == pytest.approx(1.0)
+    assert r["recall_any"] == pytest.approx(15.5 / 20, abs=0.02)  # ravine half + tol
+    assert r["f1_ravine"] == 0
+
+
+def test_nothing_detected() -> None:
+    V, E = chain(0, 10)
+    off = np.zeros(len(E), bool)
+    r = evaluate(line_truth(), V, E, off, off)
+    assert np.isnan(r["precision"]) and r["recall"] == 0 and r["f1"] == 0
+    assert np.isnan(r["det_to_true_mean"]) and np.isnan(r["true_to_det_mean"])
+
+
+def test_evaluator_scores_agree_with_one_shot_evaluation() -> None:
+    V, E = two_chains((0, 4, 0.0), (2, 9, 0.7), (0, 10, 5.0))
+    rng = np.random.default_rng(0)
+    ev = metrics.Evaluator(line_truth(), V, E, tol=1.0)
+    for _ in range(5):
+        ridge, ravine = rng.random(len(E)) < 0.5, rng.random(len(E)) < 0.3
+        a = ev.scores(ridge, ravine)
+        b = evaluate(line_truth(), V, E, ridge, ravine, tol=1.0)
+        for k, v in a.items():
+            assert v == pytest.approx(b[k], nan_ok=True)
+
+
+def test_sampling_weights_sum_to_the_length() -> None:
+    P0 = np.array([[0, 0, 0], [1, 1, 1]], float)
+    P1 = np.array([[3, 4, 0], [1, 1, 1.05]], float)
+    p, w, owner = metrics.sample_segments(P0, P1, 0.5)
+    np.testing.assert_allclose(p[owner == 0][[0, -1]], [[0.15, 0.2, 0], [2.85, 3.8, 0]])
+    assert w[owner == 0].sum() == pytest.approx(5.0)
+    assert w[owner == 1].sum() == pytest.approx(0.05)
+    assert (owner == 0).sum() == 10 and (owner == 1).sum() == 1
+
+
+# --- the small comparison run --------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("comparison")
+    results = compare.run(out, None, quick=True, log=lambda s: None)
+    return out, results
+
+
+def test_quick_run_writes_consistent_outputs(quick) -> None:
+    out, _ = quick
+    for name in ("comparison.md", "results.csv", "results.json", "f1_vs_sigma.png",
+                 "f1_any_vs_sigma.png"):
+        assert (out / name).stat().st_size > 0
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    data = json.loads((out / "results.json").read_text())
+    n_cases = len(compare.QUICK_SIGMAS) + 2  # noise levels, midpoint, retessellated
+    assert len(rows) == len(data["rows"]) == n_cases * len(compare.METHODS)
+    assert {r["method"] for r in rows} == set(compare.METHODS)
+    for r, j in zip(rows, data["rows"], strict=True):
+        assert r["method"] == j["method"] and r["shape"] == j["shape"]
+        assert float(r["f1"]) == pytest.approx(j["f1"], abs=1e-5)
+        # the tuned sweep contains the fixed threshold: it can only be as good or better
+        if r["method"] != "voroskel":
+            assert float(r["tuned_f1"]) >= float(r["f1"]) - 1e-9
+        # F1 is the harmonic mean of the pooled precision and recall
+        prec, rc = float(r["precision"] or 0), float(r["recall"])
+        assert float(r["f1"]) == pytest.approx(
+            0 if prec + rc == 0 else 2 * prec * rc / (prec + rc), abs=1e-5)
+    # noisy inputs are judged at clean positions (voroskel: via its Loop subdivision)
+    for r in rows:
+        if float(r["sigma_pct"]) > 0:
+            assert r["judged_by"].startswith("clean"), r
+
+
+def test_quick_report_tables_match_the_csv(quick) -> None:
+    out, _ = quick
+    md = (out / "comparison.md").read_text()
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    f1 = {r["method"]: float(r["f1"]) for r in rows
+          if r["condition"] == "noise" and float(r["sigma_pct"]) == 0}
+    section = md.split("### σ = 0 (clean meshes)")[1].split("###")[0]
+    line = next(ln for ln in section.splitlines() if ln.startswith("| lens "))
+    cells = [c.strip().strip("*") for c in line.strip("|").split("|")]
+    assert cells[1:5] == [f"{f1[m]:.2f}" for m in compare.METHODS]
+    # the verdict column agrees with the numbers
+    best = max(f1[m] for m in compare.METHODS if m != "voroskel")
+    assert cells[5].startswith("yes") == (best > f1["voroskel"] + 0.005)
+    assert "upper bound" in md
+    assert re.search(r"\| lens \| .*\(\d", md)  # time table has vertex counts
