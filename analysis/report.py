@@ -274,6 +274,9 @@ def markdown(results: dict[str, Any]) -> str:
                      _fmt(mean_noisy.get("voroskel", float("nan")))])
     w(_table(["shape", "best at σ = 0", f"best at σ = {smax:g} %", "most stable (mean F1, σ > 0)",
               "voroskel (mean F1, σ > 0)"], body))
+    n_stable = sum(1 for row in body if row[3].startswith("voroskel"))
+    w(f"On the paper's claim: voroskel is the most stable method on {n_stable} of "
+      f"{len(body)} shapes here (fixed parameters, typed F1 averaged over σ > 0).\n")
 
     w("\n## Stability under noise\n")
     w("![typed F1 against noise](f1_vs_sigma.png)\n\n"
