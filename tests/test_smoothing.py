@@ -53,3 +53,16 @@ def test_invalid_vertices_stay_nan_and_do_not_pull() -> None:
 def test_zero_iterations_is_identity() -> None:
     V, F = grid(4)
     np.testing.assert_array_equal(laplacian_smooth(V, F, np.ones(len(F), bool), 0), V)
+
+
+def test_edge_based_weights_equal_face_based() -> None:
+    import openmesh as om
+
+    V, F = grid(8)
+    V[:, 2] = np.random.default_rng(1).normal(scale=0.1, size=len(V))
+    valid = np.random.default_rng(2).uniform(size=len(F)) < 0.8
+    m = om.TriMesh(V, F.astype(np.int32))
+    a = laplacian_smooth(V, F, valid, iterations=4)
+    b = laplacian_smooth(V, F, valid, iterations=4, edges=m.ev_indices(),
+                         edge_faces=m.ef_indices())
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)

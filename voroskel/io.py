@@ -398,6 +398,7 @@ def repair_mesh(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, M
     F, dropped = _halfedge_representable(V, F)
     if dropped:
         report.removed_nonmanifold_faces = dropped
+        report.boundary_edges = orient_consistently(F)[1].boundary_edges
         report.warnings.append(
             f"removed {dropped} triangles at non-manifold edges or vertices (a half-edge "
             "mesh cannot hold them)"

@@ -60,9 +60,9 @@ class Params:
     )
     degenerate_tolerance: float = _f(
         1e-10,
-        "Tetrahedra whose volume relative to the cube of their longest edge is below "
-        "this have no reliable circumcenter and are ignored when choosing poles "
-        "(a numerical safeguard, not in the paper).",
+        "Tetrahedra whose volume relative to the product of the three edge lengths at a "
+        "corner is below this have no reliable circumcenter and are ignored when "
+        "choosing poles (a numerical safeguard, not in the paper).",
         "2",
     )
     # --- Section 4: Laplacian smoothing flow ---------------------------------------------

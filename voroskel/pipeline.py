@@ -22,7 +22,7 @@ from voroskel import properties as prop
 from voroskel.io import MeshReport, as_arrays, mesh_from_arrays, repair_mesh
 from voroskel.params import Params
 from voroskel.poles import Poles, classify_poles, voronoi_poles
-from voroskel.subdivision import loop_subdivide, rounds_needed
+from voroskel.subdivision import loop_subdivide_arrays, rounds_for_counts
 
 #: ``progress(stage, seconds, message)``: called with ``seconds=None`` when a stage
 #: starts and with its duration when it ends.
@@ -46,19 +46,23 @@ class Topology:
         Edge vertices (OpenMesh edge order).
     ef : (m, 2) int array
         Edge faces, -1 on the boundary.
+    face_normals : (f, 3) float array
+        Area-weighted face normals.
     """
 
     V: np.ndarray
     F: np.ndarray
     ev: np.ndarray
     ef: np.ndarray
+    face_normals: np.ndarray
 
     @classmethod
     def of(cls, mesh: om.TriMesh) -> Topology:
         """Extract the arrays of ``mesh``."""
-        return cls(V=np.array(mesh.points(), dtype=np.float64),
-                   F=mesh.fv_indices().astype(np.int64),
-                   ev=mesh.ev_indices().astype(np.int64), ef=mesh.ef_indices())
+        V = np.array(mesh.points(), dtype=np.float64)
+        F = mesh.fv_indices().astype(np.int64)
+        return cls(V=V, F=F, ev=mesh.ev_indices().astype(np.int64), ef=mesh.ef_indices(),
+                   face_normals=orientation.face_normals(V, F))
 
 
 class _Timer:
@@ -229,18 +233,18 @@ def prepare_surface(
     with timer.stage("load"):
         V, F = as_arrays(mesh_or_path)
         V, F, report = repair_mesh(V, F)
-        surface = mesh_from_arrays(V, F)
     stats: dict[str, Any] = {
         "input": str(mesh_or_path) if not isinstance(mesh_or_path, (om.TriMesh, tuple))
         else type(mesh_or_path).__name__,
-        "repaired_vertices": surface.n_vertices(),
-        "repaired_faces": surface.n_faces(),
+        "repaired_vertices": len(V),
+        "repaired_faces": len(F),
     }
+    # after repair every edge has one or two triangles: E = (3F + boundary) / 2
+    n_edges = (3 * len(F) + report.boundary_edges) // 2
     rounds = (params.subdivide if params.subdivide is not None
-              else rounds_needed(surface, params.min_vertices))
+              else rounds_for_counts(len(V), n_edges, len(F), params.min_vertices))
     with timer.stage("subdivide", f"{rounds} Loop rounds"):
-        if rounds:
-            surface = loop_subdivide(surface, rounds)
+        surface = mesh_from_arrays(*loop_subdivide_arrays(V, F, rounds))
     stats.update(subdivision_rounds=rounds, vertices=surface.n_vertices(),
                  faces=surface.n_faces(), edges=surface.n_edges())
     return surface, report, stats
@@ -290,18 +294,19 @@ def compute_poles(
             None if tet.exact else tet.neighbors)
         poles, n_fallback = classify_poles(V, normals, plus, plus_dir, minus, on_hull,
                                            tet.tets, centers, radii, usable)
-        del centers, radii, usable
         diag = float(np.linalg.norm(np.ptp(V, axis=0)))
-    if len(tet.missing):
-        report.warnings.append(f"{len(tet.missing)} points are not in the tetrahedralization")
+    n_tets, n_missing = len(tet.tets), len(tet.missing)
+    del tet, centers, radii, usable  # the per-tetrahedron arrays are done with
+    if n_missing:
+        report.warnings.append(f"{n_missing} points are not in the tetrahedralization")
     poles.normals = normals
     stats = {
-        "tetrahedra": len(tet.tets),
+        "tetrahedra": n_tets,
         "degenerate_tetrahedra": int((~ok).sum()),
         "non_delaunay_tetrahedra": check["non_delaunay_tetrahedra"],
         "tangent_plane_fallback_vertices": n_fallback,
         "hull_vertices": int(on_hull.sum()),
-        "points_not_tetrahedralized": len(tet.missing),
+        "points_not_tetrahedralized": n_missing,
         "inner_poles": int(poles.inner_valid.sum()),
         "outer_poles": int(poles.outer_valid.sum()),
         "bbox_diagonal": diag,
@@ -348,10 +353,11 @@ def process_skeleton(
         valid_f = valid[F].all(axis=1)
     with timer.stage("smoothing", f"{side}, {params.smooth_iterations} iterations"):
         X = smoothing.laplacian_smooth(pos, F, valid_f, params.smooth_iterations,
-                                       params.smooth_step, params.smooth_weights)
+                                       params.smooth_step, params.smooth_weights,
+                                       ev, top.ef)
     p_strong, p_weak = params.resolved_percentiles()
     with timer.stage("sharpness", side):
-        normals = sharpness.skeletal_normals(X, V, F, valid_f, side)
+        normals = sharpness.skeletal_normals(X, V, F, valid_f, side, top.face_normals)
         cos = sharpness.cos_phi(normals, top.ef)
         t_strong, t_weak = sharpness.percentile_thresholds(cos, p_strong, p_weak)
         finite = np.isfinite(cos)

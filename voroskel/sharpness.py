@@ -36,6 +36,7 @@ def skeletal_normals(
     F: np.ndarray,
     valid_faces: np.ndarray,
     side: str,
+    surface_normals: np.ndarray | None = None,
 ) -> np.ndarray:
     """Unit normals of skeletal triangles, oriented toward the surface.
 
@@ -49,13 +50,17 @@ def skeletal_normals(
         Triangles, wound so that surface normals point outward.
     valid_faces : (m,) bool array
     side : {'inner', 'outer'}
+    surface_normals : (m, 3) float array, optional
+        The surface's face normals (:func:`voroskel.orientation.face_normals`), if at
+        hand.
 
     Returns
     -------
     (m, 3) float array
         NaN for invalid and zero-area skeletal triangles.
     """
-    toward = face_normals(V, F) * (1.0 if side == "inner" else -1.0)
+    fn = face_normals(V, F) if surface_normals is None else surface_normals
+    toward = fn if side == "inner" else -fn
     Xf = np.where(np.isfinite(X), X, 0.0)
     n = face_normals(Xf, F)
     length = np.linalg.norm(n, axis=1)

@@ -21,7 +21,12 @@ import numpy as np
 import scipy.sparse as sp
 
 
-def _uniform_weights(F: np.ndarray, n: int) -> sp.csr_matrix:
+def _uniform_weights(F: np.ndarray, n: int, edges: np.ndarray | None = None) -> sp.csr_matrix:
+    """1 for every pair of neighbours: from the unique ``edges`` if given, else from ``F``."""
+    if edges is not None:
+        i = np.concatenate([edges[:, 0], edges[:, 1]])
+        j = np.concatenate([edges[:, 1], edges[:, 0]])
+        return sp.csr_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
     i = np.concatenate([F[:, 0], F[:, 1], F[:, 2], F[:, 1], F[:, 2], F[:, 0]])
     j = np.concatenate([F[:, 1], F[:, 2], F[:, 0], F[:, 0], F[:, 1], F[:, 2]])
     W = sp.csr_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
@@ -45,6 +50,8 @@ def laplacian_smooth(
     iterations: int,
     step: float = 0.5,
     weights: str = "uniform",
+    edges: np.ndarray | None = None,
+    edge_faces: np.ndarray | None = None,
 ) -> np.ndarray:
     """Run the Laplacian smoothing flow on the vertices of a skeletal mesh.
 
@@ -61,6 +68,9 @@ def laplacian_smooth(
     step : float
         The positive scale factor, in (0, 1].
     weights : {'uniform', 'cotangent'}
+    edges, edge_faces : (k, 2) int arrays, optional
+        The mesh's edges and their two faces (-1 on the boundary), to build the
+        uniform weights from unique edges instead of triangle sides.
 
     Returns
     -------
@@ -76,7 +86,13 @@ def laplacian_smooth(
         return X
     finite = np.isfinite(X).all(axis=1)
     Y = np.where(finite[:, None], X, 0.0)
-    M = _step_operator(_uniform_weights(Fv, n), step) if weights == "uniform" else None
+    M = None
+    if weights == "uniform":
+        used = None
+        if edges is not None and edge_faces is not None:
+            near = (edge_faces >= 0) & valid_faces[np.maximum(edge_faces, 0)]
+            used = edges[near.any(axis=1)]
+        M = _step_operator(_uniform_weights(Fv, n, used), step)
     for _ in range(iterations):
         if weights == "cotangent":
             M = _step_operator(_cotangent_weights(Y, Fv), step)

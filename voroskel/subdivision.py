@@ -39,9 +39,15 @@ def rounds_needed(mesh: om.TriMesh, min_vertices: int, max_rounds: int = 8) -> i
     int
         0 if the mesh is already dense enough.
     """
-    counts = (mesh.n_vertices(), mesh.n_edges(), mesh.n_faces())
+    return rounds_for_counts(mesh.n_vertices(), mesh.n_edges(), mesh.n_faces(),
+                             min_vertices, max_rounds)
+
+
+def rounds_for_counts(n_vertices: int, n_edges: int, n_faces: int, min_vertices: int,
+                      max_rounds: int = 8) -> int:
+    """:func:`rounds_needed` from the element counts alone."""
     for k in range(max_rounds + 1):
-        if subdivided_counts(*counts, k) >= min_vertices:
+        if subdivided_counts(n_vertices, n_edges, n_faces, k) >= min_vertices:
             return k
     return max_rounds
 
@@ -52,7 +58,12 @@ def loop_subdivide(mesh: om.TriMesh, rounds: int) -> om.TriMesh:
     Boundary edges follow the boundary rules of Loop's scheme, so open meshes stay
     open. Returns a new mesh; ``rounds == 0`` returns a copy.
     """
-    V, F = mesh_arrays(mesh)
+    return mesh_from_arrays(*loop_subdivide_arrays(*mesh_arrays(mesh), rounds))
+
+
+def loop_subdivide_arrays(V: np.ndarray, F: np.ndarray, rounds: int
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`loop_subdivide` on ``(V, F)`` arrays; the original vertices come first."""
     if rounds > 0:
         V, F = igl.loop(V, F, rounds)
-    return mesh_from_arrays(np.asarray(V), np.asarray(F))
+    return np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64)

@@ -76,6 +76,13 @@ def _check_points(points: np.ndarray) -> np.ndarray:
     return points
 
 
+def _missing_points(tets: np.ndarray, n: int) -> np.ndarray:
+    """Indices of the points no tetrahedron uses (a mask: sorting 4m indices is slower)."""
+    used = np.zeros(n, dtype=bool)
+    used[tets.ravel()] = True
+    return np.flatnonzero(~used)
+
+
 def delaunay_qhull(points: np.ndarray) -> Tetrahedralization:
     """Delaunay tetrahedralization with scipy's Qhull (exact, always available).
 
@@ -101,7 +108,7 @@ def delaunay_qhull(points: np.ndarray) -> Tetrahedralization:
         raise DegenerateInputError(f"no Delaunay tetrahedralization: {first}") from None
     tets = tri.simplices.astype(np.int32, copy=False)
     hull = tri.convex_hull.astype(np.int32, copy=False)
-    missing = np.setdiff1d(np.arange(len(points)), np.unique(tets))
+    missing = _missing_points(tets, len(points))
     return Tetrahedralization(tets=tets, hull_facets=hull, missing=missing,
                               n_points=len(points),
                               neighbors=tri.neighbors.astype(np.int32, copy=False))
@@ -145,7 +152,7 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
 
         _, index = cKDTree(centred).query(P)
         tets = index[tets].astype(np.int32)
-    missing = np.setdiff1d(np.arange(len(points)), np.unique(tets))
+    missing = _missing_points(tets, len(points))
     return Tetrahedralization(tets=tets, hull_facets=_hull_facets_from_neighbors(tets, neighbors),
                               missing=missing, n_points=len(points), neighbors=neighbors,
                               exact=True)
@@ -204,8 +211,9 @@ def circumcenters(
     points : (n, 3) float array
     tets : (m, 4) int array
     degenerate_tolerance : float
-        A tetrahedron is degenerate when ``6 |volume| / l_max**3`` is below this
-        (``l_max`` its longest edge); its centre and radius are NaN.
+        A tetrahedron is degenerate when ``6 |volume| / (|b| |c| |d|)`` is below this
+        (``b, c, d`` the edges at its lowest-numbered corner: the sine-like measure of
+        how flat the corner is); its centre and radius are NaN.
     chunk : int
         Tetrahedra processed at a time, to bound the temporaries' memory.
 
@@ -243,10 +251,7 @@ def circumcenters(
         bb = bx * bx + by * by + bz * bz
         cc = cx * cx + cy * cy + cz * cz
         dd = dx * dx + dy * dy + dz * dz
-        lmax2 = np.maximum.reduce([bb, cc, dd, (cx - bx) ** 2 + (cy - by) ** 2 + (cz - bz) ** 2,
-                                   (dx - bx) ** 2 + (dy - by) ** 2 + (dz - bz) ** 2,
-                                   (dx - cx) ** 2 + (dy - cy) ** 2 + (dz - cz) ** 2])
-        good = np.abs(det) > degenerate_tolerance * lmax2 * np.sqrt(lmax2)
+        good = np.abs(det) > degenerate_tolerance * np.sqrt(bb * cc * dd)
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = np.where(good, 0.5 / det, np.nan)
         ox = (bb * u1 + cc * v1 + dd * w1) * inv

@@ -218,11 +218,10 @@ def main(argv: list[str] | None = None) -> int:
                 for b in backends:
                     print(f"[{time.perf_counter() - t_all:7.1f} s] {mesh.name}, {k} rounds, "
                           f"backend {b}", file=sys.stderr, flush=True)
-                    prof = None
-                    if (mesh.name, k) == PROFILE_CASE:
+                    rows.append(run_case(mesh, k, b, tmp))
+                    if (mesh.name, k) == PROFILE_CASE:  # profiled in a run of its own
                         prof = tmp / f"profile-{b}.txt"
-                    rows.append(run_case(mesh, k, b, tmp, prof))
-                    if prof:
+                        run_case(mesh, k, b, tmp, prof)
                         profiles[b] = prof.read_text()
         first = series[0][0]
         for b in backends:  # the smallest case once more: same output?
