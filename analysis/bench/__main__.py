@@ -91,21 +91,31 @@ def plot(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     backends = sorted({r["backend"] for r in rows})
-    fig, axes = plt.subplots(1, len(backends), figsize=(6.5 * len(backends), 5), squeeze=False,
-                             sharey=True)
+    meshes = sorted({r["mesh"] for r in rows})
+    styles = ["-", ":", "--", "-."]
+    colors = plt.get_cmap("tab20")(np.linspace(0, 1, len(ALL_STAGES) + 1))
+    fig, axes = plt.subplots(1, len(backends), figsize=(6.5 * len(backends), 5.5),
+                             squeeze=False, sharey=True)
     for ax, b in zip(axes[0], backends, strict=True):
-        rs = sorted((r for r in rows if r["backend"] == b), key=lambda r: r["vertices"])
-        n = [r["vertices"] for r in rs]
-        for stage in ALL_STAGES:
-            t = [max(r["timings"].get(stage, 0.0), 1e-4) for r in rs]
-            ax.loglog(n, t, marker="o", ms=3, lw=2.2 if stage == "delaunay" else 1.0,
-                      label=stage)
-        ax.loglog(n, [r["total_s"] for r in rs], "k--", lw=1.5, label="total")
+        for mi, mesh in enumerate(meshes):
+            rs = sorted((r for r in rows if r["backend"] == b and r["mesh"] == mesh),
+                        key=lambda r: r["vertices"])
+            n = [r["vertices"] for r in rs]
+            ls = styles[mi % len(styles)]
+            for si, stage in enumerate(ALL_STAGES):
+                t = [max(r["timings"].get(stage, 0.0), 1e-4) for r in rs]
+                ax.loglog(n, t, ls, marker="o", ms=3, color=colors[si],
+                          lw=2.4 if stage == "delaunay" else 1.1,
+                          label=stage if mi == 0 else None)
+            ax.loglog(n, [r["total_s"] for r in rs], ls, color="k", lw=1.8,
+                      label="total" if mi == 0 else None)
+        for mi, mesh in enumerate(meshes):  # legend entries for the line styles
+            ax.plot([], [], styles[mi % len(styles)], color="0.4", label=mesh)
         ax.set_title(f"backend {b}")
         ax.set_xlabel("vertices after subdivision")
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].set_ylabel("seconds")
-    axes[0][-1].legend(fontsize=7, ncol=2)
+    axes[0][-1].legend(fontsize=7, ncol=2, loc="upper left")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
