@@ -21,7 +21,9 @@ and returns a :class:`Tetrahedralization`.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -235,7 +237,8 @@ def circumcenters(
     radii = np.empty(m)
     ok = np.empty(m, dtype=bool)
     X, Y, Z = np.ascontiguousarray(np.asarray(points, dtype=np.float64).T)
-    for s in range(0, m, chunk):
+
+    def one_chunk(s: int) -> None:
         # sorted corners: the same tetrahedron gives bit-identical results whichever
         # backend listed it, in whatever corner order
         t0, t1, t2, t3 = np.sort(tets[s : s + chunk], axis=1).T
@@ -263,6 +266,15 @@ def circumcenters(
         centers[sl, 2] = az + oz
         radii[sl] = np.sqrt(ox * ox + oy * oy + oz * oz)
         ok[sl] = good
+
+    starts = range(0, m, chunk)
+    workers = min(len(starts), os.cpu_count() or 1)
+    if workers > 1:  # numpy releases the GIL in these array operations
+        with ThreadPoolExecutor(workers) as pool:
+            list(pool.map(one_chunk, starts))
+    else:
+        for s in starts:
+            one_chunk(s)
     return centers, radii, ok
 
 
