@@ -77,7 +77,30 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("-o", "--output", metavar="OUTDIR", default=None,
                       help="output folder (default: ./voroskel-demo)")
     _common(demo)
+    # further commands live in their own modules, each with register(subparsers),
+    # which adds a parser whose defaults hold func(args) -> exit status
+    import importlib
+
+    for name in SUBCOMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ImportError:  # a module not written yet, or an optional part missing
+            continue
+        module.register(sub)
     return parser
+
+
+SUBCOMMAND_MODULES = ("voroskel.batch", "voroskel.viewer")
+
+
+def add_common_options(p: argparse.ArgumentParser) -> None:
+    """``--force``, ``--quiet``, ``--debug`` and every ``Params`` option (for plug-ins)."""
+    _common(p)
+
+
+def params_from_args(args: argparse.Namespace) -> Params:
+    """The :class:`Params` given on a command line built with :func:`add_common_options`."""
+    return _params(args)
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -145,6 +168,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if hasattr(args, "func"):
+            return int(args.func(args))
         if args.command == "extract":
             return _run(args, args.mesh, Path(args.output), f"extract {args.mesh}")
         from voroskel.shapes import demo_shape
@@ -162,7 +187,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)
         return 1
     except Exception as exc:  # a bug of ours: say so in one line, keep the trace for --debug
-        if args.debug:
+        if getattr(args, "debug", False):
             raise
         print(f"voroskel: internal error: {type(exc).__name__}: {exc} "
               "(rerun with --debug for the traceback, and please report it)", file=sys.stderr)
