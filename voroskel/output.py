@@ -200,6 +200,23 @@ def read_polylines_obj(path: str | os.PathLike[str]) -> tuple[np.ndarray, list[n
 
 
 def read_outputs(outdir: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read back a folder written by :func:`write_outputs` (see :func:`_read_outputs`).
+
+    Raises
+    ------
+    InputError
+        If the folder does not hold a complete voroskel result.
+    """
+    try:
+        return _read_outputs(outdir)
+    except (OSError, KeyError, ValueError, IndexError) as exc:
+        from voroskel.errors import InputError
+
+        raise InputError(f"{outdir}: not a complete folder written by voroskel extract "
+                         f"({type(exc).__name__}: {exc})") from None
+
+
+def _read_outputs(outdir: str | os.PathLike[str]) -> dict[str, Any]:
     """Read back a folder written by :func:`write_outputs`.
 
     Returns

@@ -1,0 +1,288 @@
+"""``voroskel view``: look at a result interactively, or render it off screen.
+
+``voroskel view MESH`` runs the pipeline on MESH (with the usual parameter options)
+and ``voroskel view OUTDIR`` reads a folder written by ``voroskel extract``. The window
+(pyvista) shows the surface with its ridges (white) and ravines (black); check boxes
+toggle the inner and outer skeletal meshes and the two pole clouds, and two sliders set
+the strong and weak percentiles of the hysteresis thresholds, recomputing the features
+on the spot from the stored cos phi values (the distance filter keeps its T_dist).
+``--screenshot FILE`` renders the same scene off screen to a PNG and exits.
+
+pyvista is an optional dependency (``pip install 'voroskel[viewer]'``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from voroskel import features, sharpness
+from voroskel import properties as prop
+from voroskel.errors import InputError
+
+RIDGE_COLOR = "white"
+RAVINE_COLOR = "black"
+SURFACE_COLOR = "#b8ab99"
+INNER_COLOR = "#6fa8dc"
+OUTER_COLOR = "#e69138"
+
+
+@dataclass
+class SideData:
+    """What the viewer needs of one skeleton, in surface vertex indices.
+
+    Attributes
+    ----------
+    V, F : arrays
+        The compact skeletal mesh (vertices with a pole, valid triangles).
+    edges : (k, 2) int array
+        Surface vertex pairs of the skeletal edges that have a cos phi.
+    cos_phi : (k,) float array
+    distance : (n,) float array
+        Skeletal vertex to surface vertex distance per surface vertex (NaN: no pole).
+    t_dist : float
+        The distance threshold of the run (NaN without a distance filter).
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    edges: np.ndarray
+    cos_phi: np.ndarray
+    distance: np.ndarray
+    t_dist: float
+
+
+@dataclass
+class ViewData:
+    """Surface and both skeletons, as arrays."""
+
+    V: np.ndarray
+    F: np.ndarray
+    normals: np.ndarray
+    inner: SideData
+    outer: SideData
+    strong_percentile: float
+    weak_percentile: float
+    distance_filter: bool
+
+
+def from_result(result: Any) -> ViewData:
+    """Viewer data from a :class:`voroskel.pipeline.Result`."""
+    from voroskel.output import skeleton_arrays
+
+    V = np.array(result.mesh.points())
+    F = result.mesh.fv_indices().astype(np.int64)
+    ev = result.mesh.ev_indices().astype(np.int64)
+    sides = {}
+    for side in ("inner", "outer"):
+        sk = getattr(result, side)
+        Vs, Fs, _ = skeleton_arrays(result, side)
+        cos = sk.array(prop.E_COS_PHI)
+        has = np.isfinite(cos)
+        dist = np.where(sk.array(prop.V_VALID), sk.array(prop.V_DISTANCE), np.nan)
+        t = sk.thresholds["T_dist"] if result.params.distance_filter else float("nan")
+        sides[side] = SideData(Vs, Fs, ev[has], cos[has], dist, t)
+    strong, weak = result.params.resolved_percentiles()
+    return ViewData(V, F, result.array(prop.V_NORMAL), sides["inner"], sides["outer"],
+                    strong, weak, result.params.distance_filter)
+
+
+def from_outdir(outdir: str | Path) -> ViewData:
+    """Viewer data from a folder written by :func:`voroskel.write_outputs`."""
+    from voroskel.output import read_outputs
+
+    res = read_outputs(outdir)
+    s = res["surface"]
+    summary = res["summary"]
+    n = len(s["V"])
+    sides = {}
+    for side in ("inner", "outer"):
+        b = res[side]
+        sv = b["surface_vertex"]
+        dist = np.full(n, np.nan)
+        dist[sv] = b["distance"]
+        t = summary[side]["thresholds"]["T_dist"]
+        filt = summary["params"]["distance_filter"]
+        sides[side] = SideData(b["V"], b["F"], sv[b["edges"]], b["cos_phi"], dist,
+                               float(t) if (filt and t is not None) else float("nan"))
+    p = summary["params"]
+    return ViewData(s["V"], s["F"], s["normals"], sides["inner"], sides["outer"],
+                    p["strong_percentile_used"], p["weak_percentile_used"],
+                    p["distance_filter"])
+
+
+def feature_edges(side: SideData, n_vertices: int, strong: float, weak: float) -> np.ndarray:
+    """Surface edges kept for one skeleton at the given percentiles (hysteresis, filter).
+
+    Returns
+    -------
+    (j, 2) int array
+        Surface vertex pairs: ridges for the inner skeleton, ravines for the outer.
+    """
+    if len(side.cos_phi) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    t_s, t_w = sharpness.percentile_thresholds(side.cos_phi, strong, max(weak, strong))
+    s_mask = side.cos_phi < t_s
+    w_mask = side.cos_phi < t_w
+    kept = sharpness.hysteresis(side.edges, s_mask, w_mask, n_vertices)
+    if np.isfinite(side.t_dist):
+        kept = features.distance_filter(side.edges, kept, side.distance, side.t_dist)
+    return side.edges[kept]
+
+
+def _lines(pv: Any, V: np.ndarray, edges: np.ndarray) -> Any:
+    cells = np.hstack([np.full((len(edges), 1), 2), edges]).ravel()
+    return pv.PolyData(V, lines=cells)
+
+
+def _faces(F: np.ndarray) -> np.ndarray:
+    return np.hstack([np.full((len(F), 1), 3), F]).ravel()
+
+
+def build_scene(data: ViewData, plotter: Any, show_inner: bool = False,
+                show_outer: bool = False, show_poles: bool = False) -> dict[str, Any]:
+    """Add the surface, features, skeletons and pole clouds to a pyvista plotter.
+
+    Returns the actors by name, so widgets can toggle them.
+    """
+    import pyvista as pv
+
+    diag = float(np.linalg.norm(np.ptp(data.V, axis=0)))
+    surf = pv.PolyData(data.V, _faces(data.F))
+    # the inner skeleton is inside: see it through a translucent surface
+    opacity = 0.35 if (show_inner or show_poles) else 1.0
+    actors: dict[str, Any] = {"surface": plotter.add_mesh(
+        surf, color=SURFACE_COLOR, smooth_shading=True, name="surface", opacity=opacity)}
+    actors["bounds"] = surf.bounds
+    # lines a hair above the surface, so the surface does not hide them
+    lifted = data.V + 1e-3 * diag * np.nan_to_num(data.normals)
+    actors["lifted"] = lifted
+    n = len(data.V)
+    for side, color, key in ((data.inner, RIDGE_COLOR, "ridges"),
+                             (data.outer, RAVINE_COLOR, "ravines")):
+        e = feature_edges(side, n, data.strong_percentile, data.weak_percentile)
+        if len(e):
+            actors[key] = plotter.add_mesh(_lines(pv, lifted, e), color=color, line_width=3,
+                                           name=key)
+    for side, color, key, show in ((data.inner, INNER_COLOR, "inner skeleton", show_inner),
+                                   (data.outer, OUTER_COLOR, "outer skeleton", show_outer)):
+        if len(side.F):
+            a = plotter.add_mesh(pv.PolyData(side.V, _faces(side.F)), color=color,
+                                 opacity=0.6, name=key)
+            a.SetVisibility(show)
+            actors[key] = a
+        # outer poles of nearly flat parts lie far away: show those near the model
+        near = np.linalg.norm(side.V - data.V.mean(axis=0), axis=1) < 1.5 * diag
+        if near.any():
+            a = plotter.add_mesh(pv.PolyData(side.V[near]), color=color, point_size=3,
+                                 render_points_as_spheres=True, name=f"{key} poles")
+            a.SetVisibility(show_poles)
+            actors[f"{key} poles"] = a
+    return actors
+
+
+def _toggle(actors: dict[str, Any], key: str, on: bool) -> None:
+    actors[key].SetVisibility(on)
+    inside = any(actors[k].GetVisibility() for k in actors
+                 if k.startswith("inner") and hasattr(actors[k], "GetVisibility"))
+    actors["surface"].GetProperty().SetOpacity(0.35 if inside else 1.0)
+
+
+def _interactive(data: ViewData, title: str) -> None:
+    import pyvista as pv
+
+    pl = pv.Plotter(title=title)
+    actors = build_scene(data, pl)
+    pl.reset_camera(bounds=actors["bounds"])
+    toggles = ["inner skeleton", "outer skeleton", "inner skeleton poles",
+               "outer skeleton poles"]
+    for i, key in enumerate(toggles):
+        if key in actors:
+            pl.add_checkbox_button_widget(
+                lambda on, k=key: _toggle(actors, k, on), value=False,
+                position=(10, 10 + 45 * i), size=35)
+            pl.add_text(key, position=(55, 15 + 45 * i), font_size=9)
+    state = {"strong": data.strong_percentile, "weak": data.weak_percentile}
+
+    def update(key: str, value: float) -> None:
+        state[key] = value
+        lifted = actors["lifted"]
+        for side, color, name in ((data.inner, RIDGE_COLOR, "ridges"),
+                                  (data.outer, RAVINE_COLOR, "ravines")):
+            e = feature_edges(side, len(data.V), state["strong"], state["weak"])
+            pl.remove_actor(name)
+            if len(e):
+                pl.add_mesh(_lines(pv, lifted, e), color=color, line_width=3, name=name)
+
+    pl.add_slider_widget(lambda v: update("strong", v), (0.0, 10.0),
+                         value=data.strong_percentile, title="strong %",
+                         pointa=(0.55, 0.92), pointb=(0.95, 0.92))
+    pl.add_slider_widget(lambda v: update("weak", v), (0.0, 20.0),
+                         value=data.weak_percentile, title="weak %",
+                         pointa=(0.55, 0.8), pointb=(0.95, 0.8))
+    pl.show()
+
+
+def screenshot(data: ViewData, path: str | Path, size: tuple[int, int] = (900, 900),
+               show_inner: bool = False, show_outer: bool = False,
+               show_poles: bool = False) -> Path:
+    """Render the viewer's scene off screen to a PNG."""
+    import pyvista as pv
+
+    pl = pv.Plotter(off_screen=True, window_size=list(size))
+    actors = build_scene(data, pl, show_inner, show_outer, show_poles)
+    pl.camera_position = "iso"
+    pl.reset_camera(bounds=actors["bounds"])  # frame the surface, not far poles
+    out = Path(path)
+    pl.screenshot(str(out))
+    pl.close()
+    return out
+
+
+def run_view_command(args: argparse.Namespace) -> int:
+    """Body of ``voroskel view``."""
+    try:
+        import pyvista  # noqa: F401
+    except ImportError:
+        raise InputError("the viewer needs pyvista: pip install 'voroskel[viewer]'") from None
+    from voroskel.cli import params_from_args
+
+    target = Path(args.target)
+    if target.is_dir():
+        data = from_outdir(target)
+    else:
+        from voroskel.pipeline import extract
+
+        data = from_result(extract(target, params_from_args(args)))
+    if args.screenshot:
+        out = screenshot(data, args.screenshot, show_inner=args.inner, show_outer=args.outer,
+                         show_poles=args.poles)
+        print(f"screenshot written to {out}")
+        return 0
+    _interactive(data, f"voroskel: {target.name}")
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add the ``view`` command to the ``voroskel`` command line."""
+    from voroskel.cli import add_common_options
+
+    p = sub.add_parser(
+        "view", help="show a mesh's or a result folder's ridges, ravines and skeletons",
+        description="Open an interactive window (pyvista) with the surface, its ridges "
+        "(white) and ravines (black), toggles for the skeletal meshes and pole clouds and "
+        "sliders for the hysteresis percentiles; or render the same view to a PNG.",
+    )
+    p.add_argument("target", metavar="MESH_OR_OUTDIR",
+                   help="a mesh file (the pipeline runs on it) or a folder written by extract")
+    p.add_argument("--screenshot", metavar="FILE", default=None,
+                   help="render off screen to this PNG instead of opening a window")
+    p.add_argument("--inner", action="store_true", help="show the inner skeletal mesh")
+    p.add_argument("--outer", action="store_true", help="show the outer skeletal mesh")
+    p.add_argument("--poles", action="store_true", help="show the pole clouds")
+    add_common_options(p)
+    p.set_defaults(func=run_view_command)
