@@ -1,0 +1,243 @@
+"""Generate the pages of the documentation that come from the code and its outputs.
+
+Run by ``docs/conf.py`` before every build (and runnable on its own)::
+
+    python docs/build_pages.py
+
+It writes, inside ``docs/`` (all listed in ``.gitignore``):
+
+- ``api/<module>.rst``: one ``automodule`` page per public module of ``voroskel``
+  that exists in the source tree (found by walking the package, so modules added
+  later appear without editing this file), and ``api/modules.txt`` with their names;
+- ``api.rst``: the API index (an ``autosummary`` table of those modules);
+- ``reproduce.md``: the "Reproduce the paper" page, built from the committed
+  outputs of ``python -m paper_figures``: every ``paper_figures/images/figNN.json``
+  (caption, parameters, measured numbers) with its PNG embedded;
+- ``comparison.md``: the "Compare with curvature ridges" page, from
+  ``analysis/results/comparison.md`` and its plots.
+"""
+
+from __future__ import annotations
+
+import json
+import pkgutil
+import re
+from pathlib import Path
+from typing import Any
+
+DOCS = Path(__file__).resolve().parent
+ROOT = DOCS.parent
+FIGURES = ROOT / "paper_figures" / "images"
+API = DOCS / "api"
+COMPARISON = ROOT / "analysis" / "results" / "comparison.md"
+
+#: Modules of the package that are not part of the public reference.
+PRIVATE = ("_",)
+
+
+def public_modules() -> list[str]:
+    """Every public module of ``voroskel`` present in the source tree, package first."""
+    pkg = ROOT / "voroskel"
+    names = ["voroskel"]
+    for info in pkgutil.walk_packages([str(pkg)], prefix="voroskel."):
+        if any(part.startswith(PRIVATE) for part in info.name.split(".")[1:]):
+            continue
+        names.append(info.name)
+    return sorted(set(names), key=lambda n: (n != "voroskel", n))
+
+
+def _module_page(name: str) -> str:
+    title = f"``{name}``"
+    lines = [title, "=" * len(title), ""]
+    if name == "voroskel":
+        # The package re-exports objects documented in their own modules: show its
+        # docstring and the list of names only, to avoid describing them twice.
+        lines += [f".. automodule:: {name}", "   :no-members:", ""]
+    else:
+        lines += [f".. automodule:: {name}", "   :members:", "   :show-inheritance:", ""]
+    return "\n".join(lines)
+
+
+def write_api(names: list[str]) -> None:
+    """Write ``api/<module>.rst`` for each module and drop pages of vanished ones."""
+    API.mkdir(exist_ok=True)
+    wanted = {f"{n}.rst" for n in names}
+    for old in API.glob("*.rst"):
+        if old.name not in wanted:
+            old.unlink()
+    for n in names:
+        _write_if_changed(API / f"{n}.rst", _module_page(n))
+    _write_if_changed(API / "modules.txt", "\n".join(names) + "\n")
+    _write_if_changed(DOCS / "api.rst", api_index(names))
+
+
+def api_index(names: list[str]) -> str:
+    """The API reference's index: a summary table of every module and their pages."""
+    lines = [
+        "API reference",
+        "=============",
+        "",
+        "Generated from the docstrings (numpy style) of every public module of",
+        "``voroskel``. Each stage of the method is a plain function of its own module;",
+        ":func:`voroskel.pipeline.extract` runs them all.",
+        "",
+        ".. autosummary::",
+        "",
+    ]
+    lines += [f"   {n}" for n in names]
+    lines += ["", ".. toctree::", "   :maxdepth: 1", "   :hidden:", ""]
+    lines += [f"   api/{n}" for n in names]
+    return "\n".join(lines) + "\n"
+
+
+def fmt(v: Any) -> str:
+    """A number as the figure gallery shows it: thousands separators, 4 digits."""
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, int):
+        return f"{v:,}"
+    if isinstance(v, float):
+        a = abs(v)
+        if a == 0:
+            return "0"
+        if a >= 1000:
+            return f"{v:,.0f}"
+        return f"{v:.4g}" if a >= 1e-3 else f"{v:.3g}"
+    if v is None:
+        return "-"
+    return str(v)
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def _params(params: dict[str, Any]) -> list[str]:
+    if not params:
+        return []
+    if all(isinstance(v, dict) for v in params.values()):
+        parts = ["; ".join([f"*{k}*: " + ", ".join(f"`{kk}={fmt(vv)}`" for kk, vv in v.items())
+                            for k, v in params.items()])]
+    else:
+        parts = [", ".join(f"`{k}={fmt(v)}`" for k, v in params.items())]
+    return [f"**Parameters:** {parts[0]}", ""]
+
+
+def load_records(folder: Path = FIGURES) -> list[dict[str, Any]]:
+    """Every figure record ``figNN.json`` of the figure command, by figure number."""
+    recs = [json.loads(p.read_text(encoding="utf-8")) for p in sorted(folder.glob("fig*.json"))]
+    return sorted(recs, key=lambda r: r["number"])
+
+
+def _skipped() -> dict[int, str]:
+    """The figures the command deliberately does not make, with the reason."""
+    import sys
+
+    sys.path.insert(0, str(ROOT))
+    try:
+        from paper_figures import SKIPPED
+    except ImportError:
+        return {}
+    finally:
+        sys.path.remove(str(ROOT))
+    return dict(SKIPPED)
+
+
+def reproduce_page(records: list[dict[str, Any]]) -> str:
+    """The Markdown (MyST) text of the "Reproduce the paper" page."""
+    rel = "../paper_figures/images"
+    out = [
+        "# Reproduce the paper",
+        "",
+        "Every figure of Yoshizawa, Belyaev and Seidel (Pacific Graphics 2002) that shows a",
+        "result is regenerated from real data by one command, run from the repository root",
+        "with the folder of meshes (the mannequin head, the Stanford bunny, ...):",
+        "",
+        "```bash",
+        ".venv/bin/python -m paper_figures --data DIR",
+        "```",
+        "",
+        "It takes under half a minute on two cores and writes one PNG and one JSON file of",
+        "numbers per figure to `paper_figures/images/`. This page is generated from those",
+        "committed files by `docs/build_pages.py` at every documentation build: the images",
+        "and numbers below are exactly what the command produced. `--only fig12 fig14`",
+        "remakes some figures; the scripts are `paper_figures/figNN_*.py`.",
+        "",
+        f"{len(records)} figures:",
+        "",
+        "| Fig. | content | image |",
+        "|---|---|---|",
+    ]
+    for r in records:
+        out.append(f"| {r['number']} | {_cell(r['title'])} | `{r['image']}` |")
+    out.append("")
+    for _n, why in sorted(_skipped().items()):
+        out += [f"{why}", ""]
+    for r in records:
+        n = r["number"]
+        out += [f"## Fig. {n}: {r['title']}", "", f"![Fig. {n}]({rel}/{r['image']})", "",
+                f"**Fig. {n}.** {r['caption']}", ""]
+        out += _params(r.get("params", {}))
+        nums = r.get("numbers", {})
+        if nums:
+            out += ["| measured | value |", "|---|---|"]
+            out += [f"| {_cell(str(k))} | {_cell(fmt(v))} |" for k, v in nums.items()]
+            out.append("")
+    return "\n".join(out)
+
+
+def comparison_page(source: Path = COMPARISON) -> str:
+    """The "Compare with curvature ridges" page from ``analysis/results/comparison.md``.
+
+    The report is taken unchanged except for three rewrites that make it a page of the
+    site: a page title of its own (its headings move one level down), images linked
+    from the results folder, and links to other result files (plots, CSV, JSON) turned
+    into downloads.
+    """
+    folder = "../" + source.parent.relative_to(ROOT).as_posix()
+    text = source.read_text(encoding="utf-8")
+
+    def local(target: str) -> bool:
+        return not re.match(r"^([a-z]+:|#|/)", target)
+
+    def image(m: re.Match[str]) -> str:
+        alt, target = m.group(1), m.group(2)
+        return f"![{alt}]({folder}/{target})" if local(target) else m.group(0)
+
+    def link(m: re.Match[str]) -> str:
+        label, target = m.group(1), m.group(2)
+        if not local(target) or target.endswith(".md"):
+            return m.group(0)
+        return f"{{download}}`{label} <{folder}/{target}>`"
+
+    text = re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", image, text)
+    text = re.sub(r"(?<![!\]])\[([^\]]+)\]\(([^)\s]+)\)", link, text)
+    text = re.sub(r"^(#+) ", r"#\1 ", text, flags=re.M)
+    head = [
+        "# Compare with curvature ridges",
+        "",
+        f"This page is `{source.relative_to(ROOT).as_posix()}`, the report written by",
+        "`python -m analysis.compare --data DIR` (protocol in `analysis/compare.py`,",
+        "metrics in `analysis/metrics.py`, ground truths in `analysis/truth.py`; the",
+        "baseline detectors are {mod}`voroskel.baselines`), regenerated into this site",
+        "by `docs/build_pages.py` at every build.",
+        "",
+    ]
+    return "\n".join(head) + "\n" + text
+
+
+def _write_if_changed(path: Path, text: str) -> None:
+    # Unchanged sources keep their time stamp, so incremental builds stay incremental.
+    if not path.exists() or path.read_text(encoding="utf-8") != text:
+        path.write_text(text, encoding="utf-8")
+
+
+def main() -> None:
+    """Write every generated page."""
+    write_api(public_modules())
+    _write_if_changed(DOCS / "reproduce.md", reproduce_page(load_records()))
+    _write_if_changed(DOCS / "comparison.md", comparison_page())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,98 @@
+"""The documentation site builds offline with warnings as errors, and has its pages."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("sphinx")
+pytest.importorskip("myst_parser")
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = ROOT / "docs"
+FIGURES = ROOT / "paper_figures" / "images"
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("docs")
+    html = out / "html"
+    proc = subprocess.run(
+        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-b", "html",
+         "-d", str(out / "doctrees"), str(DOCS), str(html)],
+        cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, f"sphinx failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-5000:]}"
+    assert "WARNING" not in proc.stderr, proc.stderr
+    return html
+
+
+def _modules() -> list[str]:
+    names = ["voroskel"]
+    for p in sorted((ROOT / "voroskel").rglob("*.py")):
+        rel = p.relative_to(ROOT).with_suffix("")
+        parts = list(rel.parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        if any(part.startswith("_") for part in parts[1:]):
+            continue
+        names.append(".".join(parts))
+    return sorted(set(names))
+
+
+def test_index_and_pages_exist(site: Path) -> None:
+    for page in ("index", "api", "reproduce", "comparison", "py-modindex"):
+        assert (site / f"{page}.html").is_file(), page
+    index = (site / "index.html").read_text(encoding="utf-8")
+    for page in ("api.html", "reproduce.html", "comparison.html"):
+        assert page in index, f"index does not link {page}"
+
+
+def test_api_documents_every_public_module(site: Path) -> None:
+    api = (site / "api.html").read_text(encoding="utf-8")
+    modules = _modules()
+    assert {"voroskel.pipeline", "voroskel.poles", "voroskel.baselines.dihedral"} <= set(modules)
+    for name in modules:
+        page = site / "api" / f"{name}.html"
+        assert page.is_file(), f"no API page for {name}"
+        assert f'id="module-{name}"' in page.read_text(encoding="utf-8"), name
+        assert f"api/{name}.html" in api, f"API index does not link {name}"
+    # members come from the docstrings, numpy sections rendered by napoleon
+    pipeline = (site / "api" / "voroskel.pipeline.html").read_text(encoding="utf-8")
+    assert 'id="voroskel.pipeline.extract"' in pipeline
+    assert "Parameters" in pipeline
+    poles = (site / "api" / "voroskel.poles.html").read_text(encoding="utf-8")
+    assert 'id="voroskel.poles.voronoi_poles"' in poles
+    assert 'id="voroskel.poles.classify_poles"' in poles
+
+
+def test_reproduce_page_has_every_figure_and_its_numbers(site: Path) -> None:
+    html = (site / "reproduce.html").read_text(encoding="utf-8")
+    images = sorted(p.name for p in FIGURES.glob("*.png"))
+    assert len(images) >= 15
+    shown = set(re.findall(r'<img[^>]*src="_images/([^"]+)"', html))
+    for name in images:
+        assert name in shown, f"{name} not embedded"
+        assert (site / "_images" / name).is_file(), f"{name} not copied"
+    # the numbers are those of the committed JSON records
+    fig01 = json.loads((FIGURES / "fig01.json").read_text(encoding="utf-8"))
+    assert fig01["numbers"]["vertices after Loop subdivision"] == 10883
+    assert "10,883" in html
+    fig12 = json.loads((FIGURES / "fig12.json").read_text(encoding="utf-8"))
+    assert f"{fig12['numbers']['strong edges']:,}" in html
+    for rec in (fig01, fig12):
+        assert rec["title"].split(",")[0] in html
+
+
+def test_comparison_page_has_the_report_and_its_plots(site: Path) -> None:
+    html = (site / "comparison.html").read_text(encoding="utf-8")
+    source = (ROOT / "analysis" / "results" / "comparison.md").read_text(encoding="utf-8")
+    for heading in re.findall(r"^## (.+)$", source, flags=re.M):
+        assert heading.split(":")[0].split("(")[0].strip() in html, heading
+    assert re.search(r'<img[^>]*src="_images/f1_vs_sigma\.png"', html)
+    assert (site / "_images" / "f1_vs_sigma.png").is_file()
+    assert "f1_any_vs_sigma.png" in html
