@@ -471,17 +471,54 @@ def _halfedge_representable(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, i
 
 
 def as_arrays(mesh_or_path: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Accept a path, an OpenMesh ``TriMesh`` or a ``(V, F)`` pair; return raw ``(V, F)``."""
+    """Raw ``(V, F)`` of any mesh input :func:`voroskel.extract` accepts.
+
+    Parameters
+    ----------
+    mesh_or_path : path, openmesh.TriMesh, (V, F) pair, trimesh.Trimesh or pyvista.PolyData
+        Objects of other libraries are recognised by their attributes, so neither
+        trimesh nor pyvista is imported here: ``.vertices`` and ``.faces`` (m, 3)
+        (trimesh), ``.points`` and a flat ``.faces`` array ``[3, a, b, c, 3, ...]``
+        (pyvista ``PolyData``).
+
+    Returns
+    -------
+    V : (n, 3) float64 array
+    F : (m, 3) int64 array
+
+    Raises
+    ------
+    InputError
+        If the input is of none of these kinds, or a ``PolyData`` has no faces, faces
+        that are not triangles, or triangle strips (call its ``triangulate()`` first).
+    """
     if isinstance(mesh_or_path, om.TriMesh):
         return mesh_arrays(mesh_or_path)
     if isinstance(mesh_or_path, (str, os.PathLike)):
         return read_mesh_arrays(mesh_or_path)
     if isinstance(mesh_or_path, tuple) and len(mesh_or_path) == 2:
         return check_arrays(*mesh_or_path)
+    if hasattr(mesh_or_path, "points") and hasattr(mesh_or_path, "faces"):
+        return _polydata_arrays(mesh_or_path)
+    if hasattr(mesh_or_path, "vertices") and hasattr(mesh_or_path, "faces"):
+        return check_arrays(np.asarray(mesh_or_path.vertices), np.asarray(mesh_or_path.faces))
     raise InputError(
-        f"expected a mesh path, an openmesh.TriMesh or a (V, F) pair, got "
-        f"{type(mesh_or_path).__name__}"
+        f"expected a mesh path, an openmesh.TriMesh, a (V, F) pair, a trimesh.Trimesh or "
+        f"a pyvista.PolyData, got {type(mesh_or_path).__name__}"
     )
+
+
+def _polydata_arrays(poly: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(V, F)`` of a pyvista ``PolyData`` whose faces are all triangles."""
+    name = type(poly).__name__
+    if int(getattr(poly, "n_strips", 0) or 0):
+        raise InputError(f"{name} holds triangle strips; call .triangulate() first")
+    cells = np.asarray(poly.faces, dtype=np.int64).ravel()
+    if cells.size == 0:
+        raise InputError(f"{name} has no faces (only points, lines or vertices)")
+    if cells.size % 4 or not (cells[::4] == 3).all():
+        raise InputError(f"{name} has faces that are not triangles; call .triangulate() first")
+    return check_arrays(np.asarray(poly.points), cells.reshape(-1, 4)[:, 1:])
 
 
 # --------------------------------------------------------------------------------------

@@ -6,40 +6,56 @@ Following pmp-library's scheme, names start with ``v:`` (vertex), ``e:`` (edge) 
 
 Surface mesh (``result.surface``)
 
-============================  ======  ==================================================
-name                          shape   meaning
-============================  ======  ==================================================
-``v:normal``                  (n, 3)  unit vertex normal, oriented outward
-``v:pole_inner``              (n, 3)  inner Voronoi pole; NaN where undefined
-``v:pole_outer``              (n, 3)  outer Voronoi pole; NaN where undefined
-``v:pole_inner_valid``        (n,)    bool, inner pole defined
-``v:pole_outer_valid``        (n,)    bool, outer pole defined (False on the hull)
-``v:radius_inner``            (n,)    distance vertex to inner pole (medial-ball radius)
-``v:radius_outer``            (n,)    distance vertex to outer pole; NaN where undefined
-``v:on_hull``                 (n,)    bool, vertex on the convex hull (unbounded cell)
-``e:ridge``                   (m,)    bool, edge under a kept inner sharp skeletal edge
-``e:ravine``                  (m,)    bool, edge under a kept outer sharp skeletal edge
-============================  ======  ==================================================
+Units: "length" is the unit of the input mesh's coordinates (voroskel never rescales);
+directions are unit vectors and cosines are unitless.
+
+============================  ======  ======  ==========================================
+name                          shape   unit    meaning
+============================  ======  ======  ==========================================
+``v:normal``                  (n, 3)  --      unit vertex normal, oriented outward
+``v:pole_inner``              (n, 3)  length  inner Voronoi pole; NaN where undefined
+``v:pole_outer``              (n, 3)  length  outer Voronoi pole; NaN where undefined
+``v:pole_inner_valid``        (n,)    bool    inner pole defined
+``v:pole_outer_valid``        (n,)    bool    outer pole defined (False on the hull)
+``v:radius_inner``            (n,)    length  distance vertex to inner pole (medial-ball
+                                              radius)
+``v:radius_outer``            (n,)    length  distance vertex to outer pole; NaN where
+                                              undefined
+``v:on_hull``                 (n,)    bool    vertex on the convex hull (unbounded cell)
+``e:ridge``                   (m,)    bool    edge under a kept inner sharp skeletal edge
+``e:ravine``                  (m,)    bool    edge under a kept outer sharp skeletal edge
+============================  ======  ======  ==========================================
 
 Skeletal meshes (``result.inner.mesh`` and ``result.outer.mesh``): same vertex,
 edge and face indices as the surface.
 
-============================  ======  ==================================================
-``v:valid``                   (n,)    bool, the pole exists (position is NaN otherwise)
-``v:distance``                (n,)    distance of the (smoothed) skeletal vertex to its
-                                      surface vertex
-``f:valid``                   (f,)    bool, all three poles exist and the triangle has
-                                      a normal
-``f:normal``                  (f, 3)  unit normal oriented toward the surface (NaN if
-                                      not valid)
-``e:cos_phi``                 (m,)    n1 . n2 of the two adjacent skeletal triangles;
-                                      NaN on boundary edges or next to invalid faces
-``e:strong``                  (m,)    bool, cos_phi < T_strong
-``e:weak``                    (m,)    bool, cos_phi < T_weak
-``e:hysteresis``              (m,)    bool, weak edge whose chain holds a strong edge
-``e:kept``                    (m,)    bool, hysteresis edge that passes the distance
-                                      filter: the feature edges
-============================  ======  ==================================================
+============================  ======  ======  ==========================================
+``v:valid``                   (n,)    bool    the pole exists (position is NaN otherwise)
+``v:distance``                (n,)    length  distance of the (smoothed) skeletal vertex
+                                              to its surface vertex
+``f:valid``                   (f,)    bool    all three poles exist and the triangle has
+                                              a normal
+``f:normal``                  (f, 3)  --      unit normal oriented toward the surface
+                                              (NaN if not valid)
+``e:cos_phi``                 (m,)    --      cos phi = n1 . n2 of the two adjacent
+                                              skeletal triangles, in [-1, 1]; NaN on
+                                              boundary edges or next to invalid faces
+``e:strong``                  (m,)    bool    cos_phi < T_strong
+``e:weak``                    (m,)    bool    cos_phi < T_weak
+``e:hysteresis``              (m,)    bool    weak edge whose chain holds a strong edge
+``e:kept``                    (m,)    bool    hysteresis edge that passes the distance
+                                              filter: the feature edges
+============================  ======  ======  ==========================================
+
+``n``, ``m`` and ``f`` count the surface's vertices, edges and faces (after repair and
+subdivision). OpenMesh stores bool properties as float64; :func:`get_array` gives bool.
+
+The same names are used outside OpenMesh: :mod:`voroskel.interop` attaches them as
+trimesh vertex/face attributes and pyvista point/cell data (a skeletal mesh converted
+there is compacted to its valid vertices and faces, plus an int ``surface_vertex``
+index per vertex), and the thresholds ``T_strong``, ``T_weak`` (unitless, like
+cos phi) and ``T_dist`` (length) are in ``result.inner.thresholds`` and
+``result.outer.thresholds``.
 """
 
 from __future__ import annotations
