@@ -1,0 +1,154 @@
+"""``voroskel batch``: a folder of meshes in worker processes or on a Dask cluster."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import igl
+import numpy as np
+import pytest
+
+import voroskel
+from voroskel import batch
+from voroskel.cli import main
+from voroskel.output import read_outputs
+from voroskel.shapes import demo_shape, icosphere, torus
+
+MESHES = {"torus.off": "ok", "sphere.obj": "ok", "sub/blob.obj": "ok",
+          "garbage.ply": "failed", "sub/deeper/flat.off": "failed"}
+PARAMS = voroskel.Params(subdivide=0)
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Three good meshes (one in a subfolder), a garbage file, a coplanar mesh, a non-mesh."""
+    d = tmp_path_factory.mktemp("meshes")
+    (d / "sub" / "deeper").mkdir(parents=True)
+    igl.write_triangle_mesh(str(d / "torus.off"), *torus(n_major=40, n_minor=16))
+    igl.write_triangle_mesh(str(d / "sphere.obj"), *icosphere(3))
+    igl.write_triangle_mesh(str(d / "sub" / "blob.obj"), *demo_shape(3))
+    (d / "garbage.ply").write_text("this is not a mesh\n")
+    g = np.stack(np.meshgrid(np.arange(5.0), np.arange(5.0)), -1).reshape(-1, 2)
+    quads = (np.arange(4)[:, None] * 5 + np.arange(4)).ravel()
+    F = np.concatenate([np.c_[quads, quads + 1, quads + 6], np.c_[quads, quads + 6, quads + 5]])
+    igl.write_triangle_mesh(str(d / "sub" / "deeper" / "flat.off"), np.c_[g, np.zeros(25)], F)
+    (d / "notes.txt").write_text("not a mesh suffix: skipped\n")
+    (d / ".hidden.off").write_text("hidden: skipped\n")
+    return d
+
+
+@pytest.fixture(scope="module")
+def direct(folder: Path) -> dict[str, Any]:
+    """Ridge and ravine counts of a direct ``voroskel.extract`` of each good file."""
+    out = {}
+    for name, status in MESHES.items():
+        if status == "ok":
+            f = voroskel.extract(folder / name, PARAMS).summary()["features"]
+            out[name] = (f["ridge_edges"], f["ravine_edges"])
+    assert sum(r for r, _ in out.values()) > 0  # the comparison means something
+    return out
+
+
+def _check_batch(folder: Path, out: Path, rc: int, direct: dict[str, Any]) -> None:
+    assert rc == 1  # because of the two bad files
+    rows = batch.read_summary(out / batch.SUMMARY_NAME)
+    assert [r["file"] for r in rows] == sorted(MESHES)
+    assert list(rows[0]) == list(batch.COLUMNS)
+    by = {r["file"]: r for r in rows}
+    for name, status in MESHES.items():
+        r = by[name]
+        assert r["status"] == status
+        sub = out / Path(name).with_suffix("")
+        if status == "failed":
+            assert r["error"] and "\n" not in r["error"]
+            assert r["vertices"] == ""
+            assert not sub.exists()
+            continue
+        assert r["error"] == ""
+        assert float(r["seconds"]) >= 0
+        assert int(r["subdivision_rounds"]) == 0
+        res = read_outputs(sub)
+        assert int(r["vertices"]) == len(res["surface"]["V"])
+        want = direct[name]
+        assert (int(r["ridge_edges"]), int(r["ravine_edges"])) == want
+        assert (res["surface"]["ridge"].sum(), res["surface"]["ravine"].sum()) == want
+    assert "cannot be read" in by["garbage.ply"]["error"]
+    assert "coplanar" in by["sub/deeper/flat.off"]["error"]
+
+
+def test_batch_in_processes(folder: Path, direct: dict[str, Any], tmp_path: Path,
+                            capfd: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    rc = main(["batch", str(folder), "-o", str(out), "--jobs", "2", "--subdivide", "0"])
+    _check_batch(folder, out, rc, direct)
+    err = capfd.readouterr().err
+    assert "[5/5] done, 2 failed" in err
+    assert "garbage.ply" in err and "flat.off" in err
+
+
+def test_batch_on_dask(folder: Path, direct: dict[str, Any], tmp_path: Path,
+                       monkeypatch: pytest.MonkeyPatch) -> None:
+    distributed = pytest.importorskip("distributed")
+    # the workers import voroskel from this checkout even when it is not installed
+    root = str(Path(voroskel.__file__).resolve().parents[1])
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(
+        p for p in (root, os.environ.get("PYTHONPATH")) if p))
+    out = tmp_path / "out"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        rc = main(["batch", str(folder), "-o", str(out), "--scheduler",
+                   cluster.scheduler_address, "--subdivide", "0", "-q"])
+    _check_batch(folder, out, rc, direct)
+
+
+def test_api_progress_and_rerun(folder: Path, tmp_path: Path) -> None:
+    seen: list[tuple[int, int, int]] = []
+    rows = batch.run_batch(folder, tmp_path, PARAMS, jobs=1,
+                           progress=lambda d, t, f, s, row: seen.append((d, t, f)))
+    assert [d for d, _, _ in seen] == [1, 2, 3, 4, 5]
+    assert {t for _, t, _ in seen} == {5}
+    assert seen[-1][2] == 2
+    assert [r["status"] for r in rows] == [MESHES[r["file"]] for r in rows]
+    # a second run without force refuses the existing outputs, mesh by mesh
+    again = batch.run_batch(folder, tmp_path, PARAMS, jobs=1)
+    assert all(r["status"] == "failed" for r in again)
+    assert "--force" in next(r for r in again if r["file"] == "torus.off")["error"]
+    forced = batch.run_batch(folder, tmp_path, PARAMS, jobs=1, force=True)
+    assert [r["status"] for r in forced] == [r["status"] for r in rows]
+
+
+def test_all_ok_exits_0(folder: Path, tmp_path: Path) -> None:
+    d = tmp_path / "good"
+    d.mkdir()
+    (d / "t.off").write_bytes((folder / "torus.off").read_bytes())
+    assert main(["batch", str(d), "-o", str(tmp_path / "out"), "-j", "1",
+                 "--subdivide", "0", "-q"]) == 0
+
+
+@pytest.mark.parametrize("kind", ["missing", "empty"])
+def test_missing_or_empty_folder_exits_2(tmp_path: Path, kind: str,
+                                         capfd: pytest.CaptureFixture[str]) -> None:
+    d = tmp_path / "in"
+    if kind == "empty":
+        d.mkdir()
+        (d / "readme.txt").write_text("no meshes\n")
+    assert main(["batch", str(d), "-o", str(tmp_path / "out"), "-q"]) == 2
+    assert ("no such folder" if kind == "missing" else "no mesh files") in capfd.readouterr().err
+
+
+def test_output_folder_inside_input_is_skipped(folder: Path, tmp_path: Path) -> None:
+    d = tmp_path / "in"
+    d.mkdir()
+    (d / "t.off").write_bytes((folder / "torus.off").read_bytes())
+    (d / "out" / "old").mkdir(parents=True)
+    (d / "out" / "old" / "x.off").write_bytes((folder / "torus.off").read_bytes())
+    assert batch.find_meshes(d, exclude=d / "out") == [d / "t.off"]
+    assert len(batch.find_meshes(d)) == 2
+
+
+def test_output_dirs_keep_clashing_suffixes(tmp_path: Path) -> None:
+    files = [tmp_path / "a.obj", tmp_path / "a.off", tmp_path / "s" / "b.PLY"]
+    assert batch.output_dirs(files, tmp_path, Path("o")) == [
+        Path("o/a_obj"), Path("o/a_off"), Path("o/s/b")]
