@@ -51,6 +51,9 @@ napoleon_use_ivar = True
 
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
+# list in "Parameters" only what the docstring documents (dataclass __init__ signatures
+# would otherwise add an empty entry per field)
+autodoc_typehints_description_target = "documented"
 autodoc_default_options = {"undoc-members": False}
 autosummary_generate = False
 
@@ -58,12 +61,51 @@ autosummary_generate = False
 myst_heading_anchors = 3
 myst_enable_extensions = ["dollarmath"]
 
+# keep "--option" and quotes as typed (command-line options appear in the text)
+smartquotes = False
+
 nitpicky = False
 # Numpy docstrings give types in words ("arrays", "V, F"); the Python domain tries to
 # link them and warns when a word names attributes of several classes (``Result.arrays``
 # and ``SkeletonResult.arrays``). Such words stay plain text; only this ambiguity
 # warning is silenced, every other warning fails the build.
 suppress_warnings = ["ref.python"]
+
+
+
+def _escape(text: str) -> str:
+    """Plain text as reST: the inline-markup characters taken literally."""
+    for ch in ("\\", "*", "`", "|", "_"):
+        text = text.replace(ch, "\\" + ch)
+    return text
+
+
+def _field_help(app, what, name, obj, options, lines):
+    """List a dataclass's fields with their ``help`` metadata (``voroskel.Params``).
+
+    The help text of each parameter lives in the field's metadata, where the command
+    line reads it; shown here too, the reference and ``voroskel extract --help`` agree.
+    """
+    import dataclasses
+
+    if what != "class" or not dataclasses.is_dataclass(obj):
+        return
+    documented = [f for f in dataclasses.fields(obj) if "help" in f.metadata]
+    if not documented:
+        return
+    lines += ["", ".. rubric:: Fields", ""]
+    for f in documented:
+        default = "" if f.default is dataclasses.MISSING else f"default ``{f.default!r}``"
+        section = f.metadata.get("section")
+        where = f"paper section {_escape(str(section))}" if section else ""
+        note = "; ".join(x for x in (default, where) if x)
+        lines += [f"``{f.name}``" + (f" ({note})" if note else ""),
+                  "   " + _escape(f.metadata["help"]), ""]
+
+
+def setup(app):
+    app.connect("autodoc-process-docstring", _field_help)
+
 
 html_theme = "alabaster"
 html_title = f"voroskel {release}"

@@ -70,6 +70,19 @@ def test_api_documents_every_public_module(site: Path) -> None:
     assert 'id="voroskel.poles.classify_poles"' in poles
 
 
+def test_params_page_shows_every_option_help(site: Path) -> None:
+    import dataclasses
+    import html as html_lib
+
+    from voroskel.params import Params
+
+    page = html_lib.unescape((site / "api" / "voroskel.params.html").read_text(encoding="utf-8"))
+    text = re.sub(r"<[^>]+>", "", page)
+    text = re.sub(r"\s+", " ", text)
+    for f in dataclasses.fields(Params):
+        assert re.sub(r"\s+", " ", f.metadata["help"]) in text, f.name
+
+
 def test_reproduce_page_has_every_figure_and_its_numbers(site: Path) -> None:
     html = (site / "reproduce.html").read_text(encoding="utf-8")
     images = sorted(p.name for p in FIGURES.glob("*.png"))
