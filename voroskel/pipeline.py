@@ -8,6 +8,7 @@ stages that share data, for users who want to stop or change something midway.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from contextlib import contextmanager
@@ -234,7 +235,7 @@ def prepare_surface(
         V, F = as_arrays(mesh_or_path)
         V, F, report = repair_mesh(V, F)
     stats: dict[str, Any] = {
-        "input": str(mesh_or_path) if not isinstance(mesh_or_path, (om.TriMesh, tuple))
+        "input": str(mesh_or_path) if isinstance(mesh_or_path, (str, os.PathLike))
         else type(mesh_or_path).__name__,
         "repaired_vertices": len(V),
         "repaired_faces": len(F),
