@@ -180,7 +180,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"voroskel: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
-        print("voroskel: interrupted; no partial output was left", file=sys.stderr)
+        if args.command == "batch":
+            print("voroskel: interrupted; meshes already finished keep their outputs, and no "
+                  "batch summary was written", file=sys.stderr)
+        else:
+            print("voroskel: interrupted; no partial output was left", file=sys.stderr)
         return 130
     except MemoryError:
         print("voroskel: error: out of memory (try fewer --min-vertices or --subdivide 0)",
