@@ -24,7 +24,11 @@ def test_smoke_benchmark_writes_a_consistent_report(tmp_path: Path) -> None:
     for c in cases:
         t = c["timings"]
         assert {"load", "delaunay", "poles", "smoothing", "write"} <= set(t)
-        assert sum(t.values()) <= c["total_s"] * 1.05
+        # the skeleton stages of the inner and outer side overlap in two threads (their
+        # times are summed); the others run one after another within the total
+        serial = ("load", "subdivide", "delaunay", "circumcenters", "orient", "poles",
+                  "features", "write")
+        assert sum(t[s] for s in serial) <= c["total_s"] * 1.05
         assert c["peak_mb"] > 10
     # Loop subdivision multiplies the vertex count by about four
     v = {(c["backend"], c["rounds"]): c["vertices"] for c in cases}

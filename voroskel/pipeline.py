@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -455,8 +456,16 @@ def extract(
     surface, poles, pstats = compute_poles(surface, params, report, timer)
     stats.update(pstats)
     top = Topology.of(surface)
-    inner = process_skeleton(surface, poles, "inner", params, timer, top)
-    outer = process_skeleton(surface, poles, "outer", params, timer, top)
+    # The two skeletons are independent and numpy/scipy release the GIL in their array
+    # work, so the outer one runs in a second thread. Its stage times are added to the
+    # inner one's: per-stage numbers are then summed over both, the total is wall time.
+    outer_timer = _Timer(None)
+    with ThreadPoolExecutor(1) as pool:
+        fut = pool.submit(process_skeleton, surface, poles, "outer", params, outer_timer, top)
+        inner = process_skeleton(surface, poles, "inner", params, timer, top)
+        outer = fut.result()
+    for name, dt in outer_timer.timings.items():
+        timer.timings[name] = timer.timings.get(name, 0.0) + dt
     with timer.stage("features"):
         ridge, ravine, ridges, ravines = extract_features(surface, inner, outer)
     arrays = {**pole_arrays(poles), prop.E_RIDGE: ridge, prop.E_RAVINE: ravine}

@@ -31,7 +31,6 @@ from voroskel.voronoi import available_backends
 
 SERIES = (("bunny_hoppe_closed.off", (0, 1, 2)), ("igea.ply", (0, 1, 2)))
 ALL_STAGES = (*STAGES, "write")
-NON_DELAUNAY = tuple(s for s in ALL_STAGES if s != "delaunay")
 PROFILE_CASE = ("bunny_hoppe_closed.off", 1)  # 139,262 vertices
 CGAL_S = 0.71  # CGAL C++ Delaunay with circumcenters on that case, measured here
 
@@ -131,14 +130,17 @@ def report(rows: list[dict], info: dict, profiles: dict[str, str], deterministic
     lines += [f"- {k}: {v}" for k, v in info.items()]
     lines += ["", "## Seconds per stage", "",
               "Paper defaults (Laplacian smoothing on, distance filter on), outputs written "
-              "to a temporary folder (`write`). Peak = peak resident memory of the process.",
+              "to a temporary folder (`write`). The stages from `skeleton` to `distance "
+              "filter` run for the inner and outer skeleton in two threads at once: their "
+              "times are summed over both, so the columns can add up to more than the "
+              "wall-clock `total`. Peak = peak resident memory of the process.",
               ""]
     head = ["mesh", "rounds", "backend", "vertices", "tets", *ALL_STAGES, "total",
             "non-Delaunay / Delaunay", "peak MB"]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         t = r["timings"]
-        other = sum(t.get(s, 0.0) for s in NON_DELAUNAY)
+        other = r["total_s"] - t["delaunay"]  # wall clock: two stages overlap
         cells = [r["mesh"], str(r["rounds"]), r["backend"], f"{r['vertices']:,}",
                  f"{r['tetrahedra']:,}", *(f"{t.get(s, 0.0):.2f}" for s in ALL_STAGES),
                  f"{r['total_s']:.2f}", f"{other / t['delaunay']:.2f}",
@@ -158,10 +160,10 @@ def report(rows: list[dict], info: dict, profiles: dict[str, str], deterministic
     for r in rows:
         if r["mesh"] == name and r["rounds"] == k:
             t = r["timings"]
-            other = sum(t.get(s, 0.0) for s in NON_DELAUNAY)
+            other = r["total_s"] - t["delaunay"]  # wall clock: two stages overlap
             lines.append(
                 f"- {r['backend']}, bunny after one round ({r['vertices']:,} vertices): "
-                f"Delaunay {t['delaunay']:.2f} s, every other stage together {other:.2f} s "
+                f"Delaunay {t['delaunay']:.2f} s, everything else together {other:.2f} s "
                 f"({other / t['delaunay']:.2f} of it; target at most 0.5 for qhull), total "
                 f"{r['total_s']:.2f} s = {r['total_s'] / CGAL_S:.1f} x CGAL's {CGAL_S} s "
                 f"(target within 3x for the fast backend), peak {r['peak_mb']:.0f} MB "
