@@ -90,22 +90,21 @@ def api_index(names: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _from_paper_figures(module: str, name: str) -> Any:
+    """``name`` from ``paper_figures.<module>`` (the repository root on the path)."""
+    import importlib
+    import sys
+
+    sys.path.insert(0, str(ROOT))
+    try:
+        return getattr(importlib.import_module(f"paper_figures{module}"), name)
+    finally:
+        sys.path.remove(str(ROOT))
+
+
 def fmt(v: Any) -> str:
-    """A number as the figure gallery shows it: thousands separators, 4 digits."""
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, int):
-        return f"{v:,}"
-    if isinstance(v, float):
-        a = abs(v)
-        if a == 0:
-            return "0"
-        if a >= 1000:
-            return f"{v:,.0f}"
-        return f"{v:.4g}" if a >= 1e-3 else f"{v:.3g}"
-    if v is None:
-        return "-"
-    return str(v)
+    """A number exactly as the figure gallery shows it (``paper_figures.gallery.fmt``)."""
+    return _from_paper_figures(".gallery", "fmt")(v)
 
 
 def _cell(text: str) -> str:
@@ -131,16 +130,10 @@ def load_records(folder: Path = FIGURES) -> list[dict[str, Any]]:
 
 def _skipped() -> dict[int, str]:
     """The figures the command deliberately does not make, with the reason."""
-    import sys
-
-    sys.path.insert(0, str(ROOT))
     try:
-        from paper_figures import SKIPPED
+        return dict(_from_paper_figures("", "SKIPPED"))
     except ImportError:
         return {}
-    finally:
-        sys.path.remove(str(ROOT))
-    return dict(SKIPPED)
 
 
 def reproduce_page(records: list[dict[str, Any]]) -> str:
