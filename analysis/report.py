@@ -308,31 +308,25 @@ def markdown(results: dict[str, Any]) -> str:
             "det_to_true_mean", "det_to_true_p95", "true_to_det_mean", "true_to_det_p95",
             "label_confusion")
     gk = {k: _group(rows, k) for k in keys}
-    body = []
-    for s in shapes:
-        for m in methods:
-            v = {k: _ms(gk[k][(s, "noise", 0.0, m)])[0] for k in keys}
-            body.append([s, METHOD_LABEL[m], f"{_fmt(v['precision'])} ({_fmt(v['precision_any'])})",
-                         f"{_fmt(v['recall'])} ({_fmt(v['recall_any'])})",
-                         f"{_fmt(v['f1'])} ({_fmt(v['f1_any'])})",
-                         f"{_fmt(v['det_to_true_mean'])} / {_fmt(v['det_to_true_p95'])}",
-                         f"{_fmt(v['true_to_det_mean'])} / {_fmt(v['true_to_det_p95'])}",
-                         _fmt(v["label_confusion"])])
-    w(_table(["shape", "method", "precision", "recall", "F1", "det → true", "true → det",
-              "label confusion"], body))
+
+    def detail_table(sigma: float) -> str:
+        body = []
+        for s in shapes:
+            for m in methods:
+                v = {k: _ms(gk[k][(s, "noise", sigma, m)])[0] for k in keys}
+                body.append([s, METHOD_LABEL[m],
+                             f"{_fmt(v['precision'])} ({_fmt(v['precision_any'])})",
+                             f"{_fmt(v['recall'])} ({_fmt(v['recall_any'])})",
+                             f"{_fmt(v['f1'])} ({_fmt(v['f1_any'])})",
+                             f"{_fmt(v['det_to_true_mean'])} / {_fmt(v['det_to_true_p95'])}",
+                             f"{_fmt(v['true_to_det_mean'])} / {_fmt(v['true_to_det_p95'])}",
+                             _fmt(v["label_confusion"])])
+        return _table(["shape", "method", "precision", "recall", "F1", "det → true",
+                       "true → det", "label confusion"], body)
+
+    w(detail_table(0.0))
     w(f"\nThe same at σ = {smax:g} % (means over seeds):\n\n")
-    body = []
-    for s in shapes:
-        for m in methods:
-            v = {k: _ms(gk[k][(s, "noise", smax, m)])[0] for k in keys}
-            body.append([s, METHOD_LABEL[m], f"{_fmt(v['precision'])} ({_fmt(v['precision_any'])})",
-                         f"{_fmt(v['recall'])} ({_fmt(v['recall_any'])})",
-                         f"{_fmt(v['f1'])} ({_fmt(v['f1_any'])})",
-                         f"{_fmt(v['det_to_true_mean'])} / {_fmt(v['det_to_true_p95'])}",
-                         f"{_fmt(v['true_to_det_mean'])} / {_fmt(v['true_to_det_p95'])}",
-                         _fmt(v["label_confusion"])])
-    w(_table(["shape", "method", "precision", "recall", "F1", "det → true", "true → det",
-              "label confusion"], body))
+    w(detail_table(smax))
 
     w("\n## Tuned upper bound of the baselines\n")
     w("**Not a fair result**: the threshold is chosen per case by looking at the truth. "
