@@ -26,9 +26,10 @@ Protocol
   ravines).
 * **Fairness**: every method runs with one parameter set for all shapes and noise
   levels: voroskel with its defaults (the paper's, Loop subdivision to 10,000
-  vertices included), each baseline with its module's ``DEFAULT_*``. For each
-  baseline the best F1 over a sweep of its threshold (:data:`SWEEPS`), chosen on the
-  truth of each case, is reported too, as an upper bound that no real use can reach.
+  vertices included), each baseline of :data:`voroskel.baselines.DETECTORS` with its
+  record's default threshold. For each baseline the best F1 over the sweep of its
+  record, chosen on the truth of each case, is reported too, as an upper bound that
+  no real use can reach.
 * **Time**: wall-clock seconds of each method on each mesh (same machine, one core
   busy per method, other jobs possibly running).
 """
@@ -52,8 +53,7 @@ import numpy as np
 import voroskel
 from analysis import truth as truths
 from analysis.metrics import Evaluator, Truth
-from voroskel.baselines import common, crest_lines, curvature_threshold, dihedral
-from voroskel.baselines.curvature import principal_curvatures
+from voroskel.baselines import DETECTORS, Detector, common
 
 #: Noise levels, percent of the bounding-box diagonal (per-coordinate std).
 SIGMAS = (0.0, 0.1, 0.25, 0.5, 1.0)
@@ -64,18 +64,32 @@ QUICK_SIGMAS = (0.0, 0.5)
 QUICK_SEEDS = 1
 #: Matching tolerance, in average edge lengths of the input mesh.
 TOL = 2.0
-METHODS = ("voroskel", "crest_lines", "curvature_threshold", "dihedral")
-#: Threshold sweeps for the per-case tuned upper bound of each baseline.
-SWEEPS: dict[str, tuple[float, ...]] = {
-    "crest_lines": (0.0, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0),
-    "curvature_threshold": (50.0, 60.0, 70.0, 75.0, 80.0, 85.0, 90.0, 92.5, 95.0, 97.5, 99.0),
-    "dihedral": (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0, 70.0, 80.0),
-}
-THRESHOLD_NAME = {"crest_lines": "ridgeness", "curvature_threshold": "percentile",
-                  "dihedral": "angle_deg"}
-DEFAULTS = {"crest_lines": crest_lines.DEFAULT_RIDGENESS,
-            "curvature_threshold": curvature_threshold.DEFAULT_PERCENTILE,
-            "dihedral": dihedral.DEFAULT_ANGLE}
+#: Every method of the comparison: voroskel, then the baselines of the registry.
+METHODS = ("voroskel", *DETECTORS)
+
+
+def voroskel_summary(params: voroskel.Params) -> str:
+    """voroskel's fixed parameters in words, read from ``params``."""
+    strong, weak = params.resolved_percentiles()
+    smooth = (f"{params.smooth_iterations} smoothing iterations (step {params.smooth_step:g}, "
+              f"{params.smooth_weights} weights)" if params.smoothing else "no smoothing")
+    dist = (f"distance filter {params.inner_distance_percentile:g}/"
+            f"{params.outer_distance_percentile:g} %" if params.distance_filter
+            else "no distance filter")
+    return (f"Loop subdivision to ≥ {params.min_vertices:,} vertices, {smooth}, hysteresis "
+            f"T{strong:g}%/T{weak:g}%, {dist}, backend {params.backend}")
+
+
+def method_records(params: voroskel.Params) -> dict[str, dict[str, Any]]:
+    """Label, fixed parameters and sweep of every method, as the report needs them."""
+    out: dict[str, dict[str, Any]] = {"voroskel": {
+        "label": "voroskel", "summary": voroskel_summary(params), "threshold_name": "",
+        "default": None, "sweep": [], "params": params.to_dict()}}
+    for name, det in DETECTORS.items():
+        out[name] = {"label": det.label, "summary": det.summary,
+                     "threshold_name": det.threshold_name, "default": det.default,
+                     "sweep": list(det.sweep)}
+    return out
 
 
 @dataclass
@@ -186,44 +200,30 @@ def run_case(case: Case, tol: float = TOL) -> list[dict[str, Any]]:
                tuned_threshold=float("nan"), **feat.counts())
     rows.append(row)
     del res
-    # baselines on the input mesh, one evaluator for the three
-    edges = common.mesh_edges(case.F, len(case.V)).edges
-    ev = Evaluator(case.truth, case.V_judge, edges, tol)
-
-    t0 = time.perf_counter()
-    det = crest_lines.crest_candidates(case.V, case.F)
-    feat = det.select(DEFAULTS["crest_lines"])
-    dt = time.perf_counter() - t0
-    m = len(edges)
-    sweep = [(t, ev.scores(det.ridge.edge_mask(t, m), det.ravine.edge_mask(t, m))["f1"])
-             for t in SWEEPS["crest_lines"]]
-    rows.append(_baseline_row(case, "crest_lines", feat, ev, dt, sweep))
-
-    t0 = time.perf_counter()
-    curv = principal_curvatures(case.V, case.F)
-    feat = curvature_threshold.select(case.V, edges, curv, DEFAULTS["curvature_threshold"])
-    dt = time.perf_counter() - t0
-    sweep = [(t, ev.scores(*curvature_threshold.masks(edges, curv, t)[:2])["f1"])
-             for t in SWEEPS["curvature_threshold"]]
-    rows.append(_baseline_row(case, "curvature_threshold", feat, ev, dt, sweep))
-
-    t0 = time.perf_counter()
-    e, ang, convex = dihedral.edge_dihedral(case.V, case.F)
-    feat = dihedral.select(case.V, e, ang, convex, DEFAULTS["dihedral"])
-    dt = time.perf_counter() - t0
-    sweep = [(t, ev.scores(*dihedral.masks(ang, convex, t))["f1"]) for t in SWEEPS["dihedral"]]
-    rows.append(_baseline_row(case, "dihedral", feat, ev, dt, sweep))
+    # the baselines on the input mesh; one evaluator per edge set (they share one)
+    evaluators: dict[bytes, Evaluator] = {}
+    for det in DETECTORS.values():
+        t0 = time.perf_counter()
+        prep = det.prepare(case.V, case.F)
+        feat = prep.select(det.default)
+        dt = time.perf_counter() - t0
+        key = np.ascontiguousarray(prep.edges).tobytes()
+        if key not in evaluators:
+            evaluators[key] = Evaluator(case.truth, case.V_judge, prep.edges, tol)
+        ev = evaluators[key]
+        sweep = [(t, ev.scores(*prep.masks(t))["f1"]) for t in det.sweep]
+        rows.append(_baseline_row(case, det, feat, ev, dt, sweep))
     return rows
 
 
-def _baseline_row(case: Case, method: str, feat: common.Features, ev: Evaluator, dt: float,
+def _baseline_row(case: Case, det: Detector, feat: common.Features, ev: Evaluator, dt: float,
                   sweep: list[tuple[float, float]]) -> dict[str, Any]:
-    row = _row(case, method)
+    row = _row(case, det.name)
     row.update(ev.evaluate(feat.ridge, feat.ravine))
     best_t, best_f1 = max(sweep, key=lambda tf: tf[1])
     row.update(time_s=dt, method_vertices=len(feat.V), judged_by="clean"
                if case.V_judge is not case.V else "own",
-               threshold_name=THRESHOLD_NAME[method], threshold=float(DEFAULTS[method]),
+               threshold_name=det.threshold_name, threshold=float(det.default),
                tuned_f1=float(best_f1), tuned_threshold=float(best_t), **feat.counts())
     return row
 
@@ -265,9 +265,7 @@ def run(out: Path, data: Path | None, quick: bool = False,
             "command": "python -m analysis.compare" + (" --quick" if quick else ""),
             "data": str(data) if data is not None else None,
             "sigmas_pct": list(sigmas), "seeds": seeds, "tol_h": tol, "quick": quick,
-            "defaults": {"voroskel": voroskel.Params().to_dict(),
-                         **{k: {THRESHOLD_NAME[k]: v} for k, v in DEFAULTS.items()}},
-            "sweeps": {k: list(v) for k, v in SWEEPS.items()},
+            "methods": method_records(voroskel.Params()),
             "voroskel_version": voroskel.__version__,
         },
         "shapes": {s.name: {"description": s.truth.description, "vertices": len(s.V),

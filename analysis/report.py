@@ -26,9 +26,6 @@ import numpy as np
 
 from voroskel.io import atomic_write
 
-METHOD_LABEL = {"voroskel": "voroskel", "crest_lines": "crest lines",
-                "curvature_threshold": "curvature threshold", "dihedral": "dihedral angle"}
-BASELINES = ("crest_lines", "curvature_threshold", "dihedral")
 #: A baseline "beats" voroskel when its F1 is higher by more than this.
 MARGIN = 0.005
 
@@ -64,9 +61,23 @@ def _table(header: list[str], body: list[list[str]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _methods(rows: list[dict[str, Any]]) -> list[str]:
+def _records(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The method records of the run (label, fixed parameters, sweep), in report order."""
+    return results["config"]["methods"]
+
+
+def _methods(results: dict[str, Any], rows: list[dict[str, Any]]) -> list[str]:
     seen = {r["method"] for r in rows}
-    return [m for m in ("voroskel", *BASELINES) if m in seen]
+    return [m for m in _records(results) if m in seen]
+
+
+def _baselines(results: dict[str, Any]) -> list[str]:
+    """The methods that are not voroskel (those with a threshold sweep)."""
+    return [m for m, rec in _records(results).items() if rec["sweep"]]
+
+
+def _label(results: dict[str, Any], method: str) -> str:
+    return _records(results)[method]["label"]
 
 
 def _shapes(results: dict[str, Any]) -> list[str]:
@@ -116,19 +127,21 @@ def plot_f1(results: dict[str, Any], path: Path, key: str = "f1",
     g = _group(rows, key)
     gt = _group(rows, "tuned_f1")
     sigmas = sorted({float(r["sigma_pct"]) for r in rows})
-    colors = {"voroskel": "k", "crest_lines": "tab:blue", "curvature_threshold": "tab:orange",
-              "dihedral": "tab:green"}
+    palette = ["k", "tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple",
+               "tab:brown", "tab:pink"]
+    colors = {m: palette[i % len(palette)] for i, m in enumerate(_records(results))}
+    tuned = set(_baselines(results))
     fig, axes = plt.subplots(1, len(shapes), figsize=(3.2 * len(shapes), 3.2), squeeze=False,
                              sharey=True)
     for ax, shape in zip(axes[0], shapes, strict=True):
-        for m in _methods(rows):
+        for m in _methods(results, rows):
             ms = [_ms(g[(shape, "noise", s, m)]) for s in sigmas]
             ax.errorbar(sigmas, [a for a, _ in ms], yerr=[b for _, b in ms], color=colors[m],
-                        marker="o", ms=3, lw=1.5, capsize=2, label=METHOD_LABEL[m])
-            if m != "voroskel" and key == "f1":
+                        marker="o", ms=3, lw=1.5, capsize=2, label=_label(results, m))
+            if m in tuned and key == "f1":
                 mt = [_ms(gt[(shape, "noise", s, m)])[0] for s in sigmas]
                 ax.plot(sigmas, mt, color=colors[m], ls=":", lw=1,
-                        label=f"{METHOD_LABEL[m]} (tuned bound)")
+                        label=f"{_label(results, m)} (tuned bound)")
         ax.set_title(shape)
         ax.set_xlabel("σ (% of bbox diagonal)")
         ax.set_ylim(-0.02, 1.02)
@@ -155,7 +168,9 @@ def markdown(results: dict[str, Any]) -> str:
     cfg = results["config"]
     rows = results["rows"]
     shapes = _shapes(results)
-    methods = _methods(rows)
+    methods = _methods(results, rows)
+    baselines = _baselines(results)
+    names = {m: _label(results, m) for m in _records(results)}
     noise = [r for r in rows if r["condition"] == "noise"]
     sigmas = sorted({float(r["sigma_pct"]) for r in noise})
     smax = max(sigmas)
@@ -192,19 +207,10 @@ def markdown(results: dict[str, Any]) -> str:
       "with the defaults below. For each baseline the **tuned** F1 is the best over a "
       "sweep of its threshold chosen *on the truth of each case*: an upper bound no "
       "real use can reach, not a result.\n")
-    d = cfg["defaults"]
+    recs = _records(results)
     w(_table(["method", "fixed parameters", "tuned sweep (upper bound only)"], [
-        ["voroskel", "paper defaults: Loop subdivision to ≥ 10,000 vertices, 10 smoothing "
-         "iterations (step 0.5), hysteresis T1%/T3%, distance filter 40/50 %", "–"],
-        ["crest lines", f"libigl curvature (5-ring), quadratic fit of dk/ds on the 2-ring, "
-         f"ridgeness ∫|k|ds ≥ {d['crest_lines']['ridgeness']:g}",
-         ", ".join(f"{x:g}" for x in cfg["sweeps"]["crest_lines"])],
-        ["curvature threshold", "k_max (−k_min) ≥ its "
-         f"{d['curvature_threshold']['percentile']:g}th percentile, both edge ends",
-         ", ".join(f"{x:g}" for x in cfg["sweeps"]["curvature_threshold"])],
-        ["dihedral angle", f"dihedral > {d['dihedral']['angle_deg']:g}°, convex = ridge",
-         ", ".join(f"{x:g}" for x in cfg["sweeps"]["dihedral"])],
-    ]))
+        [rec["label"], rec["summary"], ", ".join(f"{x:g}" for x in rec["sweep"]) or "–"]
+        for rec in recs.values()]))
     w("\n## Shapes and ground truth\n")
     w(_table(["shape", "vertices", "true length (h)", "truth"],
              [[s, f"{v['vertices']:,}", f"{v['true_length_h']:.0f}", v["description"]]
@@ -221,13 +227,13 @@ def markdown(results: dict[str, Any]) -> str:
                 cells.append(f"**{c}**" if math.isfinite(vals[m][0]) and
                              vals[m][0] >= best - 1e-9 else c)
             vk = vals.get("voroskel", (np.nan, np.nan))[0]
-            bb = max(BASELINES, key=lambda m: vals.get(m, (-1.0, 0))[0]
+            bb = max(baselines, key=lambda m: vals.get(m, (-1.0, 0))[0]
                      if m in vals and math.isfinite(vals[m][0]) else -1.0)
             diff = vals[bb][0] - vk if bb in vals else np.nan
-            verdict = (f"yes: {METHOD_LABEL[bb]} (+{diff:.2f})" if diff > MARGIN else
+            verdict = (f"yes: {names[bb]} (+{diff:.2f})" if diff > MARGIN else
                        f"no ({diff:+.2f})" if math.isfinite(diff) else "–")
             body.append([s, *cells, verdict])
-        return _table(["shape", *[METHOD_LABEL[m] for m in methods],
+        return _table(["shape", *[names[m] for m in methods],
                        "a baseline beats voroskel?"], body)
 
     w("\n## Main result: typed F1, fixed parameters\n")
@@ -243,11 +249,11 @@ def markdown(results: dict[str, Any]) -> str:
         for cond, sig in sorted({(r["condition"], float(r["sigma_pct"])) for r in rows
                                  if r["shape"] == s}, key=lambda cs: (cs[0] != "noise", cs)):
             vk = _ms(g[(s, cond, sig, "voroskel")])[0]
-            for m in BASELINES:
+            for m in baselines:
                 b = _ms(g[(s, cond, sig, m)])[0]
                 if math.isfinite(b) and math.isfinite(vk) and b > vk + MARGIN:
                     where = f"σ = {sig:g} %" if cond == "noise" else cond
-                    beats.append([s, where, METHOD_LABEL[m], f"{b:.2f}", f"{vk:.2f}"])
+                    beats.append([s, where, names[m], f"{b:.2f}", f"{vk:.2f}"])
     w(_table(["shape", "condition", "baseline", "baseline F1", "voroskel F1"], beats)
       if beats else "None: voroskel's F1 is never lower than a baseline's by more than "
       f"{MARGIN}.\n")
@@ -264,13 +270,13 @@ def markdown(results: dict[str, Any]) -> str:
             if not vals:
                 return "–"
             top = max(vals.values())
-            tied = [METHOD_LABEL[m] for m, v in vals.items() if v >= top - 1e-9]
+            tied = [names[m] for m, v in vals.items() if v >= top - 1e-9]
             return f"{' = '.join(tied)} ({top:.2f})"
         mean_noisy = {m: float(np.mean([_ms(g[(s, "noise", sg, m)])[0] for sg in noisy_sigmas]))
                       for m in methods} if noisy_sigmas else {}
         stable = max(mean_noisy, key=mean_noisy.get) if mean_noisy else None
         body.append([s, best_at(0.0), best_at(smax),
-                     f"{METHOD_LABEL[stable]} ({mean_noisy[stable]:.2f})" if stable else "–",
+                     f"{names[stable]} ({mean_noisy[stable]:.2f})" if stable else "–",
                      _fmt(mean_noisy.get("voroskel", float("nan")))])
     w(_table(["shape", "best at σ = 0", f"best at σ = {smax:g} %", "most stable (mean F1, σ > 0)",
               "voroskel (mean F1, σ > 0)"], body))
@@ -283,7 +289,7 @@ def markdown(results: dict[str, Any]) -> str:
       "Solid: fixed parameters (error bars: std over seeds); dotted: the tuned upper "
       "bound of each baseline. Untyped F1: [f1_any_vs_sigma.png](f1_any_vs_sigma.png).\n")
     for s in shapes:
-        body = [[METHOD_LABEL[m], *[_fmt(*_ms(g[(s, "noise", sg, m)])) for sg in sigmas]]
+        body = [[names[m], *[_fmt(*_ms(g[(s, "noise", sg, m)])) for sg in sigmas]]
                 for m in methods]
         w(f"\n**{s}**: typed F1 against σ (% of the diagonal)\n\n")
         w(_table(["method", *[f"σ = {sg:g}" for sg in sigmas]], body))
@@ -295,7 +301,7 @@ def markdown(results: dict[str, Any]) -> str:
         for m in methods:
             cells = [_fmt(*_ms(g[(s, "noise", 0.0, m)]))]
             cells += [_fmt(*_ms(g[(s, c, 0.0, m)])) for c in conds]
-            body.append([s, METHOD_LABEL[m], *cells])
+            body.append([s, names[m], *cells])
     w("Typed F1 on the mesh as given, after one midpoint subdivision, and on another "
       "tessellation of the same analytic surface (– where not applicable).\n\n")
     w(_table(["shape", "method", "as given", *conds], body))
@@ -314,7 +320,7 @@ def markdown(results: dict[str, Any]) -> str:
         for s in shapes:
             for m in methods:
                 v = {k: _ms(gk[k][(s, "noise", sigma, m)])[0] for k in keys}
-                body.append([s, METHOD_LABEL[m],
+                body.append([s, names[m],
                              f"{_fmt(v['precision'])} ({_fmt(v['precision_any'])})",
                              f"{_fmt(v['recall'])} ({_fmt(v['recall_any'])})",
                              f"{_fmt(v['f1'])} ({_fmt(v['f1_any'])})",
@@ -343,7 +349,7 @@ def markdown(results: dict[str, Any]) -> str:
                 cells.append(f"{_fmt(_ms(g[(s, 'noise', sg, m)])[0])} → "
                              f"{_fmt(_ms(gt[(s, 'noise', sg, m)])[0])} ({mode:g})")
             vk = [_fmt(_ms(g[(s, "noise", sg, "voroskel")])[0]) for sg in (0.0, smax)]
-            body.append([s, METHOD_LABEL[m], *cells, " / ".join(vk)])
+            body.append([s, names[m], *cells, " / ".join(vk)])
     w(_table(["shape", "baseline", "σ = 0", f"σ = {smax:g} %", "voroskel (σ = 0 / max)"], body))
 
     w("\n## Time\n")
@@ -362,7 +368,7 @@ def markdown(results: dict[str, Any]) -> str:
             nv = _ms(gverts[(s, "noise", 0.0, m)])[0]
             cells.append(f"{t0:.2f} / {np.mean(allt):.2f} ({nv:,.0f} v)")
         body.append([s, *cells])
-    w(_table(["shape", *[METHOD_LABEL[m] for m in methods]], body))
+    w(_table(["shape", *[names[m] for m in methods]], body))
 
     w("\n## Caveats\n")
     w("- fandisk's truth is *defined* by the dihedral angle (> 15°) on the clean mesh, "

@@ -32,7 +32,7 @@ from scipy.sparse.csgraph import connected_components
 import voroskel
 from voroskel import properties as prop
 from voroskel import shapes
-from voroskel.output import skeleton_arrays
+from voroskel.output import compact_skeleton
 
 #: A view: direction from the model toward the camera, and the camera's up vector.
 View = tuple[tuple[float, float, float], tuple[float, float, float]]
@@ -198,7 +198,7 @@ class Context:
             self._runs[key] = voroskel.extract(self.sources[role].mesh, params)
             r = self._runs[key]
             self.progress(f"    pipeline {role} ({params_label(params)}): "
-                          f"{r.surface.n_vertices():,} vertices, "
+                          f"{len(r.vertices):,} vertices, "
                           f"{time.perf_counter() - t0:.1f} s")
         return self._runs[key]
 
@@ -233,20 +233,12 @@ def params_label(p: voroskel.Params) -> str:
 
 def params_record(p: voroskel.Params, result: voroskel.Result | None = None
                   ) -> dict[str, Any]:
-    """The parameters of a run as a flat JSON-able dict (resolved percentiles included)."""
-    s, w = p.resolved_percentiles()
-    rec: dict[str, Any] = {
-        "subdivide": "auto" if p.subdivide is None else p.subdivide,
-        "min_vertices": p.min_vertices,
-        "smooth_iterations": p.smooth_iterations,
-        "smooth_step": p.smooth_step,
-        "smooth_weights": p.smooth_weights,
-        "strong_percentile": s,
-        "weak_percentile": w,
-        "distance_filter": p.distance_filter,
-        "inner_distance_percentile": p.inner_distance_percentile,
-        "outer_distance_percentile": p.outer_distance_percentile,
-    }
+    """Every parameter of a run as a flat JSON-able dict (percentiles as resolved)."""
+    rec = p.to_dict()
+    rec["strong_percentile"] = rec.pop("strong_percentile_used")
+    rec["weak_percentile"] = rec.pop("weak_percentile_used")
+    if p.subdivide is None:
+        rec["subdivide"] = "auto"
     if result is not None:
         rec["subdivision_rounds"] = result.stats["subdivision_rounds"]
     return rec
@@ -258,7 +250,7 @@ def side_numbers(result: voroskel.Result, side: str, prefix: str = ""
 
     T_dist and the kept edges are listed only when the distance filter ran.
     """
-    sk = result.inner if side == "inner" else result.outer
+    sk = result.skeleton(side)
     t, c = sk.thresholds, sk.counts
     s, w = t["strong_percentile"], t["weak_percentile"]
     out = {
@@ -499,7 +491,7 @@ class Scene:
 
 def surface_box(result: voroskel.Result, pad: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
     """The surface's bounding box, grown by ``pad`` times its diagonal."""
-    V = np.array(result.surface.points(), dtype=np.float64)
+    V = np.array(result.vertices)
     lo, hi = V.min(axis=0), V.max(axis=0)
     g = pad * float(np.linalg.norm(hi - lo))
     return lo - g, hi + g
@@ -520,7 +512,8 @@ def skeleton_mesh(result: voroskel.Result, side: str = "inner", clip: bool = Tru
     open boundary (the mannequin's neck), and a few such spikes would shrink the
     drawing of everything else.
     """
-    V, F, _ = skeleton_arrays(result, side)
+    a = compact_skeleton(result, side)
+    V, F = a["V"], a["F"]
     if clip:
         F = F[inside_box(V, surface_box(result))[F].all(axis=1)]
     return V, F
@@ -538,13 +531,13 @@ def closeup_frame(ctx: Context, role: str, result: voroskel.Result,
 
 def clipped_triangles(result: voroskel.Result, side: str = "inner") -> int:
     """Valid skeletal triangles that :func:`skeleton_mesh` leaves out."""
-    return len(skeleton_arrays(result, side)[1]) - len(skeleton_mesh(result, side)[1])
+    return len(compact_skeleton(result, side)["F"]) - len(skeleton_mesh(result, side)[1])
 
 
 def skeleton_points(result: voroskel.Result, side: str = "inner") -> np.ndarray:
     """The skeletal vertex positions in surface indexing (NaN where undefined)."""
-    sk = result.inner if side == "inner" else result.outer
-    return np.array(sk.mesh.points(), dtype=np.float64)
+    sk = result.skeleton(side)
+    return np.array(sk.points)
 
 
 def surface_arrays(result: voroskel.Result) -> tuple[np.ndarray, np.ndarray,
@@ -582,7 +575,7 @@ def render_skeleton(result: voroskel.Result, view: View, side: str = "inner",
     X = skeleton_points(result, side)
     SV, SF = skeleton_mesh(result, side)
     _, _, ev = surface_arrays(result)
-    V = np.array(result.surface.points())
+    V = np.array(result.vertices)
     sc = Scene(size)
     sc.surface(SV, SF, SKELETON, back=SKELETON_BACK, smooth=False, specular=0.1,
                ambient=0.2)

@@ -30,7 +30,7 @@ def make(ctx: c.Context) -> dict[str, Any]:
     X, SF = c.skeleton_mesh(r)
     numbers = {
         "input vertices": r.stats["repaired_vertices"],
-        "vertices after Loop subdivision": r.surface.n_vertices(),
+        "vertices after Loop subdivision": len(r.vertices),
         "subdivision rounds": r.stats["subdivision_rounds"],
         "inner skeletal vertices / triangles": f"{len(X):,} / {len(SF):,}",
         "ridge edges": r.inner.counts["kept_edges"],
@@ -39,12 +39,12 @@ def make(ctx: c.Context) -> dict[str, Any]:
         "ravine polylines": len(r.ravines),
         "surface edges that are ridge or ravine": float(
             (r.inner.counts["kept_edges"] + r.outer.counts["kept_edges"])
-            / r.surface.n_edges()),
+            / len(r.edges)),
         "mean ridge polyline length (edges)":
             float(np.mean([len(p) - 1 for p in r.ridges])) if r.ridges else 0.0,
     }
     caption = (f"The {ctx.sources['mannequin'].label}, Loop-subdivided twice to "
-               f"{r.surface.n_vertices():,} vertices; its inner skeleton (smoothed, "
+               f"{len(r.vertices):,} vertices; its inner skeleton (smoothed, "
                "Fig. 15); and the ridges (white) and ravines (black) of its skeletal "
                "edges, with the paper's full method (smoothing, hysteresis T1%/T3%, "
                "distance filter 40 %/50 %, Fig. 18 right).")

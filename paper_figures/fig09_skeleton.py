@@ -8,7 +8,7 @@ import numpy as np
 
 import voroskel
 from paper_figures import common as c
-from voroskel.output import skeleton_arrays
+from voroskel.output import compact_skeleton
 
 ID, NUMBER = "fig09", 9
 IMAGE = "fig09_skeleton.png"
@@ -23,11 +23,12 @@ def skeleton_figure(ctx: c.Context, params: voroskel.Params, image: str
     panels = [c.render_skeleton(r, ctx.view("mannequin", v), size=(440, 540))
               for v, _ in views]
     c.save_png(c.compose([panels], [[t for _, t in views]]), ctx.path(image))
-    X, F, sv = skeleton_arrays(r, "inner")
-    V = np.array(r.surface.points())
+    a = compact_skeleton(r, "inner")
+    X, F, sv = a["V"], a["F"], a["surface_vertex"]
+    V = np.array(r.vertices)
     numbers = {
-        "surface vertices": r.surface.n_vertices(),
-        "surface triangles": r.surface.n_faces(),
+        "surface vertices": len(r.vertices),
+        "surface triangles": len(r.faces),
         "inner poles (skeletal vertices)": len(X),
         "skeletal triangles": len(F),
         "median inner radius / bbox diagonal":

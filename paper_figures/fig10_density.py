@@ -36,12 +36,12 @@ def make(ctx: c.Context) -> dict[str, Any]:
     coarse, dense = ctx.run("mannequin", coarse_p), ctx.run("mannequin", dense_p)
     view = ctx.view("mannequin", "three_quarter")
     size = (480, 520)
-    V = np.array(dense.surface.points())
+    V = np.array(dense.vertices)
     top = [points_panel(coarse, view, size, 5.0, V), points_panel(dense, view, size, 2.2, V)]
     # one frame for both skeletons, so that their sizes compare
     frame = np.vstack([c.skeleton_frame(coarse), c.skeleton_frame(dense)])
     bottom = [c.render_skeleton(r, view, fit=frame, size=size) for r in (coarse, dense)]
-    nc, nd = coarse.surface.n_vertices(), dense.surface.n_vertices()
+    nc, nd = len(coarse.vertices), len(dense.vertices)
     c.save_png(c.compose([top, bottom],
                          [[f"{nc:,} points (original)",
                            f"{nd:,} points ({dense.stats['subdivision_rounds']} Loop rounds)"],
@@ -50,8 +50,8 @@ def make(ctx: c.Context) -> dict[str, Any]:
     for key, r in (("original", coarse), ("subdivided", dense)):
         cos = r.inner.array(prop.E_COS_PHI)
         f = cos[np.isfinite(cos)]
-        numbers[f"{key}: points"] = r.surface.n_vertices()
-        numbers[f"{key}: surface triangles"] = r.surface.n_faces()
+        numbers[f"{key}: points"] = len(r.vertices)
+        numbers[f"{key}: surface triangles"] = len(r.faces)
         numbers[f"{key}: inner poles"] = r.inner.counts["valid_vertices"]
         numbers[f"{key}: skeletal triangles"] = r.inner.counts["valid_faces"]
         numbers[f"{key}: fraction of edges folded (cos phi < 0)"] = float(np.mean(f < 0))

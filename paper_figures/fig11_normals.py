@@ -34,9 +34,9 @@ def pick_edge(r: Any, target: float = -0.4, window: float = 0.2) -> int:
     """The interior skeletal edge with cos phi near ``target`` and the best-shaped triangles."""
     cos = r.inner.array(prop.E_COS_PHI)
     X = c.skeleton_points(r)
-    ef = r.inner.mesh.ef_indices()
-    ev = r.surface.ev_indices()
-    F = r.surface.fv_indices()
+    ef = r.edge_faces
+    ev = r.edges
+    F = r.faces
     length = np.linalg.norm(X[ev[:, 0]] - X[ev[:, 1]], axis=1)
     inside = c.inside_box(X, c.surface_box(r))
     with np.errstate(invalid="ignore"):
@@ -57,9 +57,9 @@ def make(ctx: c.Context) -> dict[str, Any]:
     r = ctx.run("mannequin", params)
     e = pick_edge(r)
     X = c.skeleton_points(r)
-    ev = r.surface.ev_indices()
-    F = r.surface.fv_indices()
-    ef = r.inner.mesh.ef_indices()[e]
+    ev = r.edges
+    F = r.faces
+    ef = r.edge_faces[e]
     N = r.inner.array(prop.F_NORMAL)
     cos = float(r.inner.array(prop.E_COS_PHI)[e])
     t1, t2 = F[ef[0]], F[ef[1]]

@@ -37,7 +37,7 @@ def make(ctx: c.Context) -> dict[str, Any]:
     c.save_matplotlib(fig, ctx.path(IMAGE))
     finite = cos[np.isfinite(cos)]
     numbers = {
-        "surface vertices": r.surface.n_vertices(),
+        "surface vertices": len(r.vertices),
         "interior edges with cos phi": int(finite.size),
         "median cos phi": float(np.median(finite)),
         "fraction of edges with cos phi > 0.9 (flat)": float(np.mean(finite > 0.9)),
@@ -46,7 +46,7 @@ def make(ctx: c.Context) -> dict[str, Any]:
     }
     caption = (f"Histogram of cos φ = n1·n2 over the {finite.size:,} interior edges of the "
                f"inner skeleton of the {ctx.sources['mannequin'].label} after two Loop "
-               f"rounds ({r.surface.n_vertices():,} vertices), without smoothing. Dashed: "
+               f"rounds ({len(r.vertices):,} vertices), without smoothing. Dashed: "
                f"T{s:g}% and T{w:g}%, the thresholds of Figs. 13 and 14. Right: the same "
                "counts on a log scale, where the tail below the thresholds is visible.")
     return c.record(ID, NUMBER, "Histogram of cos φ, inner skeleton", caption, IMAGE,

@@ -21,7 +21,7 @@ def make(ctx: c.Context) -> dict[str, Any]:
     panels = [c.render_skeleton(r, ctx.view("mannequin", v), edge_sets=[(strong, c.STRONG)])
               for v in views]
     c.save_png(c.compose([panels], [["three-quarter view", "side view"]]), ctx.path(IMAGE))
-    chains, biggest = c.edge_chains(ev, strong, r.surface.n_vertices())
+    chains, biggest = c.edge_chains(ev, strong, len(r.vertices))
     t = r.inner.thresholds
     numbers = {
         "T3% (T_strong)": t["T_strong"],

@@ -25,7 +25,7 @@ def hysteresis_panels(ctx: c.Context, params: voroskel.Params, view: str
     strong = r.inner.array(prop.E_STRONG)
     hyst = r.inner.array(prop.E_HYSTERESIS)
     _, _, ev = c.surface_arrays(r)
-    n = r.surface.n_vertices()
+    n = len(r.vertices)
     v = ctx.view("mannequin", view)
     sets = ([(strong, c.STRONG)], [(hyst & ~strong, c.WEAK), (hyst & strong, c.STRONG)])
     close = c.closeup_frame(ctx, "mannequin", r)

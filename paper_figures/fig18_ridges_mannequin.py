@@ -49,7 +49,7 @@ def make(ctx: c.Context) -> dict[str, Any]:
         r.outer.counts["hysteresis_edges"]
     numbers["bbox diagonal (T_dist units)"] = r.stats["bbox_diagonal"]
     caption = (f"Ridges (white, from the inner skeleton) and ravines (black, from the outer "
-               f"one) on the mannequin ({r.surface.n_vertices():,} vertices after two Loop "
+               f"one) on the mannequin ({len(r.vertices):,} vertices after two Loop "
                "rounds), front and three-quarter views. Left: no smoothing, hysteresis "
                f"T3%/T5% ({numbers['left: ridge edges']:,} ridge and "
                f"{numbers['left: ravine edges']:,} ravine edges). Middle: Laplacian "

@@ -25,7 +25,7 @@ def make(ctx: c.Context) -> dict[str, Any]:
                ctx.path(IMAGE))
     numbers: dict[str, Any] = {}
     for name, r in (("bunny", bunny), ("head", head)):
-        numbers[f"{name}: vertices"] = r.surface.n_vertices()
+        numbers[f"{name}: vertices"] = len(r.vertices)
         numbers[f"{name}: subdivision rounds"] = r.stats["subdivision_rounds"]
         numbers.update(c.side_numbers(r, "inner", f"{name} inner: "))
         numbers.update(c.side_numbers(r, "outer", f"{name} outer: "))
@@ -33,10 +33,10 @@ def make(ctx: c.Context) -> dict[str, Any]:
         numbers[f"{name}: ravine edges"] = r.outer.counts["kept_edges"]
     caption = (f"Salient ridges (white) and ravines (black) with the paper's full method "
                "(Laplacian smoothing, hysteresis T1%/T3%, distance filter 40 %/50 %) on "
-               f"the {ctx.sources['bunny'].label}, {bunny.surface.n_vertices():,} vertices "
+               f"the {ctx.sources['bunny'].label}, {len(bunny.vertices):,} vertices "
                f"({numbers['bunny: ridge edges']:,} ridge / "
                f"{numbers['bunny: ravine edges']:,} ravine edges), and on the "
-               f"{ctx.sources['head'].label}, {head.surface.n_vertices():,} vertices "
+               f"{ctx.sources['head'].label}, {len(head.vertices):,} vertices "
                f"({numbers['head: ridge edges']:,} / {numbers['head: ravine edges']:,}). "
                "The paper shows the Cyberware Venus head here; that model is not "
                "available, and the file named venus-original.off is the Igea head "

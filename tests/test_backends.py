@@ -1,4 +1,4 @@
-"""The TetGen backend gives Qhull's tetrahedralization and poles."""
+"""Every installed backend gives Qhull's tetrahedralization and poles (the reference)."""
 
 from __future__ import annotations
 
@@ -8,25 +8,31 @@ import pytest
 import voroskel
 from voroskel import properties as prop
 from voroskel import shapes, voronoi
+from voroskel.backends import BACKENDS, available_backends
 from voroskel.errors import DegenerateInputError
 
-pytest.importorskip("tetgenpy")
+#: Every registered backend but the reference; the installed ones run, the others skip.
+OTHERS = [pytest.param(name, marks=pytest.mark.skipif(
+    name not in available_backends(), reason=f"{name}: {BACKENDS[name].install}"))
+    for name in BACKENDS if name != "qhull"]
 
 
 def tet_set(t: np.ndarray) -> set[tuple[int, ...]]:
     return set(map(tuple, np.sort(t, axis=1).tolist()))
 
 
-def test_same_tetrahedra_as_qhull_on_random_points() -> None:
+@pytest.mark.parametrize("backend", OTHERS)
+def test_same_tetrahedra_as_qhull_on_random_points(backend: str) -> None:
     pts = np.random.default_rng(0).normal(size=(3000, 3))
-    a, b = voronoi.delaunay(pts, "qhull"), voronoi.delaunay(pts, "tetgen")
+    a, b = voronoi.delaunay(pts, "qhull"), voronoi.delaunay(pts, backend)
     assert tet_set(a.tets) == tet_set(b.tets)
     assert tet_set(a.hull_facets) == tet_set(b.hull_facets)
 
 
-def test_neighbors_are_opposite_their_corner() -> None:
+@pytest.mark.parametrize("backend", OTHERS)
+def test_neighbors_are_opposite_their_corner(backend: str) -> None:
     pts = np.random.default_rng(1).uniform(size=(500, 3))
-    t = voronoi.delaunay(pts, "tetgen")
+    t = voronoi.delaunay(pts, backend)
     for k in range(4):
         has = t.neighbors[:, k] >= 0
         face = np.delete(t.tets[has], k, axis=1)
@@ -34,10 +40,11 @@ def test_neighbors_are_opposite_their_corner() -> None:
         assert (face[:, :, None] == nb[:, None, :]).any(axis=2).all()
 
 
-def test_coincident_points_are_mapped_back_and_reported() -> None:
+@pytest.mark.parametrize("backend", OTHERS)
+def test_coincident_points_are_mapped_back_and_reported(backend: str) -> None:
     pts = np.random.default_rng(2).normal(size=(300, 3))
     pts = np.vstack([pts[:10], pts[:3], pts[10:]])  # duplicates in the middle
-    t = voronoi.delaunay(pts, "tetgen")
+    t = voronoi.delaunay(pts, backend)
     assert len(t.missing) == 3
     # every listed tetrahedron is still Delaunay in the caller's numbering
     c, r, ok = voronoi.circumcenters(pts, t.tets)
@@ -45,15 +52,17 @@ def test_coincident_points_are_mapped_back_and_reported() -> None:
     assert (d >= r[ok][:, None] * (1 - 1e-9)).all()
 
 
-def test_degenerate_input_refused_before_tetgen() -> None:
+@pytest.mark.parametrize("backend", [*OTHERS, "qhull"])
+def test_degenerate_input_refused_before_the_backend(backend: str) -> None:
     flat = np.c_[np.random.default_rng(3).uniform(size=(40, 2)), np.zeros(40)]
     with pytest.raises(DegenerateInputError, match="coplanar"):
-        voronoi.delaunay(flat, "tetgen")
+        voronoi.delaunay(flat, backend)
 
 
-def test_symmetric_input_gives_exact_poles() -> None:
+@pytest.mark.parametrize("backend", [*OTHERS, "qhull"])
+def test_symmetric_input_gives_exact_poles(backend: str) -> None:
     V, F = shapes.ellipsoid(level=4)
-    r = voroskel.extract((V, F), voroskel.Params(subdivide=0, backend="tetgen"))
+    r = voroskel.extract((V, F), voroskel.Params(subdivide=0, backend=backend))
     d = shapes.ellipsoid_medial_distance(r.array(prop.V_POLE_INNER))
     assert r.array(prop.V_POLE_INNER_VALID).all()
     assert d.max() < 0.01 * r.stats["bbox_diagonal"]
@@ -62,9 +71,10 @@ def test_symmetric_input_gives_exact_poles() -> None:
 @pytest.mark.data
 @pytest.mark.parametrize("name", ["bunny_hoppe_closed.off", "mannequin_hoppe_open.off",
                                   "mechpart.off"])
-def test_same_poles_as_qhull_on_real_meshes(data_dir, name: str) -> None:
+@pytest.mark.parametrize("backend", OTHERS)
+def test_same_poles_as_qhull_on_real_meshes(data_dir, name: str, backend: str) -> None:
     rq = voroskel.extract(data_dir / name, voroskel.Params(backend="qhull"))
-    rt = voroskel.extract(data_dir / name, voroskel.Params(backend="tetgen"))
+    rt = voroskel.extract(data_dir / name, voroskel.Params(backend=backend))
     interior = ~rq.array(prop.V_ON_HULL)
     np.testing.assert_array_equal(rq.array(prop.V_ON_HULL), rt.array(prop.V_ON_HULL))
     for p in (prop.V_POLE_INNER, prop.V_POLE_OUTER):
@@ -73,9 +83,10 @@ def test_same_poles_as_qhull_on_real_meshes(data_dir, name: str) -> None:
     np.testing.assert_array_equal(rq.array(prop.E_RAVINE), rt.array(prop.E_RAVINE))
 
 
-def test_tetgen_runs_are_deterministic() -> None:
+@pytest.mark.parametrize("backend", [*OTHERS, "qhull"])
+def test_runs_are_deterministic(backend: str) -> None:
     V, F = shapes.torus(n_major=60, n_minor=24, jitter=0.3)
-    p = voroskel.Params(subdivide=0, backend="tetgen")
+    p = voroskel.Params(subdivide=0, backend=backend)
     a, b = voroskel.extract((V, F), p), voroskel.extract((V, F), p)
     for name in (prop.V_POLE_INNER, prop.V_POLE_OUTER, prop.E_RIDGE, prop.E_RAVINE):
         np.testing.assert_array_equal(a.array(name), b.array(name))

@@ -10,7 +10,7 @@ import pytest
 
 from analysis import truth as truths
 from voroskel import shapes
-from voroskel.baselines import common, crest_lines, curvature_threshold, dihedral
+from voroskel.baselines import DETECTORS, common, crest_lines, curvature_threshold, dihedral
 from voroskel.baselines.curvature import curvature_derivatives, principal_curvatures
 
 ABC = (3.0, 2.0, 1.0)
@@ -254,15 +254,21 @@ def test_mesh_edges_match_openmesh_and_index_lookup() -> None:
     assert topo.edge_index(np.array([0]), np.array([0]))[0] == -1  # not an edge
 
 
-def test_every_detector_returns_the_common_form(ellipsoid) -> None:
+@pytest.mark.parametrize("name", list(DETECTORS))
+def test_every_detector_returns_the_common_form(ellipsoid, name: str) -> None:
     V, F = ellipsoid
-    for name, fn in __import__("voroskel.baselines", fromlist=["DETECTORS"]).DETECTORS.items():
-        f = fn(V, F)
-        assert f.method == name
-        assert f.ridge.dtype == bool and f.ridge.shape == (len(f.edges),)
-        assert f.ravine.shape == f.ridge.shape
-        # the polylines cover exactly the labelled edges
-        for mask, lines in ((f.ridge, f.ridges), (f.ravine, f.ravines)):
-            got = {tuple(sorted(p)) for line in lines for p in itertools.pairwise(line)}
-            assert got == {tuple(e) for e in f.edges[mask]}
-        assert f.timings["total"] >= 0
+    det = DETECTORS[name]
+    f = det.detect(V, F)
+    assert f.method == name
+    # the registry's masks at the default threshold are what select gives
+    ridge, ravine = det.prepare(V, F).masks(det.default)
+    np.testing.assert_array_equal(ridge, f.ridge)
+    np.testing.assert_array_equal(ravine, f.ravine)
+    assert min(det.sweep) <= det.default <= max(det.sweep)
+    assert f.ridge.dtype == bool and f.ridge.shape == (len(f.edges),)
+    assert f.ravine.shape == f.ridge.shape
+    # the polylines cover exactly the labelled edges
+    for mask, lines in ((f.ridge, f.ridges), (f.ravine, f.ravines)):
+        got = {tuple(sorted(p)) for line in lines for p in itertools.pairwise(line)}
+        assert got == {tuple(e) for e in f.edges[mask]}
+    assert f.timings["total"] >= 0

@@ -12,6 +12,7 @@ import pytest
 
 import voroskel
 from voroskel import batch
+from voroskel import properties as prop
 from voroskel.cli import main
 from voroskel.output import read_outputs
 from voroskel.shapes import demo_shape, icosphere, torus
@@ -73,7 +74,7 @@ def _check_batch(folder: Path, out: Path, rc: int, direct: dict[str, Any]) -> No
         assert int(r["vertices"]) == len(res["surface"]["V"])
         want = direct[name]
         assert (int(r["ridge_edges"]), int(r["ravine_edges"])) == want
-        assert (res["surface"]["ridge"].sum(), res["surface"]["ravine"].sum()) == want
+        assert (res["surface"][prop.E_RIDGE].sum(), res["surface"][prop.E_RAVINE].sum()) == want
     assert "cannot be read" in by["garbage.ply"]["error"]
     assert "coplanar" in by["sub/deeper/flat.off"]["error"]
 

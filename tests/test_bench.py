@@ -17,7 +17,7 @@ def test_smoke_benchmark_writes_a_consistent_report(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     data = json.loads((tmp_path / "benchmark.json").read_text())
     cases = data["cases"]
-    from voroskel.voronoi import available_backends
+    from voroskel.backends import available_backends
 
     assert {c["backend"] for c in cases} == set(available_backends())
     assert sorted({c["rounds"] for c in cases}) == [0, 1]

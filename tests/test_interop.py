@@ -80,9 +80,11 @@ def test_unknown_object_refused() -> None:
         as_arrays(object())
 
 
-def test_surface_arrays_is_a_view(result: Any) -> None:
+def test_surface_arrays_are_the_result_arrays(result: Any) -> None:
     V, F = interop.surface_arrays(result)
-    assert np.shares_memory(V, result.mesh.points())
+    assert V is result.vertices and F is result.faces
+    assert not V.flags.writeable and not F.flags.writeable
+    np.testing.assert_array_equal(V, result.mesh.points())
     np.testing.assert_array_equal(F, result.mesh.fv_indices())
 
 
@@ -101,8 +103,9 @@ def test_trimesh_round_trip(result: Any, which: str) -> None:
         # and back in: the converted surface is the same surface
         np.testing.assert_array_equal(as_arrays(tm)[1], F)
     else:
-        V, F, sv = voroskel.output.skeleton_arrays(result, which)
-        sk = getattr(result, which)
+        a = voroskel.output.compact_skeleton(result, which)
+        V, F, sv = a["V"], a["F"], a["surface_vertex"]
+        sk = result.skeleton(which)
         np.testing.assert_array_equal(tm.vertices, V)
         np.testing.assert_array_equal(tm.faces, F)
         np.testing.assert_array_equal(tm.vertex_attributes["surface_vertex"], sv)
@@ -112,8 +115,13 @@ def test_trimesh_round_trip(result: Any, which: str) -> None:
                                       sk.array(prop.V_DISTANCE)[sv])
         assert np.isfinite(tm.vertices).all()
         assert len(tm.faces) == sk.array(prop.F_VALID).sum()
+        # unit normals, NaN only on the triangles a pole collapsed to zero area
         n = tm.face_attributes[prop.F_NORMAL]
-        np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0)
+        area = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+        has = np.isfinite(n).all(axis=1)
+        np.testing.assert_allclose(np.linalg.norm(n[has], axis=1), 1.0)
+        assert (area[~has] < 1e-12 * np.ptp(result.vertices)).all()
+        assert has.mean() > 0.9
         kept = tm.metadata["edges"][prop.E_KEPT]
         assert kept.sum() == sk.counts["kept_edges"]
 

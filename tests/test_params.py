@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import json
+import re
 
 import pytest
 
@@ -22,10 +24,26 @@ def test_paper_distance_percentiles() -> None:
     assert p.min_vertices == 10_000
 
 
-def test_every_field_documented_with_a_section() -> None:
+def test_every_field_says_where_its_default_comes_from() -> None:
     for name, f in PARAM_FIELDS.items():
-        assert f.metadata["help"], name
-        assert f.metadata["section"], name
+        # a section of the paper (2-4), optionally its figures
+        assert re.fullmatch(r"[2-4](, Fig\. \d+(/\d+)?)?", f.metadata["section"]), name
+        text = f.metadata["help"]
+        assert "paper" in text or "ours" in text, f"{name}: says neither paper nor ours"
+
+
+def test_command_line_options_round_trip() -> None:
+    parser = argparse.ArgumentParser()
+    Params.add_arguments(parser)
+    ns = parser.parse_args(["--smooth-iterations", "3", "--no-distance-filter",
+                            "--backend", "qhull", "--strong-percentile", "2"])
+    p = Params.from_namespace(ns)
+    assert p == Params(smooth_iterations=3, distance_filter=False, strong_percentile=2.0)
+    # options not given keep the field defaults (they are absent from the namespace)
+    assert Params.from_namespace(parser.parse_args([])) == Params()
+    helps = {a.dest: a.help for a in parser._actions}
+    for name, f in PARAM_FIELDS.items():
+        assert f.metadata["help"] in helps[name] and f.metadata["section"] in helps[name]
 
 
 @pytest.mark.parametrize("bad", [

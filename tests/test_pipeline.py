@@ -11,6 +11,7 @@ import voroskel
 from voroskel import properties as prop
 from voroskel import shapes
 from voroskel.io import mesh_from_arrays
+from voroskel.pipeline import STAGES
 
 
 @pytest.fixture(scope="module")
@@ -122,10 +123,20 @@ def test_deterministic() -> None:
     assert [p.tolist() for p in a.ridges] == [p.tolist() for p in b.ridges]
 
 
-def test_demo_shape_has_ridges_and_ravines() -> None:
+def test_demo_shape_ridges_on_lobe_crests_ravines_in_valleys() -> None:
+    # radius 1 + 0.35 cos(3 lon)(1 - z²): convex crests along the meridians lon = 0,
+    # ±120°, concave valleys along lon = ±60°, 180°
     r = voroskel.extract(shapes.demo_shape())
-    f = r.summary()["features"]
-    assert f["ridge_edges"] > 50 and f["ravine_edges"] > 50
+    for name, offset in ((prop.E_RIDGE, 0.0), (prop.E_RAVINE, np.pi / 3)):
+        mid = r.vertices[r.edges[r.array(name)]].mean(axis=1)
+        lon = np.arctan2(mid[:, 1], mid[:, 0]) - offset
+        off_meridian = np.abs((3 * lon + np.pi) % (2 * np.pi) - np.pi) / 3
+        assert len(mid) > 100, name
+        assert np.mean(off_meridian < np.radians(20)) > 0.85, name
+        # all three crests (valleys) are found, each with a long share of the edges
+        which = np.round(lon / (2 * np.pi / 3)).astype(int) % 3
+        share = np.bincount(which[off_meridian < np.radians(20)], minlength=3) / len(mid)
+        assert share.min() > 0.2, (name, share)
 
 
 def test_progress_callback_sees_every_stage() -> None:
@@ -135,7 +146,10 @@ def test_progress_callback_sees_every_stage() -> None:
     started = [s for s, t in seen if t is None]
     ended = [s for s, t in seen if t is not None]
     assert started == ended
-    assert {"load", "delaunay", "poles", "hysteresis", "features"} <= set(ended)
+    # every stage is reported, in run order (the skeleton stages once per side)
+    assert set(ended) == set(STAGES)
+    first = sorted(set(ended), key=ended.index)
+    assert first == list(STAGES)
 
 
 @pytest.mark.data

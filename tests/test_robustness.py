@@ -21,7 +21,8 @@ from voroskel import properties as prop
 from voroskel import shapes
 from voroskel.cli import main
 from voroskel.errors import DegenerateInputError, InputError, MeshReadError
-from voroskel.output import OUTPUT_FILES, read_outputs
+from voroskel.output import OUTPUT_FILES, compact_skeleton, read_outputs, surface_export
+from voroskel.properties import SIDES
 
 FAST = ["--subdivide", "0", "-q"]
 
@@ -305,7 +306,7 @@ def test_processed_with_documented_repairs(tmp_path: Path, capsys: pytest.Captur
     # no NaN anywhere in what was written
     for part in ("surface", "inner", "outer"):
         for key, arr in res[part].items():
-            if key not in ("radius_inner", "radius_outer"):
+            if key not in (prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER):
                 assert np.isfinite(np.asarray(arr, dtype=float)).all(), (part, key)
     assert np.isfinite(res["surface"]["V"]).all()
     assert len(res["surface"]["F"]) == s["mesh"]["faces"]
@@ -363,25 +364,23 @@ def test_round_trip_of_outputs(tmp_path: Path) -> None:
     r = voroskel.extract(shapes.demo_shape(4))
     voroskel.write_outputs(r, tmp_path)
     back = read_outputs(tmp_path)
-    s = back["surface"]
-    np.testing.assert_array_equal(s["V"], np.array(r.surface.points()))
-    np.testing.assert_array_equal(s["F"], r.surface.fv_indices())
-    np.testing.assert_array_equal(s["edges"], r.surface.ev_indices())
-    np.testing.assert_array_equal(s["ridge"], r.array(prop.E_RIDGE))
-    np.testing.assert_array_equal(s["ravine"], r.array(prop.E_RAVINE))
-    np.testing.assert_array_equal(s["radius_inner"], r.array(prop.V_RADIUS_INNER))
-    np.testing.assert_array_equal(s["normals"], r.array(prop.V_NORMAL))
-    for side in ("inner", "outer"):
-        sk, b = getattr(r, side), back[side]
-        valid = sk.array(prop.V_VALID)
-        np.testing.assert_array_equal(b["surface_vertex"], np.flatnonzero(valid))
-        np.testing.assert_array_equal(b["V"], np.array(sk.mesh.points())[valid])
+    # the folder on disk and the result in memory give the same arrays by the same keys
+    mem = {"surface": surface_export(r), **{side: compact_skeleton(r, side) for side in SIDES}}
+    for part, arrays in mem.items():
+        keys = set(arrays) - ({prop.F_NORMAL} if part != "surface" else set())
+        assert set(back[part]) == keys, part
+        for k in keys:
+            np.testing.assert_array_equal(back[part][k], arrays[k], err_msg=f"{part} {k}")
+    np.testing.assert_array_equal(back["surface"]["edges"], r.mesh.ev_indices())
+    for side in SIDES:
+        sk, b = r.skeleton(side), back[side]
+        np.testing.assert_array_equal(b["surface_vertex"], np.flatnonzero(sk.array(prop.V_VALID)))
         # the skeletal edges, mapped back to surface indices, carry the same labels
         ev = b["surface_vertex"][b["edges"]]
         key = {tuple(e): k for k, e in enumerate(sk.mesh.ev_indices().tolist())}
         rows = np.array([key[tuple(e)] for e in ev.tolist()])
-        np.testing.assert_array_equal(b["cos_phi"], sk.array(prop.E_COS_PHI)[rows])
-        np.testing.assert_array_equal(b["kept"], sk.array(prop.E_KEPT)[rows])
+        np.testing.assert_array_equal(b[prop.E_COS_PHI], sk.array(prop.E_COS_PHI)[rows])
+        np.testing.assert_array_equal(b[prop.E_KEPT], sk.array(prop.E_KEPT)[rows])
     assert [p.tolist() for p in back["ridges"]] == [p.tolist() for p in r.ridges]
     assert [p.tolist() for p in back["ravines"]] == [p.tolist() for p in r.ravines]
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from voroskel import sharpness
+from voroskel.errors import InputError
 
 
 def test_cos_phi_of_known_fold() -> None:
@@ -68,3 +69,57 @@ def test_hysteresis_chains_join_at_shared_vertices_only() -> None:
     ev = np.array([[4, 5], [5, 6], [7, 8]])
     kept = sharpness.hysteresis(ev, np.array([1, 0, 0], bool), np.ones(3, bool), 9)
     np.testing.assert_array_equal(kept, [1, 1, 0])
+
+
+def cube() -> tuple[np.ndarray, np.ndarray]:
+    V = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
+    F = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                  [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    return V, F
+
+
+def test_a_cube_has_exactly_twelve_sharp_edges() -> None:
+    from voroskel.io import mesh_from_arrays
+    from voroskel.orientation import face_normals
+
+    V, F = cube()
+    m = mesh_from_arrays(V, F)
+    n = face_normals(V, F)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    ev = m.ev_indices()
+    s = sharpness.sharp_edges(sharpness.cos_phi(n, m.ef_indices()), ev, 8, 0.5, 0.5,
+                              percentiles=False)
+    assert s.hysteresis.sum() == s.strong.sum() == 12
+    # exactly the axis-parallel edges, not the face diagonals
+    d = np.abs(V[ev[:, 0]] - V[ev[:, 1]]).sum(axis=1)
+    np.testing.assert_array_equal(s.hysteresis, d == 1)
+    # by percentiles: 12 of the 18 edges have cos = 0, so T_70% lies between 0 and 1
+    p = sharpness.sharp_edges(sharpness.cos_phi(n, m.ef_indices()), ev, 8, 70, 70)
+    assert 0 < p.t_strong < 1 and p.hysteresis.sum() == 12
+
+
+def test_strip_with_one_strong_and_two_weak_edges() -> None:
+    # a chain 0-1-2-3-4 of edges with cos phi -0.9 (strong), -0.5, -0.5 (weak), 0.9, 0.9;
+    # and a separate weak edge 10-11 (-0.5) and an unknown one 20-21 (NaN)
+    ev = np.array([[1, 2], [0, 1], [2, 3], [3, 4], [4, 5], [10, 11], [20, 21]])
+    cos = np.array([-0.5, -0.9, -0.5, 0.9, 0.9, -0.5, np.nan])
+    s = sharpness.sharp_edges(cos, ev, 30, strong=-0.8, weak=0.0, percentiles=False)
+    np.testing.assert_array_equal(s.strong, [0, 1, 0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(s.weak, [1, 1, 1, 0, 0, 1, 0])
+    np.testing.assert_array_equal(s.hysteresis, [1, 1, 1, 0, 0, 0, 0])
+    # the same by percentiles of the 6 finite values: T_10% and T_70%
+    p = sharpness.sharp_edges(cos, ev, 30, 10, 70)
+    assert p.t_strong < -0.5 < p.t_weak < 0.9
+    np.testing.assert_array_equal(p.hysteresis, s.hysteresis)
+
+
+def test_sharp_edges_refuses_weak_below_strong() -> None:
+    with pytest.raises(InputError, match="weak"):
+        sharpness.sharp_edges(np.zeros(3), np.array([[0, 1], [1, 2], [2, 3]]), 4, 5, 3)
+    with pytest.raises(InputError, match="percentiles"):
+        sharpness.sharp_edges(np.zeros(3), np.array([[0, 1], [1, 2], [2, 3]]), 4, 5, 300)
+
+
+def test_below_is_false_on_nan() -> None:
+    np.testing.assert_array_equal(sharpness.below(np.array([0.0, np.nan, 2.0]), 1.0),
+                                  [True, False, False])

@@ -36,7 +36,9 @@ from pathlib import Path
 from typing import Any
 
 from voroskel.errors import InputError, VoroskelError
-from voroskel.io import SUPPORTED_SUFFIXES, atomic_write
+from voroskel.io.read import SUPPORTED_SUFFIXES
+from voroskel.io.write import atomic_write
+from voroskel.options import add_common_options
 from voroskel.params import Params
 
 SUMMARY_NAME = "batch_summary.csv"
@@ -310,9 +312,7 @@ class _Counter:
 
 def run_batch_command(args: argparse.Namespace) -> int:
     """``voroskel batch``: returns 0 if every mesh succeeded, 1 if some failed."""
-    from voroskel.cli import params_from_args
-
-    params = params_from_args(args)
+    params = Params.from_namespace(args)
     progress = None if args.quiet else _Counter(sys.stderr)
     rows = run_batch(args.folder, args.output, params, jobs=args.jobs,
                      scheduler=args.scheduler, progress=progress, force=args.force)
@@ -326,8 +326,6 @@ def run_batch_command(args: argparse.Namespace) -> int:
 
 def register(sub: Any) -> None:
     """Add the ``batch`` command to the subparsers of ``voroskel``."""
-    from voroskel.cli import add_common_options
-
     p = sub.add_parser(
         "batch", help="run the method on every mesh of a folder, in parallel",
         description="Run the whole method on every .obj/.off/.ply/.stl file under DIR "

@@ -8,44 +8,23 @@ Errors caused by the input print one line and exit with status 2.
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import importlib
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from voroskel import __version__
+from voroskel._version import __version__
 from voroskel.errors import VoroskelError
-from voroskel.params import PARAM_FIELDS, Params
+from voroskel.options import add_common_options
+from voroskel.params import Params
 
 EXIT_INPUT = 2
-
-
-def _option(name: str) -> str:
-    return "--" + name.replace("_", "-")
-
-
-def _add_param_options(parser: argparse.ArgumentParser) -> None:
-    group = parser.add_argument_group(
-        "method parameters (defaults from the paper; section numbers in brackets)"
-    )
-    for f in dataclasses.fields(Params):
-        meta = f.metadata
-        help_text = f"{meta['help']} [sec. {meta['section']}]"
-        kw: dict[str, Any] = {"dest": f.name, "default": argparse.SUPPRESS, "help": help_text}
-        if f.type in ("bool", bool):
-            kw["action"] = argparse.BooleanOptionalAction
-        else:
-            base = {"int": int, "float": float, "str": str}
-            type_name = str(f.type).split("|")[0].strip()
-            kw["type"] = base.get(type_name, str)
-            kw["metavar"] = type_name.upper() if "choices" not in meta else None
-            if "choices" in meta:
-                kw["choices"] = meta["choices"]
-            default = f.default
-            kw["help"] += f" (default: {'auto' if default is None else default})"
-        group.add_argument(_option(f.name), **kw)
+#: Further subcommands, each a module with ``register(subparsers)`` adding a parser whose
+#: defaults hold ``func(args) -> exit status``. A module that fails to import is a bug
+#: and must fail loudly, never make its command vanish.
+SUBCOMMAND_MODULES = ("voroskel.batch", "voroskel.viewer")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -67,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("mesh", metavar="MESH", help="triangle mesh (.obj, .off, .ply, .stl)")
     ex.add_argument("-o", "--output", metavar="OUTDIR", required=True,
                     help="output folder (created if missing)")
-    _common(ex)
+    add_common_options(ex)
 
     demo = sub.add_parser(
         "demo", help="run the whole pipeline on a built-in analytic shape",
@@ -76,40 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("-o", "--output", metavar="OUTDIR", default=None,
                       help="output folder (default: ./voroskel-demo)")
-    _common(demo)
-    # further commands live in their own modules, each with register(subparsers),
-    # which adds a parser whose defaults hold func(args) -> exit status
-    import importlib
-
+    add_common_options(demo)
     for name in SUBCOMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ImportError:  # a module not written yet, or an optional part missing
-            continue
-        module.register(sub)
+        importlib.import_module(name).register(sub)
     return parser
-
-
-SUBCOMMAND_MODULES = ("voroskel.batch", "voroskel.viewer")
-
-
-def add_common_options(p: argparse.ArgumentParser) -> None:
-    """``--force``, ``--quiet``, ``--debug`` and every ``Params`` option (for plug-ins)."""
-    _common(p)
-
-
-def params_from_args(args: argparse.Namespace) -> Params:
-    """The :class:`Params` given on a command line built with :func:`add_common_options`."""
-    return _params(args)
-
-
-def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("-f", "--force", action="store_true",
-                   help="replace outputs that already exist")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
-    p.add_argument("--debug", action="store_true",
-                   help="show the traceback of unexpected errors")
-    _add_param_options(p)
 
 
 class _Progress:
@@ -133,16 +82,11 @@ class _Progress:
         self.stream.flush()
 
 
-def _params(args: argparse.Namespace) -> Params:
-    given = {k: getattr(args, k) for k in PARAM_FIELDS if hasattr(args, k)}
-    return Params(**given)
-
-
-def _run(args: argparse.Namespace, mesh: Any, out: Path, label: str) -> int:
+def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
     from voroskel.output import check_output_dir, write_outputs
     from voroskel.pipeline import extract
 
-    params = _params(args)
+    params = Params.from_namespace(args)
     inputs = (mesh,) if isinstance(mesh, (str, Path)) else ()
     check_output_dir(out, args.force, inputs)  # fail before the long stages
     progress = None if args.quiet else _Progress(sys.stderr)
@@ -171,11 +115,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if hasattr(args, "func"):
             return int(args.func(args))
         if args.command == "extract":
-            return _run(args, args.mesh, Path(args.output), f"extract {args.mesh}")
+            return _run(args, args.mesh, Path(args.output))
         from voroskel.shapes import demo_shape
 
         out = Path(args.output) if args.output else Path("voroskel-demo")
-        return _run(args, demo_shape(), out, "demo on the built-in three-lobed blob")
+        return _run(args, demo_shape(), out)
     except VoroskelError as exc:
         print(f"voroskel: error: {exc}", file=sys.stderr)
         return EXIT_INPUT

@@ -1,7 +1,9 @@
 """Exceptions raised by voroskel.
 
-Every failure that a user's input can cause is a :class:`VoroskelError` with a
-one-line message naming the problem; the command line prints it and exits with 2.
+Every failure that a user's input can cause (a file, a mesh, a parameter, an argument
+of a public stage function) is a :class:`VoroskelError` with a one-line message naming
+the problem; the command line prints it and exits with 2. Any other exception is a bug
+of voroskel.
 """
 
 
@@ -23,7 +25,3 @@ class DegenerateInputError(InputError):
 
 class OutputError(VoroskelError, OSError):
     """An output cannot be written (exists without --force, or would overwrite an input)."""
-
-
-class MeshWarning(UserWarning):
-    """A repair or oddity of the input mesh that the pipeline handled (also in the summary)."""

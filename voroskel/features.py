@@ -21,6 +21,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components, depth_first_order
 
+from voroskel.sharpness import below
+
 
 def skeleton_distances(X: np.ndarray, V: np.ndarray) -> np.ndarray:
     """Distance of every skeletal vertex to its surface vertex, (n,) (NaN if undefined)."""
@@ -42,8 +44,7 @@ def distance_threshold(distances: np.ndarray, F: np.ndarray, valid_faces: np.nda
 def distance_filter(edge_vertices: np.ndarray, sharp: np.ndarray, distances: np.ndarray,
                     threshold: float) -> np.ndarray:
     """Sharp edges whose two skeletal vertices are closer than ``threshold`` to the surface."""
-    close = np.zeros(len(distances), dtype=bool)
-    np.less(distances, threshold, out=close, where=np.isfinite(distances))
+    close = below(distances, threshold)
     return sharp & close[edge_vertices[:, 0]] & close[edge_vertices[:, 1]]
 
 

@@ -1,4 +1,4 @@
-"""Converting a :class:`~voroskel.pipeline.Result` to trimesh and pyvista objects.
+"""Converting a :class:`~voroskel.result.Result` to trimesh and pyvista objects.
 
 The other direction needs nothing from here: :func:`voroskel.extract` takes a
 ``trimesh.Trimesh`` or a triangle ``pyvista.PolyData`` as it is
@@ -15,7 +15,7 @@ gives their shapes and units:
   :func:`feature_lines_pyvista`;
 * a skeletal mesh keeps only its vertices with a pole and its valid triangles
   (trimesh and pyvista do not accept NaN positions), as in ``inner_skeleton.ply``
-  (:func:`voroskel.output.skeleton_arrays`); its vertex data are ``surface_vertex``
+  (:func:`voroskel.output.compact_skeleton`); its vertex data are ``surface_vertex``
   (index of the surface vertex of each skeletal vertex) and ``v:distance``, its face
   (cell) data ``f:normal``.
 """
@@ -28,7 +28,8 @@ import numpy as np
 
 from voroskel import properties as prop
 from voroskel.errors import InputError
-from voroskel.output import _skeleton_arrays
+from voroskel.output import SKELETON_EDGE_PROPERTIES, compact_skeleton
+from voroskel.result import Result
 
 WHICH = ("surface", "inner", "outer")
 
@@ -39,22 +40,16 @@ SURFACE_VERTEX_PROPERTIES = (
 )
 
 
-def surface_arrays(result: Any) -> tuple[np.ndarray, np.ndarray]:
-    """``(V, F)`` of the processed surface of a result.
-
-    Parameters
-    ----------
-    result : Result
+def surface_arrays(result: Result) -> tuple[np.ndarray, np.ndarray]:
+    """``(V, F)`` of the processed surface of a result: ``result.vertices``, ``result.faces``.
 
     Returns
     -------
     V : (n, 3) float64 array
-        A view of the surface ``TriMesh``'s own point storage (no copy): copy it
-        before changing it.
-    F : (f, 3) int array
-        Triangles (OpenMesh builds this array on each call).
+    F : (f, 3) int64 array
+        Both read-only (copy them before changing them).
     """
-    return result.mesh.points(), result.mesh.fv_indices()
+    return result.vertices, result.faces
 
 
 def _check_which(which: str) -> None:
@@ -62,28 +57,24 @@ def _check_which(which: str) -> None:
         raise InputError(f"which must be one of {', '.join(WHICH)}, got {which!r}")
 
 
-def _mesh_data(result: Any, which: str) -> dict[str, Any]:
+def _mesh_data(result: Result, which: str) -> dict[str, Any]:
     """Vertices, faces, vertex data, face data and edge data of one mesh of a result."""
     _check_which(which)
     if which == "surface":
-        V, F = surface_arrays(result)
-        edge_data = {"edges": result.mesh.ev_indices(),
-                     prop.E_RIDGE: result.array(prop.E_RIDGE),
+        edge_data = {"edges": result.edges, prop.E_RIDGE: result.array(prop.E_RIDGE),
                      prop.E_RAVINE: result.array(prop.E_RAVINE)}
-        return {"V": V, "F": F, "point": {k: result.array(k) for k in SURFACE_VERTEX_PROPERTIES},
+        return {"V": result.vertices, "F": result.faces,
+                "point": {k: result.array(k) for k in SURFACE_VERTEX_PROPERTIES},
                 "cell": {}, "edge": edge_data}
-    a = _skeleton_arrays(result, which)
-    sk = result.inner if which == "inner" else result.outer
-    normals = sk.array(prop.F_NORMAL)[sk.array(prop.F_VALID)]
-    edge_data = {"edges": a["edges"], prop.E_COS_PHI: a["cos_phi"],
-                 prop.E_STRONG: a["strong"], prop.E_WEAK: a["weak"],
-                 prop.E_HYSTERESIS: a["hysteresis"], prop.E_KEPT: a["kept"]}
+    a = compact_skeleton(result, which)
     return {"V": a["V"], "F": a["F"],
-            "point": {"surface_vertex": a["surface_vertex"], prop.V_DISTANCE: a["distance"]},
-            "cell": {prop.F_NORMAL: normals}, "edge": edge_data}
+            "point": {"surface_vertex": a["surface_vertex"],
+                      prop.V_DISTANCE: a[prop.V_DISTANCE]},
+            "cell": {prop.F_NORMAL: a[prop.F_NORMAL]},
+            "edge": {"edges": a["edges"], **{k: a[k] for k in SKELETON_EDGE_PROPERTIES}}}
 
 
-def to_trimesh(result: Any, which: str = "surface") -> Any:
+def to_trimesh(result: Result, which: str = "surface") -> Any:
     """The surface or a skeletal mesh of a result as a ``trimesh.Trimesh``.
 
     Parameters
@@ -117,7 +108,7 @@ def to_trimesh(result: Any, which: str = "surface") -> Any:
     return mesh
 
 
-def to_pyvista(result: Any, which: str = "surface") -> Any:
+def to_pyvista(result: Result, which: str = "surface") -> Any:
     """The surface or a skeletal mesh of a result as a triangle ``pyvista.PolyData``.
 
     Parameters
@@ -148,7 +139,7 @@ def to_pyvista(result: Any, which: str = "surface") -> Any:
     return poly
 
 
-def feature_lines_pyvista(result: Any) -> Any:
+def feature_lines_pyvista(result: Result) -> Any:
     """Ridge and ravine edges of the surface as line cells of a ``pyvista.PolyData``.
 
     Parameters
@@ -166,14 +157,14 @@ def feature_lines_pyvista(result: Any) -> Any:
     """
     import pyvista as pv
 
-    ev = result.mesh.ev_indices().astype(np.int64)
+    ev = result.edges
     ridge_e = np.flatnonzero(result.array(prop.E_RIDGE))
     ravine_e = np.flatnonzero(result.array(prop.E_RAVINE))
     edge = np.concatenate([ridge_e, ravine_e])
     used, local = np.unique(ev[edge], return_inverse=True)
     local = local.reshape(-1, 2)
     lines = np.column_stack([np.full(len(edge), 2, dtype=np.int64), local]).ravel()
-    V = np.asarray(result.mesh.points(), dtype=np.float64)[used]
+    V = result.vertices[used]
     poly = pv.PolyData(V, lines=lines) if len(edge) else pv.PolyData(V)
     poly.point_data["surface_vertex"] = used
     if len(edge):

@@ -1,4 +1,4 @@
-"""Writing a :class:`~voroskel.pipeline.Result` to a folder of standard files.
+"""Writing a :class:`~voroskel.result.Result` to a folder of standard files, and back.
 
 =========================  ==============================================================
 file                       content
@@ -25,6 +25,11 @@ it in ``mesh.metadata["_ply_raw"]``).
 Every file is written under a temporary name and renamed when complete. Nothing is
 written before all checks pass: an existing output is replaced only with
 ``force=True``, and an output path that is an input file is refused.
+
+:func:`read_outputs` reads a folder back into the arrays of :func:`compact_skeleton`
+and :func:`surface_export`: the in-memory result and a folder on disk give the same
+keys (property names such as ``e:cos_phi`` for properties, plus ``V``, ``F``,
+``edges`` and ``surface_vertex``).
 """
 
 from __future__ import annotations
@@ -38,41 +43,41 @@ from typing import Any
 import numpy as np
 
 from voroskel import properties as prop
-from voroskel.errors import OutputError
-from voroskel.io import read_ply_elements, write_json, write_ply, write_polylines_obj
+from voroskel.errors import InputError, OutputError
+from voroskel.io.read import read_ply_elements
+from voroskel.io.write import read_polylines_obj, write_json, write_ply, write_polylines_obj
+from voroskel.properties import SIDES
+from voroskel.result import Result
 
 OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",
                 "ridges.obj", "ravines.obj", "summary.json")
+#: Edge properties of a skeletal mesh, in the order of the ``skeletal_edge`` element.
+SKELETON_EDGE_PROPERTIES = (prop.E_COS_PHI, prop.E_STRONG, prop.E_WEAK, prop.E_HYSTERESIS,
+                            prop.E_KEPT)
 
 
-def _skeleton_arrays(result: Any, side: str) -> dict[str, np.ndarray]:
-    """Compacted arrays of one skeletal mesh: valid vertices, valid faces, edges."""
-    sk = result.inner if side == "inner" else result.outer
-    X = sk.points
-    valid_v = sk.array(prop.V_VALID)
-    valid_f = sk.array(prop.F_VALID)
-    remap = np.full(len(X), -1, dtype=np.int64)
-    remap[valid_v] = np.arange(int(valid_v.sum()))
-    F = sk.faces[valid_f]
-    ev = result.mesh.ev_indices()
-    cos = sk.array(prop.E_COS_PHI)
-    has = np.isfinite(cos)
-    return {
-        "V": X[valid_v],
-        "F": remap[F],
-        "surface_vertex": np.flatnonzero(valid_v).astype(np.int32),
-        "distance": sk.array(prop.V_DISTANCE)[valid_v],
-        "edges": remap[ev[has]],
-        "cos_phi": cos[has],
-        "strong": sk.array(prop.E_STRONG)[has],
-        "weak": sk.array(prop.E_WEAK)[has],
-        "hysteresis": sk.array(prop.E_HYSTERESIS)[has],
-        "kept": sk.array(prop.E_KEPT)[has],
-    }
+def _ply_name(name: str) -> str:
+    """PLY column of a property: its name without the ``e:`` / ``v:`` prefix."""
+    return name.split(":", 1)[1]
 
 
-def skeleton_arrays(result: Any, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(V, F, surface_vertex)`` of a skeletal mesh without its undefined poles.
+def surface_export(result: Result) -> dict[str, np.ndarray]:
+    """The surface's arrays as ``surface.ply`` holds them.
+
+    Returns
+    -------
+    dict
+        ``V``, ``F``, ``edges`` (OpenMesh order), ``v:normal``, ``v:radius_inner``,
+        ``v:radius_outer`` (NaN where undefined), ``e:ridge``, ``e:ravine``.
+    """
+    keys = (prop.V_NORMAL, prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER, prop.E_RIDGE,
+            prop.E_RAVINE)
+    return {"V": result.vertices, "F": result.faces, "edges": result.edges,
+            **{k: result.array(k) for k in keys}}
+
+
+def compact_skeleton(result: Result, side: str) -> dict[str, np.ndarray]:
+    """One skeletal mesh without its undefined poles, as ``<side>_skeleton.ply`` holds it.
 
     Parameters
     ----------
@@ -81,13 +86,28 @@ def skeleton_arrays(result: Any, side: str) -> tuple[np.ndarray, np.ndarray, np.
 
     Returns
     -------
-    V : (k, 3) float array
-    F : (f, 3) int array
-    surface_vertex : (k,) int array
-        The surface vertex of each skeletal vertex.
+    dict
+        ``V`` (k, 3) the defined poles (smoothed); ``F`` the valid triangles in those
+        indices; ``surface_vertex`` (k,) the surface vertex of each; ``v:distance``;
+        ``f:normal`` of the valid triangles; ``edges`` (j, 2) the skeletal edges that
+        have a cos phi, in compact indices, with their ``e:cos_phi``, ``e:strong``,
+        ``e:weak``, ``e:hysteresis`` and ``e:kept``.
     """
-    a = _skeleton_arrays(result, side)
-    return a["V"], a["F"], a["surface_vertex"]
+    sk = result.skeleton(side)
+    valid_v = sk.array(prop.V_VALID)
+    valid_f = sk.array(prop.F_VALID)
+    remap = np.full(len(sk.points), -1, dtype=np.int64)
+    remap[valid_v] = np.arange(int(valid_v.sum()))
+    has = np.isfinite(sk.array(prop.E_COS_PHI))
+    return {
+        "V": sk.points[valid_v],
+        "F": remap[sk.faces[valid_f]],
+        "surface_vertex": np.flatnonzero(valid_v),
+        prop.V_DISTANCE: sk.array(prop.V_DISTANCE)[valid_v],
+        prop.F_NORMAL: sk.array(prop.F_NORMAL)[valid_f],
+        "edges": remap[result.edges[has]],
+        **{k: sk.array(k)[has] for k in SKELETON_EDGE_PROPERTIES},
+    }
 
 
 def check_output_dir(
@@ -112,7 +132,7 @@ def check_output_dir(
 
 
 def write_outputs(
-    result: Any, outdir: str | os.PathLike[str], force: bool = False,
+    result: Result, outdir: str | os.PathLike[str], force: bool = False,
     inputs: tuple[Any, ...] = (),
 ) -> dict[str, Path]:
     """Write the surface, both skeletal meshes, the polylines and the summary.
@@ -152,55 +172,44 @@ def write_outputs(
     return {k: out / p.name for k, p in staged.items()}
 
 
-def _write_files(result: Any, stage: Path, out: Path) -> dict[str, Path]:
+def _write_files(result: Result, stage: Path, out: Path) -> dict[str, Path]:
     """Write every output file into ``stage``; the summary names their places in ``out``."""
-    s = result.mesh
-    V = np.array(s.points())
-    F = s.fv_indices()
-    ev = s.ev_indices()
     paths = {name.split(".")[0]: stage / name for name in OUTPUT_FILES}
-    normals = result.array(prop.V_NORMAL)
-    r_in = np.nan_to_num(result.array(prop.V_RADIUS_INNER), nan=-1.0)
-    r_out = np.nan_to_num(result.array(prop.V_RADIUS_OUTER), nan=-1.0)
+    surf = surface_export(result)
+    normals = surf[prop.V_NORMAL]
     summary = result.summary()
     comments = [f"voroskel {summary['voroskel_version']}"]
-    write_ply(paths["surface"], V, F,
+    write_ply(paths["surface"], surf["V"], surf["F"],
               vertex_data={"nx": normals[:, 0], "ny": normals[:, 1], "nz": normals[:, 2],
-                           "radius_inner": r_in, "radius_outer": r_out},
-              edges=ev, edge_element="mesh_edge",
-              edge_data={"ridge": result.array(prop.E_RIDGE),
-                         "ravine": result.array(prop.E_RAVINE)},
+                           **{_ply_name(k): np.nan_to_num(surf[k], nan=-1.0)
+                              for k in (prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER)}},
+              edges=surf["edges"], edge_element="mesh_edge",
+              edge_data={_ply_name(k): surf[k] for k in (prop.E_RIDGE, prop.E_RAVINE)},
               comments=[*comments, "radius -1: pole undefined"])
-    for side in ("inner", "outer"):
-        a = _skeleton_arrays(result, side)
+    for side in SIDES:
+        a = compact_skeleton(result, side)
         write_ply(paths[f"{side}_skeleton"], a["V"], a["F"],
-                  vertex_data={"surface_vertex": a["surface_vertex"], "distance": a["distance"]},
+                  vertex_data={"surface_vertex": a["surface_vertex"],
+                               "distance": a[prop.V_DISTANCE]},
                   edges=a["edges"], edge_element="skeletal_edge",
-                  edge_data={k: a[k] for k in ("cos_phi", "strong", "weak", "hysteresis",
-                                               "kept")},
+                  edge_data={_ply_name(k): a[k] for k in SKELETON_EDGE_PROPERTIES},
                   comments=[*comments, f"{side} skeletal mesh"])
-    write_polylines_obj(paths["ridges"], V, result.ridges, "ridges")
-    write_polylines_obj(paths["ravines"], V, result.ravines, "ravines")
+    write_polylines_obj(paths["ridges"], surf["V"], result.ridges, "ridges")
+    write_polylines_obj(paths["ravines"], surf["V"], result.ravines, "ravines")
     summary["outputs"] = {k: str(out / v.name) for k, v in paths.items()}
     write_json(paths["summary"], summary)
     return paths
 
 
-def read_polylines_obj(path: str | os.PathLike[str]) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Vertices and polylines (0-based index arrays) of an OBJ of ``l`` lines."""
-    verts: list[list[float]] = []
-    lines: list[np.ndarray] = []
-    for row in Path(path).read_text().splitlines():
-        w = row.split()
-        if w and w[0] == "v":
-            verts.append([float(x) for x in w[1:4]])
-        elif w and w[0] == "l":
-            lines.append(np.array([int(x.split("/")[0]) - 1 for x in w[1:]], dtype=np.int64))
-    return np.array(verts, dtype=np.float64).reshape(-1, 3), lines
-
-
 def read_outputs(outdir: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read back a folder written by :func:`write_outputs` (see :func:`_read_outputs`).
+    """Read back a folder written by :func:`write_outputs`.
+
+    Returns
+    -------
+    dict
+        ``surface``: the keys of :func:`surface_export`; ``inner`` / ``outer``: the keys
+        of :func:`compact_skeleton` except ``f:normal`` (not written); ``ridges`` /
+        ``ravines``: polylines as surface vertex indices; ``summary``: the JSON summary.
 
     Raises
     ------
@@ -208,32 +217,17 @@ def read_outputs(outdir: str | os.PathLike[str]) -> dict[str, Any]:
         If the folder does not hold a complete voroskel result.
     """
     try:
-        return _read_outputs(outdir)
+        return _read_outputs(Path(outdir))
     except (OSError, KeyError, ValueError, IndexError) as exc:
-        from voroskel.errors import InputError
-
         raise InputError(f"{outdir}: not a complete folder written by voroskel extract "
                          f"({type(exc).__name__}: {exc})") from None
 
 
-def _read_outputs(outdir: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read back a folder written by :func:`write_outputs`.
-
-    Returns
-    -------
-    dict
-        ``surface``: ``V``, ``F``, ``normals``, ``radius_inner``, ``radius_outer``
-        (NaN where undefined), ``edges``, ``ridge``, ``ravine``;
-        ``inner`` / ``outer``: ``V``, ``F``, ``surface_vertex``, ``distance``,
-        ``edges``, ``cos_phi``, ``strong``, ``weak``, ``hysteresis``, ``kept``;
-        ``ridges`` / ``ravines``: polylines as surface vertex indices;
-        ``summary``: the JSON summary.
-    """
+def _read_outputs(out: Path) -> dict[str, Any]:
     import json
 
     from scipy.spatial import cKDTree
 
-    out = Path(outdir)
     el = read_ply_elements(out / "surface.ply")
     v, e = el["vertex"], el["mesh_edge"]
     V = np.stack([v["x"], v["y"], v["z"]], axis=1)
@@ -242,24 +236,24 @@ def _read_outputs(outdir: str | os.PathLike[str]) -> dict[str, Any]:
         return np.where(r == -1, np.nan, r)
 
     res: dict[str, Any] = {"surface": {
-        "V": V, "F": np.asarray(el["face"]["vertex_indices"], dtype=np.int64),
-        "normals": np.stack([v["nx"], v["ny"], v["nz"]], axis=1),
-        "radius_inner": undefined_as_nan(v["radius_inner"]),
-        "radius_outer": undefined_as_nan(v["radius_outer"]),
+        "V": V, "F": np.asarray(el["face"]["vertex_indices"], dtype=np.int64).reshape(-1, 3),
         "edges": np.stack([e["vertex1"], e["vertex2"]], axis=1).astype(np.int64),
-        "ridge": e["ridge"].astype(bool), "ravine": e["ravine"].astype(bool),
+        prop.V_NORMAL: np.stack([v["nx"], v["ny"], v["nz"]], axis=1),
+        **{k: undefined_as_nan(v[_ply_name(k)])
+           for k in (prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER)},
+        **{k: e[_ply_name(k)].astype(bool) for k in (prop.E_RIDGE, prop.E_RAVINE)},
     }}
-    for side in ("inner", "outer"):
+    for side in SIDES:
         el = read_ply_elements(out / f"{side}_skeleton.ply")
         v, e = el["vertex"], el["skeletal_edge"]
         res[side] = {
             "V": np.stack([v["x"], v["y"], v["z"]], axis=1),
             "F": np.asarray(el["face"]["vertex_indices"], dtype=np.int64).reshape(-1, 3),
             "surface_vertex": v["surface_vertex"].astype(np.int64),
-            "distance": v["distance"],
+            prop.V_DISTANCE: v["distance"],
             "edges": np.stack([e["vertex1"], e["vertex2"]], axis=1).astype(np.int64),
-            "cos_phi": e["cos_phi"],
-            **{k: e[k].astype(bool) for k in ("strong", "weak", "hysteresis", "kept")},
+            prop.E_COS_PHI: e["cos_phi"],
+            **{k: e[_ply_name(k)].astype(bool) for k in SKELETON_EDGE_PROPERTIES[1:]},
         }
     tree = cKDTree(V)
     for kind in ("ridges", "ravines"):

@@ -6,19 +6,20 @@ Where the paper gives no number (the smoothing step size and iteration count, th
 numerical safeguards) the default is ours and the help text says so.
 
 The command line is generated from this file: each field becomes one ``--option``
-whose help is the field's ``help`` metadata, so the two can never drift apart.
+whose help is the field's ``help`` metadata (:meth:`Params.add_arguments`,
+:meth:`Params.from_namespace`), so the two can never drift apart. This module imports
+no geometry library, so building the command line stays fast.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
+from voroskel.backends import BACKENDS, get_backend
 from voroskel.errors import InputError
-
-Backend = Literal["qhull"]
-Weights = Literal["uniform", "cotangent"]
 
 
 def _f(default: Any, help: str, section: str, **kw: Any) -> Any:
@@ -46,17 +47,16 @@ class Params:
         10_000,
         "With automatic subdivision, subdivide a mesh with fewer vertices than this "
         "until it has at least this many (the poles approximate the skeleton only "
-        "for dense sampling).",
+        "for dense sampling). 10,000 is ours; the paper's mannequin reaches 10,883.",
         "3, Fig. 10",
     )
     # --- Section 2: Voronoi poles ------------------------------------------------------
     backend: str = _f(
         "qhull",
-        "Delaunay tetrahedralization backend: 'qhull' (scipy.spatial.Delaunay, always "
-        "installed) or 'tetgen' (TetGen's exact predicates through tetgenpy, about 7x "
-        "faster, same tetrahedra; pip install 'voroskel[fast]').",
+        "Delaunay tetrahedralization backend (not in the paper): "
+        + "; ".join(f"'{b.name}': {b.summary}" for b in BACKENDS.values()) + ".",
         "2",
-        choices=("qhull", "tetgen"),
+        choices=tuple(BACKENDS),
     )
     degenerate_tolerance: float = _f(
         1e-10,
@@ -89,20 +89,20 @@ class Params:
     strong_percentile: float | None = _f(
         None,
         "Strong sharp edges: cos(phi) below this percentile of all interior skeletal "
-        "edges. Default 3 without smoothing (Fig. 13), 1 with it (Fig. 17).",
+        "edges. Default 3 without smoothing (paper, Fig. 13), 1 with it (Fig. 17).",
         "4, Fig. 13/17",
     )
     weak_percentile: float | None = _f(
         None,
         "Weak sharp edges, kept when their chain holds a strong edge (hysteresis). "
-        "Default 5 without smoothing (Fig. 14), 3 with it (Fig. 17).",
+        "Default 5 without smoothing (paper, Fig. 14), 3 with it (Fig. 17).",
         "4, Fig. 14/17",
     )
     # --- Section 4: distance filter ----------------------------------------------------
     distance_filter: bool = _f(
         True,
         "Keep only sharp edges whose skeletal vertices are close to their surface "
-        "vertices (Fig. 18, right); --no-distance-filter turns it off.",
+        "vertices (paper, Fig. 18, right); --no-distance-filter turns it off.",
         "4, Fig. 18",
     )
     inner_distance_percentile: float = _f(
@@ -126,10 +126,7 @@ class Params:
             raise InputError(f"subdivide must be between 0 and 8, got {self.subdivide}")
         if self.min_vertices < 0:
             raise InputError(f"min_vertices must be >= 0, got {self.min_vertices}")
-        if self.backend not in _choices("backend"):
-            raise InputError(
-                f"unknown backend {self.backend!r}; available: {', '.join(_choices('backend'))}"
-            )
+        get_backend(self.backend)
         if self.smooth_weights not in _choices("smooth_weights"):
             raise InputError(
                 f"smooth_weights must be 'uniform' or 'cotangent', got {self.smooth_weights!r}"
@@ -171,6 +168,12 @@ class Params:
         weak = weak_default if self.weak_percentile is None else self.weak_percentile
         return float(strong), float(weak)
 
+    def distance_percentile(self, side: str) -> float:
+        """T_dist's percentile for the ``'inner'`` or ``'outer'`` skeleton."""
+        if side not in ("inner", "outer"):
+            raise InputError(f"side must be 'inner' or 'outer', got {side!r}")
+        return getattr(self, f"{side}_distance_percentile")
+
     def replace(self, **changes: Any) -> Params:
         """A copy with some fields changed (validated)."""
         return dataclasses.replace(self, **changes)
@@ -180,6 +183,37 @@ class Params:
         d = dataclasses.asdict(self)
         d["strong_percentile_used"], d["weak_percentile_used"] = self.resolved_percentiles()
         return d
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        """Add one ``--option`` per field to ``parser``, with the field's help and section.
+
+        Options left out on the command line are absent from the parsed namespace
+        (``argparse.SUPPRESS``), so :meth:`from_namespace` keeps the field's default.
+        """
+        group = parser.add_argument_group(
+            "method parameters (defaults from the paper; section numbers in brackets)"
+        )
+        for f in dataclasses.fields(cls):
+            meta = f.metadata
+            kw: dict[str, Any] = {"dest": f.name, "default": argparse.SUPPRESS,
+                                  "help": f"{meta['help']} [sec. {meta['section']}]"}
+            if f.type in ("bool", bool):
+                kw["action"] = argparse.BooleanOptionalAction
+            else:
+                type_name = str(f.type).split("|")[0].strip()
+                kw["type"] = {"int": int, "float": float, "str": str}.get(type_name, str)
+                if "choices" in meta:
+                    kw["choices"] = meta["choices"]
+                else:
+                    kw["metavar"] = type_name.upper()
+                kw["help"] += f" (default: {'auto' if f.default is None else f.default})"
+            group.add_argument("--" + f.name.replace("_", "-"), **kw)
+
+    @classmethod
+    def from_namespace(cls, ns: argparse.Namespace) -> Params:
+        """The parameters given on a command line built with :meth:`add_arguments`."""
+        return cls(**{k: getattr(ns, k) for k in PARAM_FIELDS if hasattr(ns, k)})
 
 
 def _choices(name: str) -> tuple[str, ...]:

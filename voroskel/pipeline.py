@@ -8,32 +8,53 @@ stages that share data, for users who want to stop or change something midway.
 
 from __future__ import annotations
 
+import enum
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import openmesh as om
 
-from voroskel import features, orientation, sharpness, skeleton, smoothing, voronoi
+from voroskel import features, orientation, sharpness, smoothing, voronoi
 from voroskel import properties as prop
-from voroskel.io import MeshReport, as_arrays, mesh_from_arrays, repair_mesh
+from voroskel.io.adapters import as_arrays, mesh_from_arrays
+from voroskel.io.repair import MeshReport, repair_mesh
 from voroskel.params import Params
 from voroskel.poles import Poles, classify_poles, voronoi_poles
+from voroskel.result import Result, SkeletonResult, read_only
+from voroskel.skeleton import valid_faces
 from voroskel.subdivision import loop_subdivide_arrays, rounds_for_counts
 
 #: ``progress(stage, seconds, message)``: called with ``seconds=None`` when a stage
 #: starts and with its duration when it ends.
 ProgressCallback = Callable[[str, "float | None", str], None]
 
-STAGES = (
-    "load", "subdivide", "delaunay", "circumcenters", "orient", "poles", "skeleton",
-    "smoothing", "sharpness", "hysteresis", "distance filter", "features",
-)
+
+
+class Stage(str, enum.Enum):
+    """The timed stages, in the order :func:`extract` runs them (their ``value`` is the
+    name used in timings, progress messages and ``summary.json``)."""
+
+    LOAD = "load"
+    SUBDIVIDE = "subdivide"
+    DELAUNAY = "delaunay"
+    CIRCUMCENTERS = "circumcenters"
+    ORIENT = "orient"
+    POLES = "poles"
+    SKELETON = "skeleton"
+    SMOOTHING = "smoothing"
+    SHARPNESS = "sharpness"  # normals, cos phi, thresholds and hysteresis
+    DISTANCE_FILTER = "distance filter"
+    FEATURES = "features"
+
+
+#: Stage names in run order, from :class:`Stage` (the code can time no other name).
+STAGES = tuple(s.value for s in Stage)
 
 
 @dataclass
@@ -75,7 +96,8 @@ class _Timer:
         self.timings: dict[str, float] = {}
 
     @contextmanager
-    def stage(self, name: str, message: str = ""):
+    def stage(self, stage: Stage, message: str = "") -> Iterator[None]:
+        name = stage.value
         if self.progress:
             self.progress(name, None, message)
         t0 = time.perf_counter()
@@ -84,139 +106,6 @@ class _Timer:
         self.timings[name] = self.timings.get(name, 0.0) + dt
         if self.progress:
             self.progress(name, dt, message)
-
-
-@dataclass
-class SkeletonResult:
-    """One skeletal mesh (inner or outer) and what was measured on it.
-
-    Attributes
-    ----------
-    side : {'inner', 'outer'}
-    points : (n, 3) float array
-        Skeletal vertex positions after smoothing (NaN where the pole is undefined).
-    faces : (f, 3) int array
-        The surface's triangles.
-    thresholds : dict
-        ``T_strong``, ``T_weak``, ``T_dist`` and the percentiles they come from.
-    counts : dict
-        Valid vertices and triangles, interior edges with a cos phi, and the strong,
-        weak, hysteresis and kept edges.
-    arrays : dict
-        Every per-element result by property name (see :mod:`voroskel.properties`).
-    """
-
-    side: str
-    points: np.ndarray
-    faces: np.ndarray
-    thresholds: dict[str, float]
-    counts: dict[str, int]
-    arrays: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
-    _mesh: om.TriMesh | None = field(default=None, repr=False)
-
-    @property
-    def mesh(self) -> om.TriMesh:
-        """The skeletal mesh as an OpenMesh ``TriMesh`` carrying every property.
-
-        Same vertex, edge and face indices as the surface. Built on first access
-        (with the properties of :attr:`arrays`), since the pipeline itself works on
-        the arrays and most runs never need the half-edge structure.
-        """
-        if self._mesh is None:
-            self._mesh = skeleton.skeletal_mesh_from_arrays(self.points, self.faces, self.arrays)
-        return self._mesh
-
-    def array(self, name: str) -> np.ndarray:
-        """A per-element result by property name (read-only; see :mod:`voroskel.properties`)."""
-        return self.arrays[name]
-
-
-@dataclass
-class Result:
-    """Everything :func:`extract` computed.
-
-    Attributes
-    ----------
-    surface : openmesh.TriMesh
-        The (repaired, subdivided, outward-oriented) surface with pole and feature
-        properties (``mesh`` is the same mesh before they are attached):
-        ``v:normal``, ``v:pole_inner``, ``v:pole_outer``,
-        ``v:pole_inner_valid``, ``v:pole_outer_valid``, ``v:radius_inner``,
-        ``v:radius_outer``, ``v:on_hull``, ``e:ridge``, ``e:ravine``.
-    inner, outer : SkeletonResult
-    ridges, ravines : list of int arrays
-        Polylines of surface vertex indices.
-    params : Params
-    report : MeshReport
-        What the input check found and repaired.
-    stats : dict
-        Vertex counts, subdivision rounds, Delaunay statistics.
-    timings : dict
-        Seconds per stage.
-    """
-
-    mesh: om.TriMesh
-    inner: SkeletonResult
-    outer: SkeletonResult
-    ridges: list[np.ndarray]
-    ravines: list[np.ndarray]
-    params: Params
-    report: MeshReport
-    stats: dict[str, Any] = field(default_factory=dict)
-    timings: dict[str, float] = field(default_factory=dict)
-    arrays: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
-    _attached: bool = field(default=False, repr=False)
-
-    @property
-    def surface(self) -> om.TriMesh:
-        """The surface ``TriMesh``, with every ``v:`` and ``e:`` property attached.
-
-        The properties are copied onto the mesh on first access (OpenMesh stores them
-        element by element, which costs more than the rest of a small run).
-        """
-        if not self._attached:
-            for name, val in self.arrays.items():
-                prop.set_array(self.mesh, name, val)
-            self._attached = True
-        return self.mesh
-
-    def array(self, name: str) -> np.ndarray:
-        """A per-element result on the surface by property name (read-only)."""
-        return self.arrays[name]
-
-    @property
-    def warnings(self) -> list[str]:
-        """Every repair and oddity met on the way."""
-        return list(self.report.warnings)
-
-    def summary(self) -> dict[str, Any]:
-        """A JSON-able summary: counts, every threshold used, timings per stage."""
-        from voroskel import __version__
-
-        def finite(x: float) -> float | None:
-            return float(x) if np.isfinite(x) else None
-
-        side = lambda s: {  # noqa: E731
-            "thresholds": {k: finite(v) for k, v in s.thresholds.items()},
-            "counts": s.counts,
-        }
-        return {
-            "voroskel_version": __version__,
-            "input": self.stats.get("input"),
-            "mesh": {**self.report.to_dict(), **{k: v for k, v in self.stats.items()
-                                                 if k != "input"}},
-            "params": self.params.to_dict(),
-            "inner": side(self.inner),
-            "outer": side(self.outer),
-            "features": {
-                "ridge_edges": int(self.array(prop.E_RIDGE).sum()),
-                "ravine_edges": int(self.array(prop.E_RAVINE).sum()),
-                "ridge_polylines": len(self.ridges),
-                "ravine_polylines": len(self.ravines),
-            },
-            "warnings": self.warnings,
-            "timings_s": {k: round(v, 4) for k, v in self.timings.items()},
-        }
 
 
 def prepare_surface(
@@ -232,7 +121,7 @@ def prepare_surface(
         ``input``, ``input_vertices``, ``subdivision_rounds``, ``vertices``, ...
     """
     timer = timer or _Timer(None)
-    with timer.stage("load"):
+    with timer.stage(Stage.LOAD):
         V, F = as_arrays(mesh_or_path)
         V, F, report = repair_mesh(V, F)
     stats: dict[str, Any] = {
@@ -245,7 +134,7 @@ def prepare_surface(
     n_edges = (3 * len(F) + report.boundary_edges) // 2
     rounds = (params.subdivide if params.subdivide is not None
               else rounds_for_counts(len(V), n_edges, len(F), params.min_vertices))
-    with timer.stage("subdivide", f"{rounds} Loop rounds"):
+    with timer.stage(Stage.SUBDIVIDE, f"{rounds} Loop rounds"):
         surface = mesh_from_arrays(*loop_subdivide_arrays(V, F, rounds))
     stats.update(subdivision_rounds=rounds, vertices=surface.n_vertices(),
                  faces=surface.n_faces(), edges=surface.n_edges())
@@ -271,11 +160,11 @@ def compute_poles(
     timer = timer or _Timer(None)
     report = report or MeshReport()
     V = np.array(surface.points(), dtype=np.float64)
-    with timer.stage("delaunay", f"{len(V):,} points, backend {params.backend}"):
+    with timer.stage(Stage.DELAUNAY, f"{len(V):,} points, backend {params.backend}"):
         tet = voronoi.delaunay(V, params.backend)
-    with timer.stage("circumcenters", f"{len(tet.tets):,} tetrahedra"):
+    with timer.stage(Stage.CIRCUMCENTERS, f"{len(tet.tets):,} tetrahedra"):
         centers, radii, ok = voronoi.circumcenters(V, tet.tets, params.degenerate_tolerance)
-    with timer.stage("orient"):
+    with timer.stage(Stage.ORIENT):
         hull_n, on_hull = voronoi.hull_vertex_normals(V, tet.hull_facets)
         F = surface.fv_indices().astype(np.int64)
         F2, flipped, undecided = orientation.orient_outward(V, F, hull_n, on_hull,
@@ -290,7 +179,7 @@ def compute_poles(
                 "outward side cannot be decided and was kept as given"
             )
         normals = orientation.vertex_normals(V, F2)
-    with timer.stage("poles"):
+    with timer.stage(Stage.POLES):
         plus, plus_dir, minus, usable, check = voronoi_poles(
             V, tet.tets, centers, radii, ok, hull_n, on_hull,
             None if tet.exact else tet.neighbors)
@@ -345,76 +234,79 @@ def process_skeleton(
     Returns
     -------
     SkeletonResult
+
+    Raises
+    ------
+    InputError
+        If ``side`` is neither ``'inner'`` nor ``'outer'``.
     """
+    pos, valid = poles.side(side)
     timer = timer or _Timer(None)
     top = topology or Topology.of(surface)
-    pos = poles.inner if side == "inner" else poles.outer
-    valid = poles.inner_valid if side == "inner" else poles.outer_valid
     V, F, ev = top.V, top.F, top.ev
-    with timer.stage("skeleton", side):
-        valid_f = valid[F].all(axis=1)
-    with timer.stage("smoothing", f"{side}, {params.smooth_iterations} iterations"):
+    with timer.stage(Stage.SKELETON, side):
+        valid_f = valid_faces(valid, F)
+    with timer.stage(Stage.SMOOTHING, f"{side}, {params.smooth_iterations} iterations"):
         X = smoothing.laplacian_smooth(pos, F, valid_f, params.smooth_iterations,
                                        params.smooth_step, params.smooth_weights,
                                        ev, top.ef)
     p_strong, p_weak = params.resolved_percentiles()
-    with timer.stage("sharpness", side):
+    with timer.stage(Stage.SHARPNESS, side):
         normals = sharpness.skeletal_normals(X, V, F, valid_f, side, top.face_normals)
         cos = sharpness.cos_phi(normals, top.ef)
-        t_strong, t_weak = sharpness.percentile_thresholds(cos, p_strong, p_weak)
-        finite = np.isfinite(cos)
-        strong = np.zeros(len(cos), dtype=bool)
-        weak = np.zeros(len(cos), dtype=bool)
-        np.less(cos, t_strong, out=strong, where=finite)
-        np.less(cos, t_weak, out=weak, where=finite)
-    with timer.stage("hysteresis", side):
-        hyst = sharpness.hysteresis(ev, strong, weak, len(V))
-    with timer.stage("distance filter", side):
+        sharp = sharpness.sharp_edges(cos, ev, len(V), p_strong, p_weak)
+    with timer.stage(Stage.DISTANCE_FILTER, side):
         dist = features.skeleton_distances(X, V)
-        pct = params.inner_distance_percentile if side == "inner" \
-            else params.outer_distance_percentile
+        pct = params.distance_percentile(side)
         t_dist = features.distance_threshold(dist, F, valid_f, pct)
-        kept = features.distance_filter(ev, hyst, dist, t_dist) if params.distance_filter \
-            else hyst.copy()
-    arrays = {prop.V_VALID: valid, prop.V_DISTANCE: dist, prop.F_NORMAL: normals,
-              prop.F_VALID: valid_f & np.isfinite(normals).all(axis=1),
-              prop.E_COS_PHI: cos, prop.E_STRONG: strong, prop.E_WEAK: weak,
-              prop.E_HYSTERESIS: hyst, prop.E_KEPT: kept}
+        kept = features.distance_filter(ev, sharp.hysteresis, dist, t_dist) \
+            if params.distance_filter else sharp.hysteresis.copy()
+    arrays = {prop.V_VALID: valid.copy(), prop.V_DISTANCE: dist, prop.F_NORMAL: normals,
+              prop.F_VALID: valid_f, prop.E_COS_PHI: cos, prop.E_STRONG: sharp.strong,
+              prop.E_WEAK: sharp.weak, prop.E_HYSTERESIS: sharp.hysteresis,
+              prop.E_KEPT: kept}
     thresholds = {
-        "strong_percentile": p_strong, "T_strong": t_strong,
-        "weak_percentile": p_weak, "T_weak": t_weak,
+        "strong_percentile": p_strong, "T_strong": sharp.t_strong,
+        "weak_percentile": p_weak, "T_weak": sharp.t_weak,
         "distance_percentile": pct, "T_dist": t_dist,
     }
     counts = {
         "valid_vertices": int(valid.sum()),
         "valid_faces": int(valid_f.sum()),
-        "edges_with_cos_phi": int(finite.sum()),
-        "strong_edges": int(strong.sum()),
-        "weak_edges": int(weak.sum()),
-        "hysteresis_edges": int(hyst.sum()),
+        "edges_with_cos_phi": int(np.isfinite(cos).sum()),
+        "strong_edges": int(sharp.strong.sum()),
+        "weak_edges": int(sharp.weak.sum()),
+        "hysteresis_edges": int(sharp.hysteresis.sum()),
         "kept_edges": int(kept.sum()),
     }
-    return SkeletonResult(side=side, points=X, faces=F, thresholds=thresholds, counts=counts,
-                          arrays=arrays)
+    return SkeletonResult(side=side, points=read_only(X), faces=F, thresholds=thresholds,
+                          counts=counts,
+                          arrays={k: read_only(v) for k, v in arrays.items()})
 
 
 def extract_features(
-    surface: om.TriMesh, inner: SkeletonResult, outer: SkeletonResult
+    edges: np.ndarray, n_vertices: int, inner: SkeletonResult, outer: SkeletonResult
 ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray]]:
     """Ridges (under kept inner edges) and ravines (under kept outer edges).
+
+    Parameters
+    ----------
+    edges : (m, 2) int array
+        The surface's edges (OpenMesh order, the skeletal meshes' too).
+    n_vertices : int
+    inner, outer : SkeletonResult
 
     Returns
     -------
     ridge, ravine : (m,) bool arrays
-        Per surface edge.
+        Per surface edge (copies: the skeletons keep their own ``e:kept``).
     ridges, ravines : lists of int arrays
         Their polylines.
     """
-    ev = surface.ev_indices()
-    ridge = inner.array(prop.E_KEPT)
-    ravine = outer.array(prop.E_KEPT)
-    n = surface.n_vertices()
-    return ridge, ravine, features.polylines(ev, ridge, n), features.polylines(ev, ravine, n)
+    ridge = inner.array(prop.E_KEPT).copy()
+    ravine = outer.array(prop.E_KEPT).copy()
+    return (ridge, ravine, features.polylines(edges, ridge, n_vertices),
+            features.polylines(edges, ravine, n_vertices))
 
 
 def extract(
@@ -426,8 +318,12 @@ def extract(
 
     Parameters
     ----------
-    mesh_or_path : path, openmesh.TriMesh or (V, F) tuple
-        The surface. A path is read with :func:`voroskel.io.read_mesh_arrays`.
+    mesh_or_path : path, openmesh.TriMesh, (V, F) tuple, trimesh.Trimesh or pyvista.PolyData
+        The surface. A path (``.obj``, ``.off``, ``.ply``, ``.stl``) is read with
+        :func:`voroskel.io.read_mesh_arrays`; ``(V, F)`` are an (n, 3) float and an
+        (m, 3) int array; a ``trimesh.Trimesh`` or a triangle ``pyvista.PolyData`` is
+        taken as it is (:func:`voroskel.io.as_arrays`). Every input is checked and
+        repaired first (:func:`voroskel.io.repair_mesh`).
     params : Params, optional
         Defaults from the paper (:class:`voroskel.params.Params`).
     progress : callable, optional
@@ -444,11 +340,15 @@ def extract(
 
     Examples
     --------
+    The inner poles of a torus (major radius 2, minor 0.6) lie on its core circle:
+
     >>> import voroskel
-    >>> from voroskel.shapes import torus
+    >>> from voroskel.shapes import torus, torus_core_distance
     >>> r = voroskel.extract(torus(), voroskel.Params(subdivide=0))
-    >>> r.surface.n_vertices()
+    >>> len(r.vertices)
     10240
+    >>> bool(torus_core_distance(r.array("v:pole_inner")).max() < 0.01)
+    True
     """
     params = params or Params()
     timer = _Timer(progress)
@@ -466,9 +366,13 @@ def extract(
         outer = fut.result()
     for name, dt in outer_timer.timings.items():
         timer.timings[name] = timer.timings.get(name, 0.0) + dt
-    with timer.stage("features"):
-        ridge, ravine, ridges, ravines = extract_features(surface, inner, outer)
+    with timer.stage(Stage.FEATURES):
+        ridge, ravine, ridges, ravines = extract_features(top.ev, len(top.V), inner, outer)
     arrays = {**pole_arrays(poles), prop.E_RIDGE: ridge, prop.E_RAVINE: ravine}
-    return Result(mesh=surface, inner=inner, outer=outer, ridges=ridges, ravines=ravines,
-                  params=params, report=report, stats=stats, timings=timer.timings,
-                  arrays=arrays)
+    for polyline in (*ridges, *ravines):
+        read_only(polyline)
+    return Result(mesh=surface, vertices=read_only(top.V), faces=read_only(top.F),
+                  edges=read_only(top.ev), edge_faces=read_only(top.ef), inner=inner,
+                  outer=outer, ridges=ridges, ravines=ravines, params=params, report=report,
+                  stats=stats, timings=timer.timings,
+                  arrays={k: read_only(v) for k, v in arrays.items()})

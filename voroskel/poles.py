@@ -32,6 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from voroskel.errors import InputError
+
 
 @dataclass
 class Poles:
@@ -58,6 +60,14 @@ class Poles:
     radius_outer: np.ndarray
     on_hull: np.ndarray
     normals: np.ndarray | None = None
+
+    def side(self, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """``(positions, valid)`` of the inner or the outer poles."""
+        if side == "inner":
+            return self.inner, self.inner_valid
+        if side == "outer":
+            return self.outer, self.outer_valid
+        raise InputError(f"side must be 'inner' or 'outer', got {side!r}")
 
 
 def _farthest(

@@ -33,10 +33,10 @@ edge and face indices as the surface.
 ``v:valid``                   (n,)    bool    the pole exists (position is NaN otherwise)
 ``v:distance``                (n,)    length  distance of the (smoothed) skeletal vertex
                                               to its surface vertex
-``f:valid``                   (f,)    bool    all three poles exist and the triangle has
-                                              a normal
+``f:valid``                   (f,)    bool    all three poles exist (the triangle is part
+                                              of the skeletal mesh)
 ``f:normal``                  (f, 3)  --      unit normal oriented toward the surface
-                                              (NaN if not valid)
+                                              (NaN if not valid or of zero area)
 ``e:cos_phi``                 (m,)    --      cos phi = n1 . n2 of the two adjacent
                                               skeletal triangles, in [-1, 1]; NaN on
                                               boundary edges or next to invalid faces
@@ -60,8 +60,17 @@ cos phi) and ``T_dist`` (length) are in ``result.inner.thresholds`` and
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import openmesh as om
+
+from voroskel.errors import InputError
+
+if TYPE_CHECKING:  # the functions only call the mesh's methods: no import needed
+    import openmesh as om
+
+#: The two skeletons, in the order every loop over them uses.
+SIDES = ("inner", "outer")
 
 # surface
 V_NORMAL = "v:normal"
@@ -121,7 +130,7 @@ def set_array(mesh: om.TriMesh, name: str, values: np.ndarray) -> None:
     n = getattr(mesh, _COUNT[kind])()
     values = np.asarray(values)
     if values.shape[0] != n:
-        raise ValueError(f"{name}: {values.shape[0]} values for {n} elements")
+        raise InputError(f"{name}: {values.shape[0]} values for {n} elements")
     getattr(mesh, _SET[kind])(name, np.ascontiguousarray(values))
 
 

@@ -19,15 +19,28 @@ Conventions
   the edges have ``cos phi < T_p``. Strong edges: ``cos phi < T_strong``; weak:
   ``cos phi < T_weak``; hysteresis (Canny) keeps the weak edges whose chain of
   weak edges (edges joined at shared vertices) holds at least one strong edge.
+  :func:`sharp_edges` is this whole rule, the one function every caller uses (the
+  pipeline, the viewer's sliders, the notebook).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from voroskel.errors import InputError
 from voroskel.orientation import face_normals
+from voroskel.properties import SIDES
+
+
+def below(values: np.ndarray, threshold: float) -> np.ndarray:
+    """``values < threshold`` as a bool array, False wherever ``values`` is NaN."""
+    out = np.zeros(np.shape(values), dtype=bool)
+    np.less(values, threshold, out=out, where=np.isfinite(values))
+    return out
 
 
 def skeletal_normals(
@@ -59,6 +72,8 @@ def skeletal_normals(
     (m, 3) float array
         NaN for invalid and zero-area skeletal triangles.
     """
+    if side not in SIDES:
+        raise InputError(f"side must be 'inner' or 'outer', got {side!r}")
     fn = face_normals(V, F) if surface_normals is None else surface_normals
     toward = fn if side == "inner" else -fn
     Xf = np.where(np.isfinite(X), X, 0.0)
@@ -139,3 +154,89 @@ def hysteresis(
     seeded = np.zeros(label.max() + 1, dtype=bool)
     seeded[label[edge_vertices[strong, 0]]] = True
     return weak & seeded[label[edge_vertices[:, 0]]]
+
+
+@dataclass(frozen=True)
+class SharpEdges:
+    """The sharp edges of one skeletal mesh, by the paper's rule (:func:`sharp_edges`).
+
+    Attributes
+    ----------
+    t_strong, t_weak : float
+        The cos phi thresholds used (NaN when no edge has a cos phi).
+    strong, weak : (k,) bool arrays
+        ``cos phi < t_strong`` and ``cos phi < t_weak`` (False where cos phi is NaN).
+    hysteresis : (k,) bool array
+        Weak edges whose chain of weak edges holds a strong one (includes the strong).
+    """
+
+    t_strong: float
+    t_weak: float
+    strong: np.ndarray
+    weak: np.ndarray
+    hysteresis: np.ndarray
+
+
+def sharp_edges(
+    cos: np.ndarray,
+    edge_vertices: np.ndarray,
+    n_vertices: int,
+    strong: float,
+    weak: float,
+    percentiles: bool = True,
+) -> SharpEdges:
+    """Strong, weak and hysteresis-kept sharp edges: the whole rule of Figs. 13-14, 17.
+
+    Parameters
+    ----------
+    cos : (k,) float array
+        cos phi per edge (:func:`cos_phi`); NaN edges are never sharp and, with
+        ``percentiles``, take no part in the percentiles.
+    edge_vertices : (k, 2) int array
+        The two vertices of every edge (chains join at shared vertices).
+    n_vertices : int
+    strong, weak : float
+        With ``percentiles`` (the paper's statistical choice): percentiles in
+        [0, 100] of the finite cos phi values, ``weak >= strong``. Otherwise the
+        cos phi thresholds themselves (an edge is sharp when ``cos phi`` is below).
+    percentiles : bool
+
+    Returns
+    -------
+    SharpEdges
+
+    Raises
+    ------
+    InputError
+        If ``weak < strong`` (weak edges include the strong ones) or a percentile is
+        outside [0, 100].
+
+    Examples
+    --------
+    A unit cube: its 12 edges have cos phi = 0, the 6 face diagonals 1.
+
+    >>> import numpy as np
+    >>> V = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
+    >>> F = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+    ...               [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    >>> from voroskel.io import mesh_from_arrays
+    >>> m = mesh_from_arrays(V, F)
+    >>> n = face_normals(V, F)
+    >>> n /= np.linalg.norm(n, axis=1, keepdims=True)
+    >>> s = sharp_edges(cos_phi(n, m.ef_indices()), m.ev_indices(), 8, 0.5, 0.5,
+    ...                 percentiles=False)
+    >>> int(s.hysteresis.sum())
+    12
+    """
+    if weak < strong:
+        raise InputError(f"the weak threshold ({weak}) must be >= the strong one ({strong}): "
+                         "weak edges include the strong ones")
+    if percentiles:
+        if not (0.0 <= strong <= 100.0 and 0.0 <= weak <= 100.0):
+            raise InputError(f"percentiles must be in [0, 100], got {strong} and {weak}")
+        t_strong, t_weak = percentile_thresholds(cos, strong, weak)
+    else:
+        t_strong, t_weak = float(strong), float(weak)
+    s_mask, w_mask = below(cos, t_strong), below(cos, t_weak)
+    return SharpEdges(t_strong=t_strong, t_weak=t_weak, strong=s_mask, weak=w_mask,
+                      hysteresis=hysteresis(edge_vertices, s_mask, w_mask, n_vertices))

@@ -7,9 +7,12 @@ the same vertex, edge and face indices as the surface mesh.
 
 Conventions
 -----------
-* A vertex whose pole is undefined keeps a NaN position and ``v:valid = False``;
-  every triangle touching it has ``f:valid = False`` and is ignored by the later
-  stages (smoothing, sharpness, filtering).
+* A vertex whose pole is undefined keeps a NaN position and ``v:valid = False``.
+* A skeletal triangle is **valid** (``f:valid``) when its three poles are defined
+  (:func:`valid_faces`): the one meaning of the word everywhere. Only valid triangles
+  take part in the later stages (smoothing, T_dist, sharpness) and are written out.
+  A valid triangle may still have zero area after smoothing; its normal is then NaN
+  (``f:normal``), and so is the cos phi of its edges.
 """
 
 from __future__ import annotations
@@ -18,6 +21,11 @@ import numpy as np
 import openmesh as om
 
 from voroskel import properties as prop
+
+
+def valid_faces(valid_vertices: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Triangles whose three poles are defined, (f,) bool: the skeletal mesh's triangles."""
+    return valid_vertices[F].all(axis=1)
 
 
 def skeletal_mesh(surface: om.TriMesh, poles: np.ndarray, valid: np.ndarray) -> om.TriMesh:
@@ -36,11 +44,11 @@ def skeletal_mesh(surface: om.TriMesh, poles: np.ndarray, valid: np.ndarray) -> 
     -------
     openmesh.TriMesh
         Same connectivity and indices as ``surface``; properties ``v:valid`` and
-        ``f:valid`` set.
+        ``f:valid`` (:func:`valid_faces`) set.
     """
     F = surface.fv_indices()
     return skeletal_mesh_from_arrays(poles, F, {prop.V_VALID: valid,
-                                                prop.F_VALID: valid[F].all(axis=1)})
+                                                prop.F_VALID: valid_faces(valid, F)})
 
 
 def skeletal_mesh_from_arrays(

@@ -20,6 +20,11 @@ import igl
 import numpy as np
 import scipy.sparse as sp
 
+from voroskel.errors import InputError
+
+#: The Laplacian weights :func:`laplacian_smooth` knows (``Params.smooth_weights``).
+WEIGHTS = ("uniform", "cotangent")
+
 
 def _uniform_weights(F: np.ndarray, n: int, edges: np.ndarray | None = None) -> sp.csr_matrix:
     """1 for every pair of neighbours: from the unique ``edges`` if given, else from ``F``."""
@@ -76,7 +81,16 @@ def laplacian_smooth(
     -------
     (n, 3) float array
         Smoothed positions; NaN stays NaN.
+
+    Raises
+    ------
+    InputError
+        If ``weights`` is not one of :data:`WEIGHTS` or ``step`` is outside (0, 1].
     """
+    if weights not in WEIGHTS:
+        raise InputError(f"weights must be one of {', '.join(WEIGHTS)}, got {weights!r}")
+    if not 0.0 < step <= 1.0:
+        raise InputError(f"step must be in (0, 1], got {step}")
     X = np.array(X, dtype=np.float64)
     if iterations <= 0:
         return X

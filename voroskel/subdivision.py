@@ -13,7 +13,7 @@ import igl
 import numpy as np
 import openmesh as om
 
-from voroskel.io import mesh_arrays, mesh_from_arrays
+from voroskel.io.adapters import mesh_arrays, mesh_from_arrays
 
 
 def subdivided_counts(n_vertices: int, n_edges: int, n_faces: int, rounds: int) -> int:

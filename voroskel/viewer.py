@@ -16,13 +16,18 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from voroskel import features, sharpness
 from voroskel import properties as prop
 from voroskel.errors import InputError
+from voroskel.options import add_common_options
+from voroskel.params import Params
+from voroskel.properties import SIDES
+
+if TYPE_CHECKING:  # the command line registers `view` without loading the pipeline
+    from voroskel.result import Result
 
 RIDGE_COLOR = "white"
 RAVINE_COLOR = "black"
@@ -70,25 +75,35 @@ class ViewData:
     distance_filter: bool
 
 
-def from_result(result: Any) -> ViewData:
-    """Viewer data from a :class:`voroskel.pipeline.Result`."""
-    from voroskel.output import skeleton_arrays
+def _view_data(surface: dict[str, np.ndarray], sides: dict[str, dict[str, np.ndarray]],
+               summary: dict[str, Any]) -> ViewData:
+    """Viewer data from the arrays :func:`voroskel.output.read_outputs` gives (the same
+    keys as :func:`~voroskel.output.surface_export` and
+    :func:`~voroskel.output.compact_skeleton` of an in-memory result)."""
+    n = len(surface["V"])
+    p = summary["params"]
+    out = {}
+    for side in SIDES:
+        b = sides[side]
+        sv = b["surface_vertex"]
+        dist = np.full(n, np.nan)
+        dist[sv] = b[prop.V_DISTANCE]
+        t = summary[side]["thresholds"]["T_dist"]
+        out[side] = SideData(b["V"], b["F"], sv[b["edges"]], b[prop.E_COS_PHI], dist,
+                             float(t) if (p["distance_filter"] and t is not None)
+                             else float("nan"))
+    return ViewData(surface["V"], surface["F"], surface[prop.V_NORMAL], out["inner"],
+                    out["outer"], p["strong_percentile_used"], p["weak_percentile_used"],
+                    p["distance_filter"])
 
-    V = np.array(result.mesh.points())
-    F = result.mesh.fv_indices().astype(np.int64)
-    ev = result.mesh.ev_indices().astype(np.int64)
-    sides = {}
-    for side in ("inner", "outer"):
-        sk = getattr(result, side)
-        Vs, Fs, _ = skeleton_arrays(result, side)
-        cos = sk.array(prop.E_COS_PHI)
-        has = np.isfinite(cos)
-        dist = np.where(sk.array(prop.V_VALID), sk.array(prop.V_DISTANCE), np.nan)
-        t = sk.thresholds["T_dist"] if result.params.distance_filter else float("nan")
-        sides[side] = SideData(Vs, Fs, ev[has], cos[has], dist, t)
-    strong, weak = result.params.resolved_percentiles()
-    return ViewData(V, F, result.array(prop.V_NORMAL), sides["inner"], sides["outer"],
-                    strong, weak, result.params.distance_filter)
+
+def from_result(result: Result) -> ViewData:
+    """Viewer data from a :class:`voroskel.result.Result`."""
+    from voroskel.output import compact_skeleton, surface_export
+
+    return _view_data(surface_export(result),
+                      {side: compact_skeleton(result, side) for side in SIDES},
+                      result.summary())
 
 
 def from_outdir(outdir: str | Path) -> ViewData:
@@ -96,39 +111,25 @@ def from_outdir(outdir: str | Path) -> ViewData:
     from voroskel.output import read_outputs
 
     res = read_outputs(outdir)
-    s = res["surface"]
-    summary = res["summary"]
-    n = len(s["V"])
-    sides = {}
-    for side in ("inner", "outer"):
-        b = res[side]
-        sv = b["surface_vertex"]
-        dist = np.full(n, np.nan)
-        dist[sv] = b["distance"]
-        t = summary[side]["thresholds"]["T_dist"]
-        filt = summary["params"]["distance_filter"]
-        sides[side] = SideData(b["V"], b["F"], sv[b["edges"]], b["cos_phi"], dist,
-                               float(t) if (filt and t is not None) else float("nan"))
-    p = summary["params"]
-    return ViewData(s["V"], s["F"], s["normals"], sides["inner"], sides["outer"],
-                    p["strong_percentile_used"], p["weak_percentile_used"],
-                    p["distance_filter"])
+    return _view_data(res["surface"], res, res["summary"])
 
 
 def feature_edges(side: SideData, n_vertices: int, strong: float, weak: float) -> np.ndarray:
     """Surface edges kept for one skeleton at the given percentiles (hysteresis, filter).
+
+    ``weak`` below ``strong`` is taken as ``strong`` (two independent sliders).
 
     Returns
     -------
     (j, 2) int array
         Surface vertex pairs: ridges for the inner skeleton, ravines for the outer.
     """
+    from voroskel import features, sharpness
+
     if len(side.cos_phi) == 0:
         return np.zeros((0, 2), dtype=np.int64)
-    t_s, t_w = sharpness.percentile_thresholds(side.cos_phi, strong, max(weak, strong))
-    s_mask = side.cos_phi < t_s
-    w_mask = side.cos_phi < t_w
-    kept = sharpness.hysteresis(side.edges, s_mask, w_mask, n_vertices)
+    kept = sharpness.sharp_edges(side.cos_phi, side.edges, n_vertices, strong,
+                                 max(weak, strong)).hysteresis
     if np.isfinite(side.t_dist):
         kept = features.distance_filter(side.edges, kept, side.distance, side.t_dist)
     return side.edges[kept]
@@ -249,15 +250,13 @@ def run_view_command(args: argparse.Namespace) -> int:
         import pyvista  # noqa: F401
     except ImportError:
         raise InputError("the viewer needs pyvista: pip install 'voroskel[viewer]'") from None
-    from voroskel.cli import params_from_args
-
     target = Path(args.target)
     if target.is_dir():
         data = from_outdir(target)
     else:
         from voroskel.pipeline import extract
 
-        data = from_result(extract(target, params_from_args(args)))
+        data = from_result(extract(target, Params.from_namespace(args)))
     if args.screenshot:
         out = screenshot(data, args.screenshot, show_inner=args.inner, show_outer=args.outer,
                          show_poles=args.poles)
@@ -269,8 +268,6 @@ def run_view_command(args: argparse.Namespace) -> int:
 
 def register(sub: Any) -> None:
     """Add the ``view`` command to the ``voroskel`` command line."""
-    from voroskel.cli import add_common_options
-
     p = sub.add_parser(
         "view", help="show a mesh's or a result folder's ridges, ravines and skeletons",
         description="Open an interactive window (pyvista) with the surface, its ridges "

@@ -10,26 +10,29 @@ Conventions
 -----------
 * ``tets`` is (m, 4) int32, indices into the input points.
 * ``hull_facets`` is (h, 3) int32, the triangles of the convex hull.
-* A tetrahedron whose volume is tiny compared with the cube of its longest edge
-  (coplanar or cocircular points, which Qhull returns by the thousand on symmetric
-  input) has no reliable circumcenter: :func:`circumcenters` marks it not ``ok`` and
-  gives it a NaN centre and radius, so it can never become a pole.
+* A tetrahedron is flat when ``6 |volume| / (|b| |c| |d|)`` is below a tolerance,
+  ``b, c, d`` its three edges at its lowest-numbered corner (the sine-like measure of
+  how flat that corner is; coplanar or cospherical points, which Qhull returns by the
+  thousand on symmetric input). It has no reliable circumcenter: :func:`circumcenters`
+  marks it not ``ok`` and gives it a NaN centre and radius, so it can never become a
+  pole.
 
-Backends are registered in :data:`BACKENDS` by name; each takes the (n, 3) points
-and returns a :class:`Tetrahedralization`.
+The backends are registered in :data:`voroskel.backends.BACKENDS`; each takes the
+(n, 3) points and returns a :class:`Tetrahedralization`. :func:`delaunay` runs one by
+name.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import Delaunay, QhullError
 
-from voroskel.errors import DegenerateInputError, InputError
+from voroskel.backends import get_backend
+from voroskel.errors import DegenerateInputError
 
 
 @dataclass
@@ -86,7 +89,11 @@ def _missing_points(tets: np.ndarray, n: int) -> np.ndarray:
 
 
 def delaunay_qhull(points: np.ndarray) -> Tetrahedralization:
-    """Delaunay tetrahedralization with scipy's Qhull (exact, always available).
+    """Delaunay tetrahedralization with scipy's Qhull (always available).
+
+    Qhull merges nearly degenerate facets and triangulates the merged cells, so a few
+    returned tetrahedra may not be Delaunay (``exact=False``; the pole stage checks the
+    circumcenters it picks).
 
     Parameters
     ----------
@@ -126,7 +133,8 @@ def _hull_facets_from_neighbors(tets: np.ndarray, neighbors: np.ndarray) -> np.n
 def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
     """Delaunay tetrahedralization with TetGen (exact predicates), through ``tetgenpy``.
 
-    Gives the same tetrahedra as Qhull on general input, about seven times faster.
+    Gives the same tetrahedra as Qhull on general input, 3-7 times faster on this step
+    (1-2.6 times on a whole run, measured on the bunny and Igea head).
     TetGen is AGPL-3.0 licensed; ``tetgenpy`` is an optional dependency
     (``pip install voroskel[fast]``).
 
@@ -160,23 +168,6 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
                               exact=True)
 
 
-def _tetgen_available() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("tetgenpy") is not None
-
-
-BACKENDS: dict[str, Callable[[np.ndarray], Tetrahedralization]] = {
-    "qhull": delaunay_qhull,
-    "tetgen": delaunay_tetgen,
-}
-
-
-def available_backends() -> list[str]:
-    """Names of the backends whose packages are installed."""
-    return ["qhull"] + (["tetgen"] if _tetgen_available() else [])
-
-
 def delaunay(points: np.ndarray, backend: str = "qhull") -> Tetrahedralization:
     """Delaunay tetrahedralization of ``points`` with the named backend.
 
@@ -184,20 +175,20 @@ def delaunay(points: np.ndarray, backend: str = "qhull") -> Tetrahedralization:
     ----------
     points : (n, 3) float array
     backend : str
-        A key of :data:`BACKENDS`.
+        A key of :data:`voroskel.backends.BACKENDS`.
 
     Returns
     -------
     Tetrahedralization
+
+    Raises
+    ------
+    InputError
+        If no such backend is registered or its package is not installed.
+    DegenerateInputError
+        If the points are too few or span no volume.
     """
-    try:
-        fn = BACKENDS[backend]
-    except KeyError:
-        raise ValueError(f"unknown Delaunay backend {backend!r}; have {sorted(BACKENDS)}") from None
-    if backend == "tetgen" and not _tetgen_available():
-        raise InputError("the 'tetgen' backend needs the tetgenpy package: "
-                         "pip install 'voroskel[fast]'")
-    return fn(points)
+    return get_backend(backend).load()(points)
 
 
 def circumcenters(

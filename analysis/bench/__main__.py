@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from voroskel.backends import available_backends
 from voroskel.pipeline import STAGES
-from voroskel.voronoi import available_backends
 
 SERIES = (("bunny_hoppe_closed.off", (0, 1, 2)), ("igea.ply", (0, 1, 2)))
 ALL_STAGES = (*STAGES, "write")

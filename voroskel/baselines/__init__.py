@@ -13,20 +13,27 @@ on the mesh it worked on), the form :func:`from_voroskel` gives voroskel's resul
 
 All expect a consistently, outward oriented mesh, and use one default parameter set
 (``DEFAULT_*`` in each module) chosen without looking at the benchmark meshes.
+
+Each module ends with its registry record, a :class:`~voroskel.baselines.common.Detector`
+(``prepare(V, F)`` once per mesh, then ``masks(t)`` / ``select(t)`` at any threshold,
+the default threshold, the sweep of the tuned upper bound, a label); the comparison
+(``analysis/compare.py``) and its report loop over :data:`DETECTORS`. Adding a detector
+is one module with its ``DETECTOR`` and one entry below.
 """
 
 from voroskel.baselines import crest_lines, curvature_threshold, dihedral
-from voroskel.baselines.common import Features, from_voroskel, mesh_edges
+from voroskel.baselines.common import Detector, Features, from_voroskel, mesh_edges
 
-#: Every baseline's ``detect(V, F) -> Features`` with its default parameters.
-DETECTORS = {
-    "crest_lines": crest_lines.detect,
-    "curvature_threshold": curvature_threshold.detect,
-    "dihedral": dihedral.detect,
-}
+#: Every baseline detector by name, in report order.
+DETECTORS: dict[str, Detector] = {d.name: d for d in (
+    crest_lines.DETECTOR,
+    curvature_threshold.DETECTOR,
+    dihedral.DETECTOR,
+)}
 
 __all__ = [
     "DETECTORS",
+    "Detector",
     "Features",
     "crest_lines",
     "curvature_threshold",

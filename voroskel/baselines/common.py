@@ -19,8 +19,10 @@ Conventions
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import scipy.sparse as sp
@@ -79,6 +81,60 @@ class Features:
                 "ridge_polylines": len(self.ridges), "ravine_polylines": len(self.ravines)}
 
 
+class Prepared(Protocol):
+    """A detector's per-mesh state: the costly part done once, thresholds applied after.
+
+    ``edges`` are the mesh edges its masks refer to; ``masks(t)`` gives the ridge and
+    ravine edge masks at threshold ``t`` (cheap, for sweeps), ``select(t)`` the whole
+    :class:`Features`.
+    """
+
+    edges: np.ndarray
+
+    def masks(self, threshold: float) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def select(self, threshold: float) -> Features: ...
+
+
+@dataclass(frozen=True)
+class Detector:
+    """One feature detector of the registry (:data:`voroskel.baselines.DETECTORS`).
+
+    Attributes
+    ----------
+    name : str
+        Registry key and ``Features.method``.
+    label : str
+        Name in reports and plots.
+    prepare : callable
+        ``prepare(V, F) -> Prepared``: curvatures, angles, ... of one mesh.
+    threshold_name : str
+        What the threshold is (``"angle_deg"``, ``"percentile"``, ...).
+    default : float
+        The fixed threshold, chosen a priori (see the module of the detector).
+    sweep : tuple of float
+        Thresholds tried for the per-case tuned upper bound of the comparison.
+    summary : str
+        The fixed parameters in words (for the comparison report).
+    """
+
+    name: str
+    label: str
+    prepare: Callable[[np.ndarray, np.ndarray], Prepared]
+    threshold_name: str
+    default: float
+    sweep: tuple[float, ...]
+    summary: str
+
+    def detect(self, V: np.ndarray, F: np.ndarray, threshold: float | None = None
+               ) -> Features:
+        """Prepare and select in one call (``threshold`` defaults to :attr:`default`)."""
+        t0 = time.perf_counter()
+        out = self.prepare(V, F).select(self.default if threshold is None else threshold)
+        out.timings["total"] = time.perf_counter() - t0
+        return out
+
+
 def from_voroskel(result: Any, seconds: float | None = None) -> Features:
     """Convert a :class:`voroskel.Result` to :class:`Features` (on its own surface).
 
@@ -90,8 +146,8 @@ def from_voroskel(result: Any, seconds: float | None = None) -> Features:
     """
     from voroskel import properties as prop
 
-    V = np.array(result.surface.points(), dtype=np.float64)
-    edges = result.surface.ev_indices().astype(np.int64)
+    V = np.array(result.vertices)
+    edges = np.array(result.edges)
     timings = dict(result.timings)
     timings["total"] = float(seconds if seconds is not None else sum(result.timings.values()))
     return Features(method="voroskel", V=V, edges=edges,

@@ -40,7 +40,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from voroskel import features as vfeatures
-from voroskel.baselines.common import Features, MeshTopology, mesh_edges
+from voroskel.baselines.common import Detector, Features, MeshTopology, mesh_edges
 from voroskel.baselines.curvature import (
     DEFAULT_DERIVATIVE_RINGS,
     DEFAULT_RADIUS,
@@ -119,13 +119,21 @@ class CrestDetector:
     params: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
 
+    @property
+    def edges(self) -> np.ndarray:
+        """The mesh edges the masks refer to."""
+        return self.topo.edges
+
+    def masks(self, threshold: float = DEFAULT_RIDGENESS) -> tuple[np.ndarray, np.ndarray]:
+        """Ridge and ravine edge masks of the lines with ridgeness at least ``threshold``."""
+        m = len(self.topo.edges)
+        return self.ridge.edge_mask(threshold, m), self.ravine.edge_mask(threshold, m)
+
     def select(self, threshold: float = DEFAULT_RIDGENESS) -> Features:
         """Ridges and ravines of the lines with ridgeness at least ``threshold``."""
         t0 = time.perf_counter()
-        m = len(self.topo.edges)
         out = Features.from_masks(
-            "crest_lines", self.V, self.topo.edges, self.ridge.edge_mask(threshold, m),
-            self.ravine.edge_mask(threshold, m),
+            "crest_lines", self.V, self.topo.edges, *self.masks(threshold),
             params={**self.params, "ridgeness": float(threshold)},
             timings=dict(self.timings),
             curves={"ridge": self.ridge.curves(threshold),
@@ -260,3 +268,12 @@ def _candidates(V: np.ndarray, F: np.ndarray, topo: MeshTopology, curv: Curvatur
         ridgeness = np.zeros(0)
     return CrestCandidates(kind=kind, points=points, segments=segments, line=line,
                            ridgeness=ridgeness, snapped_edge=snapped)
+
+
+#: The registry record (:data:`voroskel.baselines.DETECTORS`).
+DETECTOR = Detector(
+    name="crest_lines", label="crest lines", prepare=crest_candidates,
+    threshold_name="ridgeness", default=DEFAULT_RIDGENESS,
+    sweep=(0.0, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0),
+    summary=f"libigl curvature ({DEFAULT_RADIUS}-ring), quadratic fit of dk/ds on the "
+    f"{DEFAULT_DERIVATIVE_RINGS}-ring, ridgeness ∫|k|ds ≥ {DEFAULT_RIDGENESS:g}")

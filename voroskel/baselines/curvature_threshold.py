@@ -15,10 +15,11 @@ Conventions
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
-from voroskel.baselines.common import Features, mesh_edges
+from voroskel.baselines.common import Detector, Features, mesh_edges
 from voroskel.baselines.curvature import DEFAULT_RADIUS, Curvature, principal_curvatures
 
 #: Default percentile: the top 10 % of vertices by curvature, chosen a priori.
@@ -78,3 +79,43 @@ def masks(edges: np.ndarray, curv: Curvature, percentile: float
     ridge = ridge_v[edges[:, 0]] & ridge_v[edges[:, 1]]
     ravine = ravine_v[edges[:, 0]] & ravine_v[edges[:, 1]]
     return ridge, ravine, t_ridge, t_ravine
+
+
+@dataclass
+class CurvatureThresholdDetector:
+    """Principal curvatures of one mesh; thresholds are applied by :meth:`masks`."""
+
+    V: np.ndarray
+    edges: np.ndarray
+    curvature: Curvature
+    seconds: float
+
+    def masks(self, percentile: float = DEFAULT_PERCENTILE) -> tuple[np.ndarray, np.ndarray]:
+        """Ridge and ravine edge masks at one percentile."""
+        return masks(self.edges, self.curvature, percentile)[:2]
+
+    def select(self, percentile: float = DEFAULT_PERCENTILE) -> Features:
+        """The features at one percentile."""
+        out = select(self.V, self.edges, self.curvature, percentile)
+        out.timings["curvature"] = self.seconds
+        return out
+
+
+def prepare(V: np.ndarray, F: np.ndarray, radius: int = DEFAULT_RADIUS
+            ) -> CurvatureThresholdDetector:
+    """Curvatures and edges of ``(V, F)``, for any number of percentiles."""
+    t0 = time.perf_counter()
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    curv = principal_curvatures(V, F, radius)
+    return CurvatureThresholdDetector(V, mesh_edges(F, len(V)).edges, curv,
+                                      time.perf_counter() - t0)
+
+
+#: The registry record (:data:`voroskel.baselines.DETECTORS`).
+DETECTOR = Detector(
+    name="curvature_threshold", label="curvature threshold", prepare=prepare,
+    threshold_name="percentile", default=DEFAULT_PERCENTILE,
+    sweep=(50.0, 60.0, 70.0, 75.0, 80.0, 85.0, 90.0, 92.5, 95.0, 97.5, 99.0),
+    summary=f"k_max (-k_min) ≥ its {DEFAULT_PERCENTILE:g}th percentile, both edge ends "
+    f"(libigl curvature, {DEFAULT_RADIUS}-ring)")

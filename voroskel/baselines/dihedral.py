@@ -15,10 +15,11 @@ Conventions
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
-from voroskel.baselines.common import Features, face_normals, mesh_edges
+from voroskel.baselines.common import Detector, Features, face_normals, mesh_edges
 
 #: Default threshold, degrees: the usual auto-smooth/crease angle of modelling tools
 #: (e.g. Blender's 30 degrees), chosen before looking at any benchmark mesh.
@@ -92,3 +93,35 @@ def masks(angle_deg: np.ndarray, convex: np.ndarray, angle: float
     sharp = np.zeros(len(angle_deg), dtype=bool)
     np.greater(angle_deg, angle, out=sharp, where=np.isfinite(angle_deg))
     return sharp & convex, sharp & ~convex
+
+
+@dataclass
+class DihedralDetector:
+    """Dihedral angles and convexity of one mesh's edges; :meth:`masks` thresholds them."""
+
+    V: np.ndarray
+    edges: np.ndarray
+    angle_deg: np.ndarray
+    convex: np.ndarray
+
+    def masks(self, angle: float = DEFAULT_ANGLE) -> tuple[np.ndarray, np.ndarray]:
+        """Ridge and ravine edge masks at one angle (degrees)."""
+        return masks(self.angle_deg, self.convex, angle)
+
+    def select(self, angle: float = DEFAULT_ANGLE) -> Features:
+        """The features at one angle (degrees)."""
+        return select(self.V, self.edges, self.angle_deg, self.convex, angle)
+
+
+def prepare(V: np.ndarray, F: np.ndarray) -> DihedralDetector:
+    """Dihedral angles of ``(V, F)``, for any number of thresholds."""
+    edges, ang, convex = edge_dihedral(V, F)
+    return DihedralDetector(np.asarray(V, dtype=np.float64), edges, ang, convex)
+
+
+#: The registry record (:data:`voroskel.baselines.DETECTORS`).
+DETECTOR = Detector(
+    name="dihedral", label="dihedral angle", prepare=prepare, threshold_name="angle_deg",
+    default=DEFAULT_ANGLE,
+    sweep=(5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0, 70.0, 80.0),
+    summary=f"dihedral > {DEFAULT_ANGLE:g}°, convex = ridge")

@@ -1,0 +1,96 @@
+"""The Delaunay backends: one registry, read by the parameters, the CLI, the benchmark.
+
+A backend takes the (n, 3) points and returns a
+:class:`voroskel.voronoi.Tetrahedralization`. Each is one record of :data:`BACKENDS`;
+the function itself is named by ``"module:function"`` and imported only when the
+backend runs, so reading the registry (``voroskel --help``) loads no geometry library.
+Adding a backend is one module with its function and one entry here.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from voroskel.errors import InputError
+
+
+@dataclass(frozen=True)
+class Backend:
+    """One Delaunay tetrahedralization backend.
+
+    Attributes
+    ----------
+    name : str
+        The value of ``--backend``.
+    function : str
+        ``"module:function"`` of the backend, ``(points) -> Tetrahedralization``.
+    requires : str or None
+        Import name of the optional package it needs (None: always installed).
+    install : str
+        How to install that package.
+    exact : bool
+        Exact predicates: every returned tetrahedron is Delaunay. Otherwise the chosen
+        poles are re-checked to be empty-ball circumcenters.
+    summary : str
+        One sentence for the help text and the docs.
+    """
+
+    name: str
+    function: str
+    requires: str | None
+    install: str
+    exact: bool
+    summary: str
+
+    def available(self) -> bool:
+        """True when the package it needs is installed."""
+        return self.requires is None or importlib.util.find_spec(self.requires) is not None
+
+    def load(self) -> Callable[[Any], Any]:
+        """The backend function.
+
+        Raises
+        ------
+        InputError
+            If its optional package is not installed (naming how to install it).
+        """
+        if not self.available():
+            raise InputError(f"the {self.name!r} backend needs the {self.requires} package: "
+                             f"{self.install}")
+        module, name = self.function.split(":")
+        return getattr(importlib.import_module(module), name)
+
+
+BACKENDS: dict[str, Backend] = {b.name: b for b in (
+    Backend("qhull", "voroskel.voronoi:delaunay_qhull", None, "part of scipy", exact=False,
+            summary="scipy.spatial.Delaunay (Qhull), always installed; it merges nearly "
+            "degenerate facets, so every chosen pole is re-checked to be locally Delaunay"),
+    Backend("tetgen", "voroskel.voronoi:delaunay_tetgen", "tetgenpy",
+            "pip install 'voroskel[fast]'", exact=True,
+            summary="TetGen's exact predicates through tetgenpy (AGPL-3.0); the same "
+            "tetrahedra as Qhull on general input, 3-7x faster on the Delaunay step"),
+)}
+
+
+def get_backend(name: str) -> Backend:
+    """The registered backend called ``name``.
+
+    Raises
+    ------
+    InputError
+        If there is none, listing the registered names.
+    """
+    try:
+        return BACKENDS[name]
+    except KeyError:
+        raise InputError(f"unknown Delaunay backend {name!r}; registered: "
+                         f"{', '.join(BACKENDS)}") from None
+
+
+def available_backends() -> list[str]:
+    """Names of the registered backends whose packages are installed, in registry order."""
+    return [name for name, b in BACKENDS.items() if b.available()]

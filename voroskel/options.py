@@ -1,0 +1,24 @@
+"""Command-line options that every ``voroskel`` subcommand shares.
+
+``--force``, ``--quiet``, ``--debug`` and one option per :class:`voroskel.params.Params`
+field. Subcommands living in their own modules (``batch``, ``view``) build their
+parsers with :func:`add_common_options` and read the parameters back with
+:meth:`Params.from_namespace`, so no module needs :mod:`voroskel.cli` itself. Nothing
+here imports a geometry library.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from voroskel.params import Params
+
+
+def add_common_options(parser: argparse.ArgumentParser) -> None:
+    """Add ``--force``, ``--quiet``, ``--debug`` and every ``Params`` option to ``parser``."""
+    parser.add_argument("-f", "--force", action="store_true",
+                        help="replace outputs that already exist")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of unexpected errors")
+    Params.add_arguments(parser)

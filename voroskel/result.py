@@ -1,0 +1,208 @@
+"""What :func:`voroskel.extract` returns: the surface, both skeletons, the features.
+
+Conventions
+-----------
+* Every array of a result is **read-only** (``flags.writeable`` is False) and no two
+  properties share one array object: copy an array before changing it. This keeps a
+  result consistent with its summary and its written files.
+* Per-element results are stored by property name (:mod:`voroskel.properties`) in
+  ``arrays``; ``result.array(name)`` and ``result.skeleton(side).array(name)`` read
+  them. The OpenMesh meshes (``result.surface``, ``result.skeleton(side).mesh``) carry
+  the same arrays as properties, attached on first access.
+* ``result.edges`` is the surface's edge array in OpenMesh edge order: the index of
+  every ``e:`` property, for the surface and both skeletal meshes alike.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import openmesh as om
+
+from voroskel import properties as prop
+from voroskel._version import __version__
+from voroskel.errors import InputError
+from voroskel.io.repair import MeshReport
+from voroskel.params import Params
+
+
+def read_only(a: np.ndarray) -> np.ndarray:
+    """``a`` itself, marked read-only (callers pass arrays they own)."""
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(repr=False)
+class SkeletonResult:
+    """One skeletal mesh (inner or outer) and what was measured on it.
+
+    Attributes
+    ----------
+    side : {'inner', 'outer'}
+    points : (n, 3) float array
+        Skeletal vertex positions after smoothing (NaN where the pole is undefined).
+    faces : (f, 3) int array
+        The surface's triangles.
+    thresholds : dict
+        ``T_strong``, ``T_weak``, ``T_dist`` and the percentiles they come from.
+    counts : dict
+        Valid vertices and triangles, interior edges with a cos phi, and the strong,
+        weak, hysteresis and kept edges.
+    arrays : dict
+        Every per-element result by property name (see :mod:`voroskel.properties`).
+    """
+
+    side: str
+    points: np.ndarray
+    faces: np.ndarray
+    thresholds: dict[str, float]
+    counts: dict[str, int]
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    _mesh: om.TriMesh | None = field(default=None)
+
+    @property
+    def mesh(self) -> om.TriMesh:
+        """The skeletal mesh as an OpenMesh ``TriMesh`` carrying every property.
+
+        Same vertex, edge and face indices as the surface. Built on first access
+        (with the properties of :attr:`arrays`), since the pipeline itself works on
+        the arrays and most runs never need the half-edge structure.
+        """
+        if self._mesh is None:
+            from voroskel.skeleton import skeletal_mesh_from_arrays
+
+            self._mesh = skeletal_mesh_from_arrays(self.points, self.faces, self.arrays)
+        return self._mesh
+
+    def array(self, name: str) -> np.ndarray:
+        """A per-element result by property name (read-only; see :mod:`voroskel.properties`)."""
+        return self.arrays[name]
+
+    def __repr__(self) -> str:
+        c = self.counts
+        return (f"SkeletonResult({self.side}: {c.get('valid_vertices', 0):,} poles, "
+                f"{c.get('valid_faces', 0):,} triangles, {c.get('kept_edges', 0):,} kept "
+                "edges)")
+
+
+@dataclass(repr=False)
+class Result:
+    """Everything :func:`voroskel.extract` computed.
+
+    Attributes
+    ----------
+    mesh : openmesh.TriMesh
+        The (repaired, subdivided, outward-oriented) surface, without properties.
+    vertices : (n, 3) float array
+    faces : (f, 3) int array
+        Its vertex positions and triangles.
+    edges : (m, 2) int array
+        Its edges in OpenMesh order: the index of every ``e:`` property.
+    edge_faces : (m, 2) int array
+        The two triangles of every edge, -1 on the boundary.
+    inner, outer : SkeletonResult
+    ridges, ravines : list of int arrays
+        Polylines of surface vertex indices.
+    params : Params
+    report : MeshReport
+        What the input check found and repaired.
+    stats : dict
+        Vertex counts, subdivision rounds, Delaunay statistics.
+    timings : dict
+        Seconds per stage.
+    arrays : dict
+        The surface's per-element results by property name: ``v:normal``,
+        ``v:pole_inner``, ``v:pole_outer``, ``v:pole_inner_valid``,
+        ``v:pole_outer_valid``, ``v:radius_inner``, ``v:radius_outer``, ``v:on_hull``,
+        ``e:ridge``, ``e:ravine``.
+    """
+
+    mesh: om.TriMesh
+    vertices: np.ndarray
+    faces: np.ndarray
+    edges: np.ndarray
+    edge_faces: np.ndarray
+    inner: SkeletonResult
+    outer: SkeletonResult
+    ridges: list[np.ndarray]
+    ravines: list[np.ndarray]
+    params: Params
+    report: MeshReport
+    stats: dict[str, Any] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    _attached: bool = field(default=False)
+
+    @property
+    def surface(self) -> om.TriMesh:
+        """The surface ``TriMesh``, with every ``v:`` and ``e:`` property attached.
+
+        The properties are copied onto the mesh on first access (OpenMesh stores them
+        element by element, which costs more than the rest of a small run); use
+        :attr:`mesh`, :attr:`vertices` and :meth:`array` when the arrays suffice.
+        """
+        if not self._attached:
+            for name, val in self.arrays.items():
+                prop.set_array(self.mesh, name, val)
+            self._attached = True
+        return self.mesh
+
+    def array(self, name: str) -> np.ndarray:
+        """A per-element result on the surface by property name (read-only)."""
+        return self.arrays[name]
+
+    def skeleton(self, side: str) -> SkeletonResult:
+        """The inner or the outer skeleton.
+
+        Raises
+        ------
+        InputError
+            If ``side`` is neither ``'inner'`` nor ``'outer'``.
+        """
+        if side == "inner":
+            return self.inner
+        if side == "outer":
+            return self.outer
+        raise InputError(f"side must be 'inner' or 'outer', got {side!r}")
+
+    @property
+    def warnings(self) -> list[str]:
+        """Every repair and oddity met on the way."""
+        return list(self.report.warnings)
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-able summary: counts, every threshold used, timings per stage."""
+
+        def finite(x: float) -> float | None:
+            return float(x) if np.isfinite(x) else None
+
+        def side(s: SkeletonResult) -> dict[str, Any]:
+            return {"thresholds": {k: finite(v) for k, v in s.thresholds.items()},
+                    "counts": s.counts}
+
+        return {
+            "voroskel_version": __version__,
+            "input": self.stats.get("input"),
+            "mesh": {**self.report.to_dict(), **{k: v for k, v in self.stats.items()
+                                                 if k != "input"}},
+            "params": self.params.to_dict(),
+            "inner": side(self.inner),
+            "outer": side(self.outer),
+            "features": {
+                "ridge_edges": int(self.array(prop.E_RIDGE).sum()),
+                "ravine_edges": int(self.array(prop.E_RAVINE).sum()),
+                "ridge_polylines": len(self.ridges),
+                "ravine_polylines": len(self.ravines),
+            },
+            "warnings": self.warnings,
+            "timings_s": {k: round(v, 4) for k, v in self.timings.items()},
+        }
+
+    def __repr__(self) -> str:
+        f = self.summary()["features"]
+        return (f"Result({len(self.vertices):,} vertices, {len(self.faces):,} triangles; "
+                f"{f['ridge_edges']:,} ridge edges in {f['ridge_polylines']:,} polylines, "
+                f"{f['ravine_edges']:,} ravine edges in {f['ravine_polylines']:,} polylines; "
+                f"inner={self.inner!r}, outer={self.outer!r})")
