@@ -50,6 +50,65 @@ meridian ellipse (semi-axes ``a > c``) is most curved at the ends of its major a
 a strict maximum of ``k_max`` along its own direction. These three circles are the
 whole truth.
 
+**Peanut** (:func:`voroskel.shapes.peanut`): a closed surface of revolution about the
+z axis whose meridian is given by its curvature as a function of arc length ``s``
+(its natural equation, :class:`voroskel.shapes.PeanutMeridian`), ``s`` from the north
+pole (0) through the neck (``S``) to the south pole (``2S``). With ``x = π s/S`` and
+``u = cos x``, ``k(s) = k0 + A ∫_u^1 (v - u_r) Q(v) dv``, ``Q(v) = ((1 - v)/2)^m + q``,
+a cosine series; the tangent angle ``θ(s) = ∫_0^s k`` is then a sine series in closed
+form, and ``r(s) = ∫_0^s cos θ``, ``z(s) = ∫_s^S sin θ`` (integrals of entire
+functions, by Gauss-Legendre to rounding). ``k0`` makes the tangent turn by ``π/2``
+from the pole to the neck, so it is vertical there, and ``k(S + t) = k(S - t)``, so
+the meridian is the mirror image of itself in ``z = 0`` and closes smoothly
+(``k`` is even about both poles too). A surface of revolution has the principal
+curvatures ``k_m = k(s)`` along the meridian (the meridian's curvature) and
+``k_p = sin θ / r`` along the parallel (the normal ``(sin θ, cos θ)`` in ``(r, z)``
+against the radius; ``k(0)`` at the poles, which are umbilics); the parallels and
+meridians are its lines of curvature and ``k_p`` is constant along every parallel.
+Since ``dk/ds = (π/S) A sin x (u - u_r) Q(u)`` with ``Q > 0``, ``k_m`` is critical
+only at the poles (minima), at ``u = u_r`` (maxima) and at the neck (a minimum):
+
+* the parallels ``s_r = (S/π) arccos u_r`` and ``2S - s_r`` are **ridges**: there
+  ``k_max = k_m = 2.2886 > k_p = 0.6798 > 0`` (defaults ``S = π``, ``u_r = -0.3``,
+  ``A = 26.3``, ``m = 2``, ``q = 0.02``: ``s_r = 1.8755``, the circles of radius
+  ``1.43433`` at ``z = ±0.84704``), and ``k_max`` has a strict maximum along its
+  own curvature line, the meridian;
+* the neck ``s = S`` (radius ``r_n = 0.58612``, ``z = 0``) is a **ravine**:
+  ``k_min = k_m = -2.9119 < -k_p = -1/r_n = -1.7061 = -|k_max|``, a strict minimum
+  of ``k_min`` along the meridian.
+
+Nothing else is: where ``k_m`` is the larger curvature, ``k_max`` is critical along
+its line only at the poles (minima, not ridges) and at ``s_r``; where it is the
+smaller, ``k_min`` is critical only at the neck, and where ``k_p`` is the smaller
+one ``k_min = k_p > 0`` fails the ravine condition. Where ``k_p`` is the larger,
+``k_max = k_p`` is constant along its curvature line (the parallel): no strict
+extremum, so no ridge, but a degenerate case; with ``|k_m| < k_p`` (the ridge
+condition on magnitudes) this is only the band ``2.4415 < s < 2.5661`` around each
+of the meridian's inflections (``z`` from ``±0.4616`` to ``±0.4123``, about a
+sixtieth of the meridian), where detectors may find spurious lines. The poles are
+umbilics with ``k_m`` only slowly increasing away from them (``k = 0.2792`` at the
+pole): nearly umbilic caps, where principal directions are ill-conditioned.
+
+**Stepped block** (:func:`voroskel.shapes.stepped_block`, :class:`BlockDims`): the
+extrusion along ``y`` (width 2.4) of an L-shaped profile in ``(x, z)``: a ledge
+``0 <= x <= 2`` of height 1 and a tall part ``2 <= x <= 4`` of height 2 whose outer
+top edge carries a chamfer 0.6 wide sloping at 40 degrees; a vertical bore of
+radius 0.35 runs through the ledge at ``(1, 1.2)``, widened from the ledge's top by
+a counterbore of radius 0.6 and depth 0.35. Every face is a plane or a cylinder, so
+every crease is exactly a segment or a circle, and its label and turning angle
+follow from the two faces' outward normals and on which side the material lies:
+along ``y``, the seven profile corners (90-degree ridges, the chamfer's 50 and 40
+degree ridges, and the step's inner corner, a concave 90-degree **ravine**); the
+profile's outline on both end faces (14 ridges, 90 degrees); the bore's two rims
+and the counterbore's rim on the ledge (ridges, 90 degrees: the material is on one
+side of both faces) and the counterbore floor's outer corner (a **ravine**, 90
+degrees: the material fills three quadrants around it). Lengths: ridges 45.93,
+ravines 6.17 (the step's inner corner, 2.4, and the floor circle, ``2π 0.6``).
+Meshed faces are flat, so the mesh's dihedral angle along a crease is its exact
+turning angle on the straight creases (within a few degrees on the circles, whose
+triangles are chords), and no flat face has one above zero; only the cylinders'
+edges bend (below 25 degrees).
+
 CAD meshes (from the data folder)
 ---------------------------------
 **mechpart.off**: its 904 edges tagged ``{sharp}`` in Hoppe's ``mechpart.recon.m``
@@ -202,3 +261,55 @@ def fandisk_case(data: Path) -> tuple[np.ndarray, np.ndarray, Truth]:
                              f"({int((labels == RIDGE).sum())} convex = ridge, "
                              f"{int((labels == RAVINE).sum())} concave = ravine)")
     return V, F, truth
+
+
+def block_case(h: float = 0.1, irregular: bool = False, seed: int = 0
+               ) -> tuple[np.ndarray, np.ndarray, Truth]:
+    """Stepped block (:func:`voroskel.shapes.stepped_block`); its exact creases, by convexity.
+
+    ``irregular`` gives the uneven CAD-like triangles (named ``block_irregular``).
+    """
+    V, F, creases = shapes.stepped_block(h=h, irregular=irregular, seed=seed)
+    ridges = [c.points for c in creases if c.convex]
+    ravines = [c.points for c in creases if not c.convex]
+    name = "block_irregular" if irregular else "block"
+    kind = "uneven (0.3-3 h) triangles" if irregular else "even triangles"
+    truth = Truth.from_polylines(name, ridges, ravines, average_edge_length(V, F),
+                                 f"stepped block with a chamfer and a counterbored bore, "
+                                 f"{kind}; ridges: {len(ridges)} convex creases (90, 50 and "
+                                 f"40 deg); ravines: the step's inner corner and the "
+                                 f"counterbore floor's corner (90 deg), all exact")
+    return V, F, truth
+
+
+def block_retessellated(irregular: bool = False, seed: int = 0
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Another tessellation of :func:`block_case`'s solid (for ``Shape.retessellate``).
+
+    The even one at ``h = 0.115`` instead of 0.1, or the uneven one with ``seed + 1``.
+    """
+    if irregular:
+        V, F, _ = shapes.stepped_block(h=0.1, irregular=True, seed=seed + 1)
+    else:
+        V, F, _ = shapes.stepped_block(h=0.115)
+    return V, F
+
+
+def peanut_case(n_rings: int = 63, n_around: int = 96, n_points: int | None = None,
+                seed: int = 0) -> tuple[np.ndarray, np.ndarray, Truth]:
+    """Peanut (:func:`voroskel.shapes.peanut`); ridges: the two lobes' parallels of
+    maximal meridian curvature; ravine: the neck (closed form, see above)."""
+    mer = shapes.PeanutMeridian()
+    V, F = shapes.peanut(n_rings, n_around, n_points=n_points, seed=seed, meridian=mer)
+    r, z = mer.rz(np.array([mer.ridge_s, mer.S]))
+    truth = Truth.from_polylines("peanut", [_circle(r[0], z[0]), _circle(r[0], -z[0])],
+                                 [_circle(r[1], 0.0)], average_edge_length(V, F),
+                                 "smooth surface of revolution with two lobes; ridges: the "
+                                 "parallels of maximal meridian curvature; ravine: the "
+                                 "neck (closed form)")
+    return V, F, truth
+
+
+def peanut_retessellated(n_points: int = 5000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Another tessellation of the peanut (for ``Shape.retessellate``): irregular, no rings."""
+    return shapes.peanut(n_points=n_points, seed=seed)
