@@ -1,6 +1,6 @@
 """Baseline ridge and ravine detectors to compare voroskel with.
 
-Three classic detectors, each returning :class:`Features` (edge labels and polylines
+Four classic detectors, each returning :class:`Features` (edge labels and polylines
 on the mesh it worked on), the form :func:`from_voroskel` gives voroskel's result:
 
 * :func:`crest_lines.detect`: zero crossings of the derivatives of the principal curvatures
@@ -10,6 +10,9 @@ on the mesh it worked on), the form :func:`from_voroskel` gives voroskel's resul
   high ``-k_min`` (ravines).
 * :func:`dihedral.detect`: edges whose dihedral angle exceeds a threshold, convex ones
   ridges and concave ones ravines.
+* :func:`vcm.detect`: vertices where the Voronoi covariance measure (Mérigot,
+  Ovsjanikov, Guibas 2011; CGAL's ``vcm_is_on_feature_edge``) says two directions of
+  normals meet, typed by a local height.
 
 All expect a consistently, outward oriented mesh, and use one default parameter set
 (``DEFAULT_*`` in each module) chosen without looking at the benchmark meshes.
@@ -21,7 +24,7 @@ the default threshold, the sweep of the tuned upper bound, a label); the compari
 is one module with its ``DETECTOR`` and one entry below.
 """
 
-from voroskel.baselines import crest_lines, curvature_threshold, dihedral
+from voroskel.baselines import crest_lines, curvature_threshold, dihedral, vcm
 from voroskel.baselines.common import Detector, Features, from_voroskel, mesh_edges
 
 #: Every baseline detector by name, in report order.
@@ -29,6 +32,7 @@ DETECTORS: dict[str, Detector] = {d.name: d for d in (
     crest_lines.DETECTOR,
     curvature_threshold.DETECTOR,
     dihedral.DETECTOR,
+    vcm.DETECTOR,
 )}
 
 __all__ = [
@@ -40,4 +44,5 @@ __all__ = [
     "dihedral",
     "from_voroskel",
     "mesh_edges",
+    "vcm",
 ]
