@@ -9,7 +9,9 @@ It writes ``comparison.md`` (tables and plots), ``results.csv`` and ``results.js
 Protocol
 --------
 * **Shapes and truth**: :mod:`analysis.truth` (analytic shapes whose ridges are known
-  in closed form; mechpart's tagged sharp edges; fandisk's creases).
+  in closed form: ellipsoid, lens, twin spheroids, peanut; the stepped block, a CAD-like
+  solid of analytic pieces, with even and with uneven triangles; mechpart's tagged
+  sharp edges; fandisk's creases).
 * **Conditions**: Gaussian noise added to every vertex coordinate with standard
   deviation ``σ`` (in percent of the bounding-box diagonal; :data:`SIGMAS`), for
   :data:`SEEDS` seeds (``σ = 0`` once); one round of midpoint subdivision
@@ -22,14 +24,18 @@ Protocol
   every run; the row says ``judged_by`` which way it went). The metric measures which
   part of the surface a method marks, not the noise displacement itself.
 * **Metrics**: :mod:`analysis.metrics`, tolerance :data:`TOL` average edge lengths of
-  the input mesh. The headline is the typed F1 (ridges must match ridges, ravines
-  ravines).
+  the input mesh. The headline is the one-to-one matched typed F1 (``f1_matched``:
+  each unit of true length matched by at most one unit of detected length, closest
+  pairs first, ridges only with ridges, ravines with ravines), which a band of
+  parallel edges cannot game; the length-based F1 (``f1``) stands beside it, with the
+  curve-quality measures of every detection (polylines, median length, single-edge
+  and branching shares).
 * **Fairness**: every method runs with one parameter set for all shapes and noise
   levels: voroskel with its defaults (the paper's, Loop subdivision to 10,000
   vertices included), each baseline of :data:`voroskel.baselines.DETECTORS` with its
-  record's default threshold. For each baseline the best F1 over the sweep of its
-  record, chosen on the truth of each case, is reported too, as an upper bound that
-  no real use can reach.
+  record's default threshold. For each baseline the best F1 (matched and length-based,
+  each maximised on its own) over the sweep of its record, chosen on the truth of each
+  case, is reported too, as an upper bound that no real use can reach.
 * **Time**: wall-clock seconds of each method on each mesh (same machine, one core
   busy per method, other jobs possibly running).
 """
@@ -130,6 +136,13 @@ def load_shapes(data: Path | None, quick: bool = False) -> list[Shape]:
     out.append(Shape("lens", V, F, t, lambda: truths.lens_case(n_rings=31, n_around=80)[:2]))
     V, F, t = truths.twin_case()
     out.append(Shape("twin", V, F, t, lambda: truths.twin_case(n_rings=41, n_around=80)[:2]))
+    V, F, t = truths.peanut_case()
+    out.append(Shape("peanut", V, F, t, truths.peanut_retessellated))
+    V, F, t = truths.block_case()
+    out.append(Shape("block", V, F, t, truths.block_retessellated))
+    V, F, t = truths.block_case(irregular=True)
+    out.append(Shape("block_irregular", V, F, t,
+                     lambda: truths.block_retessellated(irregular=True)))
     if data is not None:
         for fn in (truths.mechpart_case, truths.fandisk_case):
             V, F, t = fn(data)
@@ -162,7 +175,7 @@ def voroskel_judge_positions(result: voroskel.Result, case: Case) -> tuple[np.nd
     subdividing the actual input reproduces voroskel's surface; if not (a repair
     changed the mesh), its own positions are used.
     """
-    own = np.array(result.surface.points(), dtype=np.float64)
+    own = np.array(result.vertices)
     rounds = int(result.stats.get("subdivision_rounds", 0))
     if rounds:
         expect = np.asarray(igl.loop(case.V, case.F, rounds)[0])
@@ -197,7 +210,8 @@ def run_case(case: Case, tol: float = TOL) -> list[dict[str, Any]]:
     row.update(ev.evaluate(feat.ridge, feat.ravine))
     row.update(time_s=dt, method_vertices=len(feat.V), judged_by=how,
                threshold_name="", threshold=float("nan"), tuned_f1=float("nan"),
-               tuned_threshold=float("nan"), **feat.counts())
+               tuned_threshold=float("nan"), tuned_f1_matched=float("nan"),
+               tuned_threshold_matched=float("nan"), **feat.counts())
     rows.append(row)
     del res
     # the baselines on the input mesh; one evaluator per edge set (they share one)
@@ -211,20 +225,26 @@ def run_case(case: Case, tol: float = TOL) -> list[dict[str, Any]]:
         if key not in evaluators:
             evaluators[key] = Evaluator(case.truth, case.V_judge, prep.edges, tol)
         ev = evaluators[key]
-        sweep = [(t, ev.scores(*prep.masks(t))["f1"]) for t in det.sweep]
+        sweep = []
+        for t in det.sweep:
+            masks = prep.masks(t)
+            sweep.append((t, ev.scores(*masks)["f1"], ev.matched_scores(*masks)["f1_matched"]))
         rows.append(_baseline_row(case, det, feat, ev, dt, sweep))
     return rows
 
 
 def _baseline_row(case: Case, det: Detector, feat: common.Features, ev: Evaluator, dt: float,
-                  sweep: list[tuple[float, float]]) -> dict[str, Any]:
+                  sweep: list[tuple[float, float, float]]) -> dict[str, Any]:
     row = _row(case, det.name)
     row.update(ev.evaluate(feat.ridge, feat.ravine))
-    best_t, best_f1 = max(sweep, key=lambda tf: tf[1])
+    best_t, best_f1, _ = max(sweep, key=lambda s: s[1])
+    best_tm, _, best_f1m = max(sweep, key=lambda s: s[2])
     row.update(time_s=dt, method_vertices=len(feat.V), judged_by="clean"
                if case.V_judge is not case.V else "own",
                threshold_name=det.threshold_name, threshold=float(det.default),
-               tuned_f1=float(best_f1), tuned_threshold=float(best_t), **feat.counts())
+               tuned_f1=float(best_f1), tuned_threshold=float(best_t),
+               tuned_f1_matched=float(best_f1m), tuned_threshold_matched=float(best_tm),
+               **feat.counts())
     return row
 
 
@@ -256,9 +276,10 @@ def run(out: Path, data: Path | None, quick: bool = False,
         t0 = time.perf_counter()
         case_rows = run_case(case, tol)
         rows += case_rows
-        summary = "  ".join(f"{r['method']} {r['f1']:.2f}" for r in case_rows)
+        summary = "  ".join(f"{r['method']} {r['f1_matched']:.2f}/{r['f1']:.2f}"
+                            for r in case_rows)
         log(f"[{k:3d}/{len(all_cases)}] {case.shape:9s} {case.condition:13s} "
-            f"σ={case.sigma_pct:.2f}% seed {case.seed}: F1 {summary}  "
+            f"σ={case.sigma_pct:.2f}% seed {case.seed}: F1 matched/length {summary}  "
             f"({time.perf_counter() - t0:.1f} s)")
     results = {
         "config": {

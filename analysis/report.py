@@ -114,8 +114,9 @@ def _jsonable(o: Any) -> Any:
     return o
 
 
-def plot_f1(results: dict[str, Any], path: Path, key: str = "f1",
-            title: str = "typed F1") -> None:
+def plot_f1(results: dict[str, Any], path: Path, key: str = "f1_matched",
+            title: str = "one-to-one typed F1", tuned_key: str | None = "tuned_f1_matched"
+            ) -> None:
     """F1 against σ, one panel per shape, one line per method (dotted: tuned bound)."""
     import matplotlib
 
@@ -125,20 +126,22 @@ def plot_f1(results: dict[str, Any], path: Path, key: str = "f1",
     rows = [r for r in results["rows"] if r["condition"] == "noise"]
     shapes = _shapes(results)
     g = _group(rows, key)
-    gt = _group(rows, "tuned_f1")
+    gt = _group(rows, tuned_key) if tuned_key else None
     sigmas = sorted({float(r["sigma_pct"]) for r in rows})
     palette = ["k", "tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple",
-               "tab:brown", "tab:pink"]
+               "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
     colors = {m: palette[i % len(palette)] for i, m in enumerate(_records(results))}
     tuned = set(_baselines(results))
-    fig, axes = plt.subplots(1, len(shapes), figsize=(3.2 * len(shapes), 3.2), squeeze=False,
+    ncol = min(4, len(shapes))
+    nrow = -(-len(shapes) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.3 * ncol, 3.1 * nrow), squeeze=False,
                              sharey=True)
-    for ax, shape in zip(axes[0], shapes, strict=True):
+    for ax, shape in zip(axes.ravel(), shapes, strict=False):
         for m in _methods(results, rows):
             ms = [_ms(g[(shape, "noise", s, m)]) for s in sigmas]
             ax.errorbar(sigmas, [a for a, _ in ms], yerr=[b for _, b in ms], color=colors[m],
                         marker="o", ms=3, lw=1.5, capsize=2, label=_label(results, m))
-            if m in tuned and key == "f1":
+            if m in tuned and gt is not None:
                 mt = [_ms(gt[(shape, "noise", s, m)])[0] for s in sigmas]
                 ax.plot(sigmas, mt, color=colors[m], ls=":", lw=1,
                         label=f"{_label(results, m)} (tuned bound)")
@@ -146,11 +149,14 @@ def plot_f1(results: dict[str, Any], path: Path, key: str = "f1",
         ax.set_xlabel("σ (% of bbox diagonal)")
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel(title)
+    for ax in axes.ravel()[len(shapes):]:
+        ax.set_visible(False)
+    for r in range(nrow):
+        axes[r][0].set_ylabel(title)
     axes[0][-1].legend(fontsize=6, loc="lower left")
     fig.tight_layout()
     tmp = path.with_name(f".{path.name}.part.png")
-    fig.savefig(tmp, dpi=120)
+    fig.savefig(tmp, dpi=110)
     plt.close(fig)
     tmp.replace(path)
 
@@ -163,26 +169,61 @@ def _git_commit() -> str:
         return "unknown"
 
 
+#: The plots: file, row key, axis title, key of the tuned bound drawn dotted.
+PLOTS = (
+    ("f1_matched_vs_sigma.png", "f1_matched", "one-to-one typed F1", "tuned_f1_matched"),
+    ("f1_vs_sigma.png", "f1", "length-based typed F1", "tuned_f1"),
+    ("f1_matched_any_vs_sigma.png", "f1_matched_any", "one-to-one untyped F1", None),
+)
+#: Curve-quality columns of the report: row key, header, format.
+CURVE_KEYS = (("polylines", "polylines", "{:.0f}"),
+              ("median_polyline_edges", "median edges", "{:.1f}"),
+              ("single_edge_share", "single-edge", "{:.0%}"),
+              ("branching_share", "branching", "{:.0%}"))
+
+
+def _close(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Two (mean, std) aggregates within seed variation of each other.
+
+    Their means differ by no more than the sum of their standard deviations over the
+    seeds (the ±1 std bars overlap), or by no more than :data:`MARGIN` (one run at
+    σ = 0 has no spread).
+    """
+    if not (math.isfinite(a[0]) and math.isfinite(b[0])):
+        return False
+    spread = (a[1] if math.isfinite(a[1]) else 0.0) + (b[1] if math.isfinite(b[1]) else 0.0)
+    return abs(a[0] - b[0]) <= max(spread, MARGIN)
+
+
 def markdown(results: dict[str, Any]) -> str:
     """The report (see the module conventions)."""
     cfg = results["config"]
     rows = results["rows"]
     shapes = _shapes(results)
     methods = _methods(results, rows)
-    baselines = _baselines(results)
+    baselines = [m for m in _baselines(results) if m in methods]
+    ours = [m for m in methods if m not in baselines]
     names = {m: _label(results, m) for m in _records(results)}
     noise = [r for r in rows if r["condition"] == "noise"]
     sigmas = sorted({float(r["sigma_pct"]) for r in noise})
+    noisy = [sg for sg in sigmas if sg > 0]
     smax = max(sigmas)
-    g = _group(rows)
-    gt = _group(rows, "tuned_f1")
+    groups: dict[str, dict[tuple[str, str, float, str], list[float]]] = {}
+
+    def agg(key: str, shape: str, sigma: float, method: str, cond: str = "noise"
+            ) -> tuple[float, float]:
+        if key not in groups:
+            groups[key] = _group(rows, key)
+        return _ms(groups[key][(shape, cond, sigma, method)])
+
     out: list[str] = []
 
     def w(text: str) -> None:
         # every block (heading, paragraph, list item, table) stands on its own
         out.append(text.strip("\n") + "\n\n")
 
-    w("# Ridges and ravines: voroskel against curvature-extrema and threshold detectors\n")
+    w("# Ridges and ravines: voroskel against curvature-extrema, threshold and "
+      "covariance detectors\n")
     w(f"Generated by `{cfg['command']}` on {_dt.date.today().isoformat()} "
       f"(voroskel {cfg['voroskel_version']}, commit {_git_commit()}) in "
       f"{results['runtime_s']:.0f} s. Every number below is computed from "
@@ -190,27 +231,35 @@ def markdown(results: dict[str, Any]) -> str:
       "and method); the protocol is in the docstring of `analysis/compare.py`, the "
       "metrics in `analysis/metrics.py`, the truths in `analysis/truth.py`.\n")
     w("## Protocol in brief\n")
-    w(f"- **Metric**: precision, recall and F1 by *length* of feature curves, a detected "
-      f"point matching a true curve within **{cfg['tol_h']:g} average edge lengths** "
-      "(h) of the input mesh. *Typed* F1 (the headline) matches ridges with ridges and "
-      "ravines with ravines; *untyped* F1 ignores the labels.\n")
+    w(f"- **Headline metric: one-to-one matched typed F1.** The detected edges and the "
+      "true curves are sampled at h/4 (h: the average edge length of the input mesh) and "
+      f"matched one to one within **{cfg['tol_h']:g} h**, closest pairs first: each "
+      "unit of true length is matched by at most one unit of detected length, so a band "
+      "of parallel edges or a ladder scores its extra edges as false positives (labelling "
+      "every edge of a CAD part scores 0.05–0.08). *Typed*: ridges only match ridges, "
+      "ravines ravines.\n")
+    w(f"- **Beside it, the length-based typed F1** of earlier versions of this report: "
+      f"the share of detected length within {cfg['tol_h']:g} h of the truth and of true "
+      "length within that of a detection. It rewards bands (every edge scores 0.60–0.64 "
+      "there) and is given in brackets.\n")
     w(f"- **Noise**: Gaussian, per coordinate, σ = {', '.join(f'{s:g}' for s in sigmas)} % "
       f"of the bounding-box diagonal, {cfg['seeds']} seeds per σ > 0. Detections are "
       "judged at the clean positions of their vertices (for voroskel: its Loop "
       "subdivision applied to the clean vertices), so the metric measures *which part "
       "of the surface* is marked, not the displacement of the noise itself.\n")
+    w("- **Seeds and spread**: means ± standard deviations over the seeds. Two methods "
+      "are **within seed variation** (≈) when their means differ by no more than the sum "
+      f"of their standard deviations (at σ = 0, one run each, by no more than {MARGIN}).\n")
     w("- **Remeshing**: one round of midpoint subdivision (same surface, 4× the "
       "triangles; voroskel then skips its own Loop subdivision when the mesh has "
       "10,000 vertices or more), and for the analytic shapes a different tessellation.\n")
-    w("- **Fairness**: one parameter set per method for every mesh and noise level: "
-      "voroskel with its defaults (the paper's, Loop subdivision included); baselines "
-      "with the defaults below. For each baseline the **tuned** F1 is the best over a "
-      "sweep of its threshold chosen *on the truth of each case*: an upper bound no "
-      "real use can reach, not a result.\n")
+    w("- **Fairness**: one parameter set per method for every mesh and noise level. For "
+      "each baseline the **tuned** F1 is the best over a sweep of its threshold chosen "
+      "*on the truth of each case*: an upper bound no real use can reach, not a result.\n")
     recs = _records(results)
     w(_table(["method", "fixed parameters", "tuned sweep (upper bound only)"], [
-        [rec["label"], rec["summary"], ", ".join(f"{x:g}" for x in rec["sweep"]) or "–"]
-        for rec in recs.values()]))
+        [recs[m]["label"], recs[m]["summary"],
+         ", ".join(f"{x:g}" for x in recs[m]["sweep"]) or "–"] for m in methods]))
     w("\n## Shapes and ground truth\n")
     w(_table(["shape", "vertices", "true length (h)", "truth"],
              [[s, f"{v['vertices']:,}", f"{v['true_length_h']:.0f}", v["description"]]
@@ -219,79 +268,85 @@ def markdown(results: dict[str, Any]) -> str:
     def f1_table(sigma: float) -> str:
         body = []
         for s in shapes:
-            vals = {m: _ms(g[(s, "noise", sigma, m)]) for m in methods}
-            best = max((v[0] for v in vals.values() if math.isfinite(v[0])), default=np.nan)
+            vals = {m: agg("f1_matched", s, sigma, m) for m in methods}
+            length = {m: agg("f1", s, sigma, m) for m in methods}
+            finite = {m: v for m, v in vals.items() if math.isfinite(v[0])}
+            best = max(finite, key=lambda m: finite[m][0]) if finite else None
             cells = []
             for m in methods:
-                c = _fmt(*vals[m])
-                cells.append(f"**{c}**" if math.isfinite(vals[m][0]) and
-                             vals[m][0] >= best - 1e-9 else c)
-            vk = vals.get("voroskel", (np.nan, np.nan))[0]
-            bb = max(baselines, key=lambda m: vals.get(m, (-1.0, 0))[0]
-                     if m in vals and math.isfinite(vals[m][0]) else -1.0)
-            diff = vals[bb][0] - vk if bb in vals else np.nan
-            verdict = (f"yes: {names[bb]} (+{diff:.2f})" if diff > MARGIN else
-                       f"no ({diff:+.2f})" if math.isfinite(diff) else "–")
-            body.append([s, *cells, verdict])
+                c = f"{_fmt(*vals[m])} ({_fmt(length[m][0])})"
+                if best is not None and m == best:
+                    c = f"**{c}**"
+                elif best is not None and _close(vals[m], vals[best]):
+                    c = f"≈ {c}"
+                cells.append(c)
+            near = [names[m] for m in methods if best is not None and m != best
+                    and _close(vals[m], vals[best])]
+            body.append([s, *cells, ", ".join(near) or "none"])
         return _table(["shape", *[names[m] for m in methods],
-                       "a baseline beats voroskel?"], body)
+                       "within seed variation of the best"], body)
 
-    w("\n## Main result: typed F1, fixed parameters\n")
-    w("Best per row in bold. The last column compares voroskel with the best baseline "
-      f"of that row (a margin of more than {MARGIN} counts).\n")
-    w("\n### σ = 0 (clean meshes)\n")
-    w(f1_table(0.0))
-    w(f"\n### σ = {smax:g} % of the diagonal (mean ± std over {cfg['seeds']} seeds)\n")
-    w(f1_table(smax))
-    w("\n### Every case where a baseline beats voroskel\n")
-    beats = []
-    for s in shapes:
-        for cond, sig in sorted({(r["condition"], float(r["sigma_pct"])) for r in rows
-                                 if r["shape"] == s}, key=lambda cs: (cs[0] != "noise", cs)):
-            vk = _ms(g[(s, cond, sig, "voroskel")])[0]
-            for m in baselines:
-                b = _ms(g[(s, cond, sig, m)])[0]
-                if math.isfinite(b) and math.isfinite(vk) and b > vk + MARGIN:
-                    where = f"σ = {sig:g} %" if cond == "noise" else cond
-                    beats.append([s, where, names[m], f"{b:.2f}", f"{vk:.2f}"])
-    w(_table(["shape", "condition", "baseline", "baseline F1", "voroskel F1"], beats)
-      if beats else "None: voroskel's F1 is never lower than a baseline's by more than "
-      f"{MARGIN}.\n")
+    w("\n## Main result: one-to-one typed F1, fixed parameters\n")
+    w("Each cell: one-to-one matched typed F1 (mean ± std over the seeds), the "
+      "length-based typed F1 in brackets. Best per row (by the headline) in bold; ≈ marks "
+      "the methods within seed variation of the best, also listed in the last column.\n")
+    for sg in sigmas:
+        head = "σ = 0 (clean meshes)" if sg == 0 else \
+            f"σ = {sg:g} % of the diagonal ({cfg['seeds']} seeds)"
+        w(f"\n### {head}\n")
+        w(f1_table(sg))
 
     w("\n## Summary per shape\n")
-    w("Best method (fixed parameters) on the clean mesh and at the highest noise, and the "
-      "most stable one: the highest mean typed F1 over all σ > 0 runs.\n")
+    w("Mean one-to-one typed F1 over all σ > 0 runs (length-based in brackets), and "
+      "which method is best on the clean mesh and on average under noise.\n")
     body = []
-    noisy_sigmas = [sg for sg in sigmas if sg > 0]
     for s in shapes:
-        def best_at(sg: float, s: str = s) -> str:
-            vals = {m: _ms(g[(s, "noise", sg, m)])[0] for m in methods}
-            vals = {m: v for m, v in vals.items() if math.isfinite(v)}
-            if not vals:
-                return "–"
-            top = max(vals.values())
-            tied = [names[m] for m, v in vals.items() if v >= top - 1e-9]
-            return f"{' = '.join(tied)} ({top:.2f})"
-        mean_noisy = {m: float(np.mean([_ms(g[(s, "noise", sg, m)])[0] for sg in noisy_sigmas]))
-                      for m in methods} if noisy_sigmas else {}
-        stable = max(mean_noisy, key=mean_noisy.get) if mean_noisy else None
-        body.append([s, best_at(0.0), best_at(smax),
-                     f"{names[stable]} ({mean_noisy[stable]:.2f})" if stable else "–",
-                     _fmt(mean_noisy.get("voroskel", float("nan")))])
-    w(_table(["shape", "best at σ = 0", f"best at σ = {smax:g} %", "most stable (mean F1, σ > 0)",
-              "voroskel (mean F1, σ > 0)"], body))
-    n_stable = sum(1 for row in body if row[3].startswith("voroskel"))
-    w(f"On the paper's claim: voroskel is the most stable method on {n_stable} of "
-      f"{len(body)} shapes here (fixed parameters, typed F1 averaged over σ > 0).\n")
+        mean_noisy = {m: float(np.mean([agg("f1_matched", s, sg, m)[0] for sg in noisy]))
+                      for m in methods} if noisy else {}
+        mean_len = {m: float(np.mean([agg("f1", s, sg, m)[0] for sg in noisy]))
+                    for m in methods} if noisy else {}
+        clean = {m: agg("f1_matched", s, 0.0, m)[0] for m in methods}
+        best_clean = max(clean, key=lambda m: -1 if not math.isfinite(clean[m]) else clean[m])
+        best_noisy = max(mean_noisy, key=mean_noisy.get) if mean_noisy else None
+        body.append([s, *[f"{_fmt(mean_noisy.get(m, math.nan))} "
+                          f"({_fmt(mean_len.get(m, math.nan))})" for m in methods],
+                     f"{names[best_clean]} ({_fmt(clean[best_clean])})",
+                     f"{names[best_noisy]} ({_fmt(mean_noisy[best_noisy])})"
+                     if best_noisy else "–"])
+    w(_table(["shape", *[names[m] for m in methods], "best at σ = 0", "best under noise"],
+             body))
+    for m in ours:
+        wins = sum(1 for row in body if row[-1].startswith(names[m] + " ("))
+        w(f"{names[m]} is the best method under noise on {wins} of {len(body)} shapes "
+          "(fixed parameters, one-to-one typed F1 averaged over σ > 0).\n")
+
+    w("\n## Curve quality\n")
+    w("Of the detected feature edges (ridges and ravines together): number of polylines "
+      "(chains split at junctions and ends), their median length in edges, the share of "
+      "single-edge polylines and the share of feature vertices with more than two feature "
+      "edges (bands, ladders, crossings). Means over the seeds.\n")
+    for sg in sorted({0.0, smax}):
+        body = []
+        for s in shapes:
+            for m in methods:
+                cells = []
+                for key, _, f in CURVE_KEYS:
+                    v = agg(key, s, sg, m)[0]
+                    cells.append(f.format(v) if math.isfinite(v) else "–")
+                body.append([s, names[m], *cells])
+        w(f"\n### σ = {sg:g} %\n")
+        w(_table(["shape", "method", *[hd for _, hd, _ in CURVE_KEYS]], body))
 
     w("\n## Stability under noise\n")
-    w("![typed F1 against noise](f1_vs_sigma.png)\n\n"
+    w("![one-to-one typed F1 against noise](f1_matched_vs_sigma.png)\n\n"
       "Solid: fixed parameters (error bars: std over seeds); dotted: the tuned upper "
-      "bound of each baseline. Untyped F1: [f1_any_vs_sigma.png](f1_any_vs_sigma.png).\n")
+      "bound of each baseline. Length-based: [f1_vs_sigma.png](f1_vs_sigma.png); "
+      "untyped: [f1_matched_any_vs_sigma.png](f1_matched_any_vs_sigma.png).\n")
     for s in shapes:
-        body = [[names[m], *[_fmt(*_ms(g[(s, "noise", sg, m)])) for sg in sigmas]]
+        body = [[names[m], *[f"{_fmt(*agg('f1_matched', s, sg, m))} "
+                             f"({_fmt(agg('f1', s, sg, m)[0])})" for sg in sigmas]]
                 for m in methods]
-        w(f"\n**{s}**: typed F1 against σ (% of the diagonal)\n\n")
+        w(f"\n**{s}**: one-to-one typed F1 (length-based) against σ (% of the diagonal)\n\n")
         w(_table(["method", *[f"σ = {sg:g}" for sg in sigmas]], body))
 
     w("\n## Remeshing and subdivision (σ = 0)\n")
@@ -299,73 +354,76 @@ def markdown(results: dict[str, Any]) -> str:
     body = []
     for s in shapes:
         for m in methods:
-            cells = [_fmt(*_ms(g[(s, "noise", 0.0, m)]))]
-            cells += [_fmt(*_ms(g[(s, c, 0.0, m)])) for c in conds]
+            cells = [f"{_fmt(agg('f1_matched', s, 0.0, m)[0])} "
+                     f"({_fmt(agg('f1', s, 0.0, m)[0])})"]
+            cells += [f"{_fmt(agg('f1_matched', s, 0.0, m, c)[0])} "
+                      f"({_fmt(agg('f1', s, 0.0, m, c)[0])})" for c in conds]
             body.append([s, names[m], *cells])
-    w("Typed F1 on the mesh as given, after one midpoint subdivision, and on another "
-      "tessellation of the same analytic surface (– where not applicable).\n\n")
+    w("One-to-one typed F1 (length-based in brackets) on the mesh as given, after one "
+      "midpoint subdivision, and on another tessellation of the same surface (– where "
+      "not applicable).\n\n")
     w(_table(["shape", "method", "as given", *conds], body))
 
-    w("\n## Details at σ = 0\n")
-    w("Precision and recall (typed; untyped in brackets), distances in h: detected → "
-      "true (mean / 95th percentile) and true → detected, and the share of matched "
-      "length whose ridge/ravine label disagrees with the nearest true curve.\n\n")
-    keys = ("precision", "recall", "f1", "precision_any", "recall_any", "f1_any",
-            "det_to_true_mean", "det_to_true_p95", "true_to_det_mean", "true_to_det_p95",
-            "label_confusion")
-    gk = {k: _group(rows, k) for k in keys}
+    w("\n## Details\n")
+    w("Matched precision and recall (typed; length-based in brackets), distances in h: "
+      "detected → true (mean / 95th percentile) and true → detected, and the share of "
+      "matched length whose ridge/ravine label disagrees with the nearest true curve.\n\n")
 
     def detail_table(sigma: float) -> str:
         body = []
         for s in shapes:
             for m in methods:
-                v = {k: _ms(gk[k][(s, "noise", sigma, m)])[0] for k in keys}
+                v = {k: agg(k, s, sigma, m)[0] for k in (
+                    "precision_matched", "recall_matched", "precision", "recall",
+                    "det_to_true_mean", "det_to_true_p95", "true_to_det_mean",
+                    "true_to_det_p95", "label_confusion")}
                 body.append([s, names[m],
-                             f"{_fmt(v['precision'])} ({_fmt(v['precision_any'])})",
-                             f"{_fmt(v['recall'])} ({_fmt(v['recall_any'])})",
-                             f"{_fmt(v['f1'])} ({_fmt(v['f1_any'])})",
+                             f"{_fmt(v['precision_matched'])} ({_fmt(v['precision'])})",
+                             f"{_fmt(v['recall_matched'])} ({_fmt(v['recall'])})",
                              f"{_fmt(v['det_to_true_mean'])} / {_fmt(v['det_to_true_p95'])}",
                              f"{_fmt(v['true_to_det_mean'])} / {_fmt(v['true_to_det_p95'])}",
                              _fmt(v["label_confusion"])])
-        return _table(["shape", "method", "precision", "recall", "F1", "det → true",
-                       "true → det", "label confusion"], body)
+        return _table(["shape", "method", "precision", "recall", "det → true", "true → det",
+                       "label confusion"], body)
 
+    w("\n### σ = 0\n")
     w(detail_table(0.0))
-    w(f"\nThe same at σ = {smax:g} % (means over seeds):\n\n")
+    w(f"\n### σ = {smax:g} % (means over seeds)\n")
     w(detail_table(smax))
 
     w("\n## Tuned upper bound of the baselines\n")
     w("**Not a fair result**: the threshold is chosen per case by looking at the truth. "
-      "Fixed → tuned typed F1 (tuned threshold; for σ > 0 the most frequent one over "
-      "the seeds).\n\n")
-    gth = _group(rows, "tuned_threshold")
+      "One-to-one typed F1, fixed → tuned (tuned threshold; for σ > 0 the most frequent "
+      "over the seeds); the length-based tuned bound is in `results.csv` "
+      "(`tuned_f1`).\n\n")
     body = []
+    gth = _group(rows, "tuned_threshold_matched")
     for s in shapes:
-        for m in [m for m in methods if m != "voroskel"]:
+        for m in baselines:
             cells = []
-            for sg in (0.0, smax):
+            for sg in sorted({0.0, smax}):
                 th = gth[(s, "noise", sg, m)]
                 mode = max(set(th), key=th.count) if th else float("nan")
-                cells.append(f"{_fmt(_ms(g[(s, 'noise', sg, m)])[0])} → "
-                             f"{_fmt(_ms(gt[(s, 'noise', sg, m)])[0])} ({mode:g})")
-            vk = [_fmt(_ms(g[(s, "noise", sg, "voroskel")])[0]) for sg in (0.0, smax)]
-            body.append([s, names[m], *cells, " / ".join(vk)])
-    w(_table(["shape", "baseline", "σ = 0", f"σ = {smax:g} %", "voroskel (σ = 0 / max)"], body))
+                cells.append(f"{_fmt(agg('f1_matched', s, sg, m)[0])} → "
+                             f"{_fmt(agg('tuned_f1_matched', s, sg, m)[0])} ({mode:g})")
+            ref = [" / ".join(_fmt(agg("f1_matched", s, sg, o)[0])
+                              for sg in sorted({0.0, smax})) for o in ours]
+            body.append([s, names[m], *cells, *ref])
+    w(_table(["shape", "baseline", "σ = 0", f"σ = {smax:g} %",
+              *[f"{names[o]} (σ = 0 / max)" for o in ours]], body))
 
     w("\n## Time\n")
     w("Wall-clock seconds per run on the mesh as given (σ = 0), and the mean over all "
       "runs of that shape; voroskel's includes its Loop subdivision and Delaunay "
-      "tetrahedralization, the baselines' their curvature estimation. Vertices: of "
-      "the mesh the method worked on.\n\n")
-    gtime = _group(rows, "time_s")
-    gverts = _group(rows, "method_vertices")
+      "tetrahedralization, the baselines' their curvature or covariance estimation. "
+      "Vertices: of the mesh the method worked on.\n\n")
     body = []
     for s in shapes:
         cells = []
         for m in methods:
-            t0 = _ms(gtime[(s, "noise", 0.0, m)])[0]
+            t0 = agg("time_s", s, 0.0, m)[0]
             allt = [float(r["time_s"]) for r in rows if r["shape"] == s and r["method"] == m]
-            nv = _ms(gverts[(s, "noise", 0.0, m)])[0]
+            nv = agg("method_vertices", s, 0.0, m)[0]
             cells.append(f"{t0:.2f} / {np.mean(allt):.2f} ({nv:,.0f} v)")
         body.append([s, *cells])
     w(_table(["shape", *[names[m] for m in methods]], body))
@@ -375,10 +433,14 @@ def markdown(results: dict[str, Any]) -> str:
       "so the dihedral detector is favoured there at σ = 0 (its fixed threshold, 30°, "
       "misses the softer creases; tuned at 15° it is perfect by construction).\n"
       "- mechpart's tagged edges are nearly all 70–110° creases (every untagged edge is "
-      "below 10°): an easy case for the dihedral detector on the clean mesh.\n"
-      "- The analytic truths are exact curves; the ellipsoid's and the twin spheroids' "
-      "equators are smooth ridges (curvature extrema) that no dihedral threshold can "
+      "below 10°), and so are the stepped block's creases but two (its chamfer, 40° and "
+      "50°): easy cases for the dihedral detector on clean meshes.\n"
+      "- The analytic truths are exact curves; the ellipsoid's, the twin spheroids' and "
+      "the peanut's ridges are smooth (curvature extrema) that no dihedral threshold can "
       "find on a fine mesh, so the dihedral detector scores low there by design.\n"
+      "- The one-to-one matching counts a correct line found twice (or as a two-edge-wide "
+      "band) at half precision: it measures clean single curves, which is what a user "
+      "draws or exports.\n"
       "- Times are single runs on a shared 2-core machine; treat them as orders of "
       "magnitude.\n")
     return "".join(out)
@@ -392,7 +454,8 @@ def write_all(results: dict[str, Any], out: Path) -> None:
         json.dump(data, fh, indent=1, allow_nan=False)
         fh.write("\n")
     write_csv(results["rows"], out / "results.csv")
-    plot_f1(results, out / "f1_vs_sigma.png")
-    plot_f1(results, out / "f1_any_vs_sigma.png", key="f1_any", title="untyped F1")
+    (out / "f1_any_vs_sigma.png").unlink(missing_ok=True)  # a plot of an earlier version
+    for name, key, title, tuned in PLOTS:
+        plot_f1(results, out / name, key, title, tuned)
     with atomic_write(out / "comparison.md", "w") as fh:
         fh.write(markdown(results))

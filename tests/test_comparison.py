@@ -140,8 +140,8 @@ def quick(tmp_path_factory):
 
 def test_quick_run_writes_consistent_outputs(quick) -> None:
     out, _ = quick
-    for name in ("comparison.md", "results.csv", "results.json", "f1_vs_sigma.png",
-                 "f1_any_vs_sigma.png"):
+    for name in ("comparison.md", "results.csv", "results.json", "f1_matched_vs_sigma.png",
+                 "f1_vs_sigma.png", "f1_matched_any_vs_sigma.png"):
         assert (out / name).stat().st_size > 0
     rows = list(csv.DictReader(open(out / "results.csv")))
     data = json.loads((out / "results.json").read_text())
@@ -151,13 +151,20 @@ def test_quick_run_writes_consistent_outputs(quick) -> None:
     for r, j in zip(rows, data["rows"], strict=True):
         assert r["method"] == j["method"] and r["shape"] == j["shape"]
         assert float(r["f1"]) == pytest.approx(j["f1"], abs=1e-5)
+        assert float(r["f1_matched"]) == pytest.approx(j["f1_matched"], abs=1e-5)
         # the tuned sweep contains the fixed threshold: it can only be as good or better
         if r["method"] != "voroskel":
             assert float(r["tuned_f1"]) >= float(r["f1"]) - 1e-9
-        # F1 is the harmonic mean of the pooled precision and recall
-        prec, rc = float(r["precision"] or 0), float(r["recall"])
-        assert float(r["f1"]) == pytest.approx(
-            0 if prec + rc == 0 else 2 * prec * rc / (prec + rc), abs=1e-5)
+            assert float(r["tuned_f1_matched"]) >= float(r["f1_matched"]) - 1e-9
+        # F1 is the harmonic mean of the pooled precision and recall, both metrics;
+        # one-to-one matching can only lower precision and recall
+        for suffix in ("", "_matched"):
+            prec, rc = float(r[f"precision{suffix}"] or 0), float(r[f"recall{suffix}"])
+            assert float(r[f"f1{suffix}"]) == pytest.approx(
+                0 if prec + rc == 0 else 2 * prec * rc / (prec + rc), abs=1e-5)
+        assert float(r["recall_matched"]) <= float(r["recall"]) + 0.01
+        # curve quality is in the CSV for every method
+        assert r["polylines"] != "" and float(r["polylines"]) >= 0
     # noisy inputs are judged at clean positions (voroskel: via its Loop subdivision)
     for r in rows:
         if float(r["sigma_pct"]) > 0:
@@ -168,14 +175,22 @@ def test_quick_report_tables_match_the_csv(quick) -> None:
     out, _ = quick
     md = (out / "comparison.md").read_text()
     rows = list(csv.DictReader(open(out / "results.csv")))
-    f1 = {r["method"]: float(r["f1"]) for r in rows
-          if r["condition"] == "noise" and float(r["sigma_pct"]) == 0}
+    clean = {r["method"]: r for r in rows
+             if r["condition"] == "noise" and float(r["sigma_pct"]) == 0}
     section = md.split("### σ = 0 (clean meshes)")[1].split("###")[0]
     line = next(ln for ln in section.splitlines() if ln.startswith("| lens "))
-    cells = [c.strip().strip("*") for c in line.strip("|").split("|")]
-    assert cells[1:5] == [f"{f1[m]:.2f}" for m in compare.METHODS]
-    # the verdict column agrees with the numbers
-    best = max(f1[m] for m in compare.METHODS if m != "voroskel")
-    assert cells[5].startswith("yes") == (best > f1["voroskel"] + 0.005)
-    assert "upper bound" in md
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    n = len(compare.METHODS)
+    values = [c.replace("*", "").replace("≈", "").strip() for c in cells[1:1 + n]]
+    # each cell: the one-to-one F1, the length-based one in brackets
+    assert values == [f"{float(clean[m]['f1_matched']):.2f} ({float(clean[m]['f1']):.2f})"
+                      for m in compare.METHODS]
+    # the best by the headline is bold, and the last column names the near ones
+    best = max(compare.METHODS, key=lambda m: float(clean[m]["f1_matched"]))
+    assert cells[1 + compare.METHODS.index(best)].startswith("**")
+    near = [m for m in compare.METHODS if m != best
+            and abs(float(clean[m]["f1_matched"]) - float(clean[best]["f1_matched"])) <= 0.005]
+    labels = compare.method_records(compare.voroskel.Params())
+    assert cells[-1] == (", ".join(labels[m]["label"] for m in near) or "none")
+    assert "upper bound" in md and "## Curve quality" in md
     assert re.search(r"\| lens \| .*\(\d", md)  # time table has vertex counts
