@@ -127,12 +127,11 @@ def test_fallback_fixes_poles_on_wrong_side() -> None:
 def test_bunny_every_interior_vertex_has_both_poles_on_the_right_side(data_dir) -> None:
     V, F = read_mesh_arrays(data_dir / "bunny_hoppe_closed.off")
     surface, poles, _stats = poles_of(V, F)
-    assert surface.n_vertices() == 34_817
+    assert len(surface.V) == 34_817
     interior = ~poles.on_hull
     assert (poles.inner_valid & poles.outer_valid)[interior].all()
     assert poles.inner_valid.all()
-    Vs = np.array(surface.points())
-    Fs = surface.fv_indices()
+    Vs, Fs = surface.V, surface.F
     rng = np.random.default_rng(0)
     sample = rng.choice(np.flatnonzero(interior), 4000, replace=False)
     w_in = igl.fast_winding_number(Vs, Fs, poles.inner[sample])

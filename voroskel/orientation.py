@@ -134,9 +134,14 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     return out
 
 
-def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Unit area-weighted vertex normals (n, 3); follows the winding of ``F``."""
-    fn = face_normals(V, F)
+def vertex_normals(V: np.ndarray, F: np.ndarray,
+                   face_normals_: np.ndarray | None = None) -> np.ndarray:
+    """Unit area-weighted vertex normals (n, 3); follows the winding of ``F``.
+
+    ``face_normals_`` are the area-weighted face normals (:func:`face_normals`) if
+    already at hand.
+    """
+    fn = face_normals(V, F) if face_normals_ is None else face_normals_
     n = np.zeros((len(V), 3))
     for k in range(3):  # the three corners, not the vertices
         for c in range(3):

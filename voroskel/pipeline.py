@@ -22,13 +22,14 @@ import openmesh as om
 
 from voroskel import features, orientation, sharpness, smoothing, voronoi
 from voroskel import properties as prop
-from voroskel.io.adapters import as_arrays, mesh_from_arrays
+from voroskel.io.adapters import as_arrays
 from voroskel.io.repair import MeshReport, repair_mesh
 from voroskel.params import Params
 from voroskel.poles import Poles, classify_poles, voronoi_poles
 from voroskel.result import Result, SkeletonResult, read_only
 from voroskel.skeleton import valid_faces
 from voroskel.subdivision import loop_subdivide_arrays, rounds_for_counts
+from voroskel.topology import EdgeTopology, edge_topology
 
 #: ``progress(stage, seconds, message)``: called with ``seconds=None`` when a stage
 #: starts and with its duration when it ends.
@@ -59,7 +60,11 @@ STAGES = tuple(s.value for s in Stage)
 
 @dataclass
 class Topology:
-    """Index arrays of a surface ``TriMesh``, extracted once and shared by the stages.
+    """The surface as the stages share it: vertices, triangles, edges, face normals.
+
+    The edges are in OpenMesh's order (:mod:`voroskel.topology`), so every ``e:``
+    property indexes the edges of the ``TriMesh`` built from ``V`` and ``F``; the
+    pipeline itself never needs that half-edge structure.
 
     Attributes
     ----------
@@ -81,10 +86,18 @@ class Topology:
 
     @classmethod
     def of(cls, mesh: om.TriMesh) -> Topology:
-        """Extract the arrays of ``mesh``."""
+        """The arrays of an OpenMesh ``TriMesh``."""
         V = np.array(mesh.points(), dtype=np.float64)
         F = mesh.fv_indices().astype(np.int64)
         return cls(V=V, F=F, ev=mesh.ev_indices().astype(np.int64), ef=mesh.ef_indices(),
+                   face_normals=orientation.face_normals(V, F))
+
+    @classmethod
+    def from_arrays(cls, V: np.ndarray, F: np.ndarray,
+                    edges: EdgeTopology | None = None) -> Topology:
+        """The arrays of a clean mesh ``(V, F)`` (its edges found unless given)."""
+        e = edges if edges is not None else edge_topology(F, len(V))
+        return cls(V=V, F=F, ev=e.edges, ef=e.edge_faces,
                    face_normals=orientation.face_normals(V, F))
 
 
@@ -110,12 +123,12 @@ class _Timer:
 
 def prepare_surface(
     mesh_or_path: Any, params: Params, timer: _Timer | None = None
-) -> tuple[om.TriMesh, MeshReport, dict[str, Any]]:
+) -> tuple[Topology, MeshReport, dict[str, Any]]:
     """Read or take the mesh, repair it and Loop-subdivide it to the target density.
 
     Returns
     -------
-    surface : openmesh.TriMesh
+    surface : Topology
     report : MeshReport
     stats : dict
         ``input``, ``input_vertices``, ``subdivision_rounds``, ``vertices``, ...
@@ -123,62 +136,63 @@ def prepare_surface(
     timer = timer or _Timer(None)
     with timer.stage(Stage.LOAD):
         V, F = as_arrays(mesh_or_path)
-        V, F, report = repair_mesh(V, F)
+        V, F, report, edges = repair_mesh(V, F, return_topology=True)
     stats: dict[str, Any] = {
         "input": str(mesh_or_path) if isinstance(mesh_or_path, (str, os.PathLike))
         else type(mesh_or_path).__name__,
         "repaired_vertices": len(V),
         "repaired_faces": len(F),
     }
-    # after repair every edge has one or two triangles: E = (3F + boundary) / 2
-    n_edges = (3 * len(F) + report.boundary_edges) // 2
     rounds = (params.subdivide if params.subdivide is not None
-              else rounds_for_counts(len(V), n_edges, len(F), params.min_vertices))
+              else rounds_for_counts(len(V), len(edges.edges), len(F), params.min_vertices))
     with timer.stage(Stage.SUBDIVIDE, f"{rounds} Loop rounds"):
-        surface = mesh_from_arrays(*loop_subdivide_arrays(V, F, rounds))
-    stats.update(subdivision_rounds=rounds, vertices=surface.n_vertices(),
-                 faces=surface.n_faces(), edges=surface.n_edges())
+        if rounds:
+            V, F = loop_subdivide_arrays(V, F, rounds)
+            edges = None
+        surface = Topology.from_arrays(V, F, edges)
+    stats.update(subdivision_rounds=rounds, vertices=len(V), faces=len(F),
+                 edges=len(surface.ev))
     return surface, report, stats
 
 
 def compute_poles(
-    surface: om.TriMesh, params: Params, report: MeshReport | None = None,
+    surface: Topology, params: Params, report: MeshReport | None = None,
     timer: _Timer | None = None,
-) -> tuple[om.TriMesh, Poles, dict[str, Any]]:
+) -> tuple[Topology, Poles, dict[str, Any]]:
     """Delaunay, circumcenters, outward orientation and the inner/outer poles.
 
-    The surface may be rebuilt with some components flipped (outward orientation).
-    The poles are returned as arrays (:func:`pole_arrays` names them as properties).
+    The surface is rebuilt with some components flipped (outward orientation) when
+    needed. The poles are returned as arrays (:func:`pole_arrays` names them as
+    properties).
 
     Returns
     -------
-    surface : openmesh.TriMesh
+    surface : Topology
     poles : Poles
     stats : dict
         Tetrahedra, degenerate tetrahedra, hull vertices, points left out.
     """
     timer = timer or _Timer(None)
     report = report or MeshReport()
-    V = np.array(surface.points(), dtype=np.float64)
+    V = surface.V
     with timer.stage(Stage.DELAUNAY, f"{len(V):,} points, backend {params.backend}"):
         tet = voronoi.delaunay(V, params.backend)
     with timer.stage(Stage.CIRCUMCENTERS, f"{len(tet.tets):,} tetrahedra"):
         centers, radii, ok = voronoi.circumcenters(V, tet.tets, params.degenerate_tolerance)
     with timer.stage(Stage.ORIENT):
         hull_n, on_hull = voronoi.hull_vertex_normals(V, tet.hull_facets)
-        F = surface.fv_indices().astype(np.int64)
-        F2, flipped, undecided = orientation.orient_outward(V, F, hull_n, on_hull,
-                                                            surface.ef_indices())
+        F2, flipped, undecided = orientation.orient_outward(V, surface.F, hull_n, on_hull,
+                                                            surface.ef)
         if flipped:
             report.flipped_components += flipped
             report.warnings.append(f"flipped {flipped} inward-facing components outward")
-            surface = mesh_from_arrays(V, F2)
+            surface = Topology.from_arrays(V, F2)
         if undecided:
             report.warnings.append(
                 f"{undecided} open components touch no convex-hull vertex: their "
                 "outward side cannot be decided and was kept as given"
             )
-        normals = orientation.vertex_normals(V, F2)
+        normals = orientation.vertex_normals(V, surface.F, surface.face_normals)
     with timer.stage(Stage.POLES):
         plus, plus_dir, minus, usable, check = voronoi_poles(
             V, tet.tets, centers, radii, ok, hull_n, on_hull,
@@ -215,21 +229,20 @@ def pole_arrays(poles: Poles) -> dict[str, np.ndarray]:
 
 
 def process_skeleton(
-    surface: om.TriMesh, poles: Poles, side: str, params: Params,
-    timer: _Timer | None = None, topology: Topology | None = None,
+    surface: Topology | om.TriMesh, poles: Poles, side: str, params: Params,
+    timer: _Timer | None = None,
 ) -> SkeletonResult:
     """Skeletal mesh of one side, smoothed, with its sharp and kept edges.
 
     Parameters
     ----------
-    surface : openmesh.TriMesh
+    surface : Topology or openmesh.TriMesh
+        The surface (its arrays are extracted from a ``TriMesh``).
     poles : Poles
     side : {'inner', 'outer'}
     params : Params
     timer : optional
         Collects the stage timings.
-    topology : Topology, optional
-        The surface's index arrays, if already extracted.
 
     Returns
     -------
@@ -242,7 +255,7 @@ def process_skeleton(
     """
     pos, valid = poles.side(side)
     timer = timer or _Timer(None)
-    top = topology or Topology.of(surface)
+    top = surface if isinstance(surface, Topology) else Topology.of(surface)
     V, F, ev = top.V, top.F, top.ev
     with timer.stage(Stage.SKELETON, side):
         valid_f = valid_faces(valid, F)
@@ -352,17 +365,16 @@ def extract(
     """
     params = params or Params()
     timer = _Timer(progress)
-    surface, report, stats = prepare_surface(mesh_or_path, params, timer)
-    surface, poles, pstats = compute_poles(surface, params, report, timer)
+    top, report, stats = prepare_surface(mesh_or_path, params, timer)
+    top, poles, pstats = compute_poles(top, params, report, timer)
     stats.update(pstats)
-    top = Topology.of(surface)
     # The two skeletons are independent and numpy/scipy release the GIL in their array
     # work, so the outer one runs in a second thread. Its stage times are added to the
     # inner one's: per-stage numbers are then summed over both, the total is wall time.
     outer_timer = _Timer(None)
     with ThreadPoolExecutor(1) as pool:
-        fut = pool.submit(process_skeleton, surface, poles, "outer", params, outer_timer, top)
-        inner = process_skeleton(surface, poles, "inner", params, timer, top)
+        fut = pool.submit(process_skeleton, top, poles, "outer", params, outer_timer)
+        inner = process_skeleton(top, poles, "inner", params, timer)
         outer = fut.result()
     for name, dt in outer_timer.timings.items():
         timer.timings[name] = timer.timings.get(name, 0.0) + dt
@@ -371,8 +383,8 @@ def extract(
     arrays = {**pole_arrays(poles), prop.E_RIDGE: ridge, prop.E_RAVINE: ravine}
     for polyline in (*ridges, *ravines):
         read_only(polyline)
-    return Result(mesh=surface, vertices=read_only(top.V), faces=read_only(top.F),
-                  edges=read_only(top.ev), edge_faces=read_only(top.ef), inner=inner,
-                  outer=outer, ridges=ridges, ravines=ravines, params=params, report=report,
-                  stats=stats, timings=timer.timings,
+    return Result(vertices=read_only(top.V), faces=read_only(top.F), edges=read_only(top.ev),
+                  edge_faces=read_only(top.ef), inner=inner, outer=outer, ridges=ridges,
+                  ravines=ravines, params=params, report=report, stats=stats,
+                  timings=timer.timings,
                   arrays={k: read_only(v) for k, v in arrays.items()})

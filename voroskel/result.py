@@ -93,11 +93,10 @@ class Result:
 
     Attributes
     ----------
-    mesh : openmesh.TriMesh
-        The (repaired, subdivided, outward-oriented) surface, without properties.
     vertices : (n, 3) float array
     faces : (f, 3) int array
-        Its vertex positions and triangles.
+        The (repaired, subdivided, outward-oriented) surface's vertex positions and
+        triangles; :attr:`mesh` is the same surface as an OpenMesh ``TriMesh``.
     edges : (m, 2) int array
         Its edges in OpenMesh order: the index of every ``e:`` property.
     edge_faces : (m, 2) int array
@@ -119,7 +118,6 @@ class Result:
         ``e:ridge``, ``e:ravine``.
     """
 
-    mesh: om.TriMesh
     vertices: np.ndarray
     faces: np.ndarray
     edges: np.ndarray
@@ -133,7 +131,22 @@ class Result:
     stats: dict[str, Any] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
     arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    _mesh: om.TriMesh | None = field(default=None)
     _attached: bool = field(default=False)
+
+    @property
+    def mesh(self) -> om.TriMesh:
+        """The surface as an OpenMesh ``TriMesh`` without properties (built on first use).
+
+        Its vertices, triangles and edges have the indices of :attr:`vertices`,
+        :attr:`faces` and :attr:`edges` (the pipeline works on those arrays and never
+        needs the half-edge structure itself).
+        """
+        if self._mesh is None:
+            from voroskel.io.adapters import mesh_from_arrays
+
+            self._mesh = mesh_from_arrays(self.vertices, self.faces)
+        return self._mesh
 
     @property
     def surface(self) -> om.TriMesh:

@@ -30,17 +30,22 @@ def mesh_from_arrays(V: np.ndarray, F: np.ndarray) -> om.TriMesh:
     return om.TriMesh(np.ascontiguousarray(V), np.ascontiguousarray(F, dtype=np.int32))
 
 
-def check_arrays(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Validate shapes and indices of ``(V, F)``; return float64 and int64 copies."""
-    V = np.array(V, dtype=np.float64)
-    F = np.array(F)
+def check_arrays(V: np.ndarray, F: np.ndarray, copy: bool = True
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Validate shapes and indices of ``(V, F)``; return them as float64 and int64.
+
+    With ``copy=False`` arrays already of those types are returned as they are (the
+    repair never writes into its input), others are converted once.
+    """
+    V = np.array(V, dtype=np.float64) if copy else np.asarray(V, dtype=np.float64)
+    F = np.array(F) if copy else np.asarray(F)
     if V.ndim != 2 or V.shape[1] != 3:
         raise InputError(f"vertices must have shape (n, 3), got {V.shape}")
     if F.ndim != 2 or F.shape[1] != 3:
         raise InputError(f"faces must have shape (m, 3) triangles, got {F.shape}")
     if F.size and (F.dtype.kind not in "iu"):
         raise InputError(f"face indices must be integers, got {F.dtype}")
-    F = F.astype(np.int64)
+    F = F.astype(np.int64, copy=False)
     if F.size and (F.min() < 0 or F.max() >= len(V)):
         raise InputError("faces index vertices that do not exist")
     return V, F

@@ -54,15 +54,7 @@ def read_mesh_arrays(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarr
     if p.stat().st_size == 0:
         raise MeshReadError(f"{p}: the file is empty")
     try:
-        if p.suffix.lower() == ".ply":
-            # libigl's PLY reader returns polygons untriangulated and aborts the whole
-            # process on faces of mixed sizes or vertex properties of mixed types.
-            V, F = _read_ply(p)
-        else:
-            import igl  # imported here: the command line must start without it
-
-            with silenced_c_output():
-                V, F = igl.read_triangle_mesh(str(p))
+        V, F = _read(p)
     except (RuntimeError, ValueError, KeyError, IndexError):
         raise MeshReadError(
             f"{p}: cannot be read: not a valid {p.suffix[1:].upper()} triangle mesh file"
@@ -74,6 +66,126 @@ def read_mesh_arrays(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarr
     if F.min() < 0 or F.max() >= len(V):
         raise MeshReadError(f"{p}: faces index vertices that do not exist")
     return V, F
+
+
+class _Unusual(Exception):
+    """A file our fast reader does not handle (libigl's reader takes it instead)."""
+
+
+def _read(p: Path) -> tuple[np.ndarray, np.ndarray]:
+    """``(V, polygons)`` of a file by its suffix: our readers, libigl for unusual ones.
+
+    Our readers parse whole blocks of numbers at once (``numpy.loadtxt``'s C parser,
+    ``numpy.frombuffer``) and cover what real files hold; a file they do not handle
+    (OBJ with relative indices, OFF with faces of mixed sizes, ...) goes to libigl.
+    PLY is always ours: libigl's PLY reader returns polygons untriangulated and aborts
+    the whole process on faces of mixed sizes or vertex properties of mixed types.
+    """
+    suffix = p.suffix.lower()
+    if suffix == ".ply":
+        return _read_ply(p)
+    data = p.read_bytes()
+    try:
+        return {".off": _read_off, ".obj": _read_obj, ".stl": _read_stl}[suffix](data)
+    except (_Unusual, ValueError, IndexError):
+        import igl  # imported here: the command line must start without it
+
+        with silenced_c_output():
+            return igl.read_triangle_mesh(str(p))
+
+
+def _rows(block: bytes, usecols: Any = None, dtype: Any = np.float64) -> np.ndarray:
+    """Whitespace-separated rows of numbers as a 2D array (numpy's C parser)."""
+    import io
+
+    out = np.loadtxt(io.BytesIO(block), dtype=dtype, usecols=usecols, comments="#", ndmin=2)
+    return out
+
+
+def _polygons(rows: np.ndarray) -> np.ndarray:
+    """Integer polygon rows ``k i1 .. ik`` of one size ``k``, as (m, k) indices.
+
+    Rows with colours after the indices do not parse as integers and go to libigl.
+    """
+    k = rows[:, 0]
+    if len(rows) == 0 or (k != k[0]).any() or k[0] < 3 or rows.shape[1] != 1 + int(k[0]):
+        raise _Unusual("faces of mixed sizes or with extra values")
+    return rows[:, 1:]
+
+
+_NON_SPACE = np.ones(256, dtype=bool)
+_NON_SPACE[[9, 10, 11, 12, 13, 32]] = False
+
+
+def _read_off(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """OFF: header, vertex count line, ``n`` vertex lines, ``m`` face lines."""
+    if b"#" in data:
+        data = re.sub(rb"#[^\n]*", b"", data)
+    head = re.match(rb"\s*[A-Z]*OFF\s+(\d+)\s+(\d+)\s+\d+[^\n]*\n", data)
+    if head is None or not data.lstrip().startswith(b"OFF"):
+        raise _Unusual("not a plain OFF header")
+    nv, nf = int(head.group(1)), int(head.group(2))
+    body = data[head.end():]
+    b = np.frombuffer(body, dtype=np.uint8)
+    newline = np.flatnonzero(b == 10)
+    if nv == 0 or nf == 0:
+        raise IndexError("no vertices or no faces")
+    if len(newline) >= nv:  # the usual file: no blank line among the vertices
+        cut = newline[nv - 1] + 1
+        V = _rows(body[:cut], usecols=(0, 1, 2))
+        if len(V) == nv:
+            F = _rows(body[cut:], dtype=np.int64)
+            if len(F) < nf:
+                raise IndexError("truncated OFF")
+            return V, _polygons(F[:nf])
+    # the byte offset after the nv-th line that holds a number (blank lines skipped)
+    if len(newline) == 0 or newline[-1] != len(b) - 1:
+        newline = np.append(newline, len(b))
+    start = np.r_[0, newline[:-1] + 1]
+    # a line holds a number when some byte of it is not white space (empty lines: none)
+    nonblank = np.flatnonzero(
+        np.maximum.reduceat(_NON_SPACE[b].view(np.uint8), np.minimum(start, len(b) - 1))
+        .astype(bool) & (newline > start))
+    if len(nonblank) < nv + nf:
+        raise IndexError("truncated OFF")
+    cut = newline[nonblank[nv - 1]] + 1
+    V = _rows(body[:cut], usecols=(0, 1, 2))
+    F = _rows(body[cut:], dtype=np.int64)
+    if len(V) != nv or len(F) < nf:
+        raise IndexError("truncated OFF")
+    return V, _polygons(F[:nf])
+
+
+def _read_obj(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """OBJ: ``v x y z`` and ``f a b c`` lines (``a/t/n`` forms too), in any order."""
+    vlines = b"".join(re.findall(rb"(?m)^v[ \t][^\n]*\n?", data))
+    flines = b"".join(re.findall(rb"(?m)^f[ \t][^\n]*\n?", data))
+    if not vlines or not flines:
+        raise _Unusual("no v or f lines")
+    V = _rows(vlines.replace(b"v", b" "), usecols=(0, 1, 2))
+    flines = re.sub(rb"/[^\s]*", b"", flines).replace(b"f", b" ")
+    P = _rows(flines, dtype=np.int64)
+    if P.shape[1] < 3 or (P <= 0).any():
+        raise _Unusual("relative or missing face indices")
+    return V, P - 1
+
+
+def _read_stl(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """Binary STL (50-byte records) or ASCII STL (``vertex x y z`` lines)."""
+    if len(data) >= 84:
+        n = int(np.frombuffer(data, "<u4", 1, 80)[0])
+        if len(data) == 84 + 50 * n:
+            rec = np.frombuffer(data, np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)),
+                                                ("a", "<u2")]), n, 84)
+            V = rec["v"].reshape(-1, 3).astype(np.float64)
+            return V, np.arange(len(V), dtype=np.int64).reshape(-1, 3)
+    if not data.lstrip().startswith(b"solid"):
+        raise _Unusual("neither binary nor ASCII STL")
+    corners = re.findall(rb"vertex\s+(\S+)\s+(\S+)\s+(\S+)", data)
+    if not corners or len(corners) % 3:
+        raise _Unusual("ASCII STL without whole triangles")
+    V = _rows(b"\n".join(b" ".join(c) for c in corners))
+    return V, np.arange(len(V), dtype=np.int64).reshape(-1, 3)
 
 
 def _fan_triangulate(P: np.ndarray) -> np.ndarray:

@@ -17,6 +17,7 @@ from voroskel.cstreams import silenced_c_output
 from voroskel.errors import InputError
 from voroskel.io.adapters import check_arrays, mesh_from_arrays
 from voroskel.io.read import read_mesh_arrays
+from voroskel.topology import check_clean, face_components
 
 
 @dataclass
@@ -55,7 +56,7 @@ def load_mesh(path: str | os.PathLike[str]) -> om.TriMesh:
     return mesh_from_arrays(V, F)
 
 
-def repair_mesh(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, MeshReport]:
+def repair_mesh(V: np.ndarray, F: np.ndarray, return_topology: bool = False) -> Any:
     """Check a raw triangle mesh and repair what can be repaired without guessing.
 
     In order: refuse non-finite coordinates; merge vertices closer than
@@ -66,68 +67,121 @@ def repair_mesh(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, M
     every component consistently (:func:`voroskel.orientation.orient_consistently`);
     drop the triangles a half-edge mesh cannot hold (a third triangle on an edge, a
     second fan at a vertex). Every repair is counted in the report and described in
-    its ``warnings``.
+    its ``warnings``. A mesh that needs none of this passes in one sweep of sorts
+    (:func:`voroskel.topology.check_clean`); only a mesh that fails it takes the
+    orientation and half-edge repairs.
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+    F : (m, 3) int array
+    return_topology : bool
+        Also return the repaired mesh's :class:`voroskel.topology.EdgeTopology`.
 
     Returns
     -------
     V : (n, 3) float64 array
     F : (m, 3) int64 array
     report : MeshReport
+    topology : EdgeTopology
+        Only with ``return_topology``.
 
     Raises
     ------
     InputError
         If the coordinates are not finite or no triangle survives.
     """
-    from voroskel.orientation import orient_consistently
-
-    V, F = check_arrays(V, F)
+    V, F = check_arrays(V, F, copy=False)
     report = MeshReport(input_vertices=len(V), input_faces=len(F))
     if len(F) == 0:
         raise InputError("the mesh has no triangles")
-    if not np.isfinite(V).all():
-        bad = int((~np.isfinite(V).all(axis=1)).sum())
-        raise InputError(f"{bad} vertices have NaN or infinite coordinates")
+    finite = np.isfinite(V).all(axis=1)
+    if not finite.all():
+        bad = int((~finite).sum())
+        raise InputError(f"{bad} {'vertex has' if bad == 1 else 'vertices have'} NaN or "
+                         "infinite coordinates")
     V, F, merged = merge_close_vertices(V, F)
     if merged:
         report.merged_duplicate_vertices = merged
         report.warnings.append(f"merged {merged} duplicate vertices")
-    repeated = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
-    area2 = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+    F = _drop_degenerate_faces(V, F, report)
+    F = _drop_duplicate_faces(V, F, report)
+    V, F = _drop_unreferenced(V, F, report)
+    topo = check_clean(F, len(V))
+    if topo is None:
+        V, F = _orient_and_make_representable(V, F, report)
+        # OpenMesh held all that is left: its edges are consistent and manifold
+        topo = check_clean(F, len(V), fans=False)
+        assert topo is not None, "OpenMesh holds only consistent, edge-manifold meshes"
+    report.boundary_edges = topo.boundary_edges
+    comp = face_components(topo.edge_faces, len(F))
+    report.components = int(comp.max()) + 1
+    return (V, F, report, topo) if return_topology else (V, F, report)
+
+
+def _drop_degenerate_faces(V: np.ndarray, F: np.ndarray, report: MeshReport) -> np.ndarray:
+    """Triangles without a repeated vertex and with a non-zero area."""
+    a, b, c = F[:, 0], F[:, 1], F[:, 2]
+    repeated = (a == b) | (b == c) | (c == a)
+    n = np.cross(V[b] - V[a], V[c] - V[a])
     scale = float(np.ptp(V, axis=0).max())
-    degenerate = repeated | (area2 <= (scale * 1e-12) ** 2)
-    if degenerate.any():
-        F = F[~degenerate]
-        report.removed_degenerate_faces = int(degenerate.sum())
-        report.warnings.append(f"removed {report.removed_degenerate_faces} zero-area triangles")
-        if len(F) == 0:
-            raise InputError("every triangle of the mesh has zero area")
+    degenerate = repeated | (np.einsum("ij,ij->i", n, n) <= (scale * 1e-12) ** 4)
+    if not degenerate.any():
+        return F
+    report.removed_degenerate_faces = int(degenerate.sum())
+    report.warnings.append(f"removed {report.removed_degenerate_faces} zero-area triangles")
+    if degenerate.all():
+        raise InputError("every triangle of the mesh has zero area")
+    return F[~degenerate]
+
+
+def _drop_duplicate_faces(V: np.ndarray, F: np.ndarray, report: MeshReport) -> np.ndarray:
+    """Triangles whose vertex set no earlier triangle has."""
     Fs = np.sort(F, axis=1)
-    if len(V) < 2**21:  # one int64 key per triangle: far faster than unique rows
-        _, first = np.unique((Fs[:, 0] << 42) | (Fs[:, 1] << 21) | Fs[:, 2], return_index=True)
+    n = len(V)
+    if n < 2**21:  # one int64 key per triangle
+        key = (Fs[:, 0] << 42) | (Fs[:, 1] << 21) | Fs[:, 2]
+        order = np.argsort(key, kind="stable")  # equal keys keep their file order
+        sk = key[order]
+        same = sk[1:] == sk[:-1]
     else:
-        _, first = np.unique(Fs, axis=0, return_index=True)
-    if len(first) < len(F):
-        report.removed_duplicate_faces = len(F) - len(first)
-        report.warnings.append(
-            f"removed {report.removed_duplicate_faces} triangles that repeat another's vertices"
-        )
-        F = F[np.sort(first)]
+        order = np.lexsort(Fs.T[::-1])
+        sk = Fs[order]
+        same = (sk[1:] == sk[:-1]).all(axis=1)
+    if not same.any():
+        return F
+    keep = np.ones(len(F), dtype=bool)
+    keep[order[1:][same]] = False  # every later copy of a key
+    report.removed_duplicate_faces = int((~keep).sum())
+    report.warnings.append(
+        f"removed {report.removed_duplicate_faces} triangles that repeat another's vertices")
+    return F[keep]
+
+
+def _drop_unreferenced(V: np.ndarray, F: np.ndarray, report: MeshReport
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices some triangle uses, renumbered in order."""
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
-    if not used.all():
-        report.removed_unreferenced_vertices = int((~used).sum())
-        report.warnings.append(
-            f"removed {report.removed_unreferenced_vertices} vertices that no triangle uses"
-        )
-        remap = np.cumsum(used) - 1
-        V, F = V[used], remap[F]
+    if used.all():
+        return V, F
+    gone = int((~used).sum())
+    report.removed_unreferenced_vertices += gone
+    if report.removed_unreferenced_vertices == gone:
+        report.warnings.append(f"removed {gone} vertices that no triangle uses")
+    remap = np.cumsum(used) - 1
+    return V[used], remap[F]
+
+
+def _orient_and_make_representable(V: np.ndarray, F: np.ndarray, report: MeshReport
+                                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Orient every component consistently; drop what a half-edge mesh cannot hold."""
+    from voroskel.orientation import orient_consistently
+
     F, orient = orient_consistently(F)
-    report.components = orient.components
     report.flipped_faces = orient.flipped_faces
     report.nonorientable_components = orient.nonorientable_components
     report.nonmanifold_edges = orient.nonmanifold_edges
-    report.boundary_edges = orient.boundary_edges
     if orient.flipped_faces:
         report.warnings.append(
             f"flipped {orient.flipped_faces} triangles to orient their components consistently"
@@ -143,18 +197,12 @@ def repair_mesh(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, M
     F, dropped = _halfedge_representable(V, F)
     if dropped:
         report.removed_nonmanifold_faces = dropped
-        report.boundary_edges = orient_consistently(F)[1].boundary_edges
         report.warnings.append(
             f"removed {dropped} triangles at non-manifold edges or vertices (a half-edge "
             "mesh cannot hold them)"
         )
-        used = np.zeros(len(V), dtype=bool)
-        used[F.ravel()] = True
-        if not used.all():
-            report.removed_unreferenced_vertices += int((~used).sum())
-            remap = np.cumsum(used) - 1
-            V, F = V[used], remap[F]
-    return V, F, report
+        V, F = _drop_unreferenced(V, F, report)
+    return V, F
 
 
 #: Vertices closer than this fraction of the bounding-box diagonal are one vertex.
@@ -182,10 +230,20 @@ def merge_close_vertices(
     from scipy.spatial import cKDTree
 
     diag = float(np.linalg.norm(np.ptp(V, axis=0)))
-    pairs = cKDTree(V).query_pairs(tolerance * diag, output_type="ndarray")
+    radius = tolerance * diag
+    n = len(V)
+    # two points that close are also that close in x, and so is every point between
+    # them in x order: only points in such runs can merge (usually none at all)
+    by_x = np.argsort(V[:, 0])
+    run = np.diff(V[by_x, 0]) <= radius
+    if not run.any():
+        return V, F, 0
+    cand = np.zeros(n, dtype=bool)
+    cand[by_x[:-1][run]] = cand[by_x[1:][run]] = True
+    idx = np.flatnonzero(cand)
+    pairs = idx[cKDTree(V[idx]).query_pairs(radius, output_type="ndarray")]
     if len(pairs) == 0:
         return V, F, 0
-    n = len(V)
     g = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     _, label = connected_components(g, directed=False)
     first = np.full(label.max() + 1, n, dtype=np.int64)

@@ -1,0 +1,160 @@
+"""Edges, edge faces, components and manifoldness of a triangle mesh, by sorting.
+
+OpenMesh builds the same connectivity one face at a time; here it comes from one sort
+of the halfedges, so the pipeline needs no half-edge structure (a ``TriMesh`` is built
+only when a user asks for one) and a clean mesh passes its checks in one sweep.
+
+Conventions
+-----------
+* Halfedge ``3 f + k`` of triangle ``f`` runs from ``F[f, k]`` to ``F[f, (k + 1) % 3]``.
+* **Edges are in OpenMesh's order**: a ``TriMesh`` built from ``(V, F)`` adds the edges
+  of each triangle in turn, sides ``(0, 1)``, ``(1, 2)``, ``(2, 0)``, creating an edge
+  when its side is first met and orienting it (``ev_indices``) as that side runs;
+  ``ef_indices`` gives the face of that first side, then the face of the opposite side
+  (-1 on the boundary). :func:`edge_topology` reproduces both exactly (tested against
+  OpenMesh), so every ``e:`` property indexes OpenMesh's edges.
+* A mesh is **clean** (:func:`check_clean`) when no directed side repeats (consistent
+  orientation, at most two triangles per edge) and no vertex has a closed fan of
+  triangles around it besides another fan (a pinch): what OpenMesh holds without
+  dropping a triangle (it does hold several open fans at a boundary vertex).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+
+@dataclass(frozen=True)
+class EdgeTopology:
+    """The edges of a clean triangle mesh and how they meet its triangles.
+
+    Attributes
+    ----------
+    edges : (m, 2) int64 array
+        OpenMesh's ``ev_indices``: edges in order of creation, oriented as first met.
+    edge_faces : (m, 2) int64 array
+        OpenMesh's ``ef_indices``: the face of the first side, then the other (-1).
+    twin : (3 f,) int64 array
+        The opposite halfedge of every halfedge, -1 on the boundary.
+    boundary_edges : int
+    """
+
+    edges: np.ndarray
+    edge_faces: np.ndarray
+    twin: np.ndarray
+    boundary_edges: int
+
+
+def _directed_keys(F: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Tail and head of every halfedge (``3 f + k`` order)."""
+    tail = F.ravel()
+    head = F[:, [1, 2, 0]].ravel()
+    return tail, head
+
+
+def check_clean(F: np.ndarray, n_vertices: int, fans: bool = True) -> EdgeTopology | None:
+    """The edge topology of ``F`` if the mesh is clean, else None (see the conventions).
+
+    Parameters
+    ----------
+    F : (f, 3) int array
+        Triangles without repeated vertices.
+    n_vertices : int
+    fans : bool
+        Check the fans around the vertices too (False: only the edges).
+
+    Returns
+    -------
+    EdgeTopology or None
+        None when a directed side repeats (inconsistent orientation or a third
+        triangle on an edge) or a vertex has a closed fan and another one.
+    """
+    F = np.asarray(F, dtype=np.int64)
+    tail, head = _directed_keys(F, n_vertices)
+    # the two sides of an edge are neighbours after sorting by undirected edge
+    order = np.argsort(np.minimum(tail, head) * n_vertices + np.maximum(tail, head))
+    lo, hi = np.minimum(tail, head)[order], np.maximum(tail, head)[order]
+    same = (lo[1:] == lo[:-1]) & (hi[1:] == hi[:-1])
+    if (same[1:] & same[:-1]).any():  # a third triangle on an edge
+        return None
+    i = np.flatnonzero(same)
+    a, b = order[i], order[i + 1]
+    if (tail[a] == tail[b]).any():  # two triangles wound the same way across an edge
+        return None
+    twin = np.full(len(tail), -1, dtype=np.int64)
+    twin[a], twin[b] = b, a
+    if fans and not _one_fan_per_vertex(F, twin, n_vertices):
+        return None
+    return _edges_from_twins(F, tail, head, twin)
+
+
+def _one_fan_per_vertex(F: np.ndarray, twin: np.ndarray, n: int) -> bool:
+    """True when no vertex has a closed fan of triangles and another fan.
+
+    Corner ``c = 3 f + k`` (vertex ``F[f, k]``) is joined to the next corner around its
+    vertex: the corner of the same vertex in the triangle across the side entering it
+    (the twin of halfedge ``3 f + (k + 2) % 3`` starts at the vertex). Fans are the
+    chains of this map, cycles or (at a boundary) paths; each vertex must have one.
+    Pointer doubling labels them in a few passes: a path by the corner it ends at, a
+    cycle by its smallest corner.
+    """
+    m3 = 3 * len(F)
+    c = np.arange(m3, dtype=np.int32)
+    entering = (c // 3) * 3 + (c + 2) % 3
+    nxt = twin[entering].astype(np.int32)
+    f = np.where(nxt >= 0, nxt, c)  # a path's last corner points to itself
+    vertex = F.ravel()
+    corners = np.bincount(vertex, minlength=n)
+    low = c.copy()
+    # after k passes, f jumps 2^k corners ahead and low is the minimum over them
+    for _ in range(int(np.ceil(np.log2(max(int(corners.max()), 2)))) + 1):
+        low = np.minimum(low, low[f])
+        f = f[f]
+    end = nxt < 0
+    # one corner stands for each chain: a path's last corner (the jumps of a path end
+    # there; a cycle has none), a cycle's smallest corner
+    cycles = np.bincount(vertex[~end[f] & (low == c)], minlength=n)
+    paths = np.bincount(vertex[end], minlength=n)
+    # OpenMesh holds several open fans at a vertex, never a closed one with another
+    return bool(((cycles == 0) | (cycles + paths == 1))[corners > 0].all())
+
+
+def _edges_from_twins(F: np.ndarray, tail: np.ndarray, head: np.ndarray,
+                      twin: np.ndarray) -> EdgeTopology:
+    """Edges in OpenMesh's order from the halfedges and their twins."""
+    h = np.arange(len(tail))
+    # an edge is created by the first of its two halfedges in halfedge order
+    creates = (twin < 0) | (h < twin)
+    h0 = h[creates]
+    h1 = twin[creates]
+    edges = np.stack([tail[h0], head[h0]], axis=1)
+    edge_faces = np.stack([h0 // 3, np.where(h1 >= 0, h1 // 3, -1)], axis=1)
+    return EdgeTopology(edges=edges, edge_faces=edge_faces, twin=twin,
+                        boundary_edges=int((twin < 0).sum()))
+
+
+def edge_topology(F: np.ndarray, n_vertices: int) -> EdgeTopology:
+    """The edges of a clean mesh in OpenMesh's order (see the conventions).
+
+    Raises
+    ------
+    ValueError
+        If the mesh is not clean (:func:`check_clean`); repair it first
+        (:func:`voroskel.io.repair_mesh`).
+    """
+    topo = check_clean(F, n_vertices)
+    if topo is None:
+        raise ValueError("the mesh is not clean: repair it first (voroskel.io.repair_mesh)")
+    return topo
+
+
+def face_components(edge_faces: np.ndarray, n_faces: int) -> np.ndarray:
+    """Label of the edge-connected component of every triangle, (f,) int."""
+    inner = (edge_faces >= 0).all(axis=1)
+    a, b = edge_faces[inner, 0], edge_faces[inner, 1]
+    g = sp.coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n_faces, n_faces))
+    return connected_components(g, directed=False)[1]
