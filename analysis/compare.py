@@ -45,6 +45,7 @@ Protocol
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -318,7 +319,16 @@ def main(argv: list[str] | None = None) -> int:
                         f"{' '.join(map(str, SIGMAS))})")
     p.add_argument("--tol", type=float, default=TOL,
                    help="matching tolerance in average edge lengths")
+    p.add_argument("--rewrite", action="store_true",
+                   help="only rewrite the report and plots from OUT/results.json")
     a = p.parse_args(argv)
+    if a.rewrite:
+        from analysis import report
+
+        results = json.loads((Path(a.out) / "results.json").read_text())
+        report.write_all(results, Path(a.out))
+        print(f"rewrote {Path(a.out) / 'comparison.md'}")
+        return 0
     data = Path(a.data) if a.data and not a.quick else None
     if data is not None and not data.is_dir():
         print(f"analysis.compare: error: data folder {data} does not exist", file=sys.stderr)

@@ -153,8 +153,10 @@ def plot_f1(results: dict[str, Any], path: Path, key: str = "f1_matched",
         ax.set_visible(False)
     for r in range(nrow):
         axes[r][0].set_ylabel(title)
-    axes[0][-1].legend(fontsize=6, loc="lower left")
-    fig.tight_layout()
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 5), fontsize=7,
+               frameon=False)
+    fig.tight_layout(rect=(0, 0.035 * (1 + len(labels) // 5) / nrow, 1, 1))
     tmp = path.with_name(f".{path.name}.part.png")
     fig.savefig(tmp, dpi=110)
     plt.close(fig)
