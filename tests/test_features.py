@@ -67,3 +67,24 @@ def test_distance_threshold_and_filter() -> None:
     ev = np.array([[0, 1], [1, 2], [2, 3], [3, 4]])
     kept = features.distance_filter(ev, np.ones(4, bool), d, t)
     np.testing.assert_array_equal(kept, [True, False, False, False])
+
+
+def test_polylines_run_straight_through_junctions_when_points_are_given() -> None:
+    # a T at vertex 1 (0-1-2 straight, 1-3 a branch), a crossing at 10, and a sharp
+    # V at 20 (a turn of 150 degrees: no through-line)
+    V = np.zeros((30, 3))
+    V[[0, 1, 2, 3]] = [[0, 0, 0], [1, 0, 0], [2, 0, 0], [1, 1, 0]]
+    V[[10, 11, 12, 13, 14]] = [[10, 0, 0], [9, 0, 0], [11, 0, 0], [10, 1, 0], [10, -1, 0]]
+    V[[20, 21, 22, 23]] = [[20, 0, 0], [21, 0.2, 0], [21, -0.2, 0], [19, 0, 0]]
+    E = np.array([[0, 1], [1, 2], [1, 3], [10, 11], [10, 12], [10, 13], [10, 14],
+                  [20, 21], [20, 22], [20, 23]])
+    mask = np.ones(len(E), bool)
+    split = features.polylines(E, mask, len(V))
+    assert len(split) == len(E)  # without points every junction ends its chains
+    lines = {min(tuple(p.tolist()), tuple(p[::-1].tolist()))
+             for p in features.polylines(E, mask, len(V), V)}
+    # at 20, 21 continues into 23 (a turn of 11 degrees); 22 would turn 157 from 21
+    assert lines == {(0, 1, 2), (1, 3), (11, 10, 12), (13, 10, 14), (21, 20, 23), (20, 22)}
+    # every feature edge is in exactly one polyline either way
+    used = sorted(tuple(sorted(s)) for p in lines for s in itertools.pairwise(p))
+    assert used == sorted(tuple(sorted(e)) for e in E.tolist())

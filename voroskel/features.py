@@ -48,7 +48,13 @@ def distance_filter(edge_vertices: np.ndarray, sharp: np.ndarray, distances: np.
     return sharp & close[edge_vertices[:, 0]] & close[edge_vertices[:, 1]]
 
 
-def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int) -> list[np.ndarray]:
+#: With ``points``, :func:`polylines` runs a chain through a junction between its two
+#: edges that turn least, if by less than this (degrees).
+THROUGH_JUNCTION_DEG = 60.0
+
+
+def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int,
+              points: np.ndarray | None = None) -> list[np.ndarray]:
     """Chain the selected edges into polylines of vertex indices.
 
     Parameters
@@ -57,6 +63,12 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int) -> l
     mask : (k,) bool array
         The feature edges.
     n_vertices : int
+    points : (n, 3) float array, optional
+        Vertex positions. When given, chains run straight through junctions: at a
+        vertex where three or more feature edges meet, the two edges that turn least
+        (by less than :data:`THROUGH_JUNCTION_DEG`) continue one chain, then the next
+        such pair, and the rest end there (a T gives one through-line and a branch, a
+        crossing two through-lines). Without, every junction ends its chains.
 
     Returns
     -------
@@ -67,7 +79,8 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int) -> l
     Notes
     -----
     Junction and end vertices (feature degree other than 2) are split into one copy
-    per incident feature edge, which leaves disjoint simple paths and cycles. A single
+    per incident feature edge (two paired edges share one), which leaves disjoint
+    simple paths and cycles. A single
     depth-first search from a virtual root joined to one end of every path and to one
     vertex of every cycle then lists each chain contiguously and in order.
     """
@@ -80,6 +93,9 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int) -> l
     ends = e.ravel()
     split = deg[ends] != 2
     node = np.where(split, n_vertices + np.arange(2 * k), ends)
+    paired = np.zeros(2 * k, dtype=bool)
+    if points is not None:
+        paired = _pair_through_junctions(e, deg, node, np.asarray(points, dtype=np.float64))
     a, b = node[0::2], node[1::2]
     n_nodes = n_vertices + 2 * k + 1
     root = n_nodes - 1
@@ -91,7 +107,7 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int) -> l
     # one start per component: a path end (split copy) if there is one, else the
     # smallest node (a cycle)
     is_end = np.zeros(n_nodes, dtype=bool)
-    is_end[node[split]] = True
+    is_end[node[split & ~paired]] = True
     cand = np.flatnonzero(present)
     key = np.where(is_end[cand], 0, 1) * n_nodes + cand
     order = np.lexsort((key, label[cand]))
@@ -114,3 +130,49 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int) -> l
         out.append(verts)
     out.sort(key=lambda p: (int(p[0]), int(p[-1]), len(p)))
     return out
+
+
+def _pair_through_junctions(e: np.ndarray, deg: np.ndarray, node: np.ndarray,
+                            points: np.ndarray) -> np.ndarray:
+    """Give the straightest pairs of edge ends at each junction one node (in place).
+
+    Returns the (2k,) mask of the edge ends that were paired.
+    """
+    ends = e.ravel()
+    other = e[:, ::-1].ravel()  # the far vertex of each edge end
+    j = np.flatnonzero(deg[ends] >= 3)
+    paired = np.zeros(len(ends), dtype=bool)
+    if len(j) == 0:
+        return paired
+    j = j[np.argsort(ends[j], kind="stable")]
+    v = ends[j]
+    start = np.r_[0, np.flatnonzero(v[1:] != v[:-1]) + 1]
+    size = np.diff(np.r_[start, len(v)])
+    slot = np.arange(len(j)) - np.repeat(start, size)
+    d = points[other[j]] - points[v]
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+    width = int(size.max())
+    dirs = np.zeros((len(start), width, 3))
+    dirs[np.repeat(np.arange(len(start)), size), slot] = d
+    idx = np.full((len(start), width), -1, dtype=np.int64)
+    idx[np.repeat(np.arange(len(start)), size), slot] = j
+    # straightness of each pair: 1 for a straight continuation, -1 for a fold back
+    straight = -np.einsum("jad,jbd->jab", dirs, dirs)
+    valid = (idx[:, :, None] >= 0) & (idx[:, None, :] >= 0)
+    valid &= ~np.eye(width, dtype=bool)[None]
+    limit = np.cos(np.radians(THROUGH_JUNCTION_DEG))
+    rows = np.arange(len(start))
+    for _ in range(width // 2):  # at most width / 2 pairs per junction
+        score = np.where(valid, straight, -np.inf)
+        flat = score.reshape(len(start), -1).argmax(axis=1)
+        a, b = flat // width, flat % width
+        ok = score[rows, a, b] > limit
+        if not ok.any():
+            break
+        ea, eb = idx[rows[ok], a[ok]], idx[rows[ok], b[ok]]
+        node[eb] = node[ea]
+        paired[ea] = paired[eb] = True
+        for s_ in (a, b):  # neither end pairs again
+            valid[rows[ok], s_[ok], :] = False
+            valid[rows[ok], :, s_[ok]] = False
+    return paired
