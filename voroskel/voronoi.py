@@ -195,7 +195,7 @@ def circumcenters(
     points: np.ndarray,
     tets: np.ndarray,
     degenerate_tolerance: float = 1e-10,
-    chunk: int = 1 << 18,
+    chunk: int = 1 << 14,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Circumcenters and circumradii of tetrahedra: the Voronoi vertices.
 
@@ -208,7 +208,8 @@ def circumcenters(
         (``b, c, d`` the edges at its lowest-numbered corner: the sine-like measure of
         how flat the corner is); its centre and radius are NaN.
     chunk : int
-        Tetrahedra processed at a time, to bound the temporaries' memory.
+        Tetrahedra processed at a time: small enough that the temporaries stay in
+        the processor's cache (about twice as fast as large chunks).
 
     Returns
     -------
@@ -232,7 +233,7 @@ def circumcenters(
     def one_chunk(s: int) -> None:
         # sorted corners: the same tetrahedron gives bit-identical results whichever
         # backend listed it, in whatever corner order
-        t0, t1, t2, t3 = np.sort(tets[s : s + chunk], axis=1).T
+        t0, t1, t2, t3 = _sorted_corners(tets[s : s + chunk])
         ax, ay, az = X[t0], Y[t0], Z[t0]
         bx, by, bz = X[t1] - ax, Y[t1] - ay, Z[t1] - az
         cx, cy, cz = X[t2] - ax, Y[t2] - ay, Z[t2] - az
@@ -267,6 +268,17 @@ def circumcenters(
         for s in starts:
             one_chunk(s)
     return centers, radii, ok
+
+
+def _sorted_corners(t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The four corner columns of ``t`` sorted per row (a five-comparison network)."""
+    a, b, c, d = t.T
+    a, b = np.minimum(a, b), np.maximum(a, b)
+    c, d = np.minimum(c, d), np.maximum(c, d)
+    a, c = np.minimum(a, c), np.maximum(a, c)
+    b, d = np.minimum(b, d), np.maximum(b, d)
+    b, c = np.minimum(b, c), np.maximum(b, c)
+    return a, b, c, d
 
 
 def hull_vertex_normals(
