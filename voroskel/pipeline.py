@@ -15,10 +15,9 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import openmesh as om
 
 from voroskel import features, orientation, sharpness, smoothing, voronoi
 from voroskel import properties as prop
@@ -30,6 +29,9 @@ from voroskel.result import Result, SkeletonResult, read_only
 from voroskel.skeleton import valid_faces
 from voroskel.subdivision import loop_subdivide_arrays, rounds_for_counts
 from voroskel.topology import EdgeTopology, edge_topology
+
+if TYPE_CHECKING:  # a TriMesh is only an optional input: OpenMesh loads when one is given
+    import openmesh as om
 
 #: ``progress(stage, seconds, message)``: called with ``seconds=None`` when a stage
 #: starts and with its duration when it ends.

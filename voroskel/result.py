@@ -16,16 +16,18 @@ Conventions
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import openmesh as om
 
 from voroskel import properties as prop
 from voroskel._version import __version__
 from voroskel.errors import InputError
 from voroskel.io.repair import MeshReport
 from voroskel.params import Params
+
+if TYPE_CHECKING:  # the meshes are built on first use, and OpenMesh loaded then
+    import openmesh as om
 
 
 def read_only(a: np.ndarray) -> np.ndarray:

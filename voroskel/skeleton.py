@@ -17,10 +17,14 @@ Conventions
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import openmesh as om
 
 from voroskel import properties as prop
+
+if TYPE_CHECKING:
+    import openmesh as om
 
 
 def valid_faces(valid_vertices: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -65,6 +69,8 @@ def skeletal_mesh_from_arrays(
     arrays : dict
         Property name to per-element array, attached to the mesh.
     """
+    import openmesh as om
+
     mesh = om.TriMesh(np.ascontiguousarray(points, dtype=np.float64),
                       np.ascontiguousarray(faces, dtype=np.int32))
     for name, val in arrays.items():

@@ -16,7 +16,6 @@ to zero so every step is a convex average and the flow cannot blow up.
 
 from __future__ import annotations
 
-import igl
 import numpy as np
 import scipy.sparse as sp
 
@@ -40,6 +39,8 @@ def _uniform_weights(F: np.ndarray, n: int, edges: np.ndarray | None = None) -> 
 
 
 def _cotangent_weights(X: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+    import igl  # only this weighting needs libigl
+
     L = igl.cotmatrix(X, F).tocsr()
     L.setdiag(0)
     L.eliminate_zeros()

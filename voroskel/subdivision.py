@@ -9,11 +9,14 @@ uses these counts to pick the number of rounds without subdividing.
 
 from __future__ import annotations
 
-import igl
+from typing import TYPE_CHECKING
+
 import numpy as np
-import openmesh as om
 
 from voroskel.io.adapters import mesh_arrays, mesh_from_arrays
+
+if TYPE_CHECKING:
+    import openmesh as om
 
 
 def subdivided_counts(n_vertices: int, n_edges: int, n_faces: int, rounds: int) -> int:
@@ -65,5 +68,7 @@ def loop_subdivide_arrays(V: np.ndarray, F: np.ndarray, rounds: int
                           ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`loop_subdivide` on ``(V, F)`` arrays; the original vertices come first."""
     if rounds > 0:
+        import igl  # loaded only when a mesh is subdivided
+
         V, F = igl.loop(V, F, rounds)
     return np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64)

@@ -9,13 +9,15 @@ checked float64 / int64 arrays, :func:`mesh_from_arrays` builds a ``TriMesh``.
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import openmesh as om
 
 from voroskel.errors import InputError
 from voroskel.io.read import read_mesh_arrays
+
+if TYPE_CHECKING:  # OpenMesh loads when a TriMesh is built or given
+    import openmesh as om
 
 
 def mesh_from_arrays(V: np.ndarray, F: np.ndarray) -> om.TriMesh:
@@ -26,6 +28,8 @@ def mesh_from_arrays(V: np.ndarray, F: np.ndarray) -> om.TriMesh:
     InputError
         If the arrays have the wrong shape or ``F`` indexes past ``V``.
     """
+    import openmesh as om
+
     V, F = check_arrays(V, F)
     return om.TriMesh(np.ascontiguousarray(V), np.ascontiguousarray(F, dtype=np.int32))
 
@@ -56,6 +60,11 @@ def mesh_arrays(mesh: om.TriMesh) -> tuple[np.ndarray, np.ndarray]:
     return np.array(mesh.points(), dtype=np.float64), mesh.fv_indices().astype(np.int64)
 
 
+def _is_trimesh(obj: Any) -> bool:
+    """An OpenMesh ``TriMesh`` (recognised without importing OpenMesh)."""
+    return type(obj).__name__ == "TriMesh" and type(obj).__module__.startswith("openmesh")
+
+
 def as_arrays(mesh_or_path: Any) -> tuple[np.ndarray, np.ndarray]:
     """Raw ``(V, F)`` of any mesh input :func:`voroskel.extract` accepts.
 
@@ -78,7 +87,7 @@ def as_arrays(mesh_or_path: Any) -> tuple[np.ndarray, np.ndarray]:
         If the input is of none of these kinds, or a ``PolyData`` has no faces, faces
         that are not triangles, or triangle strips (call its ``triangulate()`` first).
     """
-    if isinstance(mesh_or_path, om.TriMesh):
+    if _is_trimesh(mesh_or_path):
         return mesh_arrays(mesh_or_path)
     if isinstance(mesh_or_path, (str, os.PathLike)):
         return read_mesh_arrays(mesh_or_path)

@@ -8,16 +8,18 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import openmesh as om
 
 from voroskel.cstreams import silenced_c_output
 from voroskel.errors import InputError
 from voroskel.io.adapters import check_arrays, mesh_from_arrays
 from voroskel.io.read import read_mesh_arrays
 from voroskel.topology import check_clean, face_components
+
+if TYPE_CHECKING:
+    import openmesh as om
 
 
 @dataclass
@@ -262,6 +264,8 @@ def _halfedge_representable(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, i
     or a vertex non-manifold; we drop it explicitly, and report it, rather than let
     the half-edge mesh silently differ from the arrays.
     """
+    import openmesh as om
+
     with silenced_c_output():
         mesh = om.TriMesh(np.ascontiguousarray(V), np.ascontiguousarray(F, dtype=np.int32))
     if mesh.n_faces() == len(F):
