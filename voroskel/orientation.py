@@ -156,6 +156,8 @@ def orient_outward(
     hull_normals: np.ndarray,
     on_hull: np.ndarray,
     edge_faces: np.ndarray | None = None,
+    components: np.ndarray | None = None,
+    normals: np.ndarray | None = None,
 ) -> tuple[np.ndarray, int, int]:
     """Flip whole components so that their normals point out of the solid.
 
@@ -171,11 +173,16 @@ def orient_outward(
     edge_faces : (k, 2) int array, optional
         The two faces of every edge, -1 on the boundary (OpenMesh ``ef_indices``);
         saves finding the edges again.
+    components : (m,) int array, optional
+        The edge-connected component of every triangle, if known
+        (:func:`voroskel.topology.face_components`).
+    normals : (m, 3) float array, optional
+        The area-weighted face normals (:func:`face_normals`), if at hand.
 
     Returns
     -------
     F : (m, 3) int array
-        Reoriented copy.
+        Reoriented copy (``F`` itself when nothing is flipped).
     flipped_components : int
     undecided_components : int
         Open components with no hull vertex: left as they were.
@@ -183,20 +190,22 @@ def orient_outward(
     m = len(F)
     if edge_faces is not None:
         inner_e = (edge_faces >= 0).all(axis=1)
-        a, b = edge_faces[inner_e, 0], edge_faces[inner_e, 1]
-        g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(m, m))
-        comp = connected_components(g, directed=False)[1]
+        if components is None:
+            a, b = edge_faces[inner_e, 0], edge_faces[inner_e, 1]
+            g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(m, m))
+            components = connected_components(g, directed=False)[1]
         open_face = np.zeros(m, dtype=bool)
         open_face[edge_faces[~inner_e].max(axis=1)] = True
     else:
-        comp = face_components(F)
+        components = face_components(F) if components is None else components
         tail, head, face = _halfedges(F)
         lo, hi = np.minimum(tail, head), np.maximum(tail, head)
         _, inv, cnt = np.unique(lo * len(V) + hi, return_inverse=True, return_counts=True)
         open_face = np.zeros(m, dtype=bool)
         np.logical_or.at(open_face, face, cnt[inv] == 1)
+    comp = components
     n_comp = int(comp.max()) + 1
-    fn = face_normals(V, F)
+    fn = face_normals(V, F) if normals is None else normals
     centroid = (V[F[:, 0]] + V[F[:, 1]] + V[F[:, 2]]) / 3.0
     # Signed volume of each component about its own centre (translation invariant
     # for closed components; for open ones only its sign is used, and only as fallback).
@@ -208,17 +217,21 @@ def orient_outward(
                          minlength=n_comp)
     # a component is open when one of its faces has a boundary edge
     is_open = np.bincount(comp, weights=open_face, minlength=n_comp) > 0
-    # Hull vote: agreement of face normals with the hull's outward normal at corners.
+    # Hull vote: agreement of face normals with the hull's outward normal at corners
+    # (only the triangles touching the hull take part)
+    touch = np.flatnonzero(on_hull[F].any(axis=1))
     vote = np.zeros(n_comp)
     for k in range(3):
-        v = F[:, k]
-        agree = np.einsum("ij,ij->i", fn, hull_normals[v]) * on_hull[v]
-        vote += np.bincount(comp, weights=agree, minlength=n_comp)
-    has_hull = np.bincount(comp, weights=on_hull[F].any(axis=1), minlength=n_comp) > 0
+        v = F[touch, k]
+        agree = np.einsum("ij,ij->i", fn[touch], hull_normals[v]) * on_hull[v]
+        vote += np.bincount(comp[touch], weights=agree, minlength=n_comp)
+    has_hull = np.bincount(comp[touch], minlength=n_comp) > 0
     flip_comp = np.where(is_open & has_hull, vote < 0, volume < 0)
     undecided = int((is_open & ~has_hull).sum())
     flip_comp &= ~(is_open & ~has_hull)
-    out = F.copy()
     flip = flip_comp[comp]
+    if not flip.any():
+        return F, 0, undecided
+    out = F.copy()
     out[flip] = out[flip][:, ::-1]
     return out, int(flip_comp.sum()), undecided

@@ -78,6 +78,8 @@ class Topology:
         Edge faces, -1 on the boundary.
     face_normals : (f, 3) float array
         Area-weighted face normals.
+    components : (f,) int array or None
+        The edge-connected component of every triangle, where known.
     """
 
     V: np.ndarray
@@ -85,6 +87,7 @@ class Topology:
     ev: np.ndarray
     ef: np.ndarray
     face_normals: np.ndarray
+    components: np.ndarray | None = None
 
     @classmethod
     def of(cls, mesh: om.TriMesh) -> Topology:
@@ -100,7 +103,7 @@ class Topology:
         """The arrays of a clean mesh ``(V, F)`` (its edges found unless given)."""
         e = edges if edges is not None else edge_topology(F, len(V))
         return cls(V=V, F=F, ev=e.edges, ef=e.edge_faces,
-                   face_normals=orientation.face_normals(V, F))
+                   face_normals=orientation.face_normals(V, F), components=e.components)
 
 
 class _Timer:
@@ -183,8 +186,9 @@ def compute_poles(
         centers, radii, ok = voronoi.circumcenters(V, tet.tets, params.degenerate_tolerance)
     with timer.stage(Stage.ORIENT):
         hull_n, on_hull = voronoi.hull_vertex_normals(V, tet.hull_facets)
-        F2, flipped, undecided = orientation.orient_outward(V, surface.F, hull_n, on_hull,
-                                                            surface.ef)
+        F2, flipped, undecided = orientation.orient_outward(
+            V, surface.F, hull_n, on_hull, surface.ef, surface.components,
+            surface.face_normals)
         if flipped:
             report.flipped_components += flipped
             report.warnings.append(f"flipped {flipped} inward-facing components outward")

@@ -41,12 +41,16 @@ class EdgeTopology:
     twin : (3 f,) int64 array
         The opposite halfedge of every halfedge, -1 on the boundary.
     boundary_edges : int
+    components : (f,) int array or None
+        The edge-connected component of every triangle, where computed
+        (:func:`face_components`).
     """
 
     edges: np.ndarray
     edge_faces: np.ndarray
     twin: np.ndarray
     boundary_edges: int
+    components: np.ndarray | None = None
 
 
 def _directed_keys(F: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -110,10 +114,22 @@ def _one_fan_per_vertex(F: np.ndarray, twin: np.ndarray, n: int) -> bool:
     vertex = F.ravel()
     corners = np.bincount(vertex, minlength=n)
     low = c.copy()
-    # after k passes, f jumps 2^k corners ahead and low is the minimum over them
-    for _ in range(int(np.ceil(np.log2(max(int(corners.max()), 2)))) + 1):
+    # after k passes, f jumps 2^k corners ahead and low is the minimum over them: three
+    # passes settle fans of up to 8 corners, the few longer ones go on alone
+    for _ in range(3):
         low = np.minimum(low, low[f])
         f = f[f]
+    long_fan = corners[vertex] > 8
+    if long_fan.any():
+        idx = np.flatnonzero(long_fan)
+        local = np.full(m3, -1, dtype=np.int32)
+        local[idx] = np.arange(len(idx), dtype=np.int32)
+        fl, lo_ = local[f[idx]], low[idx]
+        for _ in range(int(np.ceil(np.log2(int(corners.max())))) - 2):
+            lo_ = np.minimum(lo_, lo_[fl])
+            fl = fl[fl]
+        low[idx] = lo_
+        f[idx] = idx[fl]
     end = nxt < 0
     # one corner stands for each chain: a path's last corner (the jumps of a path end
     # there; a cycle has none), a cycle's smallest corner

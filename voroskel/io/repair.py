@@ -6,6 +6,7 @@ counted in a :class:`MeshReport` and described in its ``warnings``.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -117,15 +118,18 @@ def repair_mesh(V: np.ndarray, F: np.ndarray, return_topology: bool = False) -> 
         assert topo is not None, "OpenMesh holds only consistent, edge-manifold meshes"
     report.boundary_edges = topo.boundary_edges
     comp = face_components(topo.edge_faces, len(F))
+    topo = dataclasses.replace(topo, components=comp)
     report.components = int(comp.max()) + 1
     return (V, F, report, topo) if return_topology else (V, F, report)
 
 
 def _drop_degenerate_faces(V: np.ndarray, F: np.ndarray, report: MeshReport) -> np.ndarray:
     """Triangles without a repeated vertex and with a non-zero area."""
+    from voroskel.orientation import face_normals
+
     a, b, c = F[:, 0], F[:, 1], F[:, 2]
     repeated = (a == b) | (b == c) | (c == a)
-    n = np.cross(V[b] - V[a], V[c] - V[a])
+    n = face_normals(V, F)
     scale = float(np.ptp(V, axis=0).max())
     degenerate = repeated | (np.einsum("ij,ij->i", n, n) <= (scale * 1e-12) ** 4)
     if not degenerate.any():
@@ -139,10 +143,15 @@ def _drop_degenerate_faces(V: np.ndarray, F: np.ndarray, report: MeshReport) -> 
 
 def _drop_duplicate_faces(V: np.ndarray, F: np.ndarray, report: MeshReport) -> np.ndarray:
     """Triangles whose vertex set no earlier triangle has."""
-    Fs = np.sort(F, axis=1)
+    a, b, c = F[:, 0], F[:, 1], F[:, 2]
+    lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+    Fs = np.stack([lo, a + b + c - lo - hi, hi], axis=1)  # each row sorted
     n = len(V)
     if n < 2**21:  # one int64 key per triangle
         key = (Fs[:, 0] << 42) | (Fs[:, 1] << 21) | Fs[:, 2]
+        sk = np.sort(key)
+        if not (sk[1:] == sk[:-1]).any():  # the usual case: no repeated triangle
+            return F
         order = np.argsort(key, kind="stable")  # equal keys keep their file order
         sk = key[order]
         same = sk[1:] == sk[:-1]
