@@ -61,6 +61,7 @@ import voroskel
 from analysis import truth as truths
 from analysis.metrics import Evaluator, Truth
 from voroskel.baselines import DETECTORS, Detector, common
+from voroskel.presets import PRESETS
 
 #: Noise levels, percent of the bounding-box diagonal (per-coordinate std).
 SIGMAS = (0.0, 0.1, 0.25, 0.5, 1.0)
@@ -71,12 +72,22 @@ QUICK_SIGMAS = (0.0, 0.5)
 QUICK_SEEDS = 1
 #: Matching tolerance, in average edge lengths of the input mesh.
 TOL = 2.0
-#: Every method of the comparison: voroskel, then the baselines of the registry.
-METHODS = ("voroskel", *DETECTORS)
+#: voroskel's methods: one per preset (``voroskel.presets.PRESETS``), paper first.
+VOROSKEL_METHODS = {f"voroskel_{name}": name
+                    for name in sorted(PRESETS, key=lambda n: n != "paper")}
+#: Every method of the comparison: voroskel's, then the baselines of the registry.
+METHODS = (*VOROSKEL_METHODS, *DETECTORS)
 
 
 def voroskel_summary(params: voroskel.Params) -> str:
     """voroskel's fixed parameters in words, read from ``params``."""
+    if params.method == "robust":
+        sub = (f"Loop subdivision to ≥ {params.min_vertices:,} vertices for the skeletons; "
+               if params.subdivide is None else "")
+        return (f"{sub}ridges and ravines by the robust method on the input mesh "
+                "(voroskel.robust: noise estimated from the mesh, creases by PCA normal "
+                "voting and a wedge fit, crests by noise-adapted curvature fits, clean "
+                "curves), one fixed parameter set")
     strong, weak = params.resolved_percentiles()
     smooth = (f"{params.smooth_iterations} smoothing iterations (step {params.smooth_step:g}, "
               f"{params.smooth_weights} weights)" if params.smoothing else "no smoothing")
@@ -89,9 +100,13 @@ def voroskel_summary(params: voroskel.Params) -> str:
 
 def method_records(params: voroskel.Params) -> dict[str, dict[str, Any]]:
     """Label, fixed parameters and sweep of every method, as the report needs them."""
-    out: dict[str, dict[str, Any]] = {"voroskel": {
-        "label": "voroskel", "summary": voroskel_summary(params), "threshold_name": "",
-        "default": None, "sweep": [], "params": params.to_dict()}}
+    out: dict[str, dict[str, Any]] = {}
+    for method, preset in VOROSKEL_METHODS.items():
+        p = voroskel.Params.preset(preset, **{k: v for k, v in params.to_dict().items()
+                                              if k in ("backend",)})
+        out[method] = {"label": f"voroskel ({preset})", "summary": voroskel_summary(p),
+                       "threshold_name": "", "default": None, "sweep": [],
+                       "params": p.to_dict()}
     for name, det in DETECTORS.items():
         out[name] = {"label": det.label, "summary": det.summary,
                      "threshold_name": det.threshold_name, "default": det.default,
@@ -200,21 +215,23 @@ def _row(case: Case, method: str) -> dict[str, Any]:
 def run_case(case: Case, tol: float = TOL) -> list[dict[str, Any]]:
     """Every method on one case: its scores, tuned upper bound and time."""
     rows = []
-    # voroskel, with the paper's defaults
-    t0 = time.perf_counter()
-    res = voroskel.extract((case.V, case.F))
-    dt = time.perf_counter() - t0
-    feat = common.from_voroskel(res, dt)
-    judge, how = voroskel_judge_positions(res, case)
-    ev = Evaluator(case.truth, judge, feat.edges, tol)
-    row = _row(case, "voroskel")
-    row.update(ev.evaluate(feat.ridge, feat.ravine))
-    row.update(time_s=dt, method_vertices=len(feat.V), judged_by=how,
-               threshold_name="", threshold=float("nan"), tuned_f1=float("nan"),
-               tuned_threshold=float("nan"), tuned_f1_matched=float("nan"),
-               tuned_threshold_matched=float("nan"), **feat.counts())
-    rows.append(row)
-    del res
+    for method, preset in VOROSKEL_METHODS.items():  # each preset, fixed parameters
+        t0 = time.perf_counter()
+        res = voroskel.extract((case.V, case.F), voroskel.Params.preset(preset))
+        dt = time.perf_counter() - t0
+        feat = common.from_voroskel(res, dt)
+        judge, how = voroskel_judge_positions(res, case)
+        ev = Evaluator(case.truth, judge, feat.edges, tol)
+        row = _row(case, method)
+        row.update(ev.evaluate(feat.ridge, feat.ravine))
+        row.update(time_s=dt, method_vertices=len(feat.V), judged_by=how,
+                   threshold_name="", threshold=float("nan"), tuned_f1=float("nan"),
+                   tuned_threshold=float("nan"), tuned_f1_matched=float("nan"),
+                   tuned_threshold_matched=float("nan"), **feat.counts())
+        robust = res.stats.get("robust", {})
+        row.update(noise_sigma_over_h=robust.get("noise_sigma_over_h", float("nan")))
+        rows.append(row)
+        del res
     # the baselines on the input mesh; one evaluator per edge set (they share one)
     evaluators: dict[bytes, Evaluator] = {}
     for det in DETECTORS.values():

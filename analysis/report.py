@@ -197,6 +197,37 @@ def _close(a: tuple[float, float], b: tuple[float, float]) -> bool:
     return abs(a[0] - b[0]) <= max(spread, MARGIN)
 
 
+def targets_section(shapes: list[str], sigmas: list[float], baselines: list[str],
+                    agg: Any) -> str:
+    """The robust method against the targets it was built for, per shape (✓ / ✗)."""
+    r = "voroskel_robust"
+    low = [sg for sg in sigmas if 0 < sg <= 0.5]
+    top = [sg for sg in sigmas if sg >= 1.0]
+    noisy = [sg for sg in sigmas if sg > 0]
+    body = []
+    for s in shapes:
+        f_low = min(agg("f1", s, sg, r)[0] for sg in low) if low else math.nan
+        f_top = min(agg("f1", s, sg, r)[0] for sg in top) if top else math.nan
+        gap = min(agg("f1", s, sg, r)[0] - max(agg("f1", s, sg, b)[0] for b in baselines)
+                  for sg in noisy)
+        clean = agg("f1", s, 0.0, r)[0] - agg("f1", s, 0.0, "voroskel_paper")[0]
+        m_low = min(agg("f1_matched", s, sg, r)[0] for sg in [0.0, *low])
+
+        def mark(v: float, ok: bool) -> str:
+            return f"{'✓' if ok else '✗'} {v:.2f}"
+        body.append([s, mark(f_low, f_low >= 0.90), mark(f_top, f_top >= 0.80),
+                     f"{'✓' if gap >= -0.02 else '✗'} {gap:+.2f}",
+                     f"{'✓' if clean >= -MARGIN else '✗'} {clean:+.2f}",
+                     mark(m_low, m_low >= 0.85)])
+    head = ["shape", "length F1, worst σ ≤ 0.5 % (≥ 0.90)", "length F1 at σ = 1 % (≥ 0.80)",
+            "vs best baseline, worst σ > 0 (≥ −0.02)", "clean: robust − paper (≥ 0)",
+            "one-to-one F1, worst σ ≤ 0.5 % (≥ 0.85)"]
+    text = ("\n## Targets of the robust method\n\n"
+            "The targets the robust method was built for (typed F1, means over the seeds; "
+            "the length-based F1 where the target was stated in it): ✓ met, ✗ missed.\n\n")
+    return text + _table(head, body) + "\n"
+
+
 def markdown(results: dict[str, Any]) -> str:
     """The report (see the module conventions)."""
     cfg = results["config"]
@@ -322,6 +353,8 @@ def markdown(results: dict[str, Any]) -> str:
         w(f"{names[m]} is the best method under noise on {wins} of {len(body)} shapes "
           "(fixed parameters, one-to-one typed F1 averaged over σ > 0).\n")
 
+    if "voroskel_robust" in methods and noisy:
+        w(targets_section(shapes, sigmas, baselines, agg))
     w("\n## Curve quality\n")
     w("Of the detected feature edges (ridges and ravines together): number of polylines "
       "(chains split at junctions and ends), their median length in edges, the share of "

@@ -187,8 +187,8 @@ class Context:
         return cls(out=Path(out), sources=_shape_sources(level), **kw)
 
     def params(self, **changes: Any) -> voroskel.Params:
-        """The paper's parameters with ``changes``, at this context's density."""
-        return voroskel.Params(min_vertices=self.min_vertices, **changes)
+        """The paper's recipe (``--preset paper``) with ``changes``, at this density."""
+        return voroskel.Params.preset("paper", min_vertices=self.min_vertices, **changes)
 
     def run(self, role: str, params: voroskel.Params) -> voroskel.Result:
         """:func:`voroskel.extract` on a role's mesh, computed once per parameter set."""

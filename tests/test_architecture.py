@@ -143,7 +143,7 @@ def test_comparison_methods_come_from_the_detector_registry() -> None:
     from analysis import compare
     from voroskel.baselines import DETECTORS
 
-    assert compare.METHODS == ("voroskel", *DETECTORS)
+    assert compare.METHODS == ("voroskel_paper", "voroskel_robust", *DETECTORS)
     rec = compare.method_records(Params())
     assert list(rec) == list(compare.METHODS)
     for name, det in DETECTORS.items():

@@ -153,7 +153,7 @@ def test_quick_run_writes_consistent_outputs(quick) -> None:
         assert float(r["f1"]) == pytest.approx(j["f1"], abs=1e-5)
         assert float(r["f1_matched"]) == pytest.approx(j["f1_matched"], abs=1e-5)
         # the tuned sweep contains the fixed threshold: it can only be as good or better
-        if r["method"] != "voroskel":
+        if not r["method"].startswith("voroskel"):
             assert float(r["tuned_f1"]) >= float(r["f1"]) - 1e-9
             assert float(r["tuned_f1_matched"]) >= float(r["f1_matched"]) - 1e-9
         # F1 is the harmonic mean of the pooled precision and recall, both metrics;

@@ -54,10 +54,11 @@ def test_notebook_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
     mannequin = Path(data) / "mannequin_hoppe_open.off" if data else None
     if mannequin is not None and mannequin.is_file():
         assert "689 -> 10,883 vertices" in text  # the paper's numbers (Fig. 10)
-        s = voroskel.extract(mannequin).summary()["features"]
+        s = voroskel.extract(mannequin, voroskel.Params.preset("paper")).summary()["features"]
     else:
         assert "using the built-in demo shape" in text
-        s = voroskel.extract(demo_shape(level=3)).summary()["features"]
+        s = voroskel.extract(demo_shape(level=3), voroskel.Params.preset("paper")).summary()[
+            "features"]
     assert (f"ridges: {s['ridge_edges']:,} edges in {s['ridge_polylines']} polylines; "
             f"ravines: {s['ravine_edges']:,} edges in {s['ravine_polylines']} polylines") in text
     assert s["ridge_edges"] > 0 and s["ravine_edges"] > 0

@@ -60,3 +60,30 @@ def test_to_dict_is_json_and_has_resolved_percentiles() -> None:
     d = Params().to_dict()
     json.dumps(d)
     assert d["strong_percentile_used"] == 1.0 and d["weak_percentile_used"] == 3.0
+
+
+def test_presets() -> None:
+    from voroskel.presets import DEFAULT_PRESET, PRESETS
+
+    # the dataclass defaults are the default preset, and every preset is valid
+    assert Params() == Params.preset(DEFAULT_PRESET)
+    for name in PRESETS:
+        assert Params.preset(name).method in ("robust", "paper")
+    paper = Params.preset("paper")
+    assert paper.method == "paper"
+    # the paper preset keeps every paper default
+    for name, f in PARAM_FIELDS.items():
+        if name != "method":
+            assert getattr(paper, name) == f.default, name
+    assert Params.preset("paper", smooth_iterations=0).resolved_percentiles() == (3.0, 5.0)
+    with pytest.raises(InputError, match="unknown preset"):
+        Params.preset("fast")
+
+
+def test_preset_option_then_other_options() -> None:
+    parser = argparse.ArgumentParser()
+    Params.add_arguments(parser)
+    p = Params.from_namespace(parser.parse_args(["--preset", "paper", "--smooth-iterations",
+                                                 "0"]))
+    assert p == Params.preset("paper", smooth_iterations=0)
+    assert Params.from_namespace(parser.parse_args(["--method", "paper"])).method == "paper"

@@ -11,7 +11,7 @@ import voroskel
 from voroskel import properties as prop
 from voroskel import shapes
 from voroskel.io import mesh_from_arrays
-from voroskel.pipeline import STAGES
+from voroskel.pipeline import ROBUST_STAGES, STAGES
 
 
 @pytest.fixture(scope="module")
@@ -141,15 +141,18 @@ def test_demo_shape_ridges_on_lobe_crests_ravines_in_valleys() -> None:
 
 def test_progress_callback_sees_every_stage() -> None:
     seen: list[tuple[str, float | None]] = []
-    voroskel.extract(shapes.torus(n_major=40, n_minor=16), voroskel.Params(subdivide=0),
+    voroskel.extract(shapes.torus(n_major=40, n_minor=16),
+                     voroskel.Params.preset("paper", subdivide=0),
                      progress=lambda s, t, m: seen.append((s, t)))
     started = [s for s, t in seen if t is None]
     ended = [s for s, t in seen if t is not None]
     assert started == ended
-    # every stage is reported, in run order (the skeleton stages once per side)
-    assert set(ended) == set(STAGES)
+    # every stage of the paper's method is reported, in run order (the skeleton
+    # stages once per side); the robust method's own stages only with it
+    expected = [s for s in STAGES if s not in ROBUST_STAGES]
+    assert set(ended) == set(expected)
     first = sorted(set(ended), key=ended.index)
-    assert first == list(STAGES)
+    assert first == expected
 
 
 @pytest.mark.data

@@ -35,6 +35,17 @@ class Params:
     :meth:`resolved_percentiles`; the value actually used is reported in the summary.
     """
 
+    # --- Section 4: how ridges and ravines are found --------------------------------
+    method: str = _f(
+        "paper",
+        "How ridges and ravines are found: 'robust' (ours: a noise level estimated "
+        "from the mesh, sharp creases by normal voting and a wedge fit, smooth crests by "
+        "noise-adapted curvature fits, clean one-edge curves; the skeletons are computed "
+        "as in the paper) or 'paper' (the paper's sharp skeletal edges, Figs. 13-18). "
+        "--preset paper gives the paper's whole recipe.",
+        "4",
+        choices=("robust", "paper"),
+    )
     # --- Section 3: sampling density -------------------------------------------------
     subdivide: int | None = _f(
         None,
@@ -127,6 +138,8 @@ class Params:
         if self.min_vertices < 0:
             raise InputError(f"min_vertices must be >= 0, got {self.min_vertices}")
         get_backend(self.backend)
+        if self.method not in _choices("method"):
+            raise InputError(f"method must be 'robust' or 'paper', got {self.method!r}")
         if self.smooth_weights not in _choices("smooth_weights"):
             raise InputError(
                 f"smooth_weights must be 'uniform' or 'cotangent', got {self.smooth_weights!r}"
@@ -185,15 +198,35 @@ class Params:
         return d
 
     @classmethod
+    def preset(cls, name: str, **changes: Any) -> Params:
+        """The parameters of a named preset (:data:`voroskel.presets.PRESETS`), changed.
+
+        Raises
+        ------
+        InputError
+            If the preset is unknown or a change is invalid.
+        """
+        from voroskel.presets import get_preset
+
+        return cls(**{**get_preset(name).values, **changes})
+
+    @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
         """Add one ``--option`` per field to ``parser``, with the field's help and section.
 
         Options left out on the command line are absent from the parsed namespace
         (``argparse.SUPPRESS``), so :meth:`from_namespace` keeps the field's default.
         """
+        from voroskel.presets import DEFAULT_PRESET, PRESETS
+
         group = parser.add_argument_group(
             "method parameters (defaults from the paper; section numbers in brackets)"
         )
+        group.add_argument(
+            "--preset", choices=tuple(PRESETS), default=argparse.SUPPRESS,
+            help="start from a named parameter set, then apply the options below: "
+            + "; ".join(f"'{p.name}': {p.summary}" for p in PRESETS.values())
+            + f" (default: {DEFAULT_PRESET})")
         for f in dataclasses.fields(cls):
             meta = f.metadata
             kw: dict[str, Any] = {"dest": f.name, "default": argparse.SUPPRESS,
@@ -213,7 +246,8 @@ class Params:
     @classmethod
     def from_namespace(cls, ns: argparse.Namespace) -> Params:
         """The parameters given on a command line built with :meth:`add_arguments`."""
-        return cls(**{k: getattr(ns, k) for k in PARAM_FIELDS if hasattr(ns, k)})
+        given = {k: getattr(ns, k) for k in PARAM_FIELDS if hasattr(ns, k)}
+        return cls.preset(ns.preset, **given) if hasattr(ns, "preset") else cls(**given)
 
 
 def _choices(name: str) -> tuple[str, ...]:

@@ -8,6 +8,7 @@ stages that share data, for users who want to stop or change something midway.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import os
 import time
@@ -27,7 +28,7 @@ from voroskel.params import Params
 from voroskel.poles import Poles, classify_poles, voronoi_poles
 from voroskel.result import Result, SkeletonResult, read_only
 from voroskel.skeleton import valid_faces
-from voroskel.subdivision import loop_subdivide_arrays, rounds_for_counts
+from voroskel.subdivision import loop_levels, rounds_for_counts
 from voroskel.topology import EdgeTopology, edge_topology
 
 if TYPE_CHECKING:  # a TriMesh is only an optional input: OpenMesh loads when one is given
@@ -53,11 +54,16 @@ class Stage(str, enum.Enum):
     SMOOTHING = "smoothing"
     SHARPNESS = "sharpness"  # normals, cos phi, thresholds and hysteresis
     DISTANCE_FILTER = "distance filter"
+    NOISE = "noise"  # the robust method only, from here to CRESTS
+    CREASES = "creases"
+    CRESTS = "crests"
     FEATURES = "features"
 
 
 #: Stage names in run order, from :class:`Stage` (the code can time no other name).
 STAGES = tuple(s.value for s in Stage)
+#: The stages only the robust method runs.
+ROBUST_STAGES = (Stage.NOISE.value, Stage.CREASES.value, Stage.CRESTS.value)
 
 
 @dataclass
@@ -80,6 +86,9 @@ class Topology:
         Area-weighted face normals.
     components : (f,) int array or None
         The edge-connected component of every triangle, where known.
+    coarser : tuple of Topology
+        The meshes this one was Loop-subdivided from, the repaired input first
+        (empty when it was not subdivided).
     """
 
     V: np.ndarray
@@ -88,6 +97,7 @@ class Topology:
     ef: np.ndarray
     face_normals: np.ndarray
     components: np.ndarray | None = None
+    coarser: tuple[Topology, ...] = ()
 
     @classmethod
     def of(cls, mesh: om.TriMesh) -> Topology:
@@ -151,10 +161,13 @@ def prepare_surface(
     rounds = (params.subdivide if params.subdivide is not None
               else rounds_for_counts(len(V), len(edges.edges), len(F), params.min_vertices))
     with timer.stage(Stage.SUBDIVIDE, f"{rounds} Loop rounds"):
-        if rounds:
-            V, F = loop_subdivide_arrays(V, F, rounds)
-            edges = None
         surface = Topology.from_arrays(V, F, edges)
+        if rounds:
+            levels = [surface]
+            for Vk, Fk in loop_levels(V, F, rounds):
+                levels.append(Topology.from_arrays(Vk, Fk))
+            surface = dataclasses.replace(levels[-1], coarser=tuple(levels[:-1]))
+            V, F = surface.V, surface.F
     stats.update(subdivision_rounds=rounds, vertices=len(V), faces=len(F),
                  edges=len(surface.ev))
     return surface, report, stats
@@ -192,7 +205,7 @@ def compute_poles(
         if flipped:
             report.flipped_components += flipped
             report.warnings.append(f"flipped {flipped} inward-facing components outward")
-            surface = Topology.from_arrays(V, F2)
+            surface = dataclasses.replace(Topology.from_arrays(V, F2), coarser=surface.coarser)
         if undecided:
             report.warnings.append(
                 f"{undecided} open components touch no convex-hull vertex: their "
@@ -328,6 +341,41 @@ def extract_features(
             features.polylines(edges, ravine, n_vertices))
 
 
+def robust_features(surface: Topology, normals: np.ndarray, timer: _Timer | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Ridges and ravines of the robust method (:mod:`voroskel.robust`) on ``surface``.
+
+    The detectors run on the repaired input mesh (``surface.coarser[0]`` when the
+    surface was subdivided), turned to the outward orientation the poles used, and
+    their edges are carried through every Loop round to the surface's edges.
+
+    Returns
+    -------
+    ridge, ravine : (m,) bool arrays
+        Per surface edge.
+    info : dict
+        The noise level and the detectors' counts, for the summary.
+    """
+    from voroskel import robust
+    from voroskel.subdivision import refine_edge_mask
+
+    timer = timer or _Timer(None)
+    chain = [*surface.coarser, surface]
+    base = chain[0]
+    if len(chain) > 1:
+        assert base.components is not None  # the repaired input knows its components
+        F = robust.align_orientation(base.V, base.F, base.components, normals)
+        if F is not base.F:
+            base = Topology.from_arrays(base.V, F)
+    found = robust.detect(base.V, base.F, base.ev, base.ef,
+                          stage=lambda name: timer.stage(Stage(name)))
+    ridge, ravine = found.ridge, found.ravine
+    for coarse, fine in zip([base, *chain[1:-1]], chain[1:], strict=True):
+        ridge = refine_edge_mask(coarse.ev, len(coarse.V), fine.ev, ridge)
+        ravine = refine_edge_mask(coarse.ev, len(coarse.V), fine.ev, ravine)
+    return ridge, ravine, found.info
+
+
 def extract(
     mesh_or_path: Any,
     params: Params | None = None,
@@ -384,8 +432,14 @@ def extract(
         outer = fut.result()
     for name, dt in outer_timer.timings.items():
         timer.timings[name] = timer.timings.get(name, 0.0) + dt
-    with timer.stage(Stage.FEATURES):
-        ridge, ravine, ridges, ravines = extract_features(top.ev, len(top.V), inner, outer)
+    if params.method == "robust":
+        ridge, ravine, stats["robust"] = robust_features(top, poles.normals, timer)
+        with timer.stage(Stage.FEATURES):
+            ridges = features.polylines(top.ev, ridge, len(top.V), top.V)
+            ravines = features.polylines(top.ev, ravine, len(top.V), top.V)
+    else:
+        with timer.stage(Stage.FEATURES):
+            ridge, ravine, ridges, ravines = extract_features(top.ev, len(top.V), inner, outer)
     arrays = {**pole_arrays(poles), prop.E_RIDGE: ridge, prop.E_RAVINE: ravine}
     for polyline in (*ridges, *ravines):
         read_only(polyline)

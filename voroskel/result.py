@@ -201,11 +201,13 @@ class Result:
             "voroskel_version": __version__,
             "input": self.stats.get("input"),
             "mesh": {**self.report.to_dict(), **{k: v for k, v in self.stats.items()
-                                                 if k != "input"}},
+                                                 if k not in ("input", "robust")}},
             "params": self.params.to_dict(),
             "inner": side(self.inner),
             "outer": side(self.outer),
             "features": {
+                "method": self.params.method,
+                **({"robust": self.stats["robust"]} if "robust" in self.stats else {}),
                 "ridge_edges": int(self.array(prop.E_RIDGE).sum()),
                 "ravine_edges": int(self.array(prop.E_RAVINE).sum()),
                 "ridge_polylines": len(self.ridges),

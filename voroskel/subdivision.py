@@ -64,6 +64,59 @@ def loop_subdivide(mesh: om.TriMesh, rounds: int) -> om.TriMesh:
     return mesh_from_arrays(*loop_subdivide_arrays(*mesh_arrays(mesh), rounds))
 
 
+def loop_levels(V: np.ndarray, F: np.ndarray, rounds: int
+                ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Every level of ``rounds`` Loop rounds, ``[(V1, F1), ..., (Vk, Fk)]``.
+
+    One round at a time gives exactly what ``rounds`` rounds at once give (libigl
+    iterates the same step), and keeps the levels for :func:`refine_edge_mask`.
+    """
+    out = []
+    for _ in range(rounds):
+        V, F = loop_subdivide_arrays(V, F, 1)
+        out.append((V, F))
+    return out
+
+
+def refine_edge_mask(coarse_edges: np.ndarray, n_coarse: int, fine_edges: np.ndarray,
+                     mask: np.ndarray) -> np.ndarray:
+    """The fine edges that halve the marked coarse edges, after one Loop round.
+
+    A Loop round keeps the ``n_coarse`` old vertices first and adds one vertex per
+    coarse edge ``(a, b)``, joined to ``a`` and ``b``: the only two old vertices among
+    its neighbours. A marked coarse edge becomes its two halves.
+
+    Parameters
+    ----------
+    coarse_edges : (m, 2) int array
+    n_coarse : int
+    fine_edges : (k, 2) int array
+        The edges of the subdivided mesh.
+    mask : (m,) bool array
+        Marked coarse edges.
+
+    Returns
+    -------
+    (k,) bool array
+    """
+    a, b = fine_edges[:, 0], fine_edges[:, 1]
+    half = (a < n_coarse) != (b < n_coarse)  # one old vertex, one new one
+    old = np.where(a < n_coarse, a, b)[half]
+    new = np.where(a < n_coarse, b, a)[half]
+    order = np.argsort(new, kind="stable")
+    parents = old[order].reshape(-1, 2)  # every new vertex has two old neighbours
+    lo, hi = parents.min(axis=1), parents.max(axis=1)
+    ck = np.minimum(coarse_edges[:, 0], coarse_edges[:, 1]) * n_coarse + \
+        np.maximum(coarse_edges[:, 0], coarse_edges[:, 1])
+    co = np.argsort(ck)
+    parent_edge = co[np.searchsorted(ck[co], lo * n_coarse + hi)]
+    marked_new = np.zeros(int(fine_edges.max()) + 1, dtype=bool)
+    marked_new[new[order][::2]] = mask[parent_edge]
+    out = np.zeros(len(fine_edges), dtype=bool)
+    out[np.flatnonzero(half)] = marked_new[new]
+    return out
+
+
 def loop_subdivide_arrays(V: np.ndarray, F: np.ndarray, rounds: int
                           ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`loop_subdivide` on ``(V, F)`` arrays; the original vertices come first."""
