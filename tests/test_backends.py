@@ -90,3 +90,39 @@ def test_runs_are_deterministic(backend: str) -> None:
     a, b = voroskel.extract((V, F), p), voroskel.extract((V, F), p)
     for name in (prop.V_POLE_INNER, prop.V_POLE_OUTER, prop.E_RIDGE, prop.E_RAVINE):
         np.testing.assert_array_equal(a.array(name), b.array(name))
+
+
+@pytest.mark.parametrize("backend", OTHERS)
+def test_nearly_coplanar_points_give_one_clear_error(backend: str,
+                                                     capfd: pytest.CaptureFixture[str]) -> None:
+    rng = np.random.default_rng(0)
+    flat = np.c_[rng.uniform(size=(500, 2)), rng.normal(size=500) * 1e-9]
+    with pytest.raises(DegenerateInputError, match="too close to degenerate"):
+        voronoi.delaunay(flat, backend)
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""  # no library chatter on the terminal
+
+
+def test_qhull_failures_are_said_in_words(monkeypatch: pytest.MonkeyPatch) -> None:
+    from scipy.spatial import QhullError
+
+    def fail(*a, **k):
+        raise QhullError("QH6271 qhull topology error (qh_check_dupridge): wide merge ...")
+
+    monkeypatch.setattr(voronoi, "Delaunay", fail)
+    with pytest.raises(DegenerateInputError) as exc:
+        voronoi.delaunay(np.random.default_rng(0).normal(size=(50, 3)), "qhull")
+    msg = str(exc.value)
+    assert "too close to degenerate" in msg and "QH6271" in msg and "dupridge" not in msg
+
+
+def test_a_missing_backend_package_is_said_before_reading(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from voroskel import backends
+
+    fake = backends.Backend("fake", "voroskel.voronoi:delaunay_qhull", "no_such_pkg_xyz",
+                            "pip install no-such", exact=True, summary="a test")
+    monkeypatch.setitem(backends.BACKENDS, "fake", fake)
+    with pytest.raises(voroskel.InputError, match="no_such_pkg_xyz"):
+        # the file does not exist: had it been read first, that would be the error
+        voroskel.extract("/nonexistent/mesh.off", voroskel.Params(backend="fake"))

@@ -153,3 +153,63 @@ def test_output_dirs_keep_clashing_suffixes(tmp_path: Path) -> None:
     files = [tmp_path / "a.obj", tmp_path / "a.off", tmp_path / "s" / "b.PLY"]
     assert batch.output_dirs(files, tmp_path, Path("o")) == [
         Path("o/a_obj"), Path("o/a_off"), Path("o/s/b")]
+
+
+def test_folders_holding_results_are_skipped_and_said(tmp_path: Path,
+                                                      capfd: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    src = tmp_path / "scans"
+    src.mkdir()
+    igl.write_triangle_mesh(str(src / "torus.off"), *torus(n_major=40, n_minor=16))
+    # an earlier `extract -o scans/done`: surface.ply and friends inside the folder
+    assert main(["extract", str(src / "torus.off"), "-o", str(src / "done"), "-q",
+                 "--subdivide", "0"]) == 0
+    skipped: list[Path] = []
+    assert batch.find_meshes(src, skipped=skipped) == [src / "torus.off"]
+    assert skipped == [src / "done"]
+    capfd.readouterr()
+    assert main(["batch", str(src), "-o", str(tmp_path / "out"), "-q", "-j", "1",
+                 "--subdivide", "0"]) == 0
+    err = capfd.readouterr().err
+    assert f"skipped {src / 'done'}" in err and "voroskel result" in err
+    rows = batch.read_summary(tmp_path / "out" / batch.SUMMARY_NAME)
+    assert [r["file"] for r in rows] == ["torus.off"]
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_batch_and_keeps_what_finished(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    src = tmp_path / "scans"
+    src.mkdir()
+    for k in range(12):  # each takes a few seconds: Loop rounds and a dense Delaunay
+        igl.write_triangle_mesh(str(src / f"m{k:02d}.off"),
+                                *torus(n_major=40 + k, n_minor=16))
+    out = tmp_path / "out"
+    # a shell that starts jobs in the background ignores SIGINT for them: undo that
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "voroskel", "batch", str(src), "-o", str(out), "-j", "2",
+         "--min-vertices", "20000", "-q"], stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    summary = out / batch.SUMMARY_NAME
+    t0 = time.time()
+    # wait until one mesh has finished (its outputs are in place), then press Ctrl-C
+    while not any(out.glob("m*/summary.json")) and time.time() - t0 < 120:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    t_int = time.time()
+    _, err = proc.communicate(timeout=60)
+    assert time.time() - t_int < 5, "the batch kept running after Ctrl-C"
+    assert proc.returncode == 130
+    assert "interrupted" in err and "Traceback" not in err
+    rows = batch.read_summary(summary)
+    done = {r["file"] for r in rows}
+    assert 1 <= len(done) < 12
+    for r in rows:  # every row is a finished mesh with its outputs
+        assert r["status"] == "ok"
+        assert (out / Path(r["file"]).stem / "summary.json").is_file()
+    # nothing half written: no staging folder left behind
+    assert not list(out.rglob(".voroskel-*"))

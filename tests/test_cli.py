@@ -670,3 +670,15 @@ def test_outputs_open_in_trimesh_and_pyvista(demo_dir: Path, name: str) -> None:
     assert ("mesh_edge" if name == "surface.ply" else "skeletal_edge") in raw
     p = pv.read(demo_dir / name)
     assert p.n_points == len(el["vertex"]) and p.n_cells == len(el["face"])
+
+
+@pytest.mark.parametrize("where", ["under a file", "unwritable"])
+def test_output_folder_that_cannot_be_made(tmp_path: Path, torus_off: Path, where: str,
+                                           capfd: pytest.CaptureFixture[str]) -> None:
+    out = torus_off / "sub" if where == "under a file" else Path("/proc/voroskel-test/out")
+    before = sorted(tmp_path.rglob("*"))
+    assert cli.main(["extract", str(torus_off), "-o", str(out), *FAST]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("voroskel: error: ")
+    assert "cannot be created" in err[0] and "Traceback" not in err[0]
+    assert sorted(tmp_path.rglob("*")) == before  # nothing written

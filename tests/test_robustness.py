@@ -403,3 +403,18 @@ def test_self_intersecting_data_meshes_are_processed(data_dir: Path, name: str) 
     r = voroskel.extract(data_dir / name, voroskel.Params(subdivide=0))
     assert r.array(prop.V_POLE_INNER_VALID).mean() > 0.99
     assert r.summary()["features"]["ridge_edges"] > 0
+
+
+@pytest.mark.parametrize(("name", "make", "exc", "words", "extra"), REFUSED,
+                         ids=[r[0] for r in REFUSED])
+def test_every_refusal_of_a_file_names_it(tmp_path: Path, name: str, make: Callable,
+                                          exc: type, words: str, extra: list[str]) -> None:
+    path = make(tmp_path)
+    with pytest.raises(exc) as info:
+        voroskel.extract(path, voroskel.Params(subdivide=1 if extra else 0))
+    assert str(info.value).startswith(str(path))
+
+
+def test_one_bad_vertex_is_said_in_the_singular(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match=r"1 vertex has NaN"):
+        voroskel.extract(_nan(tmp_path), voroskel.Params(subdivide=0))

@@ -69,3 +69,27 @@ def test_screenshot_from_outdir_and_mesh(run, tmp_path: Path) -> None:
     png2 = tmp_path / "mesh.png"
     assert main(["view", str(mesh), "--screenshot", str(png2), "--subdivide", "0"]) == 0
     assert png2.stat().st_size > 10_000
+
+
+def test_percentile_options_apply_to_a_result_folder(run, tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch,
+                                                     capfd: pytest.CaptureFixture[str]) -> None:
+    from voroskel import viewer
+
+    _, out = run
+    seen = []
+    monkeypatch.setattr(viewer, "screenshot", lambda data, path, **kw: seen.append(data) or
+                        Path(path))
+    png = tmp_path / "v.png"
+    assert main(["view", str(out), "--screenshot", str(png), "--strong-percentile", "20",
+                 "--weak-percentile", "30"]) == 0
+    assert (seen[-1].strong_percentile, seen[-1].weak_percentile) == (20.0, 30.0)
+    # and they change what is drawn: more ridges at the looser thresholds
+    n = len(seen[-1].V)
+    assert len(feature_edges(seen[-1].inner, n, 20, 30)) > len(
+        feature_edges(seen[-1].inner, n, 1, 3))
+    # options that cannot apply to computed skeletons are refused in one line
+    capfd.readouterr()
+    assert main(["view", str(out), "--screenshot", str(png), "--smooth-iterations", "3"]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--smooth-iterations" in err[0] and "cannot apply" in err[0]

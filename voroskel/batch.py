@@ -28,6 +28,7 @@ import argparse
 import csv
 import io
 import os
+import shutil
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -49,15 +50,35 @@ COLUMNS = ("file", "status", "error", "vertices", "subdivision_rounds", "ridge_e
 BatchProgress = Callable[[int, int, int, float, dict[str, Any]], None]
 
 
+def is_result_folder(folder: Path) -> bool:
+    """True when ``folder`` holds a ``summary.json`` written by voroskel."""
+    import json
+
+    summary = folder / "summary.json"
+    if not summary.is_file():
+        return False
+    try:
+        return "voroskel_version" in json.loads(summary.read_text())
+    except (OSError, ValueError, TypeError):
+        return False
+
+
 def find_meshes(folder: str | os.PathLike[str],
-                exclude: str | os.PathLike[str] | None = None) -> list[Path]:
+                exclude: str | os.PathLike[str] | None = None,
+                skipped: list[Path] | None = None) -> list[Path]:
     """Every mesh file under ``folder``, recursively, sorted.
+
+    Folders holding a voroskel result (:func:`is_result_folder`: the ``surface.ply``,
+    skeletons and polylines of an earlier ``extract``) are not meshes to process and
+    are skipped with everything below them.
 
     Parameters
     ----------
     folder : path-like
     exclude : path-like, optional
         A folder whose contents are skipped (the output folder).
+    skipped : list, optional
+        Receives the result folders that were skipped.
 
     Returns
     -------
@@ -73,7 +94,9 @@ def find_meshes(folder: str | os.PathLike[str],
         raise InputError(f"{root}: no such folder")
     skip = Path(exclude).resolve() if exclude is not None else None
     found = []
-    for p in root.rglob("*"):
+    results: set[Path] = set()
+    known: dict[Path, bool] = {}  # folder -> holds a result (each summary read once)
+    for p in sorted(root.rglob("*")):
         rel = p.relative_to(root)
         if any(part.startswith(".") for part in rel.parts):
             continue
@@ -81,7 +104,17 @@ def find_meshes(folder: str | os.PathLike[str],
             continue
         if skip is not None and p.resolve().is_relative_to(skip):
             continue
+        held = [d for d in (p.parent, *p.parent.parents) if d.is_relative_to(root)]
+        for d in held:
+            if d not in known:
+                known[d] = is_result_folder(d)
+        result = next((d for d in held if known[d]), None)
+        if result is not None:
+            results.add(result)
+            continue
         found.append(p)
+    if skipped is not None:
+        skipped.extend(sorted(results))
     return sorted(found)
 
 
@@ -164,9 +197,11 @@ def _run_local(tasks: list[tuple[str, str, str]], params: Params, force: bool,
     import multiprocessing
     from concurrent.futures import as_completed
 
-    # spawn: no fork of a parent that may hold threads (numpy, the circumcenter pool)
+    # spawn: no fork of a parent that may hold threads (numpy, the circumcenter pool);
+    # the workers ignore Ctrl-C, which only the parent handles
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_ignore_sigint)
+    try:
         futures = {pool.submit(process_mesh, p, o, params, force, lab): i
                    for i, (p, o, lab) in enumerate(tasks)}
         for fut in as_completed(futures):
@@ -175,6 +210,32 @@ def _run_local(tasks: list[tuple[str, str, str]], params: Params, force: bool,
                 yield i, fut.result()
             except Exception as exc:  # the worker process died (killed, segfault)
                 yield i, _failed(tasks[i][2], exc)
+    except BaseException:  # Ctrl-C (or the caller stopped): drop what has not finished
+        _stop(pool)
+        raise
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _ignore_sigint() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queued tasks and end the running ones at once."""
+    terminate = getattr(pool, "terminate_workers", None)  # Python 3.14
+    if terminate is not None:
+        terminate()
+        return
+    # shutdown forgets the worker processes: take them first
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        proc.terminate()  # an unfinished mesh leaves only its hidden staging folder
+    for proc in procs:
+        proc.join(timeout=2)
 
 
 def _run_dask(tasks: list[tuple[str, str, str]], params: Params, force: bool,
@@ -230,8 +291,13 @@ def run_batch(
     scheduler: Any = None,
     progress: BatchProgress | None = None,
     force: bool = False,
+    warn: Callable[[str], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run the method on every mesh of ``folder`` and write ``batch_summary.csv``.
+
+    On Ctrl-C the queued meshes are cancelled and the running ones stopped at once;
+    the finished ones keep their outputs and their rows in ``batch_summary.csv``, and
+    the ``KeyboardInterrupt`` goes on to the caller.
 
     Parameters
     ----------
@@ -250,6 +316,8 @@ def run_batch(
         :data:`BatchProgress`, called after each mesh.
     force : bool
         Replace existing outputs (without it a mesh whose folder holds outputs fails).
+    warn : callable, optional
+        Gets one line for every folder skipped because it holds a voroskel result.
 
     Returns
     -------
@@ -263,7 +331,11 @@ def run_batch(
     """
     params = params or Params()
     root, out = Path(folder), Path(outdir)
-    files = find_meshes(root, exclude=out)
+    skipped: list[Path] = []
+    files = find_meshes(root, exclude=out, skipped=skipped)
+    for d in skipped:
+        if warn:
+            warn(f"skipped {d}: it holds a voroskel result, not meshes to process")
     if not files:
         raise InputError(f"{root}: no mesh files ({', '.join(SUPPORTED_SUFFIXES)}) found")
     if jobs is not None and jobs < 1:
@@ -280,12 +352,20 @@ def run_batch(
     rows: list[dict[str, Any] | None] = [None] * len(tasks)
     t0 = time.perf_counter()
     done = failed = 0
-    for i, row in stream:
-        rows[i] = row
-        done += 1
-        failed += row["status"] != "ok"
-        if progress:
-            progress(done, len(tasks), failed, time.perf_counter() - t0, row)
+    try:
+        for i, row in stream:
+            rows[i] = row
+            done += 1
+            failed += row["status"] != "ok"
+            if progress:
+                progress(done, len(tasks), failed, time.perf_counter() - t0, row)
+    except KeyboardInterrupt:
+        # what finished keeps its outputs and its rows; the rest was never written
+        write_summary([r for r in rows if r is not None], out / SUMMARY_NAME)
+        for d in dirs:
+            for stage in Path(d).glob(".voroskel-*"):
+                shutil.rmtree(stage, ignore_errors=True)
+        raise
     final = [r for r in rows if r is not None]
     write_summary(final, out / SUMMARY_NAME)
     return final
@@ -315,7 +395,8 @@ def run_batch_command(args: argparse.Namespace) -> int:
     params = Params.from_namespace(args)
     progress = None if args.quiet else _Counter(sys.stderr)
     rows = run_batch(args.folder, args.output, params, jobs=args.jobs,
-                     scheduler=args.scheduler, progress=progress, force=args.force)
+                     scheduler=args.scheduler, progress=progress, force=args.force,
+                     warn=lambda m: print(f"voroskel: {m}", file=sys.stderr))
     bad = [r for r in rows if r["status"] != "ok"]
     for r in bad:
         print(f"voroskel: failed: {r['file']}: {r['error']}", file=sys.stderr)

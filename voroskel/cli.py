@@ -125,8 +125,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INPUT
     except KeyboardInterrupt:
         if args.command == "batch":
-            print("voroskel: interrupted; meshes already finished keep their outputs, and no "
-                  "batch summary was written", file=sys.stderr)
+            print("voroskel: interrupted; the meshes that finished keep their outputs and "
+                  "their rows in the batch summary, the others were stopped",
+                  file=sys.stderr)
         else:
             print("voroskel: interrupted; no partial output was left", file=sys.stderr)
         return 130

@@ -113,10 +113,28 @@ def compact_skeleton(result: Result, side: str) -> dict[str, np.ndarray]:
 def check_output_dir(
     outdir: str | os.PathLike[str], force: bool = False, inputs: tuple[Any, ...] = ()
 ) -> Path:
-    """Refuse an output folder whose files exist (unless ``force``) or include an input."""
+    """Refuse an output folder that cannot be made, holds outputs (unless ``force``) or an input.
+
+    Raises
+    ------
+    OutputError
+        If ``outdir`` or a folder above it is a file, it cannot be created or written
+        to, its outputs exist and ``force`` is False, or an output is an input file.
+    """
     out = Path(outdir)
     if out.exists() and not out.is_dir():
         raise OutputError(f"{out}: exists and is not a folder")
+    # the nearest folder that exists must be a writable folder for ours to be made
+    above = out
+    while not above.exists() and above != above.parent:
+        above = above.parent
+    if not above.is_dir():
+        raise OutputError(f"{out}: cannot be created, {above} is a file, not a folder")
+    try:  # a real test: permissions alone do not tell (root, /proc, read-only mounts)
+        os.rmdir(tempfile.mkdtemp(prefix=".voroskel-check-", dir=above))
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot be created: no folder can be made in {above} "
+                          f"({exc.strerror or exc})") from None
     targets = [out / name for name in OUTPUT_FILES]
     for inp in inputs:
         if isinstance(inp, (str, os.PathLike)) and Path(inp).exists():
@@ -155,20 +173,29 @@ def write_outputs(
     Raises
     ------
     OutputError
-        If outputs exist and ``force`` is False, or an output would overwrite an input.
+        If outputs exist and ``force`` is False, an output would overwrite an input,
+        or the folder cannot be made or written to (nothing is left half written).
     """
     out = check_output_dir(outdir, force, inputs)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot create the output folder "
+                          f"({exc.strerror or exc})") from None
     # Write everything into a hidden folder beside the outputs and move the files into
     # place only when all are complete: an interrupted run leaves no partial set of
     # outputs (and, with force, the previous set as it was).
-    stage = Path(tempfile.mkdtemp(prefix=".voroskel-", dir=out))
     try:
-        staged = _write_files(result, stage, out)
-        for p in staged.values():
-            os.replace(p, out / p.name)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
+        stage = Path(tempfile.mkdtemp(prefix=".voroskel-", dir=out))
+        try:
+            staged = _write_files(result, stage, out)
+            for p in staged.values():
+                os.replace(p, out / p.name)
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+    except OSError as exc:  # a full disk, a folder made read-only meanwhile, ...
+        raise OutputError(f"{out}: the outputs could not be written "
+                          f"({exc.strerror or exc})") from None
     return {k: out / p.name for k, p in staged.items()}
 
 

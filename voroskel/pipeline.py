@@ -22,6 +22,8 @@ import numpy as np
 
 from voroskel import features, orientation, sharpness, smoothing, voronoi
 from voroskel import properties as prop
+from voroskel.backends import get_backend
+from voroskel.errors import InputError
 from voroskel.io.adapters import as_arrays
 from voroskel.io.repair import MeshReport, repair_mesh
 from voroskel.params import Params
@@ -418,6 +420,19 @@ def extract(
     True
     """
     params = params or Params()
+    get_backend(params.backend).load()  # a missing package is said before any work
+    try:
+        return _extract(mesh_or_path, params, progress)
+    except InputError as exc:  # an error about a file starts with its path
+        where = str(mesh_or_path) if isinstance(mesh_or_path, (str, os.PathLike)) else ""
+        if where and not str(exc).startswith(where):
+            raise type(exc)(f"{where}: {exc}") from None
+        raise
+
+
+def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | None
+             ) -> Result:
+    """:func:`extract` once the parameters and the backend are known to be usable."""
     timer = _Timer(progress)
     top, report, stats = prepare_surface(mesh_or_path, params, timer)
     top, poles, pstats = compute_poles(top, params, report, timer)

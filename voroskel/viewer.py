@@ -14,6 +14,7 @@ pyvista is an optional dependency (``pip install 'voroskel[viewer]'``).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -23,7 +24,7 @@ import numpy as np
 from voroskel import properties as prop
 from voroskel.errors import InputError
 from voroskel.options import add_common_options
-from voroskel.params import Params
+from voroskel.params import PARAM_FIELDS, Params
 from voroskel.properties import SIDES
 
 if TYPE_CHECKING:  # the command line registers `view` without loading the pipeline
@@ -253,6 +254,19 @@ def run_view_command(args: argparse.Namespace) -> int:
     target = Path(args.target)
     if target.is_dir():
         data = from_outdir(target)
+        given = [k for k in PARAM_FIELDS if hasattr(args, k)] + \
+            (["preset"] if hasattr(args, "preset") else [])
+        other = [k for k in given if k not in ("strong_percentile", "weak_percentile")]
+        if other:
+            opts = ", ".join("--" + k.replace("_", "-") for k in other)
+            raise InputError(f"{opts}: cannot apply to a result folder, whose skeletons "
+                             "are computed; run voroskel extract (or view the mesh) instead")
+        strong = getattr(args, "strong_percentile", data.strong_percentile)
+        weak = getattr(args, "weak_percentile", max(data.weak_percentile, strong))
+        if weak < strong:
+            raise InputError(f"--weak-percentile ({weak}) must be >= --strong-percentile "
+                             f"({strong})")
+        data = dataclasses.replace(data, strong_percentile=strong, weak_percentile=weak)
     else:
         from voroskel.pipeline import extract
 

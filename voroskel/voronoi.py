@@ -25,6 +25,7 @@ name.
 from __future__ import annotations
 
 import os
+import re
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -32,6 +33,7 @@ import numpy as np
 from scipy.spatial import Delaunay, QhullError
 
 from voroskel.backends import get_backend
+from voroskel.cstreams import silenced_c_output
 from voroskel.errors import DegenerateInputError
 
 
@@ -111,10 +113,14 @@ def delaunay_qhull(points: np.ndarray) -> Tetrahedralization:
     points = _check_points(points)
     centred = points - points.mean(axis=0)
     try:
-        tri = Delaunay(centred)
+        with silenced_c_output():
+            tri = Delaunay(centred)
     except QhullError as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "Qhull error"
-        raise DegenerateInputError(f"no Delaunay tetrahedralization: {first}") from None
+        code = re.search(r"QH\d+", str(exc))
+        raise DegenerateInputError(
+            "no Delaunay tetrahedralization: the points are too close to degenerate for "
+            "Qhull (nearly coplanar or coincident parts); try --backend tetgen"
+            + (f" (Qhull {code.group(0)})" if code else "")) from None
     tets = tri.simplices.astype(np.int32, copy=False)
     hull = tri.convex_hull.astype(np.int32, copy=False)
     missing = _missing_points(tets, len(points))
@@ -152,7 +158,14 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
     tio = tetgenpy.TetgenIO()
     tio.setup_points(centred)
     # Q: quiet; n: neighbours (the i-th is opposite the i-th corner, -1 on the hull)
-    out = tetgenpy.tetrahedralize("Qn", tio)
+    try:
+        with silenced_c_output():  # TetGen prints its own messages past Python's streams
+            out = tetgenpy.tetrahedralize("Qn", tio)
+    except RuntimeError:  # tetgenpy turns TetGen's failures into an anonymous error
+        raise DegenerateInputError(
+            "no Delaunay tetrahedralization: TetGen found the points too close to "
+            "degenerate (nearly coplanar parts or points too close together for its "
+            "tolerance); try --backend qhull") from None
     tets = np.ascontiguousarray(out.tetrahedra(), dtype=np.int32)
     neighbors = np.ascontiguousarray(out.neighbors(), dtype=np.int32)
     P = out.points()
