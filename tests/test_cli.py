@@ -156,7 +156,7 @@ def torus_off(tmp_path: Path) -> Path:
 
 def test_demo_writes_the_output_files(demo_dir: Path) -> None:
     """Exactly the six documented files, no temporary leftovers, none empty."""
-    assert len(OUTPUT_FILES) == 6
+    assert len(OUTPUT_FILES) == 8
     assert sorted(p.name for p in demo_dir.iterdir()) == sorted(OUTPUT_FILES)
     for p in demo_dir.iterdir():
         assert p.stat().st_size > 0
@@ -682,3 +682,40 @@ def test_output_folder_that_cannot_be_made(tmp_path: Path, torus_off: Path, wher
     assert len(err) == 1 and err[0].startswith("voroskel: error: ")
     assert "cannot be created" in err[0] and "Traceback" not in err[0]
     assert sorted(tmp_path.rglob("*")) == before  # nothing written
+
+
+@pytest.mark.parametrize("kind", ["ridges", "ravines"])
+def test_feature_lines_load_as_lines_in_trimesh_and_pyvista(demo_dir: Path,
+                                                           summary: dict[str, Any],
+                                                           kind: str) -> None:
+    """ridges.ply is lines for trimesh, ridges.obj lines for pyvista; both the same edges."""
+    import pyvista as pv
+    import trimesh
+
+    n_edges = summary["features"][f"{kind[:-1]}_edges"]
+    assert n_edges > 0
+    path = trimesh.load(demo_dir / f"{kind}.ply")
+    assert isinstance(path, trimesh.path.Path3D)
+    segs = sum(len(e.points) - 1 for e in path.entities)
+    assert segs == n_edges
+    poly = pv.read(demo_dir / f"{kind}.obj")
+    assert poly.n_lines == summary["features"][f"{kind[:-1]}_polylines"]
+    assert poly.lines.size - poly.n_lines == n_edges + poly.n_lines  # points per line
+    # the same vertices in both files
+    np.testing.assert_allclose(np.unique(path.vertices, axis=0),
+                               np.unique(np.asarray(poly.points, dtype=float), axis=0),
+                               atol=1e-6)
+
+
+def test_what_each_reader_keeps_is_what_the_readme_says(demo_dir: Path) -> None:
+    """pyvista keeps positions, triangles and normals of surface.ply; trimesh keeps every
+    property in metadata['_ply_raw']; the README's outputs section says exactly this."""
+    import pyvista as pv
+    import trimesh
+
+    p = pv.read(demo_dir / "surface.ply")
+    assert "Normals" in p.point_data and "radius_inner" not in p.point_data
+    raw = trimesh.load(demo_dir / "surface.ply", process=False).metadata["_ply_raw"]
+    assert "radius_inner" in raw["vertex"]["data"].dtype.names
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    assert "pyvista.read" in readme and "_ply_raw" in readme

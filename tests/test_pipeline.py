@@ -213,3 +213,13 @@ def test_open_mesh_is_processed_and_stays_open() -> None:
     assert iv.mean() > 0.95
     core = shapes.torus_core_distance(r.array(prop.V_POLE_INNER)[iv])
     assert np.median(core) < 0.01
+
+
+def test_keyword_parameters() -> None:
+    V, F = shapes.torus(n_major=40, n_minor=16)
+    a = voroskel.extract((V, F), subdivide=0, method="paper")
+    b = voroskel.extract((V, F), voroskel.Params(subdivide=0, method="paper"))
+    assert a.params == b.params
+    np.testing.assert_array_equal(a.array(prop.E_RIDGE), b.array(prop.E_RIDGE))
+    with pytest.raises(voroskel.InputError, match=r"'subdivisions'.*not a field of voroskel\.Params"):
+        voroskel.extract((V, F), subdivisions=0)

@@ -13,8 +13,11 @@ file                       content
                            element with ``cos_phi``, ``strong``, ``weak``, ``hysteresis``,
                            ``kept`` for every edge that has a cos phi
 ``outer_skeleton.ply``     the same for the outer skeleton
-``ridges.obj``             ridge polylines (OBJ ``l`` lines)
+``ridges.obj``             ridge polylines (OBJ ``l`` lines: pyvista, MeshLab, Blender)
 ``ravines.obj``            ravine polylines
+``ridges.ply``             the same ridge edges as a PLY of vertices and a plain ``edge``
+                           element (what trimesh loads as lines, a ``Path3D``)
+``ravines.ply``            the same for the ravines
 ``summary.json``           counts, every threshold used, warnings, timings per stage
 =========================  ==============================================================
 
@@ -50,7 +53,13 @@ from voroskel.properties import SIDES
 from voroskel.result import Result
 
 OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",
-                "ridges.obj", "ravines.obj", "summary.json")
+                "ridges.obj", "ravines.obj", "ridges.ply", "ravines.ply", "summary.json")
+
+
+def _role(name: str) -> str:
+    """The key of an output file in ``summary.json``'s ``outputs`` (``ridges_ply``, ...)."""
+    stem, suffix = name.split(".")
+    return f"{stem}_ply" if stem in ("ridges", "ravines") and suffix == "ply" else stem
 #: Edge properties of a skeletal mesh, in the order of the ``skeletal_edge`` element.
 SKELETON_EDGE_PROPERTIES = (prop.E_COS_PHI, prop.E_STRONG, prop.E_WEAK, prop.E_HYSTERESIS,
                             prop.E_KEPT)
@@ -201,7 +210,7 @@ def write_outputs(
 
 def _write_files(result: Result, stage: Path, out: Path) -> dict[str, Path]:
     """Write every output file into ``stage``; the summary names their places in ``out``."""
-    paths = {name.split(".")[0]: stage / name for name in OUTPUT_FILES}
+    paths = {_role(name): stage / name for name in OUTPUT_FILES}
     surf = surface_export(result)
     normals = surf[prop.V_NORMAL]
     summary = result.summary()
@@ -221,8 +230,12 @@ def _write_files(result: Result, stage: Path, out: Path) -> dict[str, Path]:
                   edges=a["edges"], edge_element="skeletal_edge",
                   edge_data={_ply_name(k): a[k] for k in SKELETON_EDGE_PROPERTIES},
                   comments=[*comments, f"{side} skeletal mesh"])
-    write_polylines_obj(paths["ridges"], surf["V"], result.ridges, "ridges")
-    write_polylines_obj(paths["ravines"], surf["V"], result.ravines, "ravines")
+    for kind, key in (("ridges", prop.E_RIDGE), ("ravines", prop.E_RAVINE)):
+        write_polylines_obj(paths[kind], surf["V"], getattr(result, kind), kind)
+        e = surf["edges"][surf[key]]
+        used, local = np.unique(e, return_inverse=True)
+        write_ply(paths[f"{kind}_ply"], surf["V"][used], None, edges=local.reshape(-1, 2),
+                  edge_element="edge", comments=[*comments, f"{kind}: feature edges"])
     summary["outputs"] = {k: str(out / v.name) for k, v in paths.items()}
     write_json(paths["summary"], summary)
     return paths

@@ -382,6 +382,7 @@ def extract(
     mesh_or_path: Any,
     params: Params | None = None,
     progress: ProgressCallback | None = None,
+    **changes: Any,
 ) -> Result:
     """Run the paper's whole method on a triangle mesh.
 
@@ -394,9 +395,14 @@ def extract(
         taken as it is (:func:`voroskel.io.as_arrays`). Every input is checked and
         repaired first (:func:`voroskel.io.repair_mesh`).
     params : Params, optional
-        Defaults from the paper (:class:`voroskel.params.Params`).
+        Every threshold (:class:`voroskel.params.Params`; its defaults are the robust
+        method with the paper's skeleton parameters; ``Params.preset("paper")`` is the
+        paper's whole recipe).
     progress : callable, optional
         ``progress(stage, seconds, message)``, see :data:`ProgressCallback`.
+    **changes
+        Fields of :class:`~voroskel.params.Params` to change, by name, e.g.
+        ``extract("scan.ply", subdivide=0, method="paper")``.
 
     Returns
     -------
@@ -405,7 +411,8 @@ def extract(
     Raises
     ------
     voroskel.errors.InputError
-        If the mesh cannot be read or processed (a one-line reason).
+        If the mesh cannot be read or processed, or a keyword is not a ``Params``
+        field (a one-line reason).
 
     Examples
     --------
@@ -420,6 +427,15 @@ def extract(
     True
     """
     params = params or Params()
+    if changes:
+        from voroskel.params import PARAM_FIELDS
+
+        unknown = sorted(set(changes) - set(PARAM_FIELDS))
+        if unknown:
+            raise InputError(f"extract() got {', '.join(map(repr, unknown))}, which "
+                             f"{'is' if len(unknown) == 1 else 'are'} not a field of "
+                             f"voroskel.Params (fields: {', '.join(PARAM_FIELDS)})")
+        params = params.replace(**changes)
     get_backend(params.backend).load()  # a missing package is said before any work
     try:
         return _extract(mesh_or_path, params, progress)
