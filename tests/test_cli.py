@@ -10,6 +10,7 @@ against summary.json by parsing them here, independently of voroskel.
 from __future__ import annotations
 
 import dataclasses
+import io
 import itertools
 import json
 import os
@@ -631,7 +632,7 @@ def test_extract_icosphere_and_stdout(tmp_path: Path, capfd: pytest.CaptureFixtu
 
 
 def test_console_script_subprocess(tmp_path: Path) -> None:
-    """``python -m voroskel.cli extract`` as a separate process, with progress display."""
+    """``python -m voroskel.cli extract`` as a separate process, its stderr not a terminal."""
     mesh = write_off(tmp_path / "torus.off", *torus(n_major=40, n_minor=16))
     out = tmp_path / "out"
     env = dict(os.environ)
@@ -643,12 +644,8 @@ def test_console_script_subprocess(tmp_path: Path) -> None:
     )
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
-    # one line per finished stage: "  <stage>   <seconds> s ...", and nothing else
-    stage_lines = [ln for ln in proc.stderr.splitlines()
-                   if re.match(r"^  \S.*\s\d+\.\d\d s\b", ln)]
-    assert len(stage_lines) >= 3
-    assert stage_lines == proc.stderr.splitlines()
-    assert stage_lines[0].split()[0] == "load"
+    # not on a terminal: no progress display, nothing on stderr for a clean mesh
+    assert proc.stderr == ""
     assert f"outputs written to {out.resolve()}/:" in proc.stdout
     assert sorted(p.name for p in out.iterdir()) == sorted(OUTPUT_FILES)
     summary = json.loads((out / "summary.json").read_text())
@@ -719,3 +716,36 @@ def test_what_each_reader_keeps_is_what_the_readme_says(demo_dir: Path) -> None:
     assert "radius_inner" in raw["vertex"]["data"].dtype.names
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
     assert "pyvista.read" in readme and "_ply_raw" in readme
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_display_on_a_terminal_shows_both_skeletons() -> None:
+    from voroskel import progress as display
+
+    assert display.stages(io.StringIO()) is None  # not a terminal: quiet
+    assert display.stages(_Terminal(), quiet=True) is None
+    term = _Terminal()
+    prog = display.stages(term)
+    voroskel.extract(torus(n_major=40, n_minor=16), voroskel.Params(subdivide=0),
+                     progress=prog)
+    prog.close()
+    text = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", term.getvalue()).replace("\r", "\n")
+    for stage in ("load", "delaunay", "poles", "smoothing", "features"):
+        assert re.search(rf"^  {stage}\s+\d+\.\d\d s", text, re.M), stage
+    assert "(inner" in text and "(outer" in text  # the two threads each say their side
+
+
+def test_batch_bar_counts_files() -> None:
+    from voroskel import progress as display
+
+    term = _Terminal()
+    bar = display.batch(term, 0)
+    for k in range(1, 4):
+        bar(k, 3, k // 3, 1.0 * k, {"file": f"m{k}.off", "status": "ok"})
+    bar.close()
+    text = term.getvalue()
+    assert "3/3" in text and "m3.off: ok" in text and "1 failed" in text

@@ -146,7 +146,7 @@ def test_progress_callback_sees_every_stage() -> None:
                      progress=lambda s, t, m: seen.append((s, t)))
     started = [s for s, t in seen if t is None]
     ended = [s for s, t in seen if t is not None]
-    assert started == ended
+    assert sorted(started) == sorted(ended)  # the two skeletons' threads interleave
     # every stage of the paper's method is reported, in run order (the skeleton
     # stages once per side); the robust method's own stages only with it
     expected = [s for s in STAGES if s not in ROBUST_STAGES]
@@ -221,5 +221,6 @@ def test_keyword_parameters() -> None:
     b = voroskel.extract((V, F), voroskel.Params(subdivide=0, method="paper"))
     assert a.params == b.params
     np.testing.assert_array_equal(a.array(prop.E_RIDGE), b.array(prop.E_RIDGE))
-    with pytest.raises(voroskel.InputError, match=r"'subdivisions'.*not a field of voroskel\.Params"):
+    with pytest.raises(voroskel.InputError,
+                       match=r"'subdivisions'.*not a field of voroskel\.Params"):
         voroskel.extract((V, F), subdivisions=0)

@@ -371,32 +371,19 @@ def run_batch(
     return final
 
 
-class _Counter:
-    """``[ 12/40] done, 1 failed, 00:31 elapsed``: in place on a terminal, else a line each."""
-
-    def __init__(self, stream: Any) -> None:
-        self.stream = stream
-        self.tty = stream.isatty()
-
-    def __call__(self, done: int, total: int, failed: int, elapsed: float,
-                 row: dict[str, Any]) -> None:
-        m, s = divmod(int(elapsed), 60)
-        w = len(str(total))
-        line = f"[{done:>{w}}/{total}] done, {failed} failed, {m:02d}:{s:02d} elapsed"
-        if self.tty:
-            self.stream.write("\r" + line + ("\n" if done == total else ""))
-        else:
-            self.stream.write(f"{line}  {row['file']}: {row['status']}\n")
-        self.stream.flush()
-
-
 def run_batch_command(args: argparse.Namespace) -> int:
     """``voroskel batch``: returns 0 if every mesh succeeded, 1 if some failed."""
+    from voroskel import progress as display
+
     params = Params.from_namespace(args)
-    progress = None if args.quiet else _Counter(sys.stderr)
-    rows = run_batch(args.folder, args.output, params, jobs=args.jobs,
-                     scheduler=args.scheduler, progress=progress, force=args.force,
-                     warn=lambda m: print(f"voroskel: {m}", file=sys.stderr))
+    bar = display.batch(sys.stderr, 0, args.quiet)
+    try:
+        rows = run_batch(args.folder, args.output, params, jobs=args.jobs,
+                         scheduler=args.scheduler, progress=bar, force=args.force,
+                         warn=lambda m: print(f"voroskel: {m}", file=sys.stderr))
+    finally:
+        if bar is not None:
+            bar.close()
     bad = [r for r in rows if r["status"] != "ok"]
     for r in bad:
         print(f"voroskel: failed: {r['file']}: {r['error']}", file=sys.stderr)

@@ -61,27 +61,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _Progress:
-    """Prints one line per finished stage to stderr, and the stage being run on a TTY."""
-
-    def __init__(self, stream: Any) -> None:
-        self.stream = stream
-        self.tty = stream.isatty()
-        self.t0 = time.perf_counter()
-
-    def __call__(self, stage: str, seconds: float | None, message: str) -> None:
-        detail = f" ({message})" if message else ""
-        if seconds is None:
-            if self.tty:
-                self.stream.write(f"  ... {stage}{detail}\r")
-                self.stream.flush()
-            return
-        line = f"  {stage:<16} {seconds:8.2f} s{detail}"
-        pad = " " * 10 if self.tty else ""
-        self.stream.write(f"{line}{pad}\n")
-        self.stream.flush()
-
-
 def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
     from voroskel.output import check_output_dir, write_outputs
     from voroskel.pipeline import extract
@@ -89,9 +68,15 @@ def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
     params = Params.from_namespace(args)
     inputs = (mesh,) if isinstance(mesh, (str, Path)) else ()
     check_output_dir(out, args.force, inputs)  # fail before the long stages
-    progress = None if args.quiet else _Progress(sys.stderr)
+    from voroskel import progress as display
+
+    progress = display.stages(sys.stderr, args.quiet)
     t0 = time.perf_counter()
-    result = extract(mesh, params, progress=progress)
+    try:
+        result = extract(mesh, params, progress=progress)
+    finally:
+        if progress is not None:
+            progress.close()
     paths = write_outputs(result, out, force=args.force, inputs=inputs)
     for w in result.warnings:
         print(f"voroskel: warning: {w}", file=sys.stderr)

@@ -456,7 +456,7 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
     # The two skeletons are independent and numpy/scipy release the GIL in their array
     # work, so the outer one runs in a second thread. Its stage times are added to the
     # inner one's: per-stage numbers are then summed over both, the total is wall time.
-    outer_timer = _Timer(None)
+    outer_timer = _Timer(progress)  # the display is thread-safe: both report their stages
     with ThreadPoolExecutor(1) as pool:
         fut = pool.submit(process_skeleton, top, poles, "outer", params, outer_timer)
         inner = process_skeleton(top, poles, "inner", params, timer)
