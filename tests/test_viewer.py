@@ -93,3 +93,44 @@ def test_percentile_options_apply_to_a_result_folder(run, tmp_path: Path,
     assert main(["view", str(out), "--screenshot", str(png), "--smooth-iterations", "3"]) == 2
     err = capfd.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--smooth-iterations" in err[0] and "cannot apply" in err[0]
+
+
+def test_up_axis_and_cameras() -> None:
+    from voroskel.viewer import camera_direction, up_axis
+
+    tall_y = np.array([[0, 0, 0], [1, 3, 0.5]], float)
+    tall_z = np.array([[0, 0, 0], [1, 0.5, 3]], float)
+    assert up_axis(tall_y) == 1 and up_axis(tall_z) == 2 and up_axis(tall_z, "x") == 0
+    d, up = camera_direction(tall_y, "front")
+    np.testing.assert_allclose(d, [0, 0, 1], atol=1e-12)  # a Y-up model faces +z
+    np.testing.assert_allclose(up, [0, 1, 0])
+    d, _ = camera_direction(tall_z, "top")
+    assert d[2] > 0.99  # from above
+    d, _ = camera_direction(tall_y, "iso")
+    assert (d > 0).all() and abs(np.linalg.norm(d) - 1) < 1e-12
+    d, _ = camera_direction(tall_y, "front", azimuth=90, elevation=0)
+    np.testing.assert_allclose(d, [1, 0, 0], atol=1e-12)
+    with pytest.raises(voroskel.InputError, match="camera"):
+        camera_direction(tall_y, "below")
+
+
+@pytest.mark.parametrize("camera", ["front", "top", "iso"])
+def test_screenshot_frames_the_model_quietly(run, tmp_path: Path, camera: str,
+                                             capfd: pytest.CaptureFixture[str]) -> None:
+    from PIL import Image
+
+    _, out = run
+    png = tmp_path / f"{camera}.png"
+    capfd.readouterr()
+    assert main(["view", str(out), "--screenshot", str(png), "--camera", camera,
+                 "--size", "400", "300", "--line-width", "4"]) == 0
+    o, err = capfd.readouterr()
+    assert err == ""  # no VTK warnings on the terminal
+    img = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    assert img.shape == (300, 400, 3)
+    background = (np.abs(img - img[0, 0]).sum(axis=2) < 10)
+    filled = ~background
+    rows, cols = np.flatnonzero(filled.any(axis=1)), np.flatnonzero(filled.any(axis=0))
+    # the model spans most of the frame in at least one direction, and is centred
+    assert max(np.ptp(rows) / 300, np.ptp(cols) / 400) > 0.7
+    assert abs(cols.mean() - 200) < 60 and abs(rows.mean() - 150) < 60

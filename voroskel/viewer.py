@@ -146,7 +146,8 @@ def _faces(F: np.ndarray) -> np.ndarray:
 
 
 def build_scene(data: ViewData, plotter: Any, show_inner: bool = False,
-                show_outer: bool = False, show_poles: bool = False) -> dict[str, Any]:
+                show_outer: bool = False, show_poles: bool = False,
+                line_width: float = 3.0) -> dict[str, Any]:
     """Add the surface, features, skeletons and pole clouds to a pyvista plotter.
 
     Returns the actors by name, so widgets can toggle them.
@@ -168,8 +169,8 @@ def build_scene(data: ViewData, plotter: Any, show_inner: bool = False,
                              (data.outer, RAVINE_COLOR, "ravines")):
         e = feature_edges(side, n, data.strong_percentile, data.weak_percentile)
         if len(e):
-            actors[key] = plotter.add_mesh(_lines(pv, lifted, e), color=color, line_width=3,
-                                           name=key)
+            actors[key] = plotter.add_mesh(_lines(pv, lifted, e), color=color,
+                                           line_width=line_width, name=key)
     for side, color, key, show in ((data.inner, INNER_COLOR, "inner skeleton", show_inner),
                                    (data.outer, OUTER_COLOR, "outer skeleton", show_outer)):
         if len(side.F):
@@ -229,19 +230,100 @@ def _interactive(data: ViewData, title: str) -> None:
     pl.show()
 
 
+#: Named views: ``front`` looks at the model along its forward axis, ``side`` from its
+#: right, ``top`` from above, ``iso`` from the front, right and above at once.
+CAMERAS = ("front", "side", "top", "iso")
+UP_AXES = ("auto", "x", "y", "z")
+
+
+def up_axis(V: np.ndarray, up: str = "auto") -> int:
+    """The vertical axis of a model: given, or ``y`` when the model is at least as tall
+    in ``y`` as in ``z`` (scanned models such as the Stanford ones are stored Y-up, CAD
+    and many heads Z-up), else ``z``."""
+    if up != "auto":
+        return "xyz".index(up)
+    ext = np.ptp(V, axis=0)
+    return 1 if ext[1] >= ext[2] else 2
+
+
+def camera_direction(V: np.ndarray, camera: str = "iso", up: str = "auto",
+                     azimuth: float | None = None, elevation: float | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Unit direction from the model toward the camera, and the up vector.
+
+    With ``azimuth`` / ``elevation`` (degrees, about the up axis from the front view),
+    they replace the named ``camera``.
+
+    Raises
+    ------
+    InputError
+        If ``camera`` or ``up`` is not one of :data:`CAMERAS`, :data:`UP_AXES`.
+    """
+    if camera not in CAMERAS:
+        raise InputError(f"camera must be one of {', '.join(CAMERAS)}, got {camera!r}")
+    if up not in UP_AXES:
+        raise InputError(f"up must be one of {', '.join(UP_AXES)}, got {up!r}")
+    u = up_axis(V, up)
+    upv = np.eye(3)[u]
+    # front: toward +z for a Y-up model, toward -y for a Z-up one; right: +x
+    front = np.eye(3)[2] if u == 1 else (-np.eye(3)[1] if u == 2 else np.eye(3)[1])
+    right = np.cross(upv, front)
+    az, el = {"front": (0.0, 0.0), "side": (90.0, 0.0), "top": (0.0, 89.0),
+              "iso": (45.0, 30.0)}[camera]
+    az = az if azimuth is None else azimuth
+    el = el if elevation is None else elevation
+    a, e = np.radians(az), np.radians(el)
+    d = np.cos(e) * (np.cos(a) * front + np.sin(a) * right) + np.sin(e) * upv
+    return d / np.linalg.norm(d), upv
+
+
 def screenshot(data: ViewData, path: str | Path, size: tuple[int, int] = (900, 900),
                show_inner: bool = False, show_outer: bool = False,
-               show_poles: bool = False) -> Path:
-    """Render the viewer's scene off screen to a PNG."""
+               show_poles: bool = False, camera: str = "iso", up: str = "auto",
+               azimuth: float | None = None, elevation: float | None = None,
+               line_width: float | None = None) -> Path:
+    """Render the viewer's scene off screen to a PNG, the surface filling the frame.
+
+    Parameters
+    ----------
+    data : ViewData
+    path : path-like
+    size : (width, height)
+    show_inner, show_outer, show_poles : bool
+    camera, up, azimuth, elevation
+        See :func:`camera_direction`.
+    line_width : float, optional
+        Feature lines in pixels (default: scaled with the image, at least 3).
+    """
     import pyvista as pv
 
-    pl = pv.Plotter(off_screen=True, window_size=list(size))
-    actors = build_scene(data, pl, show_inner, show_outer, show_poles)
-    pl.camera_position = "iso"
-    pl.reset_camera(bounds=actors["bounds"])  # frame the surface, not far poles
-    out = Path(path)
-    pl.screenshot(str(out))
-    pl.close()
+    from voroskel.cstreams import silenced_c_output
+
+    direction, upv = camera_direction(data.V, camera, up, azimuth, elevation)
+    width = line_width if line_width is not None else max(3.0, min(size) / 250)
+    with silenced_c_output():  # VTK's warnings (no X server, ...) are not for the user
+        pl = pv.Plotter(off_screen=True, window_size=list(size))
+        actors = build_scene(data, pl, show_inner, show_outer, show_poles, width)
+        # a parallel projection framed on the surface's own extent in the image plane
+        # (not on far poles, nor on a bounding sphere that leaves wide margins)
+        right = np.cross(direction, upv)
+        right /= np.linalg.norm(right)
+        cam_up = np.cross(right, direction)
+        x, y = data.V @ right, data.V @ cam_up
+        centre = (right * (x.max() + x.min()) / 2 + cam_up * (y.max() + y.min()) / 2
+                  + direction * float((data.V @ direction).mean()))
+        radius = float(np.linalg.norm(np.ptp(data.V, axis=0)))
+        pl.camera.focal_point = centre
+        pl.camera.position = centre + direction * radius * 3
+        pl.camera.up = cam_up
+        pl.enable_parallel_projection()
+        aspect = size[0] / size[1]
+        pl.camera.parallel_scale = 0.53 * max(np.ptp(y), np.ptp(x) / aspect)
+        pl.reset_camera_clipping_range()
+        del actors
+        out = Path(path)
+        pl.screenshot(str(out))
+        pl.close()
     return out
 
 
@@ -272,8 +354,10 @@ def run_view_command(args: argparse.Namespace) -> int:
 
         data = from_result(extract(target, Params.from_namespace(args)))
     if args.screenshot:
-        out = screenshot(data, args.screenshot, show_inner=args.inner, show_outer=args.outer,
-                         show_poles=args.poles)
+        out = screenshot(data, args.screenshot, size=(args.size[0], args.size[1]),
+                         show_inner=args.inner, show_outer=args.outer, show_poles=args.poles,
+                         camera=args.camera, up=args.up, azimuth=args.azimuth,
+                         elevation=args.elevation, line_width=args.line_width)
         print(f"screenshot written to {out}")
         return 0
     _interactive(data, f"voroskel: {target.name}")
@@ -295,5 +379,18 @@ def register(sub: Any) -> None:
     p.add_argument("--inner", action="store_true", help="show the inner skeletal mesh")
     p.add_argument("--outer", action="store_true", help="show the outer skeletal mesh")
     p.add_argument("--poles", action="store_true", help="show the pole clouds")
+    p.add_argument("--camera", choices=CAMERAS, default="iso",
+                   help="screenshot view (default: iso)")
+    p.add_argument("--up", choices=UP_AXES, default="auto",
+                   help="the model's vertical axis (default: y when the model is at least "
+                   "as tall in y as in z, as scans are stored, else z)")
+    p.add_argument("--azimuth", type=float, default=None, metavar="DEG",
+                   help="screenshot camera angle about the up axis, from the front")
+    p.add_argument("--elevation", type=float, default=None, metavar="DEG",
+                   help="screenshot camera angle above the horizon")
+    p.add_argument("--size", type=int, nargs=2, default=(900, 900), metavar=("W", "H"),
+                   help="screenshot size in pixels (default: 900 900)")
+    p.add_argument("--line-width", type=float, default=None, metavar="PX",
+                   help="feature line width in pixels (default: scaled with --size, >= 3)")
     add_common_options(p)
     p.set_defaults(func=run_view_command)
