@@ -36,7 +36,7 @@ def test_the_command_line_starts_without_geometry_libraries() -> None:
             "import voroskel.cli as c\n"
             "c.build_parser()\n"
             "for argv in (['--version'], ['--help'], ['extract', '--help'], ['batch', '--help'],"
-            " ['view', '--help']):\n"
+            " ['view', '--help'], ['plot', '--help']):\n"
             "    with contextlib.redirect_stdout(io.StringIO()):\n"
             "        try:\n"
             "            c.main(argv)\n"

@@ -124,7 +124,7 @@ def test_screenshot_frames_the_model_quietly(run, tmp_path: Path, camera: str,
     capfd.readouterr()
     assert main(["view", str(out), "--screenshot", str(png), "--camera", camera,
                  "--size", "400", "300", "--line-width", "4"]) == 0
-    o, err = capfd.readouterr()
+    err = capfd.readouterr().err
     assert err == ""  # no VTK warnings on the terminal
     img = np.asarray(Image.open(png).convert("RGB")).astype(int)
     assert img.shape == (300, 400, 3)

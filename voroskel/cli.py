@@ -24,7 +24,7 @@ EXIT_INPUT = 2
 #: Further subcommands, each a module with ``register(subparsers)`` adding a parser whose
 #: defaults hold ``func(args) -> exit status``. A module that fails to import is a bug
 #: and must fail loudly, never make its command vanish.
-SUBCOMMAND_MODULES = ("voroskel.batch", "voroskel.viewer")
+SUBCOMMAND_MODULES = ("voroskel.batch", "voroskel.viewer", "voroskel.plots")
 
 
 def build_parser() -> argparse.ArgumentParser:
