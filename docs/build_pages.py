@@ -14,7 +14,12 @@ It writes, inside ``docs/`` (all listed in ``.gitignore``):
   outputs of ``python -m paper_figures``: every ``paper_figures/images/figNN.json``
   (caption, parameters, measured numbers) with its PNG embedded;
 - ``comparison.md``: the "Compare with curvature ridges" page, from
-  ``analysis/results/comparison.md`` and its plots.
+  ``analysis/results/comparison.md`` and its plots;
+- ``cli.md``: the command line, every subcommand and option, from the parser itself;
+- ``usage.md``: outputs, what each reader keeps, accepted and refused inputs, batch
+  and view, taken from the README's sections (one text, two places);
+- ``walkthrough.md``: the pipeline notebook, executed at build time (nbclient) with
+  its printed results and figures, when nbclient is installed.
 """
 
 from __future__ import annotations
@@ -225,11 +230,112 @@ def _write_if_changed(path: Path, text: str) -> None:
         path.write_text(text, encoding="utf-8")
 
 
+def cli_page() -> str:
+    """Every subcommand of ``voroskel`` with its full ``--help``, from the parser."""
+    import argparse
+
+    from voroskel.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    out = ["# Command line", "",
+           "Generated from the parser by `docs/build_pages.py`: what `voroskel COMMAND "
+           "--help` prints. `python -m voroskel` is the same command.", "",
+           "```text", parser.format_help().rstrip(), "```", ""]
+    for name, p in sub.choices.items():
+        out += [f"## `voroskel {name}`", "", "```text", p.format_help().rstrip(), "```", ""]
+    return "\n".join(out)
+
+
+#: README sections copied into the usage page, in this order.
+USAGE_SECTIONS = ("Use", "Outputs", "What input voroskel accepts, repairs and refuses")
+
+
+def usage_page(readme: Path = ROOT / "README.md") -> str:
+    """The README's sections on use, outputs and inputs, as one page of the site."""
+    text = readme.read_text(encoding="utf-8")
+    parts = re.split(r"^## ", text, flags=re.M)
+    by_title = {p.split("\n", 1)[0].strip(): p.split("\n", 1)[1] for p in parts[1:]}
+    out = ["# Using voroskel", "",
+           "These sections are the README's, copied by `docs/build_pages.py`.", ""]
+    for title in USAGE_SECTIONS:
+        body = by_title[title]
+        # links into the repository become its paths (the site holds only its pages)
+        body = re.sub(r"(?<!!)\[([^\]]+)\]\((?!https?:)([^)#]+)\)",
+                      lambda m: f"{m.group(1)} (`{m.group(2)}`)", body)
+        body = re.sub(r"!\[([^\]]*)\]\((?!https?:)([^)]+)\)",
+                      lambda m: f"![{m.group(1)}](../{m.group(2)})", body)
+        out += [f"## {title}", "", body.strip(), ""]
+    return "\n".join(out)
+
+
+NOTEBOOK = ROOT / "notebooks" / "pipeline_walkthrough.ipynb"
+NOTEBOOK_OUT = DOCS / "walkthrough"
+
+
+def walkthrough_page(notebook: Path = NOTEBOOK) -> str | None:
+    """The notebook run top to bottom, as a page with its outputs (None: no nbclient)."""
+    try:
+        import nbclient
+        import nbformat
+    except ImportError:
+        return None
+    import base64
+    import os
+
+    nb = nbformat.read(notebook, as_version=4)
+    env_path = os.environ.get("PYTHONPATH", "")
+    os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env_path]))
+    os.environ.setdefault("MPLBACKEND", "module://matplotlib_inline.backend_inline")
+    from voroskel.cstreams import silenced_c_output
+
+    try:  # the kernel's own log lines are not the build's (errors raise anyway)
+        with silenced_c_output():
+            nbclient.NotebookClient(nb, timeout=900, kernel_name="python3",
+                                    resources={"metadata": {"path": str(ROOT)}}).execute()
+    finally:
+        os.environ["PYTHONPATH"] = env_path
+    NOTEBOOK_OUT.mkdir(exist_ok=True)
+    out = ["# Walkthrough: the pipeline stage by stage", "",
+           f"`{notebook.relative_to(ROOT).as_posix()}`, executed when this site was built.",
+           ""]
+    k = 0
+    for cell in nb.cells:
+        if cell.cell_type == "markdown":
+            out += [re.sub(r"^(#+) ", r"#\1 ", cell.source, flags=re.M), ""]
+            continue
+        out += ["```python", cell.source, "```", ""]
+        for o in cell.get("outputs", []):
+            if o.output_type == "stream":
+                out += ["```text", o.text.rstrip(), "```", ""]
+            elif "image/png" in o.get("data", {}):
+                k += 1
+                name = f"cell{k:02d}.png"
+                _write_bytes_if_changed(NOTEBOOK_OUT / name,
+                                        base64.b64decode(o["data"]["image/png"]))
+                out += [f"![output {k}](walkthrough/{name})", ""]
+            elif "text/plain" in o.get("data", {}):
+                out += ["```text", o["data"]["text/plain"].rstrip(), "```", ""]
+    return "\n".join(out)
+
+
+def _write_bytes_if_changed(path: Path, data: bytes) -> None:
+    if not path.exists() or path.read_bytes() != data:
+        path.write_bytes(data)
+
+
 def main() -> None:
     """Write every generated page."""
     write_api(public_modules())
     _write_if_changed(DOCS / "reproduce.md", reproduce_page(load_records()))
     _write_if_changed(DOCS / "comparison.md", comparison_page())
+    _write_if_changed(DOCS / "cli.md", cli_page())
+    _write_if_changed(DOCS / "usage.md", usage_page())
+    page = walkthrough_page()
+    if page is None:
+        page = ("# Walkthrough\n\nInstall the `notebook` extra to render "
+                "`notebooks/pipeline_walkthrough.ipynb` here at build time.\n")
+    _write_if_changed(DOCS / "walkthrough.md", page)
 
 
 if __name__ == "__main__":

@@ -45,10 +45,12 @@ def _modules() -> list[str]:
 
 
 def test_index_and_pages_exist(site: Path) -> None:
-    for page in ("index", "api", "reproduce", "comparison", "py-modindex"):
+    for page in ("index", "api", "reproduce", "comparison", "cli", "usage", "walkthrough",
+                 "py-modindex"):
         assert (site / f"{page}.html").is_file(), page
     index = (site / "index.html").read_text(encoding="utf-8")
-    for page in ("api.html", "reproduce.html", "comparison.html"):
+    for page in ("api.html", "reproduce.html", "comparison.html", "cli.html", "usage.html",
+                 "walkthrough.html"):
         assert page in index, f"index does not link {page}"
 
 
@@ -106,6 +108,45 @@ def test_comparison_page_has_the_report_and_its_plots(site: Path) -> None:
     source = (ROOT / "analysis" / "results" / "comparison.md").read_text(encoding="utf-8")
     for heading in re.findall(r"^## (.+)$", source, flags=re.M):
         assert heading.split(":")[0].split("(")[0].strip() in html, heading
-    assert re.search(r'<img[^>]*src="_images/f1_vs_sigma\.png"', html)
-    assert (site / "_images" / "f1_vs_sigma.png").is_file()
-    assert "f1_any_vs_sigma.png" in html
+    assert re.search(r'<img[^>]*src="_images/f1_matched_vs_sigma\.png"', html)
+    assert (site / "_images" / "f1_matched_vs_sigma.png").is_file()
+    assert "f1_vs_sigma.png" in html
+
+
+def _text(site: Path, page: str) -> str:
+    import html as html_lib
+
+    raw = html_lib.unescape((site / f"{page}.html").read_text(encoding="utf-8"))
+    return re.sub(r"\s+", " ", re.sub(r"<[^>]+>", "", raw))
+
+
+def test_cli_page_has_every_command_and_option(site: Path) -> None:
+    import argparse
+
+    from voroskel.cli import build_parser
+
+    text = _text(site, "cli")
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(sub.choices) >= {"extract", "demo", "batch", "view", "plot"}
+    for name, p in sub.choices.items():
+        assert f"voroskel {name}" in text, name
+        for action in p._actions:
+            for opt in action.option_strings:
+                assert opt in text, (name, opt)
+
+
+def test_usage_page_has_the_outputs_and_input_tables(site: Path) -> None:
+    text = _text(site, "usage")
+    for words in ("surface.ply", "ridges.ply", "What each reader keeps", "_ply_raw",
+                  "NaN or infinite coordinates", "refused", "voroskel batch", "voroskel view"):
+        assert words in text, words
+
+
+def test_walkthrough_is_rendered_with_its_outputs(site: Path) -> None:
+    pytest.importorskip("nbclient")
+    html = (site / "walkthrough.html").read_text(encoding="utf-8")
+    images = re.findall(r'<img[^>]*src="_images/(cell\d+\.png)"', html)
+    assert len(images) >= 4
+    text = _text(site, "walkthrough")
+    assert "ridges:" in text and "ravines:" in text  # the printed results are there

@@ -70,7 +70,7 @@ BACKENDS: dict[str, Backend] = {b.name: b for b in (
             summary="scipy.spatial.Delaunay (Qhull), always installed; it merges nearly "
             "degenerate facets, so every chosen pole is re-checked to be locally Delaunay"),
     Backend("tetgen", "voroskel.voronoi:delaunay_tetgen", "tetgenpy",
-            "pip install 'voroskel[fast]'", exact=True,
+            "pip install '.[fast]' in the voroskel checkout", exact=True,
             summary="TetGen's exact predicates through tetgenpy (AGPL-3.0); the same "
             "tetrahedra as Qhull on general input, 3-7x faster on the Delaunay step"),
 )}

@@ -8,7 +8,7 @@ the strong and weak percentiles of the hysteresis thresholds, recomputing the fe
 on the spot from the stored cos phi values (the distance filter keeps its T_dist).
 ``--screenshot FILE`` renders the same scene off screen to a PNG and exits.
 
-pyvista is an optional dependency (``pip install 'voroskel[viewer]'``).
+pyvista is an optional dependency (``pip install '.[viewer]' in the voroskel checkout``).
 """
 
 from __future__ import annotations
@@ -332,7 +332,7 @@ def run_view_command(args: argparse.Namespace) -> int:
     try:
         import pyvista  # noqa: F401
     except ImportError:
-        raise InputError("the viewer needs pyvista: pip install 'voroskel[viewer]'") from None
+        raise InputError("the viewer needs pyvista: pip install '.[viewer]' in the voroskel checkout") from None
     target = Path(args.target)
     if target.is_dir():
         data = from_outdir(target)

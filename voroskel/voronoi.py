@@ -142,7 +142,7 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
     Gives the same tetrahedra as Qhull on general input, 3-7 times faster on this step
     (1-2.6 times on a whole run, measured on the bunny and Igea head).
     TetGen is AGPL-3.0 licensed; ``tetgenpy`` is an optional dependency
-    (``pip install voroskel[fast]``).
+    (``pip install '.[fast]'`` in the checkout).
 
     Raises
     ------
