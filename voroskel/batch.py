@@ -243,8 +243,8 @@ def _run_dask(tasks: list[tuple[str, str, str]], params: Params, force: bool,
     try:
         import distributed
     except ImportError:
-        raise InputError("--scheduler needs Dask distributed: pip install '.[batch]' in the voroskel checkout"
-                         ) from None
+        raise InputError("--scheduler needs Dask distributed: pip install '.[batch]' in "
+                         "the voroskel checkout") from None
     own = isinstance(scheduler, str)
     try:
         client = distributed.Client(scheduler) if own else scheduler

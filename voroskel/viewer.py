@@ -332,7 +332,8 @@ def run_view_command(args: argparse.Namespace) -> int:
     try:
         import pyvista  # noqa: F401
     except ImportError:
-        raise InputError("the viewer needs pyvista: pip install '.[viewer]' in the voroskel checkout") from None
+        raise InputError("the viewer needs pyvista: pip install '.[viewer]' in the "
+                         "voroskel checkout") from None
     target = Path(args.target)
     if target.is_dir():
         data = from_outdir(target)

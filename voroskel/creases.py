@@ -1,0 +1,735 @@
+"""Sharp creases of a noisy mesh: where two smooth sheets meet at an angle.
+
+Conventions
+-----------
+* **What is measured**: a crease is a curve where the surface's normal jumps, the
+  line where two smooth sheets meet at an angle (CAD edges, the rim of a lens, the
+  seam of two fused spheres). Smooth curvature extrema (an ellipsoid's equator) are
+  not creases; they belong to the crest detector.
+* **Units**: every radius is a multiple of the noise-corrected mean edge length
+  ``h_c`` (:func:`voroskel.noise.estimate_noise`), so that nothing grows with the
+  noise; positions are processed as ``(V - centre) / h_c``. The crease strength
+  :attr:`Creases.strength` is a ratio of eigenvalues, without units.
+* **Ridge / ravine**: on an outward-oriented mesh a **ridge** is a convex crease (the
+  surface falls away on both sides, as along a box's edges) and a **ravine** a
+  concave one (an inner corner). On an inverted mesh they swap.
+* **Edges** are the given ``edges`` (OpenMesh order,
+  :func:`voroskel.topology.edge_topology`): the masks index exactly those rows.
+
+Method
+------
+1. **Normal voting** (:func:`pca_votes`, :func:`crease_strength`,
+   :func:`crease_frames`): the PCA normal ``n_p`` of the
+   area-weighted vertices within :data:`PCA_RADIUS` of each vertex, then the tensor
+   ``C_p = Σ A_q n_q n_qᵀ`` over the vertices ``q`` within :data:`VOTE_RADIUS`
+   (``A_q`` the vertex area). With ``λ0 <= λ1 <= λ2`` its eigenvalues, the strength
+   is ``m₂ = (λ1 - λ0) / (λ0 + λ1 + λ2)``: about 0 on a smooth sheet (one normal), large
+   where two normals meet; subtracting ``λ0`` removes most of the isotropic noise
+   floor. The eigenvector of ``λ2`` (signed by the mesh normal) is the normal, that of
+   ``λ1`` the direction *across* the crease, their cross product the direction
+   *along* it. Vertices with ``m₂ >`` :data:`T_LOW` form the **band**.
+2. **Wedge fit** (:func:`wedge_fits`): at every band vertex, heights ``z`` of the
+   vertices within :data:`FIT_RADIUS` over the tangent frame (``t`` across, ``s``
+   along), area-weighted least squares of the wedge ``z = c0 + c1 t + c2 |t - δ| +
+   c3 s² + c4 s + c5 s t`` for every offset ``δ`` of the scan
+   (:data:`OFFSET_RANGE`, :data:`OFFSET_STEP`), and of the quadric (``t²`` in place of
+   ``|t - δ|``). The best ``δ`` places the crease inside the band; ``c2 < 0`` there
+   means convex. A vertex is a **candidate** when ``|δ|`` is at most
+   :data:`MAX_OFFSET` of its local edge length (the crease passes through it) and the
+   wedge fits better than the quadric (it is a crease, not a tight bend).
+3. **Non-maximum suppression**: a candidate goes when another one within
+   :data:`NMS_RADIUS`, lying more across than along from it, is nearer its own crease
+   (smaller ``|δ|`` relative to the local edge length).
+4. **Crease edges**: mesh edges between candidates within 60 degrees
+   (:data:`ALONG_COS`) of the crease direction.
+5. **Chains** (:mod:`voroskel.curves`), :data:`PASSES` times: bridge gaps of cost up
+   to :data:`GAP` through the band, break full triangles and cycles of at most
+   :data:`CYCLE_EDGES` edges, prune spurs up to :data:`SPUR`. The cost of an edge is
+   its length times ``1 +`` :data:`OFFSET_COST` ``(o0 + o1) +`` :data:`TURN_COST`
+   ``(1 - cos)``, ``o`` the end points' ``|δ|`` over their local edge length and
+   ``cos`` the edge's alignment with the crease: paths follow the crease vertices.
+   Then hysteresis (a curve must reach ``m₂ >`` :data:`T_HIGH` somewhere) and pieces
+   shorter than :data:`MIN_LENGTH` go.
+6. **Types**: ridge where the wedge slope ``c2``, averaged twice over each vertex and
+   its curve neighbours (:data:`TYPE_SMOOTHING`), is negative at the edge, ravine
+   otherwise.
+
+The parameters are the study's (the robust crease study, PCA variant), chosen on the
+seed-0 noisy cases of lens, twin, mechpart, fandisk and block and held out on the
+rest; one fixed set for every mesh, the only adaptive quantities being ``h_c`` and
+the local edge length.
+
+Cost: the ball queries are one KD-tree pair query per radius (3 and 2 ``h_c`` for all
+vertices, 2.5 for the band, 1 among the candidates); sums over balls are sparse
+products; the offset scan costs one pass over the fit pairs for all offsets at once
+(prefix sums of the moments along ``t``, and a rank-one update of the 5-term fit for
+the sixth term). See :func:`detect_creases` for the timings.
+
+Examples
+--------
+>>> from voroskel import shapes
+>>> from voroskel.noise import estimate_noise
+>>> from voroskel.topology import edge_topology
+>>> V, F, _ = shapes.lens(n_rings=24, n_around=96)
+>>> topo = edge_topology(F, len(V))
+>>> found = detect_creases(V, F, topo.edges, topo.edge_faces,
+...                        estimate_noise(V, F, topo.edges))
+>>> int(found.ridge.sum()), int(found.ravine.sum())  # the rim: 96 edges, convex
+(96, 0)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from voroskel import curves
+from voroskel.noise import NoiseEstimate
+from voroskel.orientation import face_normals
+from voroskel.sharpness import hysteresis
+
+#: PCA ball radius (h_c): enough vertices (≈ 30) for a stable normal under noise.
+PCA_RADIUS = 3.0
+#: Voting radius (h_c): the tensor sees the normals of both sheets of a crease.
+VOTE_RADIUS = 2.0
+#: Band threshold on m₂: above the noise floor of smooth sheets (≈ 0.01 at 0.5 %).
+T_LOW = 0.02
+#: Hysteresis seed on m₂: every curve must pass a vertex this sure of a crease.
+T_HIGH = 0.05
+#: Wedge fit radius (h_c): two to three rings each side of the crease.
+FIT_RADIUS = 2.5
+#: Offsets scanned (h_c) either side: the crease may lie two edges off the band vertex.
+OFFSET_RANGE = 2.0
+#: Step of the offset scan (h_c): finer than the half-edge acceptance below.
+OFFSET_STEP = 0.125
+#: A candidate's crease is within this fraction of its local edge length.
+MAX_OFFSET = 0.75
+#: Non-maximum suppression radius (h_c): one crease vertex per edge across.
+NMS_RADIUS = 1.0
+#: Crease edges run within 60 degrees of the crease direction (cosine).
+ALONG_COS = 0.5
+#: Largest bridge cost (h_c): gaps of about two edges are closed.
+GAP = 2.5
+#: Longest spur pruned (h_c).
+SPUR = 3.0
+#: Cycles of at most this many edges + 1 are broken (noise loops, not real curves).
+CYCLE_EDGES = 12
+#: Bridge-and-clean passes: the second bridges the ends the first pruning left.
+PASSES = 2
+#: Pieces shorter than this (h_c) are dropped.
+MIN_LENGTH = 2.0
+#: Path cost per unit of relative offset of an end point: paths keep to the crease.
+OFFSET_COST = 1.0
+#: Path cost per unit of (1 - cos) to the crease direction: paths do not zigzag.
+TURN_COST = 2.0
+#: Averaging rounds of the wedge slope along a curve before typing.
+TYPE_SMOOTHING = 2
+#: Fits with fewer points have no residual degree of freedom (uneven meshes, big
+#: triangles): they can neither test nor place a crease, so a band vertex with such a
+#: fit is taken as lying on its crease (CAD meshes put vertices on their creases).
+MIN_FIT_POINTS = 7
+#: Fits whose quadric residual is below this (per unit weight, h_c²; an RMS residual of
+#: 1e-6 h_c) are planar, or have too few points to tell: no crease in reach (rounding
+#: would decide between wedge and quadric at random).
+PLANAR_RSS = 1e-12
+#: Relative Tikhonov term of the 5-term normal equations: keeps degenerate
+#: neighbourhoods finite while biasing residuals far below PLANAR_RSS.
+RIDGE = 1e-13
+#: PCA balls flatter than this (λ1 / λ2: nearly collinear points, too few vertices to
+#: span a plane) vote with their triangles' normals instead.
+COLLINEAR = 1e-6
+
+
+@dataclass(frozen=True)
+class Creases:
+    """The sharp creases of one mesh (see the module conventions).
+
+    Attributes
+    ----------
+    ridge, ravine : (m,) bool arrays
+        Convex and concave crease edges, per row of the given ``edges``: clean curves.
+    strength : (n,) float array
+        The crease measure m₂ of every vertex (0 … 1).
+    crease_vertices : (n,) bool array
+        The vertices on a ridge or ravine edge.
+    candidates : (n,) bool array
+        The vertices the wedge fits placed a crease on, after the suppression (before
+        the chains were cleaned).
+    timings : dict
+        Seconds per step.
+    """
+
+    ridge: np.ndarray
+    ravine: np.ndarray
+    strength: np.ndarray
+    crease_vertices: np.ndarray
+    candidates: np.ndarray
+    timings: dict[str, float] = field(default_factory=dict, compare=False)
+
+
+@dataclass(frozen=True)
+class WedgeFits:
+    """Best wedge fits at some vertices (in units of h_c).
+
+    Attributes
+    ----------
+    offset : (k,) float array
+        The ``δ`` of the best wedge.
+    slope : (k,) float array
+        Its ``c2``: negative where the crease is convex.
+    rss_wedge, rss_quadric : (k,) float arrays
+        Weighted residuals of the best wedge and of the quadric.
+    weight : (k,) float array
+        Total weight of each fit.
+    count : (k,) int array
+        Points of each fit.
+    """
+
+    offset: np.ndarray
+    slope: np.ndarray
+    rss_wedge: np.ndarray
+    rss_quadric: np.ndarray
+    weight: np.ndarray
+    count: np.ndarray
+
+
+def detect_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: np.ndarray,
+                   noise: NoiseEstimate) -> Creases:
+    """Sharp creases of a clean, outward-oriented mesh (see the module conventions).
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+    F : (f, 3) int array
+    edges, edge_faces : (m, 2) int arrays
+        The mesh's edges and their faces, OpenMesh order
+        (:func:`voroskel.topology.edge_topology`).
+    noise : NoiseEstimate
+        Of this mesh (:func:`voroskel.noise.estimate_noise`).
+
+    Returns
+    -------
+    Creases
+        Timings (s) under ``"normals"`` (PCA normals), ``"voting"``, ``"wedge"``,
+        ``"candidates"`` (offset test, suppression, crease edges), ``"chains"`` and
+        ``"types"``.
+    """
+    clock = _Clock()
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    edges = np.asarray(edges, dtype=np.int64)
+    n = len(V)
+    none = np.zeros(len(edges), dtype=bool)
+    if n == 0 or len(F) == 0 or noise.h_c <= 0:
+        return Creases(none, none.copy(), np.zeros(n), np.zeros(n, bool), np.zeros(n, bool))
+    X = (V - V.mean(axis=0)) / noise.h_c
+    area, vn = _vertex_areas_normals(X, F)
+    L = np.linalg.norm(X[edges[:, 1]] - X[edges[:, 0]], axis=1)
+    local = local_edge_length(edges, L, n) / L.mean()  # relative: noise inflates both alike
+    tree = cKDTree(X, balanced_tree=False, compact_nodes=False)
+    votes = pca_votes(X, F, area, tree, PCA_RADIUS)
+    clock.lap("normals")
+    C = ball_sums(tree, VOTE_RADIUS, votes)
+    strength = crease_strength(C)
+    band = strength > T_LOW
+    bidx = np.flatnonzero(band)
+    frame = np.zeros((n, 3, 3))  # only the band needs one
+    frame[bidx] = crease_frames(C[bidx], vn[bidx])
+    clock.lap("voting")
+    fits = wedge_fits(X, frame[bidx], area, tree, bidx)
+    clock.lap("wedge")
+    offset = np.zeros(n)
+    slope = np.zeros(n)
+    offset[bidx], slope[bidx] = fits.offset, fits.slope
+    rel = np.abs(offset) / local  # how far off its crease a vertex is, in its own edges
+    cand = np.zeros(n, dtype=bool)
+    few = fits.count < MIN_FIT_POINTS  # nothing to test: on its crease, as the band says
+    rel[bidx[few]] = 0.0
+    cand[bidx] = few | ((rel[bidx] <= MAX_OFFSET) & (fits.rss_wedge < fits.rss_quadric)
+                        & (fits.rss_quadric > PLANAR_RSS * fits.weight))
+    cand &= suppress_non_maxima(X, frame, -rel, cand, NMS_RADIUS)
+    along = np.where(band[:, None], frame[:, :, 0], 0.0)
+    sel, cost = crease_edges(X, edges, along, cand, rel)
+    clock.lap("candidates")
+    sel = clean_chains(sel, X, edges, edge_faces, cand, band, cost, along)
+    strong = sel & ((strength[edges[:, 0]] > T_HIGH) | (strength[edges[:, 1]] > T_HIGH))
+    sel = hysteresis(edges, strong, sel, n)
+    sel = curves.drop_short(sel, X, edges, MIN_LENGTH)
+    clock.lap("chains")
+    convex = convex_edges(edges, sel, slope, n)
+    ridge, ravine = sel & convex, sel & ~convex
+    on = np.zeros(n, dtype=bool)
+    on[edges[sel].ravel()] = True
+    clock.lap("types")
+    return Creases(ridge=ridge, ravine=ravine, strength=strength, crease_vertices=on,
+                   candidates=cand, timings=clock.laps)
+
+
+class _Clock:
+    """Seconds between successive laps."""
+
+    def __init__(self) -> None:
+        self.t = time.perf_counter()
+        self.laps: dict[str, float] = {}
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        self.laps[name] = now - self.t
+        self.t = now
+
+
+def _vertex_areas_normals(X: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Barycentric vertex areas and unit area-weighted vertex normals."""
+    n = len(X)
+    fn = face_normals(X, F)
+    fa = 0.5 * np.linalg.norm(fn, axis=1)
+    area = np.zeros(n)
+    vn = np.zeros((n, 3))
+    for k in range(3):
+        area += np.bincount(F[:, k], fa / 3.0, minlength=n)
+        for c in range(3):
+            vn[:, c] += np.bincount(F[:, k], fn[:, c], minlength=n)
+    length = np.linalg.norm(vn, axis=1)
+    return area, vn / np.where(length > 0, length, 1.0)[:, None]
+
+
+def local_edge_length(edges: np.ndarray, L: np.ndarray, n: int, rounds: int = 2
+                      ) -> np.ndarray:
+    """Mean length of each vertex's edges, averaged ``rounds`` times over its 1-ring.
+
+    Parameters
+    ----------
+    edges : (m, 2) int array
+    L : (m,) float array
+        Edge lengths.
+    n : int
+    rounds : int
+        Averaging rounds (each over the vertex and its neighbours).
+
+    Returns
+    -------
+    (n,) float array
+        (The mean edge length where a vertex has no edges.)
+    """
+    deg = np.bincount(edges.ravel(), minlength=n)
+    total = np.bincount(edges[:, 0], L, n) + np.bincount(edges[:, 1], L, n)
+    out = np.where(deg > 0, total / np.maximum(deg, 1), L.mean() if len(L) else 0.0)
+    ring = sp.coo_matrix((np.ones(2 * len(edges)),
+                          (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
+                         shape=(n, n)).tocsr() + sp.identity(n, format="csr")
+    size = np.asarray(ring.sum(axis=1)).ravel()
+    for _ in range(rounds):
+        out = (ring @ out) / size
+    return out
+
+
+def ball_sums(tree: cKDTree, radius: float, Q: np.ndarray) -> np.ndarray:
+    """``Σ_{|x_j - x_i| <= radius} Q_j`` for every point ``i`` of the tree.
+
+    Parameters
+    ----------
+    tree : cKDTree
+        Of the points.
+    radius : float
+    Q : (n, k) float array
+
+    Returns
+    -------
+    (n, k) float array
+    """
+    n = tree.n
+    pairs = tree.query_pairs(radius, output_type="ndarray").astype(np.int32)
+    # each pair once; the sparse product in both directions, plus the point itself
+    up = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return up @ Q + up.T @ Q + Q
+
+
+def _symmetric(S: np.ndarray) -> np.ndarray:
+    """(n, 6) components xx, yy, zz, xy, xz, yz -> (n, 3, 3)."""
+    xx, yy, zz, xy, xz, yz = S.T
+    return np.stack([np.stack([xx, xy, xz], -1), np.stack([xy, yy, yz], -1),
+                     np.stack([xz, yz, zz], -1)], -2)
+
+
+def _outer6(u: np.ndarray) -> np.ndarray:
+    """(n, 3) -> (n, 6) components of ``u uᵀ``."""
+    x, y, z = u.T
+    return np.stack([x * x, y * y, z * z, x * y, x * z, y * z], axis=1)
+
+
+def eigenvalues3(S: np.ndarray) -> np.ndarray:
+    """Ascending eigenvalues of symmetric 3 × 3 matrices, in closed form.
+
+    The trigonometric solution (Smith 1961): vectorized and several times faster than
+    a batched ``eigh``; its error is about ``1e-8`` of the largest eigenvalue where two
+    eigenvalues nearly coincide, far below every threshold here.
+
+    Parameters
+    ----------
+    S : (n, 6) float array
+        Components xx, yy, zz, xy, xz, yz.
+
+    Returns
+    -------
+    (n, 3) float array
+    """
+    a, b, c, d, e, f = S.T
+    q = (a + b + c) / 3.0
+    a, b, c = a - q, b - q, c - q
+    p = np.sqrt((a * a + b * b + c * c + 2.0 * (d * d + e * e + f * f)) / 6.0)
+    safe = np.where(p > 0, p, 1.0)
+    a, b, c, d, e, f = a / safe, b / safe, c / safe, d / safe, e / safe, f / safe
+    half_det = 0.5 * (a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e))
+    phi = np.arccos(np.clip(half_det, -1.0, 1.0)) / 3.0
+    top = q + 2.0 * p * np.cos(phi)
+    low = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    return np.stack([low, 3.0 * q - low - top, top], axis=1)
+
+
+def eigenvector3(S: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """Unit eigenvectors of symmetric 3 × 3 matrices for simple eigenvalues ``lam``.
+
+    The largest cross product of two rows of ``S - lam I`` (which has rank two).
+
+    Parameters
+    ----------
+    S : (n, 6) float array
+        Components xx, yy, zz, xy, xz, yz.
+    lam : (n,) float array
+
+    Returns
+    -------
+    (n, 3) float array
+        Sign arbitrary.
+    """
+    a, b, c, d, e, f = S.T
+    r0 = np.stack([a - lam, d, e], axis=1)
+    r1 = np.stack([d, b - lam, f], axis=1)
+    r2 = np.stack([e, f, c - lam], axis=1)
+    cand = np.stack([np.cross(r0, r1), np.cross(r0, r2), np.cross(r1, r2)], axis=1)
+    norm2 = np.einsum("nkc,nkc->nk", cand, cand)
+    pick = np.argmax(norm2, axis=1)
+    rows = np.arange(len(S))
+    return cand[rows, pick] / np.sqrt(np.maximum(norm2[rows, pick], 1e-300))[:, None]
+
+
+def pca_votes(X: np.ndarray, F: np.ndarray, area: np.ndarray, tree: cKDTree,
+              radius: float) -> np.ndarray:
+    """Each vertex's vote ``A_p n_p n_pᵀ``, ``n_p`` its PCA normal.
+
+    The PCA normal is the least principal axis of the area-weighted points within
+    ``radius``. Where those points are nearly collinear (a vertex of an uneven mesh
+    whose ball holds one to three vertices: no plane), the vertex votes with its
+    triangles instead, ``Σ_f (A_f / 3) n_f n_fᵀ`` (on a crease, both sheets' normals).
+
+    Parameters
+    ----------
+    X : (n, 3) float array
+        Points, centred and in units of the radius' scale (the covariance is taken
+        from raw moments, which a far origin would cancel).
+    F : (f, 3) int array
+    area : (n,) float array
+        Vertex areas.
+    tree : cKDTree
+        Of ``X``.
+    radius : float
+
+    Returns
+    -------
+    (n, 6) float array
+        Components xx, yy, zz, xy, xz, yz.
+    """
+    Q = np.concatenate([area[:, None], area[:, None] * X, area[:, None] * _outer6(X)], axis=1)
+    S = ball_sums(tree, radius, Q)
+    W = np.maximum(S[:, 0], 1e-300)
+    mean = S[:, 1:4] / W[:, None]
+    cov = S[:, 4:] / W[:, None] - _outer6(mean)
+    lam = eigenvalues3(cov)
+    votes = area[:, None] * _outer6(eigenvector3(cov, lam[:, 0]))
+    flat = np.flatnonzero(lam[:, 1] <= COLLINEAR * np.maximum(lam[:, 2], 1e-300))
+    if len(flat):
+        on = np.isin(F, flat).any(axis=1)
+        fn = face_normals(X, F[on])
+        fa = np.linalg.norm(fn, axis=1)
+        fv = _outer6(fn / np.maximum(fa, 1e-300)[:, None]) * (fa / 6.0)[:, None]  # A_f / 3
+        own = np.zeros((len(X), 6))
+        for k in range(3):
+            for c in range(6):
+                own[:, c] += np.bincount(F[on, k], fv[:, c], minlength=len(X))
+        votes[flat] = own[flat]
+    return votes
+
+
+def crease_strength(C: np.ndarray) -> np.ndarray:
+    """The crease measure ``m₂ = (λ1 - λ0) / (λ0 + λ1 + λ2)`` of voting tensors.
+
+    Parameters
+    ----------
+    C : (n, 6) float array
+        Voting tensors (:func:`ball_sums` of :func:`pca_votes`).
+
+    Returns
+    -------
+    (n,) float array
+        0 … 1.
+    """
+    lam = np.maximum(eigenvalues3(C), 0.0)
+    total = lam.sum(axis=1)
+    return np.where(total > 0, (lam[:, 1] - lam[:, 0]) / np.where(total > 0, total, 1.0), 0.0)
+
+
+def crease_frames(C: np.ndarray, vn: np.ndarray) -> np.ndarray:
+    """Frames of voting tensors: along the crease, across it, the outward normal.
+
+    Parameters
+    ----------
+    C : (k, 6) float array
+        Voting tensors.
+    vn : (k, 3) float array
+        Outward vertex normals, to sign the normal (the eigenvector of ``λ2``).
+
+    Returns
+    -------
+    (k, 3, 3) float array
+        Columns along (``across × normal``), across (the eigenvector of ``λ1``), normal;
+        right-handed.
+    """
+    vec = np.linalg.eigh(_symmetric(C))[1]
+    normal = vec[:, :, 2] * np.where(np.einsum("ij,ij->i", vec[:, :, 2], vn) < 0, -1.0,
+                                     1.0)[:, None]
+    across = vec[:, :, 1]
+    return np.stack([np.cross(across, normal), across, normal], axis=2)
+
+
+def wedge_fits(X: np.ndarray, frame: np.ndarray, area: np.ndarray, tree: cKDTree,
+               centres: np.ndarray) -> WedgeFits:
+    """Best wedge and quadric fits around ``centres`` (see the module's method, step 2).
+
+    Parameters
+    ----------
+    X : (n, 3) float array
+        Points in units of h_c.
+    frame : (k, 3, 3) float array
+        Frame of each centre (columns along, across, normal).
+    area : (n,) float array
+        Weights of the points.
+    tree : cKDTree
+        Of ``X``.
+    centres : (k,) int array
+
+    Returns
+    -------
+    WedgeFits
+    """
+    k = len(centres)
+    if k == 0:
+        z = np.zeros(0)
+        return WedgeFits(z, z, z, z, z, np.zeros(0, dtype=np.int64))
+    pairs = cKDTree(X[centres]).sparse_distance_matrix(tree, FIT_RADIUS,
+                                                       output_type="ndarray")
+    row, col = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
+    d = X[col] - X[centres[row]]
+    f = frame[row]
+    s, t, z = (np.einsum("ij,ij->i", d, f[:, :, c]) for c in range(3))
+    w = area[col]
+    offsets = np.linspace(-OFFSET_RANGE, OFFSET_RANGE,
+                          round(2 * OFFSET_RANGE / OFFSET_STEP) + 1)
+    return _scan_offsets(row, t, s, z, w, k, offsets)
+
+
+def _scan_offsets(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
+                  w: np.ndarray, k: int, offsets: np.ndarray) -> WedgeFits:
+    """The wedge fit at every offset and the quadric, by moments (no per-offset pass).
+
+    The five terms ``1, t, s², s, s t`` are shared; the sixth (``|t - δ|`` or ``t²``)
+    enters by a rank-one update of their fit: with ``G`` their Gram matrix, ``β`` their
+    coefficients, ``g = Σ w x u``, the residual drops by ``(Σ w u z - gᵀβ)² / (Σ w u² -
+    gᵀ G⁻¹ g)``. The sums with ``|t - δ|`` come from prefix sums over ``t``-cells of
+    width one offset step: ``Σ q |t - δ| = Σ q (t - δ) - 2 Σ_{t<δ} q (t - δ)``.
+    """
+    K = len(offsets)
+
+    def sums(values: np.ndarray) -> np.ndarray:
+        return np.bincount(row, values, minlength=k)
+
+    base = (np.ones_like(t), t, s * s, s, s * t)
+    wb = [w * b for b in base]
+    G = np.empty((k, 5, 5))
+    for a in range(5):
+        for b in range(a, 5):
+            G[:, a, b] = G[:, b, a] = sums(wb[a] * base[b])
+    trace = np.trace(G, axis1=1, axis2=2) / 5.0
+    G += (RIDGE * np.maximum(trace, 1e-300))[:, None, None] * np.eye(5)
+    Ginv = np.linalg.inv(G)
+    bx = np.stack([sums(q * z) for q in wb], axis=1)
+    beta = np.einsum("kab,kb->ka", Ginv, bx)
+    weight = sums(w)
+    rss_x = np.maximum(sums(w * z * z) - np.einsum("ka,ka->k", bx, beta), 0.0)
+
+    def update(g: np.ndarray, uz: np.ndarray, uu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Residual and coefficient of a sixth term: g (k, M, 5), uz and uu (k, M)."""
+        r = uz - (g @ beta[:, :, None])[:, :, 0]
+        den = uu - np.einsum("kma,kma->km", g, g @ Ginv)
+        ok = den > 1e-12 * np.maximum(uu, 1e-300)  # else the term adds nothing new
+        c = np.where(ok, r / np.where(ok, den, 1.0), 0.0)
+        return np.maximum(rss_x[:, None] - c * r, 0.0), c
+
+    t2 = t * t
+    g_q = np.stack([sums(q * t2) for q in wb], axis=1)
+    rss_q = update(g_q[:, None, :], sums(w * z * t2)[:, None], sums(w * t2 * t2)[:, None])[0][:, 0]
+    # prefix sums over t-cells: cell c holds offsets[c-1] <= t < offsets[c]
+    step = offsets[1] - offsets[0]
+    cell = np.clip(np.floor((t - offsets[0]) / step).astype(np.int64) + 1, 0, K)
+    key = row * (K + 1) + cell
+    q = [*wb, w * z]
+    below = np.empty((k, K, 6))
+    below_t = np.empty((k, K, 6))
+    total = np.empty((k, 6))
+    total_t = np.empty((k, 6))
+    for c, qc in enumerate(q):
+        for out, tot, v in ((below, total, qc), (below_t, total_t, qc * t)):
+            cum = np.cumsum(np.bincount(key, v, minlength=k * (K + 1)).reshape(k, K + 1), axis=1)
+            out[:, :, c] = cum[:, :K]
+            tot[:, c] = cum[:, K]
+    dl = offsets[None, :, None]
+    absdev = (total_t[:, None, :] - dl * total[:, None, :]) - 2.0 * (below_t - dl * below)
+    sw, swt, swt2 = weight, sums(w * t), sums(w * t2)
+    uu = swt2[:, None] - 2.0 * offsets[None, :] * swt[:, None] + offsets[None, :] ** 2 * sw[:, None]
+    rss_w, c2 = update(absdev[:, :, :5], absdev[:, :, 5], uu)
+    best = np.argmin(rss_w, axis=1)
+    rows = np.arange(k)
+    return WedgeFits(offset=offsets[best], slope=c2[rows, best], rss_wedge=rss_w[rows, best],
+                     rss_quadric=rss_q, weight=weight, count=np.bincount(row, minlength=k))
+
+
+def suppress_non_maxima(X: np.ndarray, frame: np.ndarray, score: np.ndarray,
+                        cand: np.ndarray, radius: float) -> np.ndarray:
+    """Candidates that no better candidate beats from across (see the method, step 3).
+
+    Parameters
+    ----------
+    X : (n, 3) float array
+    frame : (n, 3, 3) float array
+        Columns along, across, normal.
+    score : (n,) float array
+        Higher is better; ties go to the lower index.
+    cand : (n,) bool array
+    radius : float
+
+    Returns
+    -------
+    (n,) bool array
+        False for the candidates that lose (True elsewhere).
+    """
+    idx = np.flatnonzero(cand)
+    keep = np.ones(len(X), dtype=bool)
+    if len(idx) < 2:
+        return keep
+    pairs = cKDTree(X[idx]).query_pairs(radius, output_type="ndarray")
+    a = idx[np.r_[pairs[:, 0], pairs[:, 1]]]
+    b = idx[np.r_[pairs[:, 1], pairs[:, 0]]]
+    d = X[b] - X[a]
+    across = (np.abs(np.einsum("ij,ij->i", d, frame[a, :, 1]))
+              >= np.abs(np.einsum("ij,ij->i", d, frame[a, :, 0])))
+    beaten = across & ((score[b] > score[a]) | ((score[b] == score[a]) & (b < a)))
+    keep[a[beaten]] = False
+    return keep
+
+
+def crease_edges(X: np.ndarray, edges: np.ndarray, along: np.ndarray, cand: np.ndarray,
+                 rel_offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Edges between candidates that run along the crease, and every edge's path cost.
+
+    Parameters
+    ----------
+    X : (n, 3) float array
+    edges : (m, 2) int array
+    along : (n, 3) float array
+        Crease direction per vertex (sign free; zero off the band).
+    cand : (n,) bool array
+    rel_offset : (n,) float array
+        ``|δ|`` over the local edge length.
+
+    Returns
+    -------
+    sel : (m,) bool array
+    cost : (m,) float array
+        ``L (1 + OFFSET_COST (o0 + o1) + TURN_COST (1 - cos))``.
+    """
+    e0, e1 = edges[:, 0], edges[:, 1]
+    d = X[e1] - X[e0]
+    L = np.linalg.norm(d, axis=1)
+    a0, a1 = along[e0], along[e1]
+    a = a0 + np.where(np.einsum("ij,ij->i", a0, a1) < 0, -1.0, 1.0)[:, None] * a1
+    a /= np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-300)
+    cos = np.abs(np.einsum("ij,ij->i", d, a)) / np.maximum(L, 1e-300)
+    sel = cand[e0] & cand[e1] & (cos >= ALONG_COS)
+    cost = L * (1.0 + OFFSET_COST * (rel_offset[e0] + rel_offset[e1]) + TURN_COST * (1.0 - cos))
+    return sel, cost
+
+
+def clean_chains(sel: np.ndarray, X: np.ndarray, edges: np.ndarray, edge_faces: np.ndarray,
+                 cand: np.ndarray, band: np.ndarray, cost: np.ndarray, along: np.ndarray
+                 ) -> np.ndarray:
+    """Bridge, break triangles and short cycles, prune spurs; :data:`PASSES` times.
+
+    Parameters
+    ----------
+    sel : (m,) bool array
+        Crease edges.
+    X : (n, 3) float array
+        Points in units of h_c.
+    edges, edge_faces : (m, 2) int arrays
+    cand : (n,) bool array
+        Candidates (bridges start and end there, and at the curves' vertices after
+        the first pass).
+    band : (n,) bool array
+        Where bridges may pass.
+    cost : (m,) float array
+    along : (n, 3) float array
+        Crease direction.
+
+    Returns
+    -------
+    (m,) bool array
+    """
+    for k in range(PASSES):
+        kept = cand.copy()
+        if k:  # the curves' vertices, bridged in from outside the candidates
+            kept[edges[sel].ravel()] = True
+        sel = curves.bridge_gaps(sel, X, edges, kept, band, cost, GAP, along)
+        sel = curves.break_triangles(sel, edges, edge_faces, cost)
+        sel = curves.break_short_cycles(sel, edges, cost, CYCLE_EDGES)
+        sel = curves.prune_spurs(sel, X, edges, SPUR)
+    return sel
+
+
+def convex_edges(edges: np.ndarray, sel: np.ndarray, slope: np.ndarray, n: int
+                 ) -> np.ndarray:
+    """Edges where the wedge slope, averaged along the curves, is negative (convex).
+
+    Parameters
+    ----------
+    edges : (m, 2) int array
+    sel : (m,) bool array
+        The curves.
+    slope : (n,) float array
+        Wedge slope ``c2`` per vertex.
+    n : int
+
+    Returns
+    -------
+    (m,) bool array
+    """
+    e = edges[sel]
+    ring = sp.coo_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])),
+                         shape=(n, n)).tocsr() + sp.identity(n, format="csr")
+    size = np.asarray(ring.sum(axis=1)).ravel()
+    x = slope
+    for _ in range(TYPE_SMOOTHING):
+        x = (ring @ x) / size
+    return x[edges[:, 0]] + x[edges[:, 1]] < 0
