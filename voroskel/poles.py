@@ -172,14 +172,22 @@ def _locally_delaunay(
     return good
 
 
-def _sides(points: np.ndarray, tets: np.ndarray, centers: np.ndarray, directions: np.ndarray
-           ) -> list[np.ndarray]:
-    """``(c_t - v) . d_v`` for each corner v of each tetrahedron t, one array per corner."""
+def _sides(points: np.ndarray, tets: np.ndarray, centers: np.ndarray, directions: np.ndarray,
+           chunk: int = 1 << 14) -> list[np.ndarray]:
+    """``(c_t - v) . d_v`` for each corner v of each tetrahedron t, one array per corner.
+
+    In cache-sized chunks of tetrahedra, so each chunk of centres is read once for its
+    four corners.
+    """
     offset = np.einsum("ij,ij->i", points, directions)
-    out = []
-    for k in range(4):  # the four corners; whole-row gathers are the cache-friendly ones
-        v = tets[:, k]
-        out.append(np.einsum("ij,ij->i", centers, directions[v]) - offset[v])
+    m = len(tets)
+    out = [np.empty(m) for _ in range(4)]
+    for s in range(0, m, chunk):
+        sl = slice(s, s + chunk)
+        c, t = centers[sl], tets[sl]
+        for k in range(4):  # the four corners
+            v = t[:, k]
+            np.subtract(np.einsum("ij,ij->i", c, directions[v]), offset[v], out=out[k][sl])
     return out
 
 
