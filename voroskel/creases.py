@@ -33,10 +33,13 @@ Method
    along), area-weighted least squares of the wedge ``z = c0 + c1 t + c2 |t - δ| +
    c3 s² + c4 s + c5 s t`` for every offset ``δ`` of the scan
    (:data:`OFFSET_RANGE`, :data:`OFFSET_STEP`), and of the quadric (``t²`` in place of
-   ``|t - δ|``). The best ``δ`` places the crease inside the band; ``c2 < 0`` there
-   means convex. A vertex is a **candidate** when ``|δ|`` is at most
-   :data:`MAX_OFFSET` of its local edge length (the crease passes through it) and the
-   wedge fits better than the quadric (it is a crease, not a tight bend).
+   ``|t - δ|``); an offset counts only with points on both of its sides. The best
+   ``δ`` places the crease inside the band; ``c2 < 0`` there means convex. A vertex
+   is a **candidate** when ``|δ|`` is at most :data:`MAX_OFFSET` of its local edge
+   length (the crease passes through it) and the wedge fits better than the quadric
+   (it is a crease, not a tight bend), or, where the fit has too few points to
+   decide anything (:data:`MIN_FIT_POINTS`), always, with ``δ = 0``; fits that leave
+   no residual at all (:data:`PLANAR_RSS`) are planar and never candidates.
 3. **Non-maximum suppression**: a candidate goes when another one within
    :data:`NMS_RADIUS`, lying more across than along from it, is nearer its own crease
    (smaller ``|δ|`` relative to the local edge length).
@@ -54,16 +57,20 @@ Method
    its curve neighbours (:data:`TYPE_SMOOTHING`), is negative at the edge, ravine
    otherwise.
 
-The parameters are the study's (the robust crease study, PCA variant), chosen on the
-seed-0 noisy cases of lens, twin, mechpart, fandisk and block and held out on the
-rest; one fixed set for every mesh, the only adaptive quantities being ``h_c`` and
-the local edge length.
+The parameters are the robust crease study's (its PCA variant), chosen on the seed-0
+noisy cases of lens, twin, mechpart, fandisk and block and held out on the rest; one
+fixed set for every mesh, the only adaptive quantities being ``h_c`` and the local
+edge length. The rules for degenerate fits (too few points, planar, one-sided
+offsets) and for PCA balls without a plane are this port's: the study left them to
+rounding. Measured one-to-one typed F1 (crease only; lens, twin's ravine, mechpart,
+fandisk, block, block_irregular; 3 seeds): 0.89 clean, 0.87 at 0.1 %, 0.84 at
+0.25 %, 0.69 at 0.5 %, 0.45 at 1 % noise (of the bounding-box diagonal).
 
 Cost: the ball queries are one KD-tree pair query per radius (3 and 2 ``h_c`` for all
 vertices, 2.5 for the band, 1 among the candidates); sums over balls are sparse
-products; the offset scan costs one pass over the fit pairs for all offsets at once
-(prefix sums of the moments along ``t``, and a rank-one update of the 5-term fit for
-the sixth term). See :func:`detect_creases` for the timings.
+products; eigenvalues are in closed form (:func:`eigenvalues3`); the offset scan costs
+one pass over the fit pairs for all offsets at once (:func:`fit_wedges`); the chain
+clean-up searches all chain ends at once. About 1 s for 139k vertices (one core).
 
 Examples
 --------
@@ -533,24 +540,39 @@ def wedge_fits(X: np.ndarray, frame: np.ndarray, area: np.ndarray, tree: cKDTree
                                                        output_type="ndarray")
     row, col = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
     d = X[col] - X[centres[row]]
-    f = frame[row]
-    s, t, z = (np.einsum("ij,ij->i", d, f[:, :, c]) for c in range(3))
-    w = area[col]
-    offsets = np.linspace(-OFFSET_RANGE, OFFSET_RANGE,
-                          round(2 * OFFSET_RANGE / OFFSET_STEP) + 1)
-    return _scan_offsets(row, t, s, z, w, k, offsets)
+    s = np.einsum("ij,ij->i", d, frame[row, :, 0])
+    t = np.einsum("ij,ij->i", d, frame[row, :, 1])
+    z = np.einsum("ij,ij->i", d, frame[row, :, 2])
+    return fit_wedges(row, t, s, z, area[col], k)
 
 
-def _scan_offsets(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
-                  w: np.ndarray, k: int, offsets: np.ndarray) -> WedgeFits:
-    """The wedge fit at every offset and the quadric, by moments (no per-offset pass).
+def fit_wedges(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray, w: np.ndarray,
+               k: int) -> WedgeFits:
+    """Best wedge (over the offset scan) and quadric fits of heights over tangent frames.
 
     The five terms ``1, t, s², s, s t`` are shared; the sixth (``|t - δ|`` or ``t²``)
     enters by a rank-one update of their fit: with ``G`` their Gram matrix, ``β`` their
-    coefficients, ``g = Σ w x u``, the residual drops by ``(Σ w u z - gᵀβ)² / (Σ w u² -
-    gᵀ G⁻¹ g)``. The sums with ``|t - δ|`` come from prefix sums over ``t``-cells of
-    width one offset step: ``Σ q |t - δ| = Σ q (t - δ) - 2 Σ_{t<δ} q (t - δ)``.
+    coefficients and ``g = Σ w x u``, the residual drops by ``(Σ w u z - gᵀβ)² / (Σ w u²
+    - gᵀ G⁻¹ g)``. The sums with ``|t - δ|`` for all offsets at once come from prefix
+    sums over t-cells one offset step wide: ``Σ q |t - δ| = Σ q (t - δ) - 2 Σ_{t<δ} q
+    (t - δ)``. So the scan costs one pass over the points, not one per offset.
+
+    Parameters
+    ----------
+    row : (p,) int array
+        The centre (0 … k-1) of every point.
+    t, s, z : (p,) float arrays
+        Coordinates across, along and height over the centre's tangent plane (h_c).
+    w : (p,) float array
+        Point weights.
+    k : int
+
+    Returns
+    -------
+    WedgeFits
     """
+    offsets = np.linspace(-OFFSET_RANGE, OFFSET_RANGE,
+                          round(2 * OFFSET_RANGE / OFFSET_STEP) + 1)
     K = len(offsets)
 
     def sums(values: np.ndarray) -> np.ndarray:
@@ -580,30 +602,32 @@ def _scan_offsets(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
 
     t2 = t * t
     g_q = np.stack([sums(q * t2) for q in wb], axis=1)
-    rss_q = update(g_q[:, None, :], sums(w * z * t2)[:, None], sums(w * t2 * t2)[:, None])[0][:, 0]
+    rss_q = update(g_q[:, None, :], sums(w * z * t2)[:, None], sums(w * t2 * t2)[:, None])[0]
     # prefix sums over t-cells: cell c holds offsets[c-1] <= t < offsets[c]
-    step = offsets[1] - offsets[0]
-    cell = np.clip(np.floor((t - offsets[0]) / step).astype(np.int64) + 1, 0, K)
+    cell = np.clip(np.floor((t - offsets[0]) / OFFSET_STEP).astype(np.int64) + 1, 0, K)
     key = row * (K + 1) + cell
-    q = [*wb, w * z]
     below = np.empty((k, K, 6))
     below_t = np.empty((k, K, 6))
     total = np.empty((k, 6))
     total_t = np.empty((k, 6))
-    for c, qc in enumerate(q):
+    for c, qc in enumerate([*wb, w * z]):
         for out, tot, v in ((below, total, qc), (below_t, total_t, qc * t)):
             cum = np.cumsum(np.bincount(key, v, minlength=k * (K + 1)).reshape(k, K + 1), axis=1)
             out[:, :, c] = cum[:, :K]
             tot[:, c] = cum[:, K]
     dl = offsets[None, :, None]
     absdev = (total_t[:, None, :] - dl * total[:, None, :]) - 2.0 * (below_t - dl * below)
-    sw, swt, swt2 = weight, sums(w * t), sums(w * t2)
-    uu = swt2[:, None] - 2.0 * offsets[None, :] * swt[:, None] + offsets[None, :] ** 2 * sw[:, None]
+    uu = (sums(w * t2)[:, None] - 2.0 * offsets[None, :] * sums(w * t)[:, None]
+          + offsets[None, :] ** 2 * weight[:, None])
     rss_w, c2 = update(absdev[:, :, :5], absdev[:, :, 5], uu)
+    # a wedge needs points on both sides of its offset: else |t - δ| is linear in t, the
+    # fit is the plain 5-term one, and only rounding would tell the offsets apart
+    side = below[:, :, 0]
+    rss_w = np.where((side > 0) & (side < total[:, None, 0]), rss_w, np.inf)
     best = np.argmin(rss_w, axis=1)
     rows = np.arange(k)
     return WedgeFits(offset=offsets[best], slope=c2[rows, best], rss_wedge=rss_w[rows, best],
-                     rss_quadric=rss_q, weight=weight, count=np.bincount(row, minlength=k))
+                     rss_quadric=rss_q[:, 0], weight=weight, count=np.bincount(row, minlength=k))
 
 
 def suppress_non_maxima(X: np.ndarray, frame: np.ndarray, score: np.ndarray,
@@ -651,6 +675,7 @@ def crease_edges(X: np.ndarray, edges: np.ndarray, along: np.ndarray, cand: np.n
     along : (n, 3) float array
         Crease direction per vertex (sign free; zero off the band).
     cand : (n,) bool array
+        Candidates (in the band).
     rel_offset : (n,) float array
         ``|δ|`` over the local edge length.
 
@@ -658,17 +683,23 @@ def crease_edges(X: np.ndarray, edges: np.ndarray, along: np.ndarray, cand: np.n
     -------
     sel : (m,) bool array
     cost : (m,) float array
-        ``L (1 + OFFSET_COST (o0 + o1) + TURN_COST (1 - cos))``.
+        ``L (1 + OFFSET_COST (o0 + o1) + TURN_COST (1 - cos))`` between band vertices,
+        infinite elsewhere.
     """
-    e0, e1 = edges[:, 0], edges[:, 1]
+    inner = np.flatnonzero(np.any(along[edges[:, 0]] != 0, axis=1)
+                           & np.any(along[edges[:, 1]] != 0, axis=1))  # both ends in the band
+    e0, e1 = edges[inner, 0], edges[inner, 1]
     d = X[e1] - X[e0]
     L = np.linalg.norm(d, axis=1)
     a0, a1 = along[e0], along[e1]
     a = a0 + np.where(np.einsum("ij,ij->i", a0, a1) < 0, -1.0, 1.0)[:, None] * a1
     a /= np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-300)
     cos = np.abs(np.einsum("ij,ij->i", d, a)) / np.maximum(L, 1e-300)
-    sel = cand[e0] & cand[e1] & (cos >= ALONG_COS)
-    cost = L * (1.0 + OFFSET_COST * (rel_offset[e0] + rel_offset[e1]) + TURN_COST * (1.0 - cos))
+    sel = np.zeros(len(edges), dtype=bool)
+    sel[inner] = cand[e0] & cand[e1] & (cos >= ALONG_COS)
+    cost = np.full(len(edges), np.inf)  # no path leaves the band
+    cost[inner] = L * (1.0 + OFFSET_COST * (rel_offset[e0] + rel_offset[e1])
+                       + TURN_COST * (1.0 - cos))
     return sel, cost
 
 

@@ -434,7 +434,7 @@ def bridge_gaps(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, kept: np.nda
     through : (n,) bool array
         Vertices a bridge may pass through (besides the kept ones).
     cost : (m,) float array
-        Positive cost of every edge.
+        Positive cost of every edge (infinite: never on a bridge).
     max_cost : float
         Most a bridge may cost.
     along : (n, 3) float array, optional
@@ -454,7 +454,8 @@ def bridge_gaps(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, kept: np.nda
     if len(ends) == 0:
         return mask.copy()
     nodes = kept | through
-    graph = _edge_graph(edges, nodes[edges[:, 0]] & nodes[edges[:, 1]], cost, n)
+    inside = np.flatnonzero(nodes[edges[:, 0]] & nodes[edges[:, 1]] & np.isfinite(cost))
+    graph = _edge_graph(edges[inside], np.ones(len(inside), dtype=bool), cost[inside], n)
     src, v, dist, pred = _bounded_paths(graph, ends, max_cost)
     _, comp = connected_components(_adjacency(edges[mask], n), directed=False)
     u = ends[src]
@@ -488,7 +489,7 @@ def bridge_gaps(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, kept: np.nda
     pa, pb = _trace_back(src, v, pred, n, s_sel, t_sel, ends)
     out = mask.copy()
     if len(pa):
-        out[_edge_ids(edges, n, pa, pb)] = True
+        out[inside[_edge_ids(edges[inside], n, pa, pb)]] = True
     return out
 
 
@@ -570,7 +571,6 @@ def break_short_cycles(mask: np.ndarray, edges: np.ndarray, cost: np.ndarray,
         tree = _edge_graph(np.stack([t.row, t.col], axis=1).astype(np.int64),
                            np.ones(len(t.row), dtype=bool), np.ones(len(t.row)), n)
         src, v, _, _ = _bounded_paths(tree, e[left, 0], float(max_edges))
-        near = np.zeros(len(left), dtype=bool)
         reached = np.searchsorted(src * n + v, np.arange(len(left)) * n + e[left, 1])
         reached = np.minimum(reached, len(src) - 1)
         near = (src[reached] == np.arange(len(left))) & (v[reached] == e[left, 1])
@@ -598,10 +598,10 @@ def prune_spurs(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, max_length: 
     """
     out = np.asarray(mask, dtype=bool).copy()
     n = len(V)
-    L = np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)
     for _ in range(rounds):
         idx = np.flatnonzero(out)
         e = edges[idx]
+        L = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1)
         deg = np.bincount(e.ravel(), minlength=n)
         leaves = np.flatnonzero(deg == 1)
         if len(leaves) == 0:
@@ -619,7 +619,7 @@ def prune_spurs(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, max_length: 
         steps_w, steps_e = [], []
         spur = np.zeros(len(leaves), dtype=bool)
         while len(cur):
-            length[walker] += L[idx[edge]]
+            length[walker] += L[edge]
             steps_w.append(walker)
             steps_e.append(edge)
             nxt = np.where(e[edge, 0] == cur, e[edge, 1], e[edge, 0])

@@ -117,13 +117,14 @@ def estimate_noise(V: np.ndarray, F: np.ndarray, edges: np.ndarray) -> NoiseEsti
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     edges = np.asarray(edges, dtype=np.int64)
-    L2 = np.sum((V[edges[:, 1]] - V[edges[:, 0]]) ** 2, axis=1)
+    D = V[edges[:, 1]] - V[edges[:, 0]]
+    L2 = np.einsum("ij,ij->i", D, D)
     h = float(np.sqrt(L2).mean()) if len(L2) else 0.0
     if h == 0.0:
         return NoiseEstimate(0.0, h, h)
     normals = vertex_normals(V, F)
     centres = _centres(normals)
-    tree = cKDTree(V)
+    tree = cKDTree(V, balanced_tree=False, compact_nodes=False)  # faster to build, same answers
     frames = _tangent_frames(normals[centres])
     scale, sigma = h, 0.0
     for _ in range(ROUNDS):
@@ -174,8 +175,9 @@ def _sigma(V: np.ndarray, tree: cKDTree, centres: np.ndarray, frames: np.ndarray
                                                        output_type="ndarray")
     row, col = pairs["i"], pairs["j"]
     # heights and tangent coordinates in units of the scale: well-conditioned moments
-    local = np.einsum("kab,kb->ka", frames[row], V[col] - V[centres[row]]) / scale
-    rss, count = quadric_residuals(row, local[:, 0], local[:, 1], local[:, 2], k)
+    d = (V[col] - V[centres[row]]) / scale
+    t, s, z = (np.einsum("ij,ij->i", d, frames[row, c]) for c in range(3))
+    rss, count = quadric_residuals(row, t, s, z, k)
     ok = count >= MIN_POINTS
     if not ok.any():
         return 0.0

@@ -372,7 +372,8 @@ def robust_features(surface: Topology, normals: np.ndarray, timer: _Timer | None
     found = robust.detect(base.V, base.F, base.ev, base.ef,
                           stage=lambda name: timer.stage(Stage(name)))
     ridge, ravine = found.ridge, found.ravine
-    for coarse, fine in zip([base, *chain[1:-1]], chain[1:], strict=True):
+    levels = [base, *chain[1:]]
+    for coarse, fine in zip(levels[:-1], levels[1:], strict=True):
         ridge = refine_edge_mask(coarse.ev, len(coarse.V), fine.ev, ridge)
         ravine = refine_edge_mask(coarse.ev, len(coarse.V), fine.ev, ravine)
     return ridge, ravine, found.info

@@ -1,0 +1,263 @@
+"""The robust crease detector on shapes with known creases, and its chain clean-up."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+
+from analysis import truth
+from analysis.metrics import Evaluator
+from voroskel import creases, curves, shapes
+from voroskel.noise import estimate_noise
+from voroskel.pipeline import Topology
+from voroskel.topology import edge_topology
+
+
+def detect(V: np.ndarray, F: np.ndarray) -> tuple[creases.Creases, np.ndarray]:
+    topo = edge_topology(F, len(V))
+    found = creases.detect_creases(V, F, topo.edges, topo.edge_faces,
+                                   estimate_noise(V, F, topo.edges))
+    return found, topo.edges
+
+
+def noisy(V: np.ndarray, pct: float, seed: int = 0) -> np.ndarray:
+    diag = float(np.linalg.norm(np.ptp(V, axis=0)))
+    return V + np.random.default_rng(1000 * seed + 7).normal(size=V.shape) * (pct / 100 * diag)
+
+
+def scores(t, V_judge: np.ndarray, edges: np.ndarray, found: creases.Creases) -> dict:
+    ev = Evaluator(t, V_judge, edges, 2.0)
+    return {**ev.scores(found.ridge, found.ravine),
+            **ev.matched_scores(found.ridge, found.ravine)}
+
+
+# --- known answers ------------------------------------------------------------------
+
+
+def test_the_lens_crease_is_one_ridge_loop() -> None:
+    V, F, t = truth.lens_case()
+    found, edges = detect(V, F)
+    s = scores(t, V, edges, found)
+    assert s["f1_matched"] > 0.98 and s["f1"] > 0.98
+    assert not found.ravine.any()
+    # exactly the rim: its vertices are the crease ring, z = 0 at radius sin 60°
+    on = np.flatnonzero(found.crease_vertices)
+    assert len(on) == 96 and found.ridge.sum() == 96
+    assert np.abs(V[on, 2]).max() < 1e-12
+    assert np.allclose(np.hypot(V[on, 0], V[on, 1]), np.sin(np.pi / 3))
+    assert found.strength[on].min() > creases.T_HIGH
+    assert found.strength.shape == (len(V),) and found.ridge.shape == (len(edges),)
+
+
+def test_the_twin_crease_is_a_ravine() -> None:
+    V, F, t = truth.twin_case()
+    found, edges = detect(V, F)
+    s = scores(t, V, edges, found)
+    assert s["f1_matched_ravine"] > 0.98  # the concave seam
+    assert not found.ridge.any()  # the smooth equators are not creases
+
+
+def test_the_block_creases_are_found_and_typed() -> None:
+    V, F, t = truth.block_case()
+    found, edges = detect(V, F)
+    s = scores(t, V, edges, found)
+    assert s["f1_matched"] > 0.8 and s["f1"] > 0.85
+    # ravines (the step corner, the counterbore floor) are the weak part: 0.45 clean
+    assert s["f1_matched_ridge"] > 0.85 and s["f1_matched_ravine"] > 0.4
+
+
+@pytest.mark.parametrize("make", [lambda: shapes.ellipsoid(3.0, 2.0, 1.0, level=4, seed=3),
+                                  lambda: shapes.icosphere(4)],
+                         ids=["ellipsoid", "sphere"])
+def test_nothing_on_smooth_shapes(make) -> None:
+    V, F = make()
+    found, _ = detect(V, F)
+    assert not found.ridge.any() and not found.ravine.any()
+
+
+def test_the_noisy_lens_crease_is_still_found() -> None:
+    V, F, t = truth.lens_case()
+    Vn = noisy(V, 0.25)
+    found, edges = detect(Vn, F)
+    s = scores(t, V, edges, found)  # judged at the clean positions
+    assert s["f1"] > 0.95 and s["f1_matched"] > 0.85
+    assert not found.ravine.any()
+
+
+def test_masks_index_the_openmesh_edges() -> None:
+    import openmesh as om
+
+    V, F, _ = truth.lens_case(n_rings=12, n_around=48)
+    mesh = om.TriMesh(V, F)
+    ev = mesh.ev_indices()
+    topo = edge_topology(F, len(V))
+    assert np.array_equal(ev, topo.edges)
+    found = creases.detect_creases(V, F, topo.edges, topo.edge_faces,
+                                   estimate_noise(V, F, topo.edges))
+    rim = np.abs(V[ev, 2]).max(axis=1) < 1e-12  # both ends on the crease ring
+    assert np.array_equal(found.ridge, rim)
+    # another edge order gives the same edges, in that order
+    perm = np.random.default_rng(0).permutation(len(ev))
+    again = creases.detect_creases(V, F, topo.edges[perm], topo.edge_faces[perm],
+                                   estimate_noise(V, F, topo.edges))
+    assert np.array_equal(again.ridge, found.ridge[perm])
+
+
+def test_moving_and_scaling_the_mesh_changes_nothing() -> None:
+    V, F, _ = truth.block_case()
+    Vn = noisy(V, 0.25)
+    a, _ = detect(Vn, F)
+    b, _ = detect(3.0 * Vn + np.array([10.0, -4.0, 7.0]), F)
+    assert np.array_equal(a.ridge, b.ridge) and np.array_equal(a.ravine, b.ravine)
+    assert np.allclose(a.strength, b.strength, atol=1e-9)
+
+
+# --- building blocks ----------------------------------------------------------------
+
+
+def test_closed_form_eigen_solver_matches_eigh() -> None:
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(500, 3, 3))
+    M = A @ A.transpose(0, 2, 1)
+    M[:50] = np.einsum("ni,nj->nij", A[:50, 0], A[:50, 0]) + 1e-3 * np.eye(3)  # near-double
+    S = np.stack([M[:, 0, 0], M[:, 1, 1], M[:, 2, 2], M[:, 0, 1], M[:, 0, 2], M[:, 1, 2]], 1)
+    lam, vec = np.linalg.eigh(M)
+    scale = lam[:, 2:]
+    assert np.abs(creases.eigenvalues3(S) - lam).max() < 1e-7 * scale.max()
+    assert np.all(np.abs(creases.eigenvalues3(S) - lam) <= 1e-7 * scale)
+    v = creases.eigenvector3(S[50:], lam[50:, 2])
+    assert np.abs(np.abs(np.einsum("ij,ij->i", v, vec[50:, :, 2])) - 1).max() < 1e-8
+
+
+def test_the_wedge_fit_places_a_crease_and_knows_its_side() -> None:
+    # two planes meeting at t = 0.5 (a convex ridge) and the same turned over (ravine)
+    g = np.linspace(-2.5, 2.5, 21)
+    t, s = (a.ravel() for a in np.meshgrid(g, g))
+    keep = t * t + s * s <= 2.5 ** 2
+    t, s = t[keep], s[keep]
+    offsets = np.linspace(-2.0, 2.0, 33)
+    for sign in (1.0, -1.0):
+        z = sign * (0.3 * t - 0.6 * np.abs(t - 0.5) + 0.1 * s)
+        fit = creases.fit_wedges(np.zeros(len(t), np.int64), t, s, z, np.ones(len(t)), 1)
+        assert fit.offset[0] == pytest.approx(0.5)
+        assert fit.slope[0] == pytest.approx(-0.6 * sign)
+        assert fit.rss_wedge[0] < 1e-9 * fit.rss_quadric[0]
+    # and the residual at every offset is that of a direct least-squares fit
+    z = 0.3 * t - 0.6 * np.abs(t - 0.3) + 0.2 * s * s + np.sin(3 * s) * 0.01
+    fit = creases.fit_wedges(np.zeros(len(t), np.int64), t, s, z, np.ones(len(t)), 1)
+    rss = []
+    for d in offsets:
+        A = np.stack([np.ones_like(t), t, np.abs(t - d), s * s, s, s * t], 1)
+        rss.append(np.sum((A @ np.linalg.lstsq(A, z, rcond=None)[0] - z) ** 2))
+    assert fit.offset[0] == offsets[int(np.argmin(rss))]
+    assert fit.rss_wedge[0] == pytest.approx(min(rss), rel=1e-6)
+    A = np.stack([np.ones_like(t), t, t * t, s * s, s, s * t], 1)
+    q = np.sum((A @ np.linalg.lstsq(A, z, rcond=None)[0] - z) ** 2)
+    assert fit.rss_quadric[0] == pytest.approx(q, rel=1e-6)
+
+
+# --- chain clean-up (voroskel.curves) ---------------------------------------------------
+
+
+def grid(nx: int = 30, ny: int = 20) -> Topology:
+    """A flat grid of unit squares, each split by one diagonal."""
+    x, y = np.meshgrid(np.arange(nx + 1.0), np.arange(ny + 1.0), indexing="ij")
+    V = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], axis=1)
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    a = (i * (ny + 1) + j).ravel()
+    b, c, d = a + (ny + 1), a + (ny + 1) + 1, a + 1
+    F = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)]).astype(np.int64)
+    return Topology.from_arrays(V, F)
+
+
+def on_row(t: Topology, y: float, x0: float, x1: float) -> np.ndarray:
+    """The axis edges of the row ``y`` between ``x0`` and ``x1``."""
+    P, Q = t.V[t.ev[:, 0]], t.V[t.ev[:, 1]]
+    return ((P[:, 1] == y) & (Q[:, 1] == y) & (np.minimum(P[:, 0], Q[:, 0]) >= x0)
+            & (np.maximum(P[:, 0], Q[:, 0]) <= x1))
+
+
+def test_spurs_go_long_branches_and_lone_pieces_stay() -> None:
+    t = grid()
+    line = on_row(t, 10, 2, 28)
+    spur = on_column(t, 15, 10, 12)  # a 2-edge branch off the middle
+    branch = on_column(t, 8, 10, 18)  # an 8-edge one
+    lone = on_row(t, 3, 5, 6)  # a 1-edge piece: no junction, not a spur
+    out = curves.prune_spurs(line | spur | branch | lone, t.V, t.ev, 3.0)
+    assert np.array_equal(out, line | branch | lone)
+
+
+def on_column(t: Topology, x: float, y0: float, y1: float) -> np.ndarray:
+    P, Q = t.V[t.ev[:, 0]], t.V[t.ev[:, 1]]
+    return ((P[:, 0] == x) & (Q[:, 0] == x) & (np.minimum(P[:, 1], Q[:, 1]) >= y0)
+            & (np.maximum(P[:, 1], Q[:, 1]) <= y1))
+
+
+def square(t: Topology, x0: float, y0: float, k: int) -> np.ndarray:
+    return (on_row(t, y0, x0, x0 + k) | on_row(t, y0 + k, x0, x0 + k)
+            | on_column(t, x0, y0, y0 + k) | on_column(t, x0 + k, y0, y0 + k))
+
+
+def test_short_cycles_are_broken_at_their_costliest_edge_long_ones_stay() -> None:
+    t = grid()
+    small = square(t, 2, 2, 2)  # 8 edges
+    big = square(t, 10, 2, 8)  # 32 edges
+    cost = np.ones(len(t.ev))
+    costly = np.flatnonzero(small)[3]
+    cost[costly] = 5.0
+    out = curves.break_short_cycles(small | big, t.ev, cost, 12)
+    assert np.array_equal(out, (small | big) & (np.arange(len(t.ev)) != costly))
+
+
+def test_full_triangles_lose_their_costliest_edge() -> None:
+    t = grid()
+    tri = np.isin(np.arange(len(t.ev)), np.flatnonzero(
+        np.isin(t.ef, [0]).any(axis=1)))  # the three edges of face 0
+    assert tri.sum() == 3
+    cost = np.linalg.norm(t.V[t.ev[:, 0]] - t.V[t.ev[:, 1]], axis=1)
+    out = curves.break_triangles(tri, t.ev, t.ef, cost)
+    assert out.sum() == 2 and cost[out].max() == 1.0  # the diagonal went
+
+
+def test_bridges_join_chains_ahead_through_the_band_only() -> None:
+    t = grid()
+    left, right = on_row(t, 10, 2, 12), on_row(t, 10, 14, 28)
+    n = len(t.V)
+    kept = np.zeros(n, dtype=bool)
+    kept[t.ev[left | right].ravel()] = True
+    band = np.abs(t.V[:, 1] - 10) <= 1
+    cost = np.linalg.norm(t.V[t.ev[:, 0]] - t.V[t.ev[:, 1]], axis=1)
+    out = curves.bridge_gaps(left | right, t.V, t.ev, kept, band, cost, 2.5)
+    assert np.array_equal(out, on_row(t, 10, 2, 28))  # the straight two-edge gap
+    # not through a band that does not reach across, nor beyond the cost
+    assert np.array_equal(curves.bridge_gaps(left | right, t.V, t.ev, kept,
+                                             band & (t.V[:, 0] != 13), cost, 2.5),
+                          left | right)
+    assert np.array_equal(curves.bridge_gaps(left | right, t.V, t.ev, kept, band, cost, 1.5),
+                          left | right)
+    # a chain end does not bridge backwards onto a curve behind it
+    behind = on_row(t, 10, 2, 12) | on_column(t, 16, 5, 9)
+    kept2 = np.zeros(n, dtype=bool)
+    kept2[t.ev[behind].ravel()] = True
+    out = curves.bridge_gaps(behind, t.V, t.ev, kept2, np.ones(n, bool), cost, 20.0)
+    assert not (out & ~behind & on_row(t, 10, 12, 16)).any()
+
+
+def test_bounded_paths_are_dijkstras() -> None:
+    rng = np.random.default_rng(5)
+    t = grid(12, 9)
+    cost = rng.uniform(0.5, 2.0, len(t.ev))
+    n = len(t.V)
+    g = curves._edge_graph(t.ev, np.ones(len(t.ev), bool), cost, n)
+    sources = np.array([0, 17, 40, 77])
+    src, v, d, pred = curves._bounded_paths(g, sources, 4.0)
+    D = dijkstra(g, indices=sources, limit=4.0)
+    reach = np.isfinite(D)
+    assert len(src) == reach.sum()
+    assert np.allclose(d, D[src, v])
+    # predecessors lie on cheapest paths
+    step = pred >= 0
+    w = sp.csr_matrix(g)[pred[step], v[step]].A1
+    assert np.allclose(D[src[step], pred[step]] + w, d[step])

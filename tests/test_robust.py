@@ -1,0 +1,108 @@
+"""The robust method: merging creases and crests, and carrying edges through Loop rounds."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import voroskel
+from analysis import truth
+from analysis.metrics import Evaluator
+from voroskel import robust, shapes, subdivision
+from voroskel.noise import NoiseEstimate
+from voroskel.topology import edge_topology
+
+
+def test_refine_edge_mask_gives_the_halves_of_marked_edges() -> None:
+    V, F, crease = shapes.lens(n_rings=8, n_around=24)
+    coarse = edge_topology(F, len(V))
+    on = np.zeros(len(V), bool)
+    on[crease] = True
+    mask = on[coarse.edges].all(axis=1)
+    (V1, F1), = subdivision.loop_levels(V, F, 1)
+    fine = edge_topology(F1, len(V1))
+    out = subdivision.refine_edge_mask(coarse.edges, len(V), fine.edges, mask)
+    assert out.sum() == 2 * mask.sum()
+    # each fine edge joins an old crease vertex to the new vertex on a crease edge
+    e = fine.edges[out]
+    old = np.where(e[:, 0] < len(V), e[:, 0], e[:, 1])
+    assert on[old].all()
+    # and the fine crease edges chain into one closed loop
+    deg = np.bincount(e.ravel(), minlength=len(V1))
+    assert (deg[deg > 0] == 2).all()
+
+
+def test_merge_drops_crests_next_to_a_crease() -> None:
+    # a strip of vertices along x; a crease on 0..10 and crests beside it and far away
+    x = np.arange(40.0)
+    V = np.stack([x, np.zeros(40), np.zeros(40)], axis=1)
+    E = np.stack([np.arange(39), np.arange(1, 40)], axis=1)
+    crease_v = np.zeros(40, bool)
+    crease_v[:11] = True
+    creases = SimpleNamespace(ridge=np.arange(39) < 10, ravine=np.zeros(39, bool),
+                              crease_vertices=crease_v)
+    crest = (np.arange(39) >= 8) & (np.arange(39) < 39)
+    crests = SimpleNamespace(ridge=crest, ravine=np.zeros(39, bool))
+    noise = NoiseEstimate(sigma=0.0, h=1.0, h_c=1.0)
+    ridge, ravine = robust.merge(V, E, noise, creases, crests)
+    # the crest's part within 2 h_c of a crease vertex goes; the rest stays
+    np.testing.assert_array_equal(ridge, (np.arange(39) < 10) | (np.arange(39) >= 12))
+    assert not ravine.any()
+
+
+def test_align_orientation_flips_only_components_that_disagree() -> None:
+    V, F = shapes.icosphere(2)
+    n = len(V)
+    Fc = np.vstack([F, F[:, ::-1] + n])  # the second sphere inside out
+    Vc = np.vstack([V, V + [3, 0, 0]])
+    comp = np.repeat([0, 1], len(F))
+    from voroskel.orientation import vertex_normals
+
+    outward = np.vstack([vertex_normals(V, F), vertex_normals(V, F)])
+    out = robust.align_orientation(Vc, Fc, comp, outward)
+    np.testing.assert_array_equal(out[: len(F)], F)
+    np.testing.assert_array_equal(out[len(F):], F + n)
+
+
+def _score(r: voroskel.Result, t) -> dict:
+    return Evaluator(t, r.vertices, r.edges, 2.0).evaluate(r.array("e:ridge"),
+                                                           r.array("e:ravine"))
+
+
+@pytest.mark.parametrize("case", ["lens", "twin"])
+def test_robust_extract_finds_the_truth(case: str) -> None:
+    V, F, t = getattr(truth, f"{case}_case")()
+    r = voroskel.extract((V, F), method="robust", subdivide=0)
+    s = _score(r, t)
+    assert s["f1_matched"] > 0.9, s["f1_matched"]
+    assert r.summary()["features"]["method"] == "robust"
+    info = r.summary()["features"]["robust"]
+    assert info["noise_sigma_over_h"] < 0.05  # clean
+    assert r.timings.keys() >= {"noise", "creases", "crests"}
+
+
+def test_robust_extract_on_a_subdivided_mesh_marks_its_fine_edges() -> None:
+    V, F, _ = truth.lens_case(n_rings=12, n_around=48)  # 1,058 vertices: Loop-subdivided
+    r = voroskel.extract((V, F), method="robust")
+    assert r.stats["subdivision_rounds"] >= 1
+    assert r.summary()["features"]["robust"]["detected_on_vertices"] == len(V)
+    ridge = r.array("e:ridge")
+    assert ridge.sum() > 0 and not r.array("e:ravine").any()
+    # every ridge edge lies on the crease circle (z = 0, radius sin 60 deg)
+    mid = r.vertices[r.edges[ridge]].mean(axis=1)
+    rad = np.hypot(mid[:, 0], mid[:, 1])
+    assert np.abs(mid[:, 2]).max() < 0.05 and np.abs(rad - np.sin(np.pi / 3)).max() < 0.05
+
+
+def test_robust_holds_under_noise_where_the_paper_does_not() -> None:
+    V, F, t = truth.lens_case()
+    diag = float(np.linalg.norm(np.ptp(V, axis=0)))
+    noisy = V + np.random.default_rng(1).normal(size=V.shape) * (0.25 / 100 * diag)
+    judged = {}
+    for method in ("robust", "paper"):
+        r = voroskel.extract((noisy, F), method=method, subdivide=0)
+        judged[method] = Evaluator(t, V, r.edges, 2.0).matched_scores(
+            r.array("e:ridge"), r.array("e:ravine"))["f1_matched"]
+    assert judged["robust"] > 0.85 and judged["robust"] > judged["paper"] + 0.3
