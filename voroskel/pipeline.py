@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import itertools
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -373,7 +374,7 @@ def robust_features(surface: Topology, normals: np.ndarray, timer: _Timer | None
                           stage=lambda name: timer.stage(Stage(name)))
     ridge, ravine = found.ridge, found.ravine
     levels = [base, *chain[1:]]
-    for coarse, fine in zip(levels[:-1], levels[1:], strict=True):
+    for coarse, fine in itertools.pairwise(levels):
         ridge = refine_edge_mask(coarse.ev, len(coarse.V), fine.ev, ridge)
         ravine = refine_edge_mask(coarse.ev, len(coarse.V), fine.ev, ravine)
     return ridge, ravine, found.info
