@@ -96,6 +96,11 @@ TUKEY = 4.685
 ROBUST_FLOOR = 0.1
 #: Tukey cut of the crest-field fit, in local RMS residuals.
 KFIELD_TUKEY = 3.0
+#: Tukey rounds of the curvature fit after its plain fit (the study had two: a second
+#: one moves the study's results less than a 1 % change of rho does, for 10 % of the time).
+QUADRIC_ROUNDS = 1
+#: Tukey rounds of the crest-field fit (the study had two; likewise).
+KFIELD_ROUNDS = 1
 #: Curvature noise of one fit: ``std(k) = C_K sigma h / rho³`` (measured: 8.5-9.4 on the
 #: ellipsoid, 7-8 on the twin).
 C_K = 9.0
@@ -130,10 +135,10 @@ ACROSS_COS = 0.5
 CHUNK = 2048
 #: Threads over the chunks (numpy releases the GIL in its loops).
 THREADS = 2
-#: Relative Tikhonov term of the 6 × 6 systems (centres with too few neighbours).
+#: Relative Tikhonov term of the 6 × 6 systems (near-degenerate neighbourhoods).
 RIDGE = 1e-7
-_KF_ROUNDS = 1
-_Q_EXTRA = 0
+#: Fewest points a curvature fit needs: the quadric has six terms.
+MIN_POINTS = 6
 
 
 @dataclass(frozen=True)
@@ -218,16 +223,13 @@ def detect_crests(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: n
         z = np.zeros(n)
         return Crests(empty, empty.copy(), z, z.copy(), z.copy(), 0.0, float(h), sigma)
     rho = fit_radius(sigma, h)
-    fld = _fields(V, vertex_normals(V, F), rho, KFIELD_RATIO * rho,
-                  float(np.hypot(sigma, ROBUST_FLOOR * h)))
+    fitter = _Fitter(V, vertex_normals(V, F), rho, KFIELD_RATIO * rho,
+                     float(np.hypot(sigma, ROBUST_FLOOR * h)))
+    fld = fitter.run()
     sigma_k = C_K * max(sigma, SIGMA_FLOOR * h) * h / rho**3
     strength = (fld.k1 - fld.k2) / sigma_k
-    face_edges = _face_edges(edge_faces, len(F))
-    lookup = _EdgeLookup(edges, n)
-    masks = []
-    for kind in ("ridge", "ravine"):
-        masks.append(_select(V, edges, edge_faces, face_edges, lookup, fld, strength,
-                             kind, h, rho))
+    mesh = _Mesh(V, F, edges, edge_faces, fitter.tree)
+    masks = [_select(mesh, fld, strength, kind, h, rho) for kind in ("ridge", "ravine")]
     return Crests(ridge=masks[0], ravine=masks[1], strength=strength, k1=fld.k1, k2=fld.k2,
                   rho=rho, h=h, sigma=sigma)
 
@@ -261,8 +263,8 @@ class _Field:
 
 def _ball(tree: cKDTree, n: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
     """CSR rows (``indptr``, ``indices``) of every vertex's ball, itself included."""
-    p = tree.query_pairs(radius, output_type="ndarray")
-    own = np.arange(n)
+    p = tree.query_pairs(radius, output_type="ndarray").astype(np.int32)
+    own = np.arange(n, dtype=np.int32)
     a = sp.coo_matrix((np.ones(2 * len(p) + n, dtype=np.int8),
                        (np.concatenate([p[:, 0], p[:, 1], own]),
                         np.concatenate([p[:, 1], p[:, 0], own]))), shape=(n, n))
@@ -270,21 +272,7 @@ def _ball(tree: cKDTree, n: int, radius: float) -> tuple[np.ndarray, np.ndarray]
     # canonical sort of every row (ten times the cost, and unordered rows serve as well)
     a.has_canonical_format = True
     a = a.tocsr()
-    return a.indptr.astype(np.intp), a.indices.astype(np.intp)
-
-
-def _frame(nx: np.ndarray, ny: np.ndarray, nz: np.ndarray
-           ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
-    """Tangent directions ``t1``, ``t2`` (``t2 = n × t1``) of unit normals, as components."""
-    use_x = np.abs(nx) < 0.9  # the helper axis least parallel to n
-    # t1 = n × helper, helper = x or y
-    ax = np.where(use_x, 0.0, -nz)
-    ay = np.where(use_x, nz, 0.0)
-    az = np.where(use_x, -ny, nx)
-    s = 1.0 / np.sqrt(ax * ax + ay * ay + az * az)
-    ax, ay, az = ax * s, ay * s, az * s
-    bx, by, bz = ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax
-    return (ax, ay, az), (bx, by, bz)
+    return a.indptr.astype(np.intp), a.indices
 
 
 def _es(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -301,29 +289,27 @@ class _Design:
         self.u, self.v = u, v
         self.uu, self.uv, self.vv = u * u, u * v, v * v
 
-    def normal_matrix(self, w: np.ndarray) -> list[list[np.ndarray]]:
-        """``sum w phi phiᵀ`` per centre, as a 6 × 6 nested list of (c,) float64 arrays."""
+    def normal_matrix(self, w: np.ndarray) -> np.ndarray:
+        """(6, 6, c) float64 ``sum w phi phiᵀ`` per centre, from the 15 moments."""
         u, v, uu, uv, vv = self.u, self.v, self.uu, self.uv, self.vv
         wuu, wvv = w * uu, w * vv
-        s = {(0, 0): w.sum(axis=0), (1, 0): _es(w, u), (0, 1): _es(w, v),
-             (2, 0): wuu.sum(axis=0), (1, 1): _es(w, uv), (0, 2): wvv.sum(axis=0),
-             (3, 0): _es(wuu, u), (2, 1): _es(wuu, v), (1, 2): _es(wvv, u),
-             (0, 3): _es(wvv, v), (4, 0): _es(wuu, uu), (3, 1): _es(wuu, uv),
-             (2, 2): _es(wuu, vv), (1, 3): _es(wvv, uv), (0, 4): _es(wvv, vv)}
-        s = {k: x.astype(np.float64) for k, x in s.items()}
-        M = [[s[(_EXP[a][0] + _EXP[b][0], _EXP[a][1] + _EXP[b][1])] * (_FAC[a] * _FAC[b])
-              for b in range(6)] for a in range(6)]
-        return M
+        s = np.stack([w.sum(axis=0), _es(w, u), _es(w, v), wuu.sum(axis=0), _es(w, uv),
+                      wvv.sum(axis=0), _es(wuu, u), _es(wuu, v), _es(wvv, u), _es(wvv, v),
+                      _es(wuu, uu), _es(wuu, uv), _es(wuu, vv), _es(wvv, uv), _es(wvv, vv)])
+        return s.astype(np.float64)[_MOMENT] * _FACTOR
 
-    def rhs(self, w: np.ndarray, y: np.ndarray) -> list[np.ndarray]:
-        """``sum w y phi`` per centre (6 float64 arrays)."""
+    def rhs(self, w: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(6, c) float64 ``sum w y phi`` per centre."""
         wy = w * y
-        out = [wy.sum(axis=0), _es(wy, self.u), _es(wy, self.v), 0.5 * _es(wy, self.uu),
-               _es(wy, self.uv), 0.5 * _es(wy, self.vv)]
-        return [x.astype(np.float64) for x in out]
+        out = np.stack([wy.sum(axis=0), _es(wy, self.u), _es(wy, self.v), _es(wy, self.uu),
+                        _es(wy, self.uv), _es(wy, self.vv)]).astype(np.float64)
+        out[3] *= 0.5
+        out[5] *= 0.5
+        return out
 
-    def value(self, c: list[np.ndarray]) -> np.ndarray:
-        """``phi · c`` at every pair (``c``: 6 float32 (c,) arrays)."""
+    def value(self, c: np.ndarray) -> np.ndarray:
+        """``phi · c`` at every pair (``c``: (6, c) coefficients)."""
+        c = c.astype(np.float32)
         out = c[0] + c[1] * self.u
         out += c[2] * self.v
         out += (0.5 * c[3]) * self.uu
@@ -332,46 +318,77 @@ class _Design:
         return out
 
 
-_EXP = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))  # exponents of phi
-_FAC = (1.0, 1.0, 1.0, 0.5, 1.0, 0.5)
+def _moment_tables() -> tuple[np.ndarray, np.ndarray]:
+    """Which of the 15 moments ``sum w u^a v^b`` (in :meth:`_Design.normal_matrix`'s
+    order) each entry of ``phi phiᵀ`` is, and its factor."""
+    order = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3),
+             (4, 0), (3, 1), (2, 2), (1, 3), (0, 4)]
+    exp = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))  # of phi
+    fac = (1.0, 1.0, 1.0, 0.5, 1.0, 0.5)
+    idx = np.array([[order.index((exp[a][0] + exp[b][0], exp[a][1] + exp[b][1]))
+                     for b in range(6)] for a in range(6)])
+    return idx, (np.outer(fac, fac))[:, :, None]
 
 
-def _solve6(M: list[list[np.ndarray]], rhs: list[list[np.ndarray]]) -> list[list[np.ndarray]]:
+_MOMENT, _FACTOR = _moment_tables()
+
+
+def _solve6(M: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Solve the symmetric positive 6 × 6 systems ``M x = b`` of every centre at once.
 
-    A Cholesky factorization written out over the (c,) arrays of the entries: about 100
-    vector operations for the whole chunk instead of one LAPACK call per centre.
+    ``M`` (6, 6, c), ``B`` (6, r, c); returns (6, r, c). A Cholesky factorization
+    written out entry by entry over the (c,) arrays (about 150 vector operations for a
+    chunk, where ``np.linalg.solve`` makes one LAPACK call per centre).
     """
-    tr = sum(M[a][a] for a in range(6))
-    reg = RIDGE * tr + 1e-300
-    L: list[list[np.ndarray]] = [[np.zeros(0)] * 6 for _ in range(6)]
-    inv = [np.zeros(0)] * 6
+    reg = RIDGE * np.einsum("aac->c", M) + 1e-300
+    L = [[M[0, 0]] * 6 for _ in range(6)]
+    inv = [reg] * 6
     for a in range(6):
         for b in range(a + 1):
-            s = M[a][b] + (reg if a == b else 0.0)
+            s = M[a, b] + reg if a == b else M[a, b]
             for k in range(b):
                 s = s - L[a][k] * L[b][k]
             if a == b:
-                d = np.sqrt(np.maximum(s, reg))
-                L[a][a], inv[a] = d, 1.0 / d
+                L[a][a] = np.sqrt(np.maximum(s, reg))
+                inv[a] = 1.0 / L[a][a]
             else:
                 L[a][b] = s * inv[b]
-    out = []
-    for b in rhs:
-        y = [np.zeros(0)] * 6
-        for a in range(6):
-            s = b[a]
-            for k in range(a):
-                s = s - L[a][k] * y[k]
-            y[a] = s * inv[a]
-        x = [np.zeros(0)] * 6
-        for a in range(5, -1, -1):
-            s = y[a]
-            for k in range(a + 1, 6):
-                s = s - L[k][a] * x[k]
-            x[a] = s * inv[a]
-        out.append(x)
-    return out
+    y = [B[0]] * 6
+    for a in range(6):
+        s = B[a]
+        for k in range(a):
+            s = s - L[a][k] * y[k]
+        y[a] = s * inv[a]
+    x = [B[0]] * 6
+    for a in range(5, -1, -1):
+        s = y[a]
+        for k in range(a + 1, 6):
+            s = s - L[k][a] * x[k]
+        x[a] = s * inv[a]
+    return np.stack(x)
+
+
+def _smallest_eigenvector(C: np.ndarray) -> np.ndarray:
+    """(3, c) unit eigenvectors of the smallest eigenvalues of symmetric 3 × 3 matrices
+    ``C`` (3, 3, c), in closed form (the trigonometric solution of the cubic)."""
+    q = np.einsum("aac->c", C) / 3.0
+    B = C - q * np.eye(3)[:, :, None]
+    p = np.sqrt(np.maximum(np.einsum("abc,abc->c", B, B) / 6.0, 1e-300))
+    det = (B[0, 0] * (B[1, 1] * B[2, 2] - B[1, 2] * B[2, 1])
+           - B[0, 1] * (B[1, 0] * B[2, 2] - B[1, 2] * B[2, 0])
+           + B[0, 2] * (B[1, 0] * B[2, 1] - B[1, 1] * B[2, 0]))
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        r = np.nan_to_num(np.clip(det / (2.0 * p**3), -1.0, 1.0))
+    lam = q + 2.0 * p * np.cos(np.arccos(r) / 3.0 + 2.0 * np.pi / 3.0)
+    # the eigenvector is orthogonal to the rows of C - lam I: their longest cross product
+    A = C - lam * np.eye(3)[:, :, None]
+    cand = np.stack([np.cross(A[0], A[1], axis=0), np.cross(A[0], A[2], axis=0),
+                     np.cross(A[1], A[2], axis=0)])  # (3 candidates, 3, c)
+    size = np.einsum("kac,kac->kc", cand, cand)
+    best = np.argmax(size, axis=0)
+    cols = np.arange(C.shape[2])
+    v = cand[best, :, cols].T
+    return v / np.sqrt(np.maximum(size[best, cols], 1e-300))
 
 
 def _tukey(r: np.ndarray, cut: np.ndarray | float) -> np.ndarray:
@@ -385,30 +402,28 @@ def _tukey(r: np.ndarray, cut: np.ndarray | float) -> np.ndarray:
 
 
 class _Fitter:
-    """The per-chunk fits of :func:`_fields` (shared read-only state)."""
+    """The per-chunk fits of steps 2-3 (see the module doc); chunks write disjoint rows."""
 
     def __init__(self, V: np.ndarray, N: np.ndarray, rho: float, rho_d: float,
                  robust: float) -> None:
-        self.n = len(V)
-        self.rho, self.rho_d = rho, rho_d
+        n = self.n = len(V)
+        self.rho = rho
         self.tree = cKDTree(V)
-        self.indptr, self.indices = _ball(self.tree, self.n, rho)
+        self.indptr, self.indices = _ball(self.tree, n, rho)
         self.count = np.diff(self.indptr)
-        # float32 coordinates relative to the centroid, in units of rho: the pair
-        # differences need ~1e-5 h, float32 gives ~1e-7 of the mesh's extent
-        c = V.mean(axis=0)
-        P = ((V - c) / rho).astype(np.float32)
-        self.P = [np.ascontiguousarray(P[:, k]) for k in range(3)]
-        self.N = [np.ascontiguousarray(N[:, k].astype(np.float32)) for k in range(3)]
-        self.robust = np.float32(robust / rho)  # in units of rho
+        # float32 coordinates relative to the centroid, in units of rho: pair differences
+        # need ~1e-5 h, float32 keeps ~1e-7 of the mesh's extent
+        self.P = np.ascontiguousarray(((V - V.mean(axis=0)) / rho).T.astype(np.float32))
+        self.N = np.ascontiguousarray(N.T.astype(np.float32))
+        self.cut = np.float32(TUKEY * robust / rho)
         self.wd_scale = np.float32((rho / rho_d) ** 2)
-        n = self.n
         self.k1, self.k2 = np.zeros(n), np.zeros(n)
         self.d1, self.d2 = np.zeros((n, 3)), np.zeros((n, 3))
-        self.cos, self.sin = np.zeros(n, np.float32), np.zeros(n, np.float32)
+        self.foot = np.zeros((3, n), dtype=np.float32)
         self.e1, self.e2 = np.zeros(n), np.zeros(n)
         self.k1ss, self.k2ss = np.zeros(n), np.zeros(n)
         self.pairs: dict[int, tuple[np.ndarray, ...]] = {}
+        self.k32 = np.zeros((2, n), dtype=np.float32)
 
     def chunks(self) -> list[np.ndarray]:
         """Centres in chunks of similar neighbour counts (little padding)."""
@@ -416,74 +431,62 @@ class _Fitter:
         return [order[a:a + CHUNK] for a in range(0, self.n, CHUNK)]
 
     def neighbours(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(K, c) neighbour indices (padded with the centre) and the valid mask."""
+        """(K, c) neighbour indices (padded with the last one) and the valid mask."""
         cnt = self.count[rows]
         kk = np.arange(int(cnt.max()))[:, None]
-        valid = kk < cnt
-        return self.indices[self.indptr[rows] + np.minimum(kk, cnt - 1)], valid
+        pos = self.indptr[rows] + np.minimum(kk, cnt - 1)
+        return self.indices[pos].astype(np.intp), kk < cnt
 
     def quadric(self, key: int, rows: np.ndarray) -> None:
         """Robust quadric fits at the centres ``rows``; keeps their pairs for the k-field."""
         j, valid = self.neighbours(rows)
-        px, py, pz = self.P
-        dx, dy, dz = px[j] - px[rows], py[j] - py[rows], pz[j] - pz[rows]
-        d2 = dx * dx
-        d2 += dy * dy
-        d2 += dz * dz
+        D = np.take(self.P, j, axis=1)  # (3, K, c) offsets, units of rho
+        D -= self.P[:, rows][:, None, :]
+        d2 = np.einsum("akc,akc->kc", D, D)
         w0 = np.maximum(1.0 - d2, 0.0)
         w0 *= w0
         w0 *= valid
-        # same sheet: neighbours whose normal agrees with the average of those that
-        # agree with the centre's own (the other side of a thin part drops out)
-        Nx, Ny, Nz = self.N
-        nx, ny, nz = Nx[j], Ny[j], Nz[j]
-        own = nx * Nx[rows] + ny * Ny[rows] + nz * Nz[rows] > 0
-        wa = w0 * own
-        ax, ay, az = _es(wa, nx), _es(wa, ny), _es(wa, nz)
-        s = 1.0 / np.maximum(np.sqrt(ax * ax + ay * ay + az * az), 1e-30)
-        ax, ay, az = ax * s, ay * s, az * s
-        w0 *= (nx * ax + ny * ay + nz * az) > 0
-        # pass 1: the averaged normal's frame, kernel weights
-        (t1, t2) = _frame(ax, ay, az)
-        design, z = self._project(dx, dy, dz, t1, t2, (ax, ay, az))
-        c = _solve6(design.normal_matrix(w0), [design.rhs(w0, z)])[0]
-        c32 = [x.astype(np.float32) for x in c]
-        r = z - design.value(c32)
-        # pass 2: the fitted normal's frame, Tukey weights of pass 1's residuals
-        g1, g2 = c32[1], c32[2]
-        mx = ax - g1 * t1[0] - g2 * t2[0]
-        my = ay - g1 * t1[1] - g2 * t2[1]
-        mz = az - g1 * t1[2] - g2 * t2[2]
-        s = 1.0 / np.sqrt(mx * mx + my * my + mz * mz)
-        mx, my, mz = mx * s, my * s, mz * s
-        (t1, t2) = _frame(mx, my, mz)
-        design, z = self._project(dx, dy, dz, t1, t2, (mx, my, mz))
-        w = w0 * _tukey(r, self.robust * np.float32(TUKEY))
-        c = _solve6(design.normal_matrix(w), [design.rhs(w, z)])[0]
-        for _ in range(_Q_EXTRA):
-            r = z - design.value([x.astype(np.float32) for x in c])
-            w = w0 * _tukey(r, self.robust * np.float32(TUKEY))
-            c = _solve6(design.normal_matrix(w), [design.rhs(w, z)])[0]
-        self._curvature(rows, c, t1, t2, (mx, my, mz))
-        # the crest field's pairs: those the fit kept, its own wider kernel
+        # the same sheet only: neighbours whose normal agrees with the ball's PCA normal,
+        # oriented like the centre's own normal or, if most of the weight disagrees with
+        # that (a flipped noisy normal), like the majority
+        ref = self.N[:, rows]
+        nrm = _pca(w0, D, ref)
+        agree = np.einsum("akc,ac->kc", np.take(self.N, j, axis=1), nrm) > 0
+        flip = 2.0 * np.einsum("kc,kc->c", w0, agree.astype(np.float32)) < w0.sum(axis=0)
+        nrm[:, flip] *= -1.0
+        agree[:, flip] = ~agree[:, flip]
+        ref[:, flip] *= -1.0
+        other = ~agree & (w0 > 0)
+        w0[other] = 0.0
+        redo = np.flatnonzero(other.any(axis=0))  # elsewhere the PCA would not change
+        if len(redo):
+            nrm[:, redo] = _pca(w0[:, redo], D[:, :, redo], ref[:, redo])
+        # a plain fit in the PCA frame, then Tukey rounds in the fitted normal's frame
+        frame = _frame(nrm)
+        U = np.einsum("bac,akc->bkc", frame, D)  # u, v, z
+        design = _Design(U[0], U[1])
+        c = _solve6(design.normal_matrix(w0), design.rhs(w0, U[2])[:, None])[:, 0]
+        w = w0
+        for it in range(QUADRIC_ROUNDS):
+            w = w0 * _tukey(U[2] - design.value(c), self.cut)
+            if it == 0:
+                frame = _frame(_tilt(frame, c))
+                U = np.einsum("bac,akc->bkc", frame, D)
+                design = _Design(U[0], U[1])
+            c = _solve6(design.normal_matrix(w), design.rhs(w, U[2])[:, None])[:, 0]
+        self._curvature(rows, c, frame)
+        # too few points for the six terms: no curvature (and so no crest) there
+        few = rows[(w > 0).sum(axis=0) < MIN_POINTS]
+        self.k1[few] = self.k2[few] = 0.0
+        # the foot point on the fitted surface, where the crest field is sampled
+        self.foot[:, rows] = self.P[:, rows] + c[0].astype(np.float32) * frame[2]
+        # the crest field's pairs: those the fit kept, with its own wider kernel
         wd = np.maximum(1.0 - d2 * self.wd_scale, 0.0)
         wd *= wd
         wd *= w > 0
-        self.pairs[key] = (j, design.u, design.v, wd)
+        self.pairs[key] = (j, wd)
 
-    def _project(self, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray,
-                 t1: tuple[np.ndarray, ...], t2: tuple[np.ndarray, ...],
-                 nrm: tuple[np.ndarray, ...]) -> tuple[_Design, np.ndarray]:
-        t1 = [x.astype(np.float32) for x in t1]
-        t2 = [x.astype(np.float32) for x in t2]
-        nrm = [x.astype(np.float32) for x in nrm]
-        u = dx * t1[0] + dy * t1[1] + dz * t1[2]
-        v = dx * t2[0] + dy * t2[1] + dz * t2[2]
-        z = dx * nrm[0] + dy * nrm[1] + dz * nrm[2]
-        return _Design(u, v), z
-
-    def _curvature(self, rows: np.ndarray, c: list[np.ndarray], t1: tuple[np.ndarray, ...],
-                   t2: tuple[np.ndarray, ...], nrm: tuple[np.ndarray, ...]) -> None:
+    def _curvature(self, rows: np.ndarray, c: np.ndarray, frame: np.ndarray) -> None:
         """Principal curvatures and directions of the height quadric ``c`` (units of rho)."""
         rho = self.rho
         c1, c2 = c[1], c[2]
@@ -504,161 +507,192 @@ class _Fitter:
         theta = 0.5 * np.arctan2(off, q)  # d1 at angle theta from t1
         cs, sn = np.cos(theta), np.sin(theta)
         self.k1[rows], self.k2[rows] = p + rad, p - rad
-        self.cos[rows], self.sin[rows] = cs, sn
-        # d1, d2 in the plane of the fitted normal (the normal of this quadric)
-        fx = nrm[0] - c1 * t1[0] - c2 * t2[0]
-        fy = nrm[1] - c1 * t1[1] - c2 * t2[1]
-        fz = nrm[2] - c1 * t1[2] - c2 * t2[2]
-        s = 1.0 / np.sqrt(fx * fx + fy * fy + fz * fz)
-        f = np.stack([fx * s, fy * s, fz * s], axis=1)
-        d1 = np.stack([cs * t1[k] + sn * t2[k] for k in range(3)], axis=1)
+        # d1, d2 in the tangent plane of the fitted normal
+        t1, t2 = frame[0].T.astype(np.float64), frame[1].T.astype(np.float64)
+        f = _tilt(frame, c).T.astype(np.float64)
+        d1 = cs[:, None] * t1 + sn[:, None] * t2
         d1 -= np.einsum("ij,ij->i", d1, f)[:, None] * f
         d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
         self.d1[rows] = d1
         self.d2[rows] = np.cross(f, d1)
 
     def kfield(self, key: int, rows: np.ndarray) -> None:
-        """Robust quadratic fits of the k1 and k2 fields at the centres ``rows``."""
-        j, u, v, wd = self.pairs.pop(key)
-        design = _Design(u, v)
-        k1 = self._k32[0][j]
-        k2 = self._k32[1][j]
+        """Robust quadratic fits of the k1 and k2 fields at the centres ``rows``, over the
+        foot points in the (d1, d2) frame."""
+        j, wd = self.pairs.pop(key)
+        X = np.take(self.foot, j, axis=1)
+        X -= self.foot[:, rows][:, None, :]
+        R = np.stack([self.d1[rows].T, self.d2[rows].T]).astype(np.float32)
+        U = np.einsum("bac,akc->bkc", R, X)
+        design = _Design(U[0], U[1])
+        K = np.take(self.k32, j, axis=1)
         M = design.normal_matrix(wd)
-        c1, c2 = _solve6(M, [design.rhs(wd, k1), design.rhs(wd, k2)])
-        wsum = M[0][0].astype(np.float32)
-        coef = []
-        for y, c in ((k1, c1), (k2, c2)):
-            for _ in range(_KF_ROUNDS):
-                r = y - design.value([x.astype(np.float32) for x in c])
-                rms = np.sqrt(_es(wd, r * r) / np.maximum(wsum, 1e-30))
+        coef = _solve6(M, np.stack([design.rhs(wd, K[0]), design.rhs(wd, K[1])], axis=1))
+        wsum = np.maximum(M[0, 0], 1e-30).astype(np.float32)
+        for col in range(2):  # k1, k2: each with its own robust weights
+            y, c = K[col], coef[:, col]
+            for _ in range(KFIELD_ROUNDS):
+                r = y - design.value(c)
+                rms = np.sqrt(_es(wd, r * r) / wsum)
                 w = wd * _tukey(r, np.float32(KFIELD_TUKEY) * rms + np.float32(1e-30))
-                c = _solve6(design.normal_matrix(w), [design.rhs(w, y)])[0]
-            coef.append(c)
-        cs, sn = self.cos[rows].astype(np.float64), self.sin[rows].astype(np.float64)
+                c = _solve6(design.normal_matrix(w), design.rhs(w, y)[:, None])[:, 0]
+            coef[:, col] = c
         rho = self.rho
-        a = coef[0]  # k1 along d1 = (cos, sin)
-        self.e1[rows] = (a[1] * cs + a[2] * sn) / rho
-        self.k1ss[rows] = (a[3] * cs * cs + 2.0 * a[4] * cs * sn + a[5] * sn * sn) / rho**2
-        b = coef[1]  # k2 along d2 = (-sin, cos)
-        self.e2[rows] = (-b[1] * sn + b[2] * cs) / rho
-        self.k2ss[rows] = (b[3] * sn * sn - 2.0 * b[4] * cs * sn + b[5] * cs * cs) / rho**2
+        # d/du along d1 of k1, d/dv along d2 of k2 (u, v in units of rho)
+        self.e1[rows], self.k1ss[rows] = coef[1, 0] / rho, coef[3, 0] / rho**2
+        self.e2[rows], self.k2ss[rows] = coef[2, 1] / rho, coef[5, 1] / rho**2
 
     def run(self) -> _Field:
+        """Both passes over all chunks, in :data:`THREADS` threads."""
         chunks = self.chunks()
         keys = range(len(chunks))
         with ThreadPoolExecutor(THREADS) as pool:
             list(pool.map(self.quadric, keys, chunks))
-            self._k32 = (self.k1.astype(np.float32), self.k2.astype(np.float32))
+            self.k32[0], self.k32[1] = self.k1, self.k2
             list(pool.map(self.kfield, keys, chunks))
         return _Field(self.k1, self.k2, self.d1, self.d2, self.e1, self.e2, self.k1ss,
                       self.k2ss)
 
 
-def _fields(V: np.ndarray, N: np.ndarray, rho: float, rho_d: float, robust: float) -> _Field:
-    """Curvature and crest derivatives of every vertex (steps 2-3 of the module doc)."""
-    return _Fitter(V, N, rho, rho_d, robust).run()
+def _pca(w: np.ndarray, D: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """(3, c) float32 weighted PCA normals of the offsets ``D`` (3, K, c), oriented like
+    ``ref`` (3, c)."""
+    W = np.maximum(w.sum(axis=0, dtype=np.float64), 1e-30)
+    wD = D * w
+    mu = wD.sum(axis=1, dtype=np.float64) / W
+    S = np.einsum("akc,bkc->abc", wD, D).astype(np.float64) / W
+    v = _smallest_eigenvector(S - mu[:, None] * mu[None, :])
+    v *= np.where(np.einsum("ac,ac->c", v, ref) < 0, -1.0, 1.0)
+    # a ball of one point (or of a line) has no plane: the vertex normal stands in, and
+    # z for a vertex without one (unreferenced)
+    flat = ~(np.einsum("ac,ac->c", v, v) > 0.5)
+    v[:, flat] = ref[:, flat]
+    none = ~(np.einsum("ac,ac->c", v, v) > 0.5)
+    v[:, none] = [[0.0], [0.0], [1.0]]
+    return v.astype(np.float32)
+
+
+def _frame(nrm: np.ndarray) -> np.ndarray:
+    """(3, 3, c) float32 frames, rows ``t1``, ``t2 = n × t1``, ``n``, of unit normals
+    (3, c)."""
+    nx, ny, nz = nrm
+    use_x = np.abs(nx) < 0.9  # the helper axis least parallel to n: t1 = n × helper
+    t1 = np.stack([np.where(use_x, 0.0, -nz), np.where(use_x, nz, 0.0),
+                   np.where(use_x, -ny, nx)]).astype(np.float32)
+    t1 /= np.sqrt(np.einsum("ac,ac->c", t1, t1))
+    return np.stack([t1, np.cross(nrm, t1, axis=0), nrm])
+
+
+def _tilt(frame: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """(3, c) float32 unit normal of the quadric ``c`` at the centre, in space."""
+    g1, g2 = c[1].astype(np.float32), c[2].astype(np.float32)
+    m = frame[2] - g1 * frame[0] - g2 * frame[1]
+    return m / np.sqrt(np.einsum("ac,ac->c", m, m))
 
 
 # ---------------------------------------------------------------------- selection
 
 
-class _EdgeLookup:
-    """Row of the edge joining two vertices (-1 if none or the same vertex)."""
+class _Mesh:
+    """What the selection needs of the mesh: edges, their faces and vectors, a lookup of
+    the edge between two vertices, the triangles' edges, a KD-tree of the vertices."""
 
-    def __init__(self, edges: np.ndarray, n: int) -> None:
-        self.n = n
-        key = np.minimum(edges[:, 0], edges[:, 1]) * n + np.maximum(edges[:, 0], edges[:, 1])
+    def __init__(self, V: np.ndarray, F: np.ndarray, edges: np.ndarray,
+                 edge_faces: np.ndarray, tree: cKDTree) -> None:
+        self.V, self.edges, self.edge_faces, self.tree = V, edges, edge_faces, tree
+        self.n, self.m = len(V), len(edges)
+        self.i, self.j = edges[:, 0], edges[:, 1]
+        key = np.minimum(self.i, self.j) * self.n + np.maximum(self.i, self.j)
         self.order = np.argsort(key)
         self.key = key[self.order]
+        face = edge_faces.ravel()
+        edge = np.repeat(np.arange(self.m), 2)
+        ok = face >= 0
+        self.face_edges = edge[ok][np.argsort(face[ok], kind="stable")].reshape(len(F), 3)
 
-    def __call__(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def lookup(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Row of the edge joining ``a[k]`` and ``b[k]`` (-1 if none or the same vertex)."""
         q = np.minimum(a, b) * self.n + np.maximum(a, b)
         pos = np.minimum(np.searchsorted(self.key, q), len(self.key) - 1)
         return np.where((self.key[pos] == q) & (a != b), self.order[pos], -1)
 
-
-def _face_edges(edge_faces: np.ndarray, n_faces: int) -> np.ndarray:
-    """(f, 3) rows of the edges of every triangle (from the edge faces)."""
-    face = edge_faces.ravel()
-    edge = np.repeat(np.arange(len(edge_faces)), 2)
-    ok = face >= 0
-    o = np.argsort(face[ok], kind="stable")
-    return edge[ok][o].reshape(n_faces, 3)
-
-
-def _cross_direction(V: np.ndarray, edges: np.ndarray, d: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per edge: the sign that aligns ``d_j`` with ``d_i``, their unit mean, and the
-    projection of the edge on it."""
-    i, j = edges[:, 0], edges[:, 1]
-    flip = np.where(np.einsum("ij,ij->i", d[i], d[j]) < 0, -1.0, 1.0)
-    dbar = d[i] + flip[:, None] * d[j]
-    dbar /= np.maximum(np.linalg.norm(dbar, axis=1, keepdims=True), 1e-300)
-    s = np.einsum("ij,ij->i", dbar, V[j] - V[i])
-    return flip, dbar, s
+    def cross_direction(self, sub: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For the edges ``sub``: the sign that aligns ``d_j`` with ``d_i``, and the
+        projection of the edge on their unit mean."""
+        i, j = self.i[sub], self.j[sub]
+        di, dj = d[i], d[j]
+        flip = np.where(np.einsum("ij,ij->i", di, dj) < 0, -1.0, 1.0)
+        dbar = di + flip[:, None] * dj
+        s = np.einsum("ij,ij->i", dbar, self.V[j] - self.V[i])
+        return flip, s / np.maximum(np.linalg.norm(dbar, axis=1), 1e-300)
 
 
-def _crest_edges(V: np.ndarray, edges: np.ndarray, face_edges: np.ndarray,
-                 lookup: _EdgeLookup, k: np.ndarray, k_other: np.ndarray, e: np.ndarray,
+def _crest_edges(mesh: _Mesh, k: np.ndarray, k_other: np.ndarray, e: np.ndarray,
                  kss: np.ndarray, d: np.ndarray, ridge: bool) -> np.ndarray:
     """Rows of the snapped crest segments of one kind (step 4 of the module doc)."""
-    i, j = edges[:, 0], edges[:, 1]
-    flip, _, s = _cross_direction(V, edges, d)
+    peak = (k > np.abs(k_other)) & (kss < 0) if ridge else (k < -np.abs(k_other)) & (kss > 0)
+    cand = np.flatnonzero(peak[mesh.i] & peak[mesh.j])
+    flip, s = mesh.cross_direction(cand, d)
+    i, j = mesh.i[cand], mesh.j[cand]
     with np.errstate(divide="ignore", invalid="ignore"):
         o = -e / kss
         t = 0.5 * (o[i] + s + flip * o[j]) / s
-    peak = (k > np.abs(k_other)) & (kss < 0) if ridge else (k < -np.abs(k_other)) & (kss > 0)
-    with np.errstate(invalid="ignore"):
-        crossed = peak[i] & peak[j] & (t >= -T_TOL) & (t < 1 + T_TOL) & np.isfinite(t)
-    snap = np.where(np.where(crossed, t, 0.0) < 0.5, i, j)
-    c = crossed[face_edges]
-    two = np.flatnonzero(c.sum(axis=1) >= 2)
-    seg = []
-    for a, b in ((0, 1), (1, 2), (2, 0)):
-        ok = two[c[two, a] & c[two, b]]
-        seg.append(lookup(snap[face_edges[ok, a]], snap[face_edges[ok, b]]))
+        ok = (t >= -T_TOL) & (t < 1 + T_TOL) & np.isfinite(t)
+    crossed = np.zeros(mesh.m, dtype=bool)
+    crossed[cand[ok]] = True
+    snap = np.zeros(mesh.m, dtype=np.int64)
+    snap[cand[ok]] = np.where(t[ok] < 0.5, i[ok], j[ok])
+    faces = np.unique(mesh.edge_faces[cand[ok]])
+    fe = mesh.face_edges[faces[faces >= 0]]
+    c = crossed[fe]
+    fe, c = fe[c.sum(axis=1) >= 2], c[c.sum(axis=1) >= 2]
+    seg = [mesh.lookup(snap[fe[c[:, a] & c[:, b], a]], snap[fe[c[:, a] & c[:, b], b]])
+           for a, b in ((0, 1), (1, 2), (2, 0))]
     seg = np.concatenate(seg)
     return np.unique(seg[seg >= 0])
 
 
-def _thin(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, edge_faces: np.ndarray,
-          d: np.ndarray) -> np.ndarray:
+def _thin(mask: np.ndarray, mesh: _Mesh, d: np.ndarray) -> np.ndarray:
     """Triangles and ladder rungs out, by how much each edge runs across the crest."""
-    n = len(V)
-    i, j = edges[:, 0], edges[:, 1]
-    s = _cross_direction(V, edges, d)[2]
-    across = np.abs(s) / np.maximum(np.linalg.norm(V[j] - V[i], axis=1), 1e-300)
-    out = curves.break_triangles(mask, edges, edge_faces, across)
+    n = mesh.n
+    sel = np.flatnonzero(mask)
+    across = np.zeros(mesh.m)
+    i, j = mesh.i[sel], mesh.j[sel]
+    across[sel] = np.abs(mesh.cross_direction(sel, d)[1]) / np.maximum(
+        np.linalg.norm(mesh.V[j] - mesh.V[i], axis=1), 1e-300)
+    out = curves.break_triangles(mask, mesh.edges, mesh.edge_faces, across)
     for _ in range(THIN_ROUNDS):
-        deg = np.bincount(edges[out].ravel(), minlength=n)
+        sel = np.flatnonzero(out)
+        i, j = mesh.i[sel], mesh.j[sel]
+        deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
         di, dj = deg[i], deg[j]
-        ce = np.flatnonzero(out & ((di > 2) | (dj > 2)) & (np.minimum(di, dj) >= 2))
-        if len(ce) == 0:
+        cand = ((di > 2) | (dj > 2)) & (np.minimum(di, dj) >= 2)
+        if not cand.any():
             break
         # at every junction, its incident candidate running most across the crest
+        ce, di, dj, i, j = sel[cand], di[cand], dj[cand], i[cand], j[cand]
         key = across[ce]
         best = np.full(n, -1.0)
-        np.maximum.at(best, i[ce], np.where(di[ce] > 2, key, -1.0))
-        np.maximum.at(best, j[ce], np.where(dj[ce] > 2, key, -1.0))
-        drop = ce[((di[ce] > 2) & (key == best[i[ce]])) | ((dj[ce] > 2) & (key == best[j[ce]]))]
-        drop = drop[across[drop] > ACROSS_COS]
+        np.maximum.at(best, i, np.where(di > 2, key, -1.0))
+        np.maximum.at(best, j, np.where(dj > 2, key, -1.0))
+        drop = ce[(((di > 2) & (key == best[i])) | ((dj > 2) & (key == best[j])))
+                  & (key > ACROSS_COS)]
         if len(drop) == 0:
             break
         out[drop] = False
     return out
 
 
-def _close_gaps(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, lookup: _EdgeLookup,
-                tree: cKDTree, along: np.ndarray, gap: float) -> np.ndarray:
+def _close_gaps(mask: np.ndarray, mesh: _Mesh, along: np.ndarray, gap: float) -> np.ndarray:
     """Join chain ends at most ``gap`` apart whose crest directions point at each other,
     by the mesh edges under the straight segment (all of it on edges, else not)."""
-    n = len(V)
-    e = edges[mask]
-    deg = np.bincount(e.ravel(), minlength=n)
+    V = mesh.V
+    e = mesh.edges[mask]
+    deg = np.bincount(e.ravel(), minlength=mesh.n)
     ends = np.flatnonzero(deg == 1)
     if len(ends) < 2:
         return mask
-    nb = np.full(n, -1)
+    nb = np.full(mesh.n, -1)
     nb[e[:, 0]], nb[e[:, 1]] = e[:, 1], e[:, 0]
     out_dir = V[ends] - V[nb[ends]]
     tan = along[ends] * np.where(np.einsum("ij,ij->i", along[ends], out_dir) < 0,
@@ -689,10 +723,10 @@ def _close_gaps(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, lookup: _Edg
         return mask
     t = (np.arange(GAP_SAMPLES + 1) / GAP_SAMPLES)[None, :, None]
     pts = V[a][:, None] + t * (V[b] - V[a])[:, None]
-    _, idx = tree.query(pts.reshape(-1, 3))
+    _, idx = mesh.tree.query(pts.reshape(-1, 3))
     idx = idx.reshape(len(a), GAP_SAMPLES + 1)
     s0, s1 = idx[:, :-1].ravel(), idx[:, 1:].ravel()
-    row = lookup(s0, s1)
+    row = mesh.lookup(s0, s1)
     good = ((row >= 0) | (s0 == s1)).reshape(len(a), GAP_SAMPLES).all(axis=1)
     row = row.reshape(len(a), GAP_SAMPLES)[good]
     out = mask.copy()
@@ -700,26 +734,24 @@ def _close_gaps(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, lookup: _Edg
     return out
 
 
-def _select(V: np.ndarray, edges: np.ndarray, edge_faces: np.ndarray, face_edges: np.ndarray,
-            lookup: _EdgeLookup, fld: _Field, strength: np.ndarray, kind: str, h: float,
+def _select(mesh: _Mesh, fld: _Field, strength: np.ndarray, kind: str, h: float,
             rho: float) -> np.ndarray:
     """The clean crest curves of one kind (steps 4-6 of the module doc)."""
-    m = len(edges)
     ridge = kind == "ridge"
     if ridge:
         k, ko, e, kss, d, along = fld.k1, fld.k2, fld.e1, fld.k1ss, fld.d1, fld.d2
     else:
         k, ko, e, kss, d, along = fld.k2, fld.k1, fld.e2, fld.k2ss, fld.d2, fld.d1
-    mask = np.zeros(m, dtype=bool)
-    seg = _crest_edges(V, edges, face_edges, lookup, k, ko, e, kss, d, ridge)
-    seg = seg[np.minimum(strength[edges[seg, 0]], strength[edges[seg, 1]]) >= Z_WEAK]
+    mask = np.zeros(mesh.m, dtype=bool)
+    seg = _crest_edges(mesh, k, ko, e, kss, d, ridge)
+    seg = seg[np.minimum(strength[mesh.i[seg]], strength[mesh.j[seg]]) >= Z_WEAK]
     if len(seg) == 0:
         return mask
     mask[seg] = True
-    mask = _thin(mask, V, edges, edge_faces, d)
-    mask = curves.prune_spurs(mask, V, edges, SPUR * h)
-    mask = _close_gaps(mask, V, edges, lookup, cKDTree(V), along, max(GAP_H * h, GAP_RHO * rho))
-    return _keep_lines(mask, V, edges, strength, rho)
+    mask = _thin(mask, mesh, d)
+    mask = curves.prune_spurs(mask, mesh.V, mesh.edges, SPUR * h)
+    mask = _close_gaps(mask, mesh, along, max(GAP_H * h, GAP_RHO * rho))
+    return _keep_lines(mask, mesh.V, mesh.edges, strength, rho)
 
 
 def _keep_lines(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, strength: np.ndarray,
