@@ -185,10 +185,18 @@ def test_no_two_result_arrays_share_memory(result: voroskel.Result) -> None:
         assert not np.shares_memory(a, b), (na, nb)
 
 
-def test_ridges_are_the_inner_kept_edges_but_not_the_same_array(result: voroskel.Result
-                                                                ) -> None:
-    np.testing.assert_array_equal(result.array(prop.E_RIDGE), result.inner.array(prop.E_KEPT))
-    np.testing.assert_array_equal(result.array(prop.E_RAVINE), result.outer.array(prop.E_KEPT))
+@pytest.fixture(scope="module")
+def paper_result() -> voroskel.Result:
+    return voroskel.extract(shapes.torus(n_major=48, n_minor=20, jitter=0.2),
+                            Params.preset("paper", subdivide=0))
+
+
+def test_paper_ridges_are_the_inner_kept_edges_but_not_the_same_array(
+        paper_result: voroskel.Result) -> None:
+    r = paper_result
+    np.testing.assert_array_equal(r.array(prop.E_RIDGE), r.inner.array(prop.E_KEPT))
+    np.testing.assert_array_equal(r.array(prop.E_RAVINE), r.outer.array(prop.E_KEPT))
+    assert r.array(prop.E_RIDGE) is not r.inner.array(prop.E_KEPT)
 
 
 def test_edges_are_openmesh_order(result: voroskel.Result) -> None:

@@ -213,9 +213,13 @@ def test_skeleton_ply_matches_summary(demo_dir: Path, summary: dict[str, Any], s
     # strong edges are weak ones too; kept edges survived hysteresis
     assert not (e["strong"] & ~e["weak"]).any()
     assert not (e["kept"] & ~e["hysteresis"]).any()
-    # the kept skeletal edges are the ridges (inner) or ravines (outer)
+    # in the paper's method the kept skeletal edges are the ridges (inner) or ravines
+    # (outer); in the robust one the lines come from the surface (test_architecture)
     feature = "ridge_edges" if side == "inner" else "ravine_edges"
-    assert counts["kept_edges"] == summary["features"][feature]
+    if summary["features"]["method"] == "paper":
+        assert counts["kept_edges"] == summary["features"][feature]
+    mask = surf["mesh_edge"]["ridge" if side == "inner" else "ravine"]
+    assert int(mask.sum()) == summary["features"][feature]
     # each skeletal vertex names a distinct surface vertex, at the stated distance
     sv = v["surface_vertex"]
     assert len(np.unique(sv)) == len(sv) and sv.min() >= 0 and sv.max() < len(surf["vertex"])

@@ -42,7 +42,8 @@ def made(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, dict
 
 def blob_run(**params: Any) -> voroskel.Result:
     """An independent pipeline run on the same blob (not through the figures' cache)."""
-    return voroskel.extract(shapes.demo_shape(LEVEL), voroskel.Params(min_vertices=0, **params))
+    return voroskel.extract(shapes.demo_shape(LEVEL),
+                            voroskel.Params.preset("paper", min_vertices=0, **params))
 
 
 def edge_chains_by_union_find(edges: np.ndarray) -> int:

@@ -157,7 +157,8 @@ def test_progress_callback_sees_every_stage() -> None:
 
 @pytest.mark.data
 def test_mannequin_two_rounds_gives_paper_count(data_dir) -> None:
-    r = voroskel.extract(data_dir / "mannequin_hoppe_open.off")  # default: auto density
+    r = voroskel.extract(data_dir / "mannequin_hoppe_open.off",  # default: auto density
+                         voroskel.Params(method="paper"))
     s = r.summary()
     assert s["mesh"]["input_vertices"] == 689
     assert s["mesh"]["subdivision_rounds"] == 2

@@ -11,14 +11,15 @@ import voroskel
 from voroskel import properties as prop
 from voroskel import shapes
 from voroskel.cli import main
-from voroskel.viewer import feature_edges, from_outdir, from_result
+from voroskel.viewer import feature_edges, from_outdir, from_result, shown_lines
 
 pytest.importorskip("pyvista")
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory):
-    r = voroskel.extract(shapes.demo_shape(4))
+    # the paper's method: its lines are the skeletons' sharp edges, which the viewer redraws
+    r = voroskel.extract(shapes.demo_shape(4), voroskel.Params(method="paper"))
     out = tmp_path_factory.mktemp("view")
     voroskel.write_outputs(r, out)
     return r, out
@@ -38,6 +39,40 @@ def test_recomputed_features_match_the_run(run, source: str) -> None:
     ravines = feature_edges(data.outer, n, data.strong_percentile, data.weak_percentile)
     assert edge_set(ridges) == edge_set(ev[r.array(prop.E_RIDGE)])
     assert edge_set(ravines) == edge_set(ev[r.array(prop.E_RAVINE)])
+
+
+@pytest.fixture(scope="module")
+def robust_run(tmp_path_factory: pytest.TempPathFactory):
+    r = voroskel.extract(shapes.demo_shape(4), voroskel.Params(method="robust"))
+    out = tmp_path_factory.mktemp("view_robust")
+    voroskel.write_outputs(r, out)
+    return r, out
+
+
+@pytest.mark.parametrize("source", ["result", "outdir"])
+def test_robust_results_show_their_stored_lines(robust_run, source: str) -> None:
+    r, out = robust_run
+    data = from_result(r) if source == "result" else from_outdir(out)
+    assert data.method == "robust"
+    ev = r.edges
+    ridges, ravines = shown_lines(data, 20.0, 30.0)  # the percentiles do not apply
+    assert edge_set(ridges) == edge_set(ev[r.array(prop.E_RIDGE)])
+    assert edge_set(ravines) == edge_set(ev[r.array(prop.E_RAVINE)])
+    # while the skeletons' sharp edges at the percentiles are another set
+    paper = feature_edges(data.inner, len(data.V), data.strong_percentile,
+                          data.weak_percentile)
+    assert edge_set(paper) != edge_set(ridges)
+
+
+def test_percentiles_are_refused_for_a_robust_folder(robust_run, tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]
+                                                     ) -> None:
+    _, out = robust_run
+    png = tmp_path / "x.png"
+    assert main(["view", str(out), "--screenshot", str(png), "--strong-percentile",
+                 "20"]) == 2
+    assert "robust method" in capsys.readouterr().err
+    assert not png.exists()
 
 
 def test_sliders_move_the_thresholds(run) -> None:

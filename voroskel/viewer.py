@@ -74,6 +74,13 @@ class ViewData:
     strong_percentile: float
     weak_percentile: float
     distance_filter: bool
+    #: ``'paper'``: the lines are the skeletons' sharp edges at the percentiles, which
+    #: the sliders move; ``'robust'``: the stored lines (:mod:`voroskel.robust`), which
+    #: do not depend on the percentiles.
+    method: str = "paper"
+    #: The stored ridges and ravines, surface vertex pairs.
+    ridges: np.ndarray | None = None
+    ravines: np.ndarray | None = None
 
 
 def _view_data(surface: dict[str, np.ndarray], sides: dict[str, dict[str, np.ndarray]],
@@ -93,9 +100,28 @@ def _view_data(surface: dict[str, np.ndarray], sides: dict[str, dict[str, np.nda
         out[side] = SideData(b["V"], b["F"], sv[b["edges"]], b[prop.E_COS_PHI], dist,
                              float(t) if (p["distance_filter"] and t is not None)
                              else float("nan"))
+    edges = np.asarray(surface["edges"])
     return ViewData(surface["V"], surface["F"], surface[prop.V_NORMAL], out["inner"],
                     out["outer"], p["strong_percentile_used"], p["weak_percentile_used"],
-                    p["distance_filter"])
+                    p["distance_filter"], summary.get("features", {}).get("method", "paper"),
+                    edges[np.asarray(surface[prop.E_RIDGE], dtype=bool)],
+                    edges[np.asarray(surface[prop.E_RAVINE], dtype=bool)])
+
+
+def shown_lines(data: ViewData, strong: float | None = None, weak: float | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The ridges and ravines the viewer draws, as surface vertex pairs.
+
+    In the paper's method, recomputed from the skeletons at the percentiles (the data's
+    own unless given); in the robust method, the stored lines.
+    """
+    if data.method != "paper" and data.ridges is not None and data.ravines is not None:
+        return data.ridges, data.ravines
+    strong = data.strong_percentile if strong is None else strong
+    weak = data.weak_percentile if weak is None else weak
+    n = len(data.V)
+    return feature_edges(data.inner, n, strong, weak), feature_edges(data.outer, n, strong,
+                                                                     weak)
 
 
 def from_result(result: Result) -> ViewData:
@@ -164,10 +190,8 @@ def build_scene(data: ViewData, plotter: Any, show_inner: bool = False,
     # lines a hair above the surface, so the surface does not hide them
     lifted = data.V + 1e-3 * diag * np.nan_to_num(data.normals)
     actors["lifted"] = lifted
-    n = len(data.V)
-    for side, color, key in ((data.inner, RIDGE_COLOR, "ridges"),
-                             (data.outer, RAVINE_COLOR, "ravines")):
-        e = feature_edges(side, n, data.strong_percentile, data.weak_percentile)
+    for e, color, key in zip(shown_lines(data), (RIDGE_COLOR, RAVINE_COLOR),
+                             ("ridges", "ravines"), strict=True):
         if len(e):
             actors[key] = plotter.add_mesh(_lines(pv, lifted, e), color=color,
                                            line_width=line_width, name=key)
@@ -209,14 +233,17 @@ def _interactive(data: ViewData, title: str) -> None:
                 lambda on, k=key: _toggle(actors, k, on), value=False,
                 position=(10, 10 + 45 * i), size=35)
             pl.add_text(key, position=(55, 15 + 45 * i), font_size=9)
+    if data.method != "paper":  # the stored lines do not depend on the percentiles
+        pl.show()
+        return
     state = {"strong": data.strong_percentile, "weak": data.weak_percentile}
 
     def update(key: str, value: float) -> None:
         state[key] = value
         lifted = actors["lifted"]
-        for side, color, name in ((data.inner, RIDGE_COLOR, "ridges"),
-                                  (data.outer, RAVINE_COLOR, "ravines")):
-            e = feature_edges(side, len(data.V), state["strong"], state["weak"])
+        for e, color, name in zip(shown_lines(data, state["strong"], state["weak"]),
+                                  (RIDGE_COLOR, RAVINE_COLOR), ("ridges", "ravines"),
+                                  strict=True):
             pl.remove_actor(name)
             if len(e):
                 pl.add_mesh(_lines(pv, lifted, e), color=color, line_width=3, name=name)
@@ -344,6 +371,11 @@ def run_view_command(args: argparse.Namespace) -> int:
             opts = ", ".join("--" + k.replace("_", "-") for k in other)
             raise InputError(f"{opts}: cannot apply to a result folder, whose skeletons "
                              "are computed; run voroskel extract (or view the mesh) instead")
+        if data.method != "paper" and any(k in given for k in ("strong_percentile",
+                                                                "weak_percentile")):
+            raise InputError(f"--strong-percentile/--weak-percentile: {target} was made "
+                             f"with the {data.method} method, whose lines do not depend "
+                             "on the percentiles; run voroskel extract --preset paper")
         strong = getattr(args, "strong_percentile", data.strong_percentile)
         weak = getattr(args, "weak_percentile", max(data.weak_percentile, strong))
         if weak < strong:
