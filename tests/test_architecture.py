@@ -105,11 +105,32 @@ def test_package_exports_every_error() -> None:
 
 
 def test_backend_choices_come_from_the_registry() -> None:
-    assert PARAM_FIELDS["backend"].metadata["choices"] == tuple(backends.BACKENDS)
+    assert PARAM_FIELDS["backend"].metadata["choices"] == ("auto", *backends.BACKENDS)
     assert set(backends.available_backends()) <= set(backends.BACKENDS)
     assert "qhull" in backends.available_backends()
     for b in backends.BACKENDS.values():
         assert b.summary in PARAM_FIELDS["backend"].metadata["help"]
+
+
+def test_auto_is_the_fastest_exact_backend_installed(monkeypatch: pytest.MonkeyPatch
+                                                     ) -> None:
+    assert Params().backend == "auto"
+    want = "tetgen" if backends.BACKENDS["tetgen"].available() else "qhull"
+    assert backends.resolve_backend("auto") == want
+    assert backends.get_backend("auto") is backends.BACKENDS[want]
+    # without TetGen's package, auto falls back to Qhull, which is always there
+    monkeypatch.setattr(backends.importlib.util, "find_spec",
+                        lambda name, *a: None if name == "tetgenpy" else object())
+    assert backends.resolve_backend("auto") == "qhull"
+    r = voroskel.extract(shapes.icosphere(2), Params(subdivide=0))
+    assert r.summary()["mesh"]["delaunay_backend"] == "qhull"
+    assert r.summary()["params"]["backend"] == "auto"
+
+
+def test_the_summary_names_the_backend_that_ran() -> None:
+    for name in backends.available_backends():
+        r = voroskel.extract(shapes.icosphere(2), Params(subdivide=0, backend=name))
+        assert r.summary()["mesh"]["delaunay_backend"] == name
 
 
 def test_unknown_backend_is_an_input_error() -> None:

@@ -38,7 +38,8 @@ def test_command_line_options_round_trip() -> None:
     ns = parser.parse_args(["--smooth-iterations", "3", "--no-distance-filter",
                             "--backend", "qhull", "--strong-percentile", "2"])
     p = Params.from_namespace(ns)
-    assert p == Params(smooth_iterations=3, distance_filter=False, strong_percentile=2.0)
+    assert p == Params(smooth_iterations=3, distance_filter=False, strong_percentile=2.0,
+                       backend="qhull")
     # options not given keep the field defaults (they are absent from the namespace)
     assert Params.from_namespace(parser.parse_args([])) == Params()
     helps = {a.dest: a.help for a in parser._actions}

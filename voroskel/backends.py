@@ -76,19 +76,45 @@ BACKENDS: dict[str, Backend] = {b.name: b for b in (
 )}
 
 
+#: The name that picks the fastest exact backend installed, and the order it tries.
+AUTO = "auto"
+#: Preference of ``auto``: fastest first (TetGen: 3-7x Qhull on the Delaunay step, and
+#: exact); the last one is always installed.
+AUTO_ORDER = ("tetgen", "qhull")
+
+#: Every value ``--backend`` accepts.
+BACKEND_CHOICES = (AUTO, *BACKENDS)
+
+
+def resolve_backend(name: str) -> str:
+    """The registered backend ``name`` stands for: itself, or for ``auto`` the first of
+    :data:`AUTO_ORDER` that is installed.
+
+    Raises
+    ------
+    InputError
+        If ``name`` is neither ``auto`` nor registered.
+    """
+    if name == AUTO:
+        return next(b for b in AUTO_ORDER if BACKENDS[b].available())
+    return get_backend(name).name
+
+
 def get_backend(name: str) -> Backend:
-    """The registered backend called ``name``.
+    """The registered backend called ``name`` (``auto``: the one it resolves to).
 
     Raises
     ------
     InputError
         If there is none, listing the registered names.
     """
+    if name == AUTO:
+        return BACKENDS[resolve_backend(name)]
     try:
         return BACKENDS[name]
     except KeyError:
         raise InputError(f"unknown Delaunay backend {name!r}; registered: "
-                         f"{', '.join(BACKENDS)}") from None
+                         f"{', '.join(BACKEND_CHOICES)}") from None
 
 
 def available_backends() -> list[str]:

@@ -18,7 +18,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
-from voroskel.backends import BACKENDS, get_backend
+from voroskel.backends import AUTO_ORDER, BACKEND_CHOICES, BACKENDS, get_backend
 from voroskel.errors import InputError
 
 
@@ -63,11 +63,14 @@ class Params:
     )
     # --- Section 2: Voronoi poles ------------------------------------------------------
     backend: str = _f(
-        "qhull",
-        "Delaunay tetrahedralization backend (not in the paper): "
-        + "; ".join(f"'{b.name}': {b.summary}" for b in BACKENDS.values()) + ".",
+        "auto",
+        "Delaunay tetrahedralization backend (not in the paper): 'auto' (the default): "
+        "the fastest exact one installed, in the order "
+        + ", ".join(AUTO_ORDER) + "; "
+        + "; ".join(f"'{b.name}': {b.summary}" for b in BACKENDS.values())
+        + ". All give the same tetrahedra on general input.",
         "2",
-        choices=tuple(BACKENDS),
+        choices=BACKEND_CHOICES,
     )
     degenerate_tolerance: float = _f(
         1e-10,

@@ -23,7 +23,7 @@ import numpy as np
 
 from voroskel import features, orientation, sharpness, smoothing, voronoi
 from voroskel import properties as prop
-from voroskel.backends import get_backend
+from voroskel.backends import get_backend, resolve_backend
 from voroskel.errors import InputError
 from voroskel.io.adapters import as_arrays
 from voroskel.io.repair import MeshReport, repair_mesh
@@ -196,8 +196,9 @@ def compute_poles(
     timer = timer or _Timer(None)
     report = report or MeshReport()
     V = surface.V
-    with timer.stage(Stage.DELAUNAY, f"{len(V):,} points, backend {params.backend}"):
-        tet = voronoi.delaunay(V, params.backend)
+    backend = resolve_backend(params.backend)
+    with timer.stage(Stage.DELAUNAY, f"{len(V):,} points, backend {backend}"):
+        tet = voronoi.delaunay(V, backend)
     with timer.stage(Stage.CIRCUMCENTERS, f"{len(tet.tets):,} tetrahedra"):
         centers, radii, ok = voronoi.circumcenters(V, tet.tets, params.degenerate_tolerance)
     with timer.stage(Stage.ORIENT):
@@ -228,6 +229,7 @@ def compute_poles(
         report.warnings.append(f"{n_missing} points are not in the tetrahedralization")
     poles.normals = normals
     stats = {
+        "delaunay_backend": backend,
         "tetrahedra": n_tets,
         "degenerate_tetrahedra": int((~ok).sum()),
         "non_delaunay_tetrahedra": check["non_delaunay_tetrahedra"],

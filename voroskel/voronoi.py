@@ -181,14 +181,15 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
                               exact=True)
 
 
-def delaunay(points: np.ndarray, backend: str = "qhull") -> Tetrahedralization:
+def delaunay(points: np.ndarray, backend: str = "auto") -> Tetrahedralization:
     """Delaunay tetrahedralization of ``points`` with the named backend.
 
     Parameters
     ----------
     points : (n, 3) float array
     backend : str
-        A key of :data:`voroskel.backends.BACKENDS`.
+        A key of :data:`voroskel.backends.BACKENDS`, or ``"auto"``
+        (:func:`voroskel.backends.resolve_backend`).
 
     Returns
     -------
