@@ -38,3 +38,16 @@ def test_smoke_benchmark_writes_a_consistent_report(tmp_path: Path) -> None:
     md = (tmp_path / "benchmark.md").read_text()
     assert "## Machine" in md and "## Scaling" in md and "| delaunay |" in md
     assert (tmp_path / "benchmark.png").stat().st_size > 10_000
+    # what a user runs: the command line on files, per format, backend and method
+    whole = data["whole_process"]
+    combos = {(r["format"], r["backend"], r["method"]) for r in whole["rows"]}
+    assert combos == {(f, b, m) for f in ("off", "ply", "obj")
+                      for b in available_backends() for m in ("paper", "robust")}
+    for r in whole["rows"]:
+        t = r["timings"]
+        # a fresh process: start-up and reading come on top of the stages it timed
+        assert r["wall_s"] > t["load"] + t["delaunay"] + t["poles"]
+        assert r["peak_mb"] > 10
+        assert ("crests" in t) == (r["method"] == "robust")
+    assert 0 < whole["startup_s"] < min(r["wall_s"] for r in whole["rows"])
+    assert "## From a file to the outputs" in md

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.bench import whole as whole_process
 from voroskel.backends import available_backends
 from voroskel.pipeline import STAGES
 
@@ -121,14 +122,17 @@ def plot(rows: list[dict], path: Path) -> None:
 
 
 def report(rows: list[dict], info: dict, profiles: dict[str, str], deterministic: dict,
-           path: Path) -> None:
+           path: Path, whole: dict | None = None, floor_case: bool = False) -> None:
     """Write the Markdown report."""
     lines = ["# voroskel benchmark", "",
              "Regenerate with `python -m analysis.bench --data ../shared/data/meshes "
              "--out analysis/results` (about ten minutes; every case in its own process).",
              "", "## Machine", ""]
     lines += [f"- {k}: {v}" for k, v in info.items()]
-    lines += ["", "## Seconds per stage", "",
+    lines.append("")
+    if whole:
+        lines += whole_process.report_lines(whole, floor_case)
+    lines += ["## Seconds per stage, in process", "",
               "Paper defaults (Laplacian smoothing on, distance filter on), outputs written "
               "to a temporary folder (`write`). The stages from `skeleton` to `distance "
               "filter` run for the inner and outer skeleton in two threads at once: their "
@@ -155,24 +159,36 @@ def report(rows: list[dict], info: dict, profiles: dict[str, str], deterministic
     for stage in ALL_STAGES:
         lines.append(f"| {stage} | " + " | ".join(
             f"{per[b][stage]:.2f}" if stage in per[b] else "-" for b in backends) + " |")
-    lines += ["", "![time against vertices](benchmark.png)", "", "## Targets", ""]
+    lines += ["", "![time against vertices](benchmark.png)", "",
+              "## In-process numbers and the size targets", ""]
     name, k = PROFILE_CASE
     for r in rows:
         if r["mesh"] == name and r["rounds"] == k:
             t = r["timings"]
             other = r["total_s"] - t["delaunay"]  # wall clock: two stages overlap
             lines.append(
-                f"- {r['backend']}, bunny after one round ({r['vertices']:,} vertices): "
-                f"Delaunay {t['delaunay']:.2f} s, everything else together {other:.2f} s "
-                f"({other / t['delaunay']:.2f} of it; target at most 0.5 for qhull), total "
-                f"{r['total_s']:.2f} s = {r['total_s'] / CGAL_S:.1f} x CGAL's {CGAL_S} s "
-                f"(target within 3x for the fast backend), peak {r['peak_mb']:.0f} MB "
-                "(target under 1 GB).")
+                f"- {r['backend']}, bunny after one round subdivided in memory "
+                f"({r['vertices']:,} vertices): Delaunay {t['delaunay']:.2f} s, everything "
+                f"else together {other:.2f} s ({other / t['delaunay']:.2f} of it), total "
+                f"{r['total_s']:.2f} s = {r['total_s'] / CGAL_S:.1f}x CGAL's {CGAL_S} s, "
+                f"peak {r['peak_mb']:.0f} MB.")
     big = [r for r in rows if r["vertices"] > 1_500_000]
     for r in big:
+        fast = r["backend"] == "tetgen"
+        verdict = ("met" if r["total_s"] <= 25 and r["peak_mb"] <= 2048 else "**missed**")
         lines.append(f"- {r['backend']}, {r['mesh']} after {r['rounds']} rounds "
                      f"({r['vertices']:,} vertices): {r['total_s']:.1f} s, peak "
-                     f"{r['peak_mb'] / 1024:.1f} GB.")
+                     f"{r['peak_mb'] / 1024:.2f} GB, "
+                     f"{r['peak_mb'] * 2**20 / r['vertices']:.0f} bytes per vertex"
+                     + (f" (target ≤ 25 s and ≤ 2 GB: {verdict})." if fast else "."))
+    sl = {b: slopes([r for r in rows if r["backend"] == b]) for b in backends}
+    for b, per_stage in sl.items():
+        worst = max((s for s in per_stage if s != "delaunay"), key=per_stage.get,
+                    default=None)
+        if worst:
+            lines.append(f"- {b}: steepest non-Delaunay stage {worst}, slope "
+                         f"{per_stage[worst]:.2f} (target ≤ 1.1: "
+                         f"{'met' if per_stage[worst] <= 1.1 else '**missed**'}).")
     lines += ["", "## Determinism", ""]
     lines += [f"- {b}: two runs of the same case gave "
               f"{'identical' if same else 'DIFFERENT'} poles and features (SHA-256 of the "
@@ -207,6 +223,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-rounds", type=int, default=2, help="largest Loop round count")
     ap.add_argument("--smoke", action="store_true",
                     help="a quick run on a small built-in shape (no data needed)")
+    ap.add_argument("--no-whole", action="store_true",
+                    help="skip the whole-process runs from files")
+    ap.add_argument("--repeats", type=int, default=2,
+                    help="whole-process runs per case (the fastest is kept)")
     a = ap.parse_args(argv)
     backends = a.backends or available_backends()
     out = Path(a.out)
@@ -235,6 +255,21 @@ def main(argv: list[str] | None = None) -> int:
                         prof = tmp / f"profile-{b}.txt"
                         run_case(mesh, k, b, tmp, prof)
                         profiles[b] = prof.read_text()
+        whole = None
+        if not a.no_whole:
+            from voroskel.io.read import read_mesh_arrays
+            from voroskel.subdivision import loop_subdivide_arrays
+
+            if a.smoke:
+                V, F = read_mesh_arrays(series[0][0])
+                stem = "blob"
+            else:  # the bunny after one Loop round: 139,262 vertices, dense already
+                V, F = loop_subdivide_arrays(*read_mesh_arrays(Path(a.data) / PROFILE_CASE[0]),
+                                             PROFILE_CASE[1])
+                stem = "bunny1"
+            print(f"[{time.perf_counter() - t_all:7.1f} s] whole process from files, "
+                  f"{len(V):,} vertices", file=sys.stderr, flush=True)
+            whole = whole_process.run_series(V, F, backends, stem, a.repeats)
         first = series[0][0]
         for b in backends:  # the smallest case once more: same output?
             again = run_case(first, 0, b, tmp)
@@ -243,9 +278,11 @@ def main(argv: list[str] | None = None) -> int:
             deterministic[b] = again["output_sha256"] == ref["output_sha256"]
     info = machine()
     (out / "benchmark.json").write_text(json.dumps({"machine": info, "cases": rows,
-                                                    "deterministic": deterministic}, indent=1))
+                                                    "deterministic": deterministic,
+                                                    "whole_process": whole}, indent=1))
     plot(rows, out / "benchmark.png")
-    report(rows, info, profiles, deterministic, out / "benchmark.md")
+    report(rows, info, profiles, deterministic, out / "benchmark.md", whole,
+           floor_case=not a.smoke)
     print(f"report written to {out / 'benchmark.md'}", file=sys.stderr)
     return 0
 
