@@ -106,3 +106,17 @@ def test_robust_holds_under_noise_where_the_paper_does_not() -> None:
         judged[method] = Evaluator(t, V, r.edges, 2.0).matched_scores(
             r.array("e:ridge"), r.array("e:ravine"))["f1_matched"]
     assert judged["robust"] > 0.85 and judged["robust"] > judged["paper"] + 0.3
+
+
+def test_a_coarse_input_is_said_to_be_coarse_for_the_robust_detectors() -> None:
+    import voroskel
+    from voroskel import shapes
+
+    V, F = shapes.icosphere(2)  # 162 vertices: two or more Loop rounds to 10,000
+    r = voroskel.extract((V, F), voroskel.Params(method="robust"))
+    assert r.stats["subdivision_rounds"] >= 2
+    assert any("robust detectors ran on the input's 162 vertices" in w for w in r.warnings)
+    dense = voroskel.extract(shapes.icosphere(5), voroskel.Params(method="robust"))
+    assert not any("robust detectors" in w for w in dense.warnings)
+    paper = voroskel.extract((V, F), voroskel.Params(method="paper"))
+    assert not any("robust detectors" in w for w in paper.warnings)

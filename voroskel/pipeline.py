@@ -346,6 +346,20 @@ def extract_features(
             features.polylines(edges, ravine, n_vertices))
 
 
+#: Loop rounds from which the robust detectors, which see only the input's vertices, are
+#: said to be too coarse for detail a few edges wide (the paper's mannequin: 689
+#: vertices, two rounds).
+SPARSE_ROUNDS = 2
+
+
+def sparse_input_warning(n_input: int, rounds: int) -> str:
+    """The warning of a robust run on an input sparse enough to need ``rounds`` rounds."""
+    return (f"the robust detectors ran on the input's {n_input:,} vertices (the surface "
+            f"needed {rounds} Loop rounds): detail a few input edges wide is below their "
+            "scale; --preset paper works on the subdivided surface and may show more on "
+            "a clean, coarse mesh")
+
+
 def robust_features(surface: Topology, normals: np.ndarray, timer: _Timer | None = None
                     ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Ridges and ravines of the robust method (:mod:`voroskel.robust`) on ``surface``.
@@ -469,6 +483,9 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
         timer.timings[name] = timer.timings.get(name, 0.0) + dt
     if params.method == "robust":
         ridge, ravine, stats["robust"] = robust_features(top, poles.normals, timer)
+        if len(top.coarser) >= SPARSE_ROUNDS:
+            report.warnings.append(sparse_input_warning(len(top.coarser[0].V),
+                                                        len(top.coarser)))
         with timer.stage(Stage.FEATURES):
             ridges = features.polylines(top.ev, ridge, len(top.V), top.V)
             ravines = features.polylines(top.ev, ravine, len(top.V), top.V)
