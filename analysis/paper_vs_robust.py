@@ -7,6 +7,12 @@ robust default on the right, ridges white and ravines black) and
 ``paper_vs_robust.json`` (the counts and curve quality of every panel). The meshes:
 fandisk with Gaussian noise of 0.25 % of its bounding-box diagonal, the lens with
 0.5 %, and the Stanford bunny of the paper's Fig. 19 as it is.
+
+It also writes ``paper_vs_robust.md``: the curve quality of both methods on the scans
+(:data:`SCANS`: polylines, median polyline length in edges, share of single-edge
+polylines, share of feature vertices with more than two feature neighbours), against
+the targets of the robust method (single-edge share at most 10 %, median length at
+least four times the paper recipe's).
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ import argparse
 import json
 import os
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +34,8 @@ from paper_figures import common as c
 from voroskel.io import read_mesh_arrays
 
 IMAGE = "paper_vs_robust.png"
+#: The scans of the curve-quality table (the paper's bunny and mannequin, the Igea head).
+SCANS = ("bunny_hoppe_closed.off", "igea.ply", "mannequin_hoppe_open.off")
 
 
 def cases(data: Path) -> list[tuple[str, Any, c.View]]:
@@ -52,7 +61,9 @@ def make(data: Path, out: Path, log: Any = print) -> dict[str, Any]:
     for title, mesh, view in cases(data):
         row = []
         for preset in ("paper", "robust"):
+            t0 = time.perf_counter()
             r = voroskel.extract(mesh, voroskel.Params.preset(preset))
+            wall = time.perf_counter() - t0
             row.append(c.render_features(r, view, size=(520, 520), width=2.5))
             mask = r.array("e:ridge") | r.array("e:ravine")
             q = curve_quality(r.edges, mask, len(r.vertices))
@@ -62,7 +73,7 @@ def make(data: Path, out: Path, log: Any = print) -> dict[str, Any]:
                 "polylines": q["polylines"],
                 "median_polyline_edges": q["median_polyline_edges"],
                 "single_edge_share": q["single_edge_share"],
-                "seconds": round(sum(r.timings.values()), 2)}
+                "seconds": round(wall, 2)}
             log(f"{title}, {preset}: {numbers[f'{title}, {preset}']}")
         rows.append(row)
         titles.append([f"{title}: paper", f"{title}: robust"])
@@ -73,6 +84,56 @@ def make(data: Path, out: Path, log: Any = print) -> dict[str, Any]:
                       "the robust default (right), each with its fixed parameters."}
     (out / "paper_vs_robust.json").write_text(json.dumps(c.clean(rec), indent=1) + "\n")
     return rec
+
+
+def scan_quality(data: Path, log: Any = print) -> list[dict[str, Any]]:
+    """Curve quality of both methods on every scan of :data:`SCANS` found in ``data``."""
+    rows = []
+    for name in SCANS:
+        if not (data / name).is_file():
+            continue
+        for preset in ("paper", "robust"):
+            r = voroskel.extract(data / name, voroskel.Params.preset(preset))
+            row: dict[str, Any] = {"mesh": name, "method": preset,
+                                   "vertices": len(r.vertices)}
+            for kind, key in (("ridges", "e:ridge"), ("ravines", "e:ravine"),
+                              ("all", None)):
+                mask = (r.array("e:ridge") | r.array("e:ravine")) if key is None \
+                    else r.array(key)
+                row[kind] = {"edges": int(mask.sum()),
+                             **curve_quality(r.edges, mask, len(r.vertices))}
+            rows.append(row)
+            log(f"{name}, {preset}: {row['all']}")
+    return rows
+
+
+def scan_table(rows: list[dict[str, Any]]) -> str:
+    """The Markdown page of :func:`scan_quality`, with each target's verdict."""
+    out = ["# Curve quality on scans: the paper's recipe and the robust method", "",
+           "Regenerate with `python -m analysis.paper_vs_robust --data "
+           "../shared/data/meshes --out analysis/results`. Ridges and ravines together "
+           "(per type in `paper_vs_robust.json`); each method with its fixed defaults.",
+           "", "| mesh | method | feature edges | polylines | median edges | single-edge "
+           "share | branching share |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        q = r["all"]
+        out.append(f"| {r['mesh']} | {r['method']} | {q['edges']:,} | {q['polylines']:,} | "
+                   f"{q['median_polyline_edges']:.0f} | {q['single_edge_share']:.1%} | "
+                   f"{q['branching_share']:.1%} |")
+    out += ["", "Targets of the robust method:", ""]
+    by = {(r["mesh"], r["method"]): r["all"] for r in rows}
+    for name in dict.fromkeys(r["mesh"] for r in rows):
+        p, q = by.get((name, "paper")), by.get((name, "robust"))
+        if p is None or q is None:
+            continue
+        single_ok = q["single_edge_share"] <= 0.10
+        ratio = q["median_polyline_edges"] / max(p["median_polyline_edges"], 1e-9)
+        out.append(f"- {name}: single-edge share {q['single_edge_share']:.1%} (target ≤ "
+                   f"10 %: {'met' if single_ok else '**missed**'}); median length "
+                   f"{q['median_polyline_edges']:.0f} against {p['median_polyline_edges']:.0f}"
+                   f" edges, {ratio:.1f}x (target ≥ 4x: "
+                   f"{'met' if ratio >= 4 else '**missed**'})")
+    return "\n".join(out) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -88,6 +149,9 @@ def main(argv: list[str] | None = None) -> int:
         print("analysis.paper_vs_robust: error: give --data DIR (the meshes)", file=sys.stderr)
         return 2
     make(Path(a.data), Path(a.out))
+    rows = scan_quality(Path(a.data))
+    (Path(a.out) / "paper_vs_robust_scans.json").write_text(json.dumps(rows, indent=1) + "\n")
+    (Path(a.out) / "paper_vs_robust.md").write_text(scan_table(rows), encoding="utf-8")
     return 0
 
 

@@ -120,3 +120,15 @@ def test_a_coarse_input_is_said_to_be_coarse_for_the_robust_detectors() -> None:
     assert not any("robust detectors" in w for w in dense.warnings)
     paper = voroskel.extract((V, F), voroskel.Params(method="paper"))
     assert not any("robust detectors" in w for w in paper.warnings)
+
+
+def test_the_pipeline_draws_exactly_what_the_detectors_find() -> None:
+    # the detectors run in a thread beside the skeletons: the same lines as a direct call
+    from voroskel import robust
+
+    V, F, _ = truth.twin_case()
+    r = voroskel.extract((V, F), method="robust", subdivide=0)
+    direct = robust.detect(r.vertices, r.faces, r.edges, r.edge_faces)
+    np.testing.assert_array_equal(r.array("e:ridge"), direct.ridge)
+    np.testing.assert_array_equal(r.array("e:ravine"), direct.ravine)
+    assert direct.ridge.any() and direct.ravine.any()

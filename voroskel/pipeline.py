@@ -474,15 +474,21 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
     # The two skeletons are independent and numpy/scipy release the GIL in their array
     # work, so the outer one runs in a second thread. Its stage times are added to the
     # inner one's: per-stage numbers are then summed over both, the total is wall time.
-    outer_timer = _Timer(progress)  # the display is thread-safe: both report their stages
-    with ThreadPoolExecutor(1) as pool:
+    # The robust detectors need neither skeleton: they run in a third thread.
+    outer_timer = _Timer(progress)  # the display is thread-safe: all report their stages
+    robust_timer = _Timer(progress)
+    with ThreadPoolExecutor(2) as pool:
         fut = pool.submit(process_skeleton, top, poles, "outer", params, outer_timer)
+        found = (pool.submit(robust_features, top, poles.normals, robust_timer)
+                 if params.method == "robust" else None)
         inner = process_skeleton(top, poles, "inner", params, timer)
         outer = fut.result()
-    for name, dt in outer_timer.timings.items():
-        timer.timings[name] = timer.timings.get(name, 0.0) + dt
+        if found is not None:
+            ridge, ravine, stats["robust"] = found.result()
+    for other in (outer_timer, robust_timer):
+        for name, dt in other.timings.items():
+            timer.timings[name] = timer.timings.get(name, 0.0) + dt
     if params.method == "robust":
-        ridge, ravine, stats["robust"] = robust_features(top, poles.normals, timer)
         if len(top.coarser) >= SPARSE_ROUNDS:
             report.warnings.append(sparse_input_warning(len(top.coarser[0].V),
                                                         len(top.coarser)))
