@@ -394,7 +394,8 @@ def _smallest_eigenvector(C: np.ndarray) -> np.ndarray:
 def _tukey(r: np.ndarray, cut: np.ndarray | float) -> np.ndarray:
     """Tukey's biweight ``(1 - (r/cut)²)²`` on ``|r| < cut``, else 0."""
     q = r * (1.0 / cut)
-    q *= q
+    with np.errstate(over="ignore"):  # a far outlier squares to inf: weight 0, as meant
+        q *= q
     np.subtract(1.0, q, out=q)
     np.maximum(q, 0.0, out=q)
     q *= q
