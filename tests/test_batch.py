@@ -84,9 +84,9 @@ def test_batch_in_processes(folder: Path, direct: dict[str, Any], tmp_path: Path
     out = tmp_path / "out"
     rc = main(["batch", str(folder), "-o", str(out), "--jobs", "2", "--subdivide", "0"])
     _check_batch(folder, out, rc, direct)
-    err = capfd.readouterr().err
-    assert "[5/5] done, 2 failed" in err
-    assert "garbage.ply" in err and "flat.off" in err
+    cap = capfd.readouterr()
+    assert "5 meshes: 3 ok, 2 failed" in cap.out  # the bar itself shows on a terminal only
+    assert "garbage.ply" in cap.err and "flat.off" in cap.err
 
 
 def test_batch_on_dask(folder: Path, direct: dict[str, Any], tmp_path: Path,

@@ -37,7 +37,7 @@ class Params:
 
     # --- Section 4: how ridges and ravines are found --------------------------------
     method: str = _f(
-        "paper",
+        "robust",
         "How ridges and ravines are found: 'robust' (ours: a noise level estimated "
         "from the mesh, sharp creases by normal voting and a wedge fit, smooth crests by "
         "noise-adapted curvature fits, clean one-edge curves; the skeletons are computed "

@@ -50,7 +50,7 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
 )}
 
 #: The preset :class:`voroskel.params.Params` defaults to.
-DEFAULT_PRESET = "paper"
+DEFAULT_PRESET = "robust"
 
 
 def get_preset(name: str) -> Preset:
