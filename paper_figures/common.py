@@ -55,6 +55,10 @@ SUPERSAMPLE = 2
 VIEW_ANGLE = 30.0
 
 
+#: The Delaunay backend of every figure (see :meth:`Context.params`).
+BACKEND = "qhull"
+
+
 @dataclass(frozen=True)
 class MeshSource:
     """A mesh a figure needs, its description and the views that show it well.
@@ -187,8 +191,15 @@ class Context:
         return cls(out=Path(out), sources=_shape_sources(level), **kw)
 
     def params(self, **changes: Any) -> voroskel.Params:
-        """The paper's recipe (``--preset paper``) with ``changes``, at this density."""
-        return voroskel.Params.preset("paper", min_vertices=self.min_vertices, **changes)
+        """The paper's recipe (``--preset paper``) with ``changes``, at this density.
+
+        The Delaunay backend is :data:`BACKEND` (Qhull, always installed), so the
+        figures do not depend on which extras are installed: on degenerate input (the
+        icosphere-based ellipsoid of Fig. 5) backends may pick different, equally valid
+        tetrahedra.
+        """
+        return voroskel.Params.preset("paper", min_vertices=self.min_vertices,
+                                      **{"backend": BACKEND, **changes})
 
     def run(self, role: str, params: voroskel.Params) -> voroskel.Result:
         """:func:`voroskel.extract` on a role's mesh, computed once per parameter set."""

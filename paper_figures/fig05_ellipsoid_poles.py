@@ -32,7 +32,7 @@ def make(ctx: c.Context) -> dict[str, Any]:
     params = ctx.params(subdivide=0, smooth_iterations=0, distance_filter=False)
     V, F = ctx.sources["ellipsoid"].mesh
     a, b, cc = c.ELLIPSOID_AXES
-    tet = voronoi.delaunay(V)
+    tet = voronoi.delaunay(V, c.BACKEND)
     centers, _, ok = voronoi.circumcenters(V, tet.tets)
     r = ctx.run("ellipsoid", params)
     inner = r.array(prop.V_POLE_INNER)
