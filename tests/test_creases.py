@@ -261,3 +261,90 @@ def test_bounded_paths_are_dijkstras() -> None:
     step = pred >= 0
     w = sp.csr_matrix(g)[pred[step], v[step]].A1
     assert np.allclose(D[src[step], pred[step]] + w, d[step])
+
+
+# --- exact creases on clean meshes --------------------------------------------------
+
+
+def _plane(n: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """A flat grid of right triangles, unit spacing."""
+    g = np.stack(np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float)),
+                 -1).reshape(-1, 2)
+    q = (np.arange(n - 1)[:, None] * n + np.arange(n - 1)).ravel()
+    F = np.concatenate([np.c_[q, q + 1, q + n + 1], np.c_[q, q + n + 1, q + n]])
+    return np.c_[g, np.zeros(len(g))], F
+
+
+def test_dihedral_noise_matches_the_spread_of_noisy_angles() -> None:
+    V, F = _plane()
+    topo = edge_topology(F, len(V))
+    inner = (topo.edge_faces >= 0).all(axis=1)
+    sigma = 0.01
+    pred = creases.dihedral_noise(V, F, topo.edge_faces, sigma)
+    assert np.isinf(pred[~inner]).all()
+    rng = np.random.default_rng(0)
+    seen = []
+    for _ in range(20):
+        Vn = V + np.c_[np.zeros((len(V), 2)), rng.normal(size=len(V)) * sigma]
+        r, v = creases.exact_creases(Vn, F, topo.edges, topo.edge_faces, 0.0)
+        n = np.cross(Vn[F[:, 1]] - Vn[F[:, 0]], Vn[F[:, 2]] - Vn[F[:, 0]])
+        n /= np.linalg.norm(n, axis=1)[:, None]
+        f = topo.edge_faces[inner]
+        seen.append(np.arccos(np.clip((n[f[:, 0]] * n[f[:, 1]]).sum(1), -1, 1)))
+        assert not (r | v).any()  # noise of 0.01 never bends an edge by 30 degrees
+    rms = np.sqrt(np.mean(np.concatenate(seen) ** 2))
+    # the angle's RMS is the predicted standard deviation (a first-order model)
+    assert rms == pytest.approx(np.mean(pred[inner]), rel=0.25)
+
+
+def test_a_cube_has_twelve_exact_convex_creases() -> None:
+    # a cube of 2 x 2 squares per face: 8 corners, 12 edge midpoints, 6 face centres
+    import itertools
+
+    pts = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=3)))
+    pts = pts[np.abs(pts).max(axis=1) == 1.0]  # the 26 surface points
+    idx = {tuple(p): i for i, p in enumerate(pts)}
+    faces = []
+    for axis in range(3):
+        for side in (-1.0, 1.0):
+            u, w = [a for a in range(3) if a != axis]
+            for a, b in itertools.product((-1.0, 0.0), repeat=2):
+                def p(da: float, db: float, u=u, w=w, a=a, b=b, axis=axis, side=side
+                      ) -> int:
+                    q = [0.0, 0.0, 0.0]
+                    q[axis], q[u], q[w] = side, a + da, b + db
+                    return idx[tuple(q)]
+                quad = [p(0, 0), p(1, 0), p(1, 1), p(0, 1)]
+                faces += [[quad[0], quad[1], quad[2]], [quad[0], quad[2], quad[3]]]
+    F = np.array(faces)
+    V = pts
+    # orient every triangle outward (its normal along its face's axis and side)
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    c = V[F].mean(axis=1)
+    F = np.where(((n * c).sum(axis=1) < 0)[:, None], F[:, ::-1], F)
+    topo = edge_topology(F, len(V))
+    r, v = creases.exact_creases(V, F, topo.edges, topo.edge_faces, 0.0)
+    assert r.sum() == 24 and not v.any()  # 12 cube edges, each of two mesh edges
+    mid = V[topo.edges[r]].mean(axis=1)
+    assert (np.sort(np.abs(mid), axis=1)[:, 1:] == 1.0).all()  # on the cube's edges
+    r_in, v_in = creases.exact_creases(V, F[:, ::-1], topo.edges, topo.edge_faces, 0.0)
+    assert v_in.sum() == 24 and not r_in.any()  # inside out: concave
+
+
+def test_clean_cad_creases_are_exact_and_noisy_ones_are_voted() -> None:
+    V, F, t = truth.block_case()
+    topo = edge_topology(F, len(V))
+    noise = estimate_noise(V, F, topo.edges)
+    assert creases.is_clean(noise)
+    voted = creases.detect_creases(V, F, topo.edges, topo.edge_faces, noise)
+    best = creases.prefer_exact(voted, V, F, topo.edges, topo.edge_faces, noise)
+    s_voted = scores(t, V, topo.edges, voted)["f1_matched"]
+    s_best = scores(t, V, topo.edges, best)["f1_matched"]
+    assert s_best > 0.97 and s_best > s_voted + 0.05  # measured: 0.995 against 0.84
+    assert best.crease_vertices.sum() == len(np.unique(topo.edges[best.ridge | best.ravine]))
+    Vn = noisy(V, 0.25)
+    noise_n = estimate_noise(Vn, F, topo.edges)
+    assert not creases.is_clean(noise_n)
+    voted_n = creases.detect_creases(Vn, F, topo.edges, topo.edge_faces, noise_n)
+    assert creases.prefer_exact(voted_n, Vn, F, topo.edges, topo.edge_faces,
+                                noise_n) is voted_n

@@ -56,6 +56,17 @@ Method
 6. **Types**: ridge where the wedge slope ``c2``, averaged twice over each vertex and
    its curve neighbours (:data:`TYPE_SMOOTHING`), is negative at the edge, ravine
    otherwise.
+7. **Exact creases on clean meshes** (:func:`prefer_exact`, ours, after the study):
+   the voting is made for noise and rounds off or breaks CAD creases near corners (the
+   clean stepped block: recall 0.73). When the noise level is far below what a
+   30-degree dihedral angle could be confused with (:func:`is_clean`,
+   :data:`EXACT_GATE`), every edge whose dihedral angle exceeds :data:`EXACT_ANGLE`
+   and :data:`EXACT_Z` standard deviations of its noise (:func:`dihedral_noise`) is a
+   crease (:func:`exact_creases`, convex = ridge), in place of the voted edges near
+   it. Measured (one-to-one typed F1, clean): block 0.87 -> 0.995, uneven block 0.73
+   -> 0.98, mechpart 0.80 -> 0.90, fandisk 0.82 -> 0.91; smooth shapes unchanged.
+   Used edge by edge on noisy meshes instead of behind the gate, it lost (block at
+   0.25 %: 0.88 -> 0.67; mechpart at 0.1 %: 0.77 -> 0.68).
 
 The parameters are the robust crease study's (its PCA variant), chosen on the seed-0
 noisy cases of lens, twin, mechpart, fandisk and block and held out on the rest; one
@@ -87,6 +98,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -764,3 +776,141 @@ def convex_edges(edges: np.ndarray, sel: np.ndarray, slope: np.ndarray, n: int
     for _ in range(TYPE_SMOOTHING):
         x = (ring @ x) / size
     return x[edges[:, 0]] + x[edges[:, 1]] < 0
+
+
+#: Smallest dihedral angle (degrees) of an exact crease edge: the usual CAD threshold.
+EXACT_ANGLE = 30.0
+#: An exact crease edge's dihedral angle must also exceed this many standard deviations
+#: of the dihedral angle that the estimated noise alone gives that edge.
+EXACT_Z = 6.0
+#: Exact creases are used only on a clean mesh: where :data:`EXACT_Z` typical noise
+#: deviations of a dihedral angle (``2 sigma / h``) stay below half of
+#: :data:`EXACT_ANGLE`, so that every crease of that angle passes the edge test whole.
+#: Between clean and noisy the edge test passes pieces of creases, and pieces displace
+#: the voting's whole curves (measured: the block at 0.25 % noise, 0.88 -> 0.67).
+EXACT_GATE = np.radians(EXACT_ANGLE) / 2.0 / (2.0 * EXACT_Z)  # in sigma / h, 0.0218
+#: Voting crease edges this close (in h_c) to an exact crease vertex are the same
+#: crease, found less precisely.
+EXACT_CLEARANCE = 1.5
+
+
+def dihedral_noise(V: np.ndarray, F: np.ndarray, edge_faces: np.ndarray,
+                   sigma: float) -> np.ndarray:
+    """Standard deviation (radians) of each edge's dihedral angle under vertex noise.
+
+    Moving vertex ``i`` of a triangle by ``d`` along its normal tilts the normal by
+    ``d / height_i``; with independent noise of standard deviation ``sigma`` the tilt's
+    variance is ``sigma² Σ_i 1 / height_i²``, and the dihedral angle of an edge takes
+    half of each of its two faces' (about ``2 sigma / h`` for equilateral triangles of
+    side ``h``). Edges with one face get infinity (they never count).
+
+    Parameters
+    ----------
+    V, F : arrays
+    edge_faces : (m, 2) int array
+        Face per side of each edge, -1 for none.
+    sigma : float
+        Noise per coordinate (:func:`voroskel.noise.estimate_noise`).
+
+    Returns
+    -------
+    (m,) float array
+    """
+    P = V[F]
+    e = np.roll(P, -1, axis=1) - np.roll(P, 1, axis=1)  # the edge opposite each corner
+    area2 = np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # height_i = 2A / |opposite edge|: 1 / height_i² = |e_i|² / (2A)²
+        g = np.einsum("fij,fij->f", e, e) / area2**2
+    g = np.where(np.isfinite(g), g, np.inf)
+    both = (edge_faces >= 0).all(axis=1)
+    out = np.full(len(edge_faces), np.inf)
+    f = edge_faces[both]
+    out[both] = sigma * np.sqrt(0.5 * (g[f[:, 0]] + g[f[:, 1]]))
+    return out
+
+
+def exact_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: np.ndarray,
+                  sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Edges whose dihedral angle is a crease beyond doubt: ridge and ravine masks.
+
+    An edge counts when its dihedral angle exceeds :data:`EXACT_ANGLE` and
+    :data:`EXACT_Z` times :func:`dihedral_noise`: on a clean mesh these are exactly the
+    CAD creases, which the voting of :func:`detect_creases` (made for noise) may
+    round off or break near corners; with noise the second bound closes the gate edge by
+    edge, and the voting takes over. Convex (the opposite vertex below the other face's
+    plane, outward orientation) is a ridge.
+
+    Parameters
+    ----------
+    V, F : arrays
+        An outward-oriented mesh.
+    edges, edge_faces : (m, 2) int arrays
+        OpenMesh order (:func:`voroskel.topology.edge_topology`).
+    sigma : float
+        Noise per coordinate.
+
+    Returns
+    -------
+    ridge, ravine : (m,) bool arrays
+    """
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    norm = np.linalg.norm(n, axis=1)
+    ok_f = norm > 0
+    n = n / np.where(ok_f, norm, 1.0)[:, None]
+    both = (edge_faces >= 0).all(axis=1)
+    f0 = np.where(both, edge_faces[:, 0], 0)
+    f1 = np.where(both, edge_faces[:, 1], 0)
+    both &= ok_f[f0] & ok_f[f1]
+    angle = np.arccos(np.clip(np.einsum("ij,ij->i", n[f0], n[f1]), -1.0, 1.0))
+    sharp = both & (angle > np.radians(EXACT_ANGLE))
+    sharp &= angle > EXACT_Z * dihedral_noise(V, F, edge_faces, sigma)
+    # convex when the vertex of face 1 off the edge lies below face 0's plane
+    off = np.where(both, F[f1].sum(axis=1) - edges.sum(axis=1), edges[:, 0])
+    below = np.einsum("ij,ij->i", V[off] - V[edges[:, 0]], n[f0]) < 0
+    return sharp & below, sharp & ~below
+
+
+def is_clean(noise: NoiseEstimate) -> bool:
+    """Whether the mesh is clean enough for :func:`exact_creases` (:data:`EXACT_GATE`)."""
+    return noise.h_c > 0 and noise.sigma / noise.h_c <= EXACT_GATE
+
+
+def prefer_exact(creases: Creases, V: np.ndarray, F: np.ndarray, edges: np.ndarray,
+                 edge_faces: np.ndarray, noise: NoiseEstimate) -> Creases:
+    """On a clean mesh, the exact creases and the voting's creases away from them.
+
+    Parameters
+    ----------
+    creases : Creases
+        Of :func:`detect_creases` on this mesh.
+    V, F, edges, edge_faces, noise
+        As for :func:`detect_creases`.
+
+    Returns
+    -------
+    Creases
+        ``creases`` itself when the mesh is not clean (:func:`is_clean`) or has no
+        exact crease; else its curves with every exact crease edge
+        (:func:`exact_creases`) in place of the voting's edges within
+        :data:`EXACT_CLEARANCE` h_c of it, and ``crease_vertices`` to match.
+    """
+    if not is_clean(noise):
+        return creases
+    ridge, ravine = exact_creases(V, F, edges, edge_faces, noise.sigma)
+    exact = ridge | ravine
+    if not exact.any():
+        return creases
+    n = len(V)
+    on = np.zeros(n, dtype=bool)
+    on[edges[exact].ravel()] = True
+    d, _ = cKDTree(V[on]).query(V, distance_upper_bound=EXACT_CLEARANCE * noise.h_c)
+    near = np.isfinite(d)
+    away = ~(near[edges[:, 0]] | near[edges[:, 1]])
+    ridge = ridge | (creases.ridge & away & ~ravine)
+    ravine = ravine | (creases.ravine & away & ~ridge)
+    vertices = np.zeros(n, dtype=bool)
+    vertices[edges[ridge | ravine].ravel()] = True
+    return dataclasses.replace(creases, ridge=ridge, ravine=ravine, crease_vertices=vertices)

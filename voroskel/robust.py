@@ -14,7 +14,9 @@ Conventions
   (:func:`voroskel.subdivision.refine_edge_mask`). The input is first given the
   outward orientation of the surface the poles were sorted by.
 * Order: :func:`voroskel.noise.estimate_noise` (σ̂ and the noise-corrected edge length
-  h_c), :func:`voroskel.creases.detect_creases` (sharp creases), then
+  h_c), :func:`voroskel.creases.detect_creases` (sharp creases, by normal voting; on a
+  clean mesh the exact dihedral-angle creases take the place of the voted ones near
+  them, :func:`voroskel.creases.prefer_exact`), then
   :func:`voroskel.crests.detect_crests` (curvature extrema). Creases win: a crest edge
   with a vertex closer than :data:`CREST_CLEARANCE` h_c to a crease vertex is the
   crease's own rounding and is dropped; the pieces this leaves shorter than
@@ -118,7 +120,7 @@ def detect(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: np.ndarr
     """
     import contextlib
 
-    from voroskel.creases import detect_creases
+    from voroskel.creases import detect_creases, is_clean, prefer_exact
     from voroskel.crests import detect_crests
     from voroskel.noise import estimate_noise
 
@@ -126,13 +128,15 @@ def detect(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: np.ndarr
     with timed("noise"):
         noise = estimate_noise(V, F, edges)
     with timed("creases"):
-        cr = detect_creases(V, F, edges, edge_faces, noise)
+        voted = detect_creases(V, F, edges, edge_faces, noise)
+        cr = prefer_exact(voted, V, F, edges, edge_faces, noise)
     with timed("crests"):
         ct = detect_crests(V, F, edges, edge_faces, noise)
         ridge, ravine = merge(V, edges, noise, cr, ct)
     info = {
         "noise_sigma": float(noise.sigma), "noise_sigma_over_h": float(noise.sigma / noise.h),
         "mean_edge_length": float(noise.h), "corrected_edge_length": float(noise.h_c),
+        "clean_mesh_exact_creases": bool(is_clean(noise)),
         "crease_ridge_edges": int(cr.ridge.sum()), "crease_ravine_edges": int(cr.ravine.sum()),
         "crest_ridge_edges": int(ct.ridge.sum()), "crest_ravine_edges": int(ct.ravine.sum()),
         "detected_on_vertices": len(V),
