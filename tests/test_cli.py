@@ -628,6 +628,9 @@ def test_extract_icosphere_and_stdout(tmp_path: Path, capfd: pytest.CaptureFixtu
     assert code == 0
     assert all(ln.startswith("voroskel: warning: ") for ln in err.splitlines())  # -q
     assert stdout.startswith("642 vertices (0 Loop rounds)")
+    from voroskel.backends import resolve_backend
+
+    assert f"(robust method, {resolve_backend('auto')})" in stdout.splitlines()[0]
     for name in OUTPUT_FILES:
         assert f"  {name}" in stdout.splitlines()
     summary = json.loads((out / "summary.json").read_text())

@@ -84,7 +84,8 @@ def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
     f = s["features"]
     print(f"{s['mesh']['vertices']:,} vertices ({s['mesh']['subdivision_rounds']} Loop rounds), "
           f"{f['ridge_edges']} ridge edges in {f['ridge_polylines']} polylines, "
-          f"{f['ravine_edges']} ravine edges in {f['ravine_polylines']} polylines, "
+          f"{f['ravine_edges']} ravine edges in {f['ravine_polylines']} polylines "
+          f"({f['method']} method, {s['mesh']['delaunay_backend']}), "
           f"{time.perf_counter() - t0:.1f} s")
     print(f"outputs written to {out.resolve()}/:")
     for p in paths.values():
