@@ -60,6 +60,7 @@ import numpy as np
 import voroskel
 from analysis import truth as truths
 from analysis.metrics import Evaluator, Truth
+from voroskel.backends import resolve_backend
 from voroskel.baselines import DETECTORS, Detector, common
 from voroskel.presets import PRESETS
 
@@ -86,16 +87,19 @@ def voroskel_summary(params: voroskel.Params) -> str:
                if params.subdivide is None else "")
         return (f"{sub}ridges and ravines by the robust method on the input mesh "
                 "(voroskel.robust: noise estimated from the mesh, creases by PCA normal "
-                "voting and a wedge fit, crests by noise-adapted curvature fits, clean "
-                "curves), one fixed parameter set")
+                "voting and a wedge fit, exact dihedral creases on clean meshes, crests by "
+                "noise-adapted curvature fits, clean curves), one fixed parameter set")
     strong, weak = params.resolved_percentiles()
+    backend = resolve_backend(params.backend)
+    if backend != params.backend:
+        backend = f"{params.backend} ({backend})"
     smooth = (f"{params.smooth_iterations} smoothing iterations (step {params.smooth_step:g}, "
               f"{params.smooth_weights} weights)" if params.smoothing else "no smoothing")
     dist = (f"distance filter {params.inner_distance_percentile:g}/"
             f"{params.outer_distance_percentile:g} %" if params.distance_filter
             else "no distance filter")
     return (f"Loop subdivision to ≥ {params.min_vertices:,} vertices, {smooth}, hysteresis "
-            f"T{strong:g}%/T{weak:g}%, {dist}, backend {params.backend}")
+            f"T{strong:g}%/T{weak:g}%, {dist}, backend {backend}")
 
 
 def method_records(params: voroskel.Params) -> dict[str, dict[str, Any]]:
