@@ -348,3 +348,29 @@ def test_clean_cad_creases_are_exact_and_noisy_ones_are_voted() -> None:
     voted_n = creases.detect_creases(Vn, F, topo.edges, topo.edge_faces, noise_n)
     assert creases.prefer_exact(voted_n, Vn, F, topo.edges, topo.edge_faces,
                                 noise_n) is voted_n
+
+
+def test_scattered_folds_of_a_clean_scan_are_not_exact_creases() -> None:
+    V, F = shapes.icosphere(4)
+    rng = np.random.default_rng(3)
+    spikes = rng.choice(len(V), 8, replace=False)
+    V = V.copy()
+    V[spikes] *= 1.15  # isolated folds: sharp dihedral angles, but no curves
+    topo = edge_topology(F, len(V))
+    noise = estimate_noise(V, F, topo.edges)
+    assert creases.is_clean(noise)
+    r, v = creases.exact_creases(V, F, topo.edges, topo.edge_faces, noise.sigma)
+    assert (r | v).sum() >= 8 * 5  # the folds are there
+    assert not creases.curve_like(topo.edges, r | v, len(V))
+    voted = creases.detect_creases(V, F, topo.edges, topo.edge_faces, noise)
+    assert creases.prefer_exact(voted, V, F, topo.edges, topo.edge_faces, noise) is voted
+
+
+def test_curve_like_counts_single_edge_polylines() -> None:
+    path = np.c_[np.arange(10), np.arange(1, 11)]  # one polyline of 10 edges
+    bits = np.c_[np.arange(20, 40, 2), np.arange(21, 41, 2)]  # ten lone edges
+    edges = np.vstack([path, bits])
+    line = np.r_[np.ones(10, bool), np.zeros(10, bool)]
+    assert creases.curve_like(edges, line, 41)
+    assert not creases.curve_like(edges, ~line, 41)
+    assert not creases.curve_like(edges, np.ones(20, bool), 41)  # 10 of 11 are single

@@ -63,8 +63,10 @@ Method
    :data:`EXACT_GATE`), every edge whose dihedral angle exceeds :data:`EXACT_ANGLE`
    and :data:`EXACT_Z` standard deviations of its noise (:func:`dihedral_noise`) is a
    crease (:func:`exact_creases`, convex = ridge), in place of the voted edges near
-   it. Measured (one-to-one typed F1, clean): block 0.87 -> 0.995, uneven block 0.73
-   -> 0.98, mechpart 0.80 -> 0.90, fandisk 0.82 -> 0.91; smooth shapes unchanged.
+   it, provided those edges form curves (:func:`curve_like`; on clean scans they are
+   scattered folds). Measured (one-to-one typed F1, clean): block 0.87 -> 0.995,
+   uneven block 0.73 -> 0.98, mechpart 0.80 -> 0.90, fandisk 0.82 -> 0.91; smooth
+   shapes unchanged.
    Used edge by edge on noisy meshes instead of behind the gate, it lost (block at
    0.25 %: 0.88 -> 0.67; mechpart at 0.1 %: 0.77 -> 0.68).
 
@@ -792,6 +794,12 @@ EXACT_GATE = np.radians(EXACT_ANGLE) / 2.0 / (2.0 * EXACT_Z)  # in sigma / h, 0.
 #: Voting crease edges this close (in h_c) to an exact crease vertex are the same
 #: crease, found less precisely.
 EXACT_CLEARANCE = 1.5
+#: Exact creases are used only when they are curves themselves: at most this share of
+#: their polylines (split at junctions) are single edges, the bound voroskel holds
+#: its own clean curves to. Measured: 0 on every CAD part and analytic shape; 0.45-0.62
+#: on clean scans (Igea, spot, mannequin_11k, the raw Stanford bunny), whose sharp
+#: dihedral angles are scattered folds of the scan, not creases.
+EXACT_MAX_SINGLE = 0.1
 
 
 def dihedral_noise(V: np.ndarray, F: np.ndarray, edge_faces: np.ndarray,
@@ -878,6 +886,16 @@ def is_clean(noise: NoiseEstimate) -> bool:
     return noise.h_c > 0 and noise.sigma / noise.h_c <= EXACT_GATE
 
 
+def curve_like(edges: np.ndarray, mask: np.ndarray, n: int) -> bool:
+    """Whether at most :data:`EXACT_MAX_SINGLE` of the polylines of ``mask`` (split at
+    junctions, :func:`voroskel.features.polylines`) are single edges."""
+    from voroskel.features import polylines
+
+    lines = polylines(edges, mask, n)
+    single = sum(len(p) == 2 for p in lines)
+    return single <= EXACT_MAX_SINGLE * len(lines)
+
+
 def prefer_exact(creases: Creases, V: np.ndarray, F: np.ndarray, edges: np.ndarray,
                  edge_faces: np.ndarray, noise: NoiseEstimate) -> Creases:
     """On a clean mesh, the exact creases and the voting's creases away from them.
@@ -892,8 +910,9 @@ def prefer_exact(creases: Creases, V: np.ndarray, F: np.ndarray, edges: np.ndarr
     Returns
     -------
     Creases
-        ``creases`` itself when the mesh is not clean (:func:`is_clean`) or has no
-        exact crease; else its curves with every exact crease edge
+        ``creases`` itself when the mesh is not clean (:func:`is_clean`), has no exact
+        crease or its exact creases are not curves (:func:`curve_like`: the scattered
+        folds of a clean scan); else its curves with every exact crease edge
         (:func:`exact_creases`) in place of the voting's edges within
         :data:`EXACT_CLEARANCE` h_c of it, and ``crease_vertices`` to match.
     """
@@ -901,7 +920,7 @@ def prefer_exact(creases: Creases, V: np.ndarray, F: np.ndarray, edges: np.ndarr
         return creases
     ridge, ravine = exact_creases(V, F, edges, edge_faces, noise.sigma)
     exact = ridge | ravine
-    if not exact.any():
+    if not exact.any() or not curve_like(edges, exact, len(V)):
         return creases
     n = len(V)
     on = np.zeros(n, dtype=bool)

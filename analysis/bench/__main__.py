@@ -75,9 +75,12 @@ def slopes(rows: list[dict]) -> dict[str, float]:
     """Log-log slope of time against vertex count per stage (least squares)."""
     out = {}
     n = np.array([r["vertices"] for r in rows], dtype=float)
+    rounds = np.array([r["rounds"] for r in rows])
     for stage in ALL_STAGES:
         t = np.array([r["timings"].get(stage, np.nan) for r in rows], dtype=float)
         ok = np.isfinite(t) & (t > 1e-3)  # below a millisecond the clock dominates
+        if stage == "subdivide":  # without a round there is nothing to time
+            ok &= rounds > 0
         if ok.sum() >= 3:
             out[stage] = float(np.polyfit(np.log(n[ok]), np.log(t[ok]), 1)[0])
     return out
@@ -133,7 +136,8 @@ def report(rows: list[dict], info: dict, profiles: dict[str, str], deterministic
     if whole:
         lines += whole_process.report_lines(whole, floor_case)
     lines += ["## Seconds per stage, in process", "",
-              "Paper defaults (Laplacian smoothing on, distance filter on), outputs written "
+              "The paper's recipe (`--preset paper`: Laplacian smoothing on, distance filter "
+              "on; the robust method is timed from files above), outputs written "
               "to a temporary folder (`write`). The stages from `skeleton` to `distance "
               "filter` run for the inner and outer skeleton in two threads at once: their "
               "times are summed over both, so the columns can add up to more than the "

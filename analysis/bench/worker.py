@@ -2,7 +2,8 @@
 
 Run as ``python -m analysis.bench.worker MESH ROUNDS BACKEND JSON_OUT [--profile TXT]``.
 A fresh process per case makes the peak resident memory (``ru_maxrss``) that of this
-case alone. The pipeline runs with the paper's defaults (smoothing on) and writes its
+case alone. The pipeline runs with the paper's recipe (``--preset paper``, smoothing on)
+and writes its
 outputs to a temporary folder, which is timed as the ``write`` stage.
 """
 
@@ -25,7 +26,9 @@ from voroskel import properties as prop
 
 def run(mesh: str, rounds: int, backend: str, profile: str | None = None) -> dict:
     """Time one case; returns stage seconds, vertex and tetrahedron counts, peak MB."""
-    params = voroskel.Params(subdivide=rounds, backend=backend)
+    # the paper's recipe: the size series times the skeleton pipeline; the robust
+    # method is timed from files (analysis.bench.whole)
+    params = voroskel.Params.preset("paper", subdivide=rounds, backend=backend)
 
     def progress(stage: str, seconds: float | None, message: str) -> None:
         if seconds is not None:
