@@ -278,3 +278,16 @@ def test_mannequin_closed_two_rounds(data_dir: Path) -> None:
     assert out.n_vertices() == 11_010
     _, F2 = mesh_arrays(out)
     assert len(boundary_edges(F2)) == 0
+
+
+def test_levels_one_round_at_a_time_equal_all_rounds_at_once() -> None:
+    # the paper's method subdivides in one call, the robust one keeps every level:
+    # both must give the very same surface
+    from voroskel import shapes
+    from voroskel.subdivision import loop_levels, loop_subdivide_arrays
+
+    V, F = shapes.torus(n_major=24, n_minor=10, jitter=0.2)
+    at_once = loop_subdivide_arrays(V, F, 2)
+    levels = loop_levels(V, F, 2)
+    np.testing.assert_array_equal(at_once[0], levels[-1][0])
+    np.testing.assert_array_equal(at_once[1], levels[-1][1])

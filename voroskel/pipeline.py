@@ -31,7 +31,7 @@ from voroskel.params import Params
 from voroskel.poles import Poles, classify_poles, voronoi_poles
 from voroskel.result import Result, SkeletonResult, read_only
 from voroskel.skeleton import valid_faces
-from voroskel.subdivision import loop_levels, rounds_for_counts
+from voroskel.subdivision import loop_levels, loop_subdivide_arrays, rounds_for_counts
 from voroskel.topology import EdgeTopology, edge_topology
 
 if TYPE_CHECKING:  # a TriMesh is only an optional input: OpenMesh loads when one is given
@@ -112,9 +112,12 @@ class Topology:
 
     @classmethod
     def from_arrays(cls, V: np.ndarray, F: np.ndarray,
-                    edges: EdgeTopology | None = None) -> Topology:
-        """The arrays of a clean mesh ``(V, F)`` (its edges found unless given)."""
-        e = edges if edges is not None else edge_topology(F, len(V))
+                    edges: EdgeTopology | None = None, manifold: bool = False
+                    ) -> Topology:
+        """The arrays of a clean mesh ``(V, F)`` (its edges found unless given;
+        ``manifold``: known to be, as a Loop subdivision of a clean mesh is, so the
+        vertex fans are not checked)."""
+        e = edges if edges is not None else edge_topology(F, len(V), fans=not manifold)
         return cls(V=V, F=F, ev=e.edges, ef=e.edge_faces,
                    face_normals=orientation.face_normals(V, F), components=e.components)
 
@@ -165,12 +168,17 @@ def prepare_surface(
               else rounds_for_counts(len(V), len(edges.edges), len(F), params.min_vertices))
     with timer.stage(Stage.SUBDIVIDE, f"{rounds} Loop rounds"):
         surface = Topology.from_arrays(V, F, edges)
-        if rounds:
+        if rounds and params.method == "robust":
+            # the robust detectors run on the input and their edges are carried through
+            # every level (robust_features): keep each level's edges
             levels = [surface]
             for Vk, Fk in loop_levels(V, F, rounds):
-                levels.append(Topology.from_arrays(Vk, Fk))
+                levels.append(Topology.from_arrays(Vk, Fk, manifold=True))
             surface = dataclasses.replace(levels[-1], coarser=tuple(levels[:-1]))
-            V, F = surface.V, surface.F
+        elif rounds:
+            surface = Topology.from_arrays(*loop_subdivide_arrays(V, F, rounds),
+                                           manifold=True)
+        V, F = surface.V, surface.F
     stats.update(subdivision_rounds=rounds, vertices=len(V), faces=len(F),
                  edges=len(surface.ev))
     return surface, report, stats

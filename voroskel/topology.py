@@ -78,11 +78,19 @@ def check_clean(F: np.ndarray, n_vertices: int, fans: bool = True) -> EdgeTopolo
         triangle on an edge) or a vertex has a closed fan and another one.
     """
     F = np.asarray(F, dtype=np.int64)
-    tail, head = _directed_keys(F, n_vertices)
-    # the two sides of an edge are neighbours after sorting by undirected edge
-    order = np.argsort(np.minimum(tail, head) * n_vertices + np.maximum(tail, head))
-    lo, hi = np.minimum(tail, head)[order], np.maximum(tail, head)[order]
-    same = (lo[1:] == lo[:-1]) & (hi[1:] == hi[:-1])
+    # indices in 32 bits where they fit: half the memory traffic of every pass
+    small = n_vertices < 2**31 and 3 * len(F) < 2**31
+    tail, head = _directed_keys(F.astype(np.int32) if small else F, n_vertices)
+    # the two sides of an edge are neighbours after sorting by undirected edge (which
+    # of two equal keys comes first does not matter: twins are symmetric)
+    key = np.minimum(tail, head).astype(np.int64) * n_vertices
+    key += np.maximum(tail, head)
+    order = np.argsort(key)
+    if small:
+        order = order.astype(np.int32)
+    key = key[order]
+    same = key[1:] == key[:-1]
+    del key
     if (same[1:] & same[:-1]).any():  # a third triangle on an edge
         return None
     i = np.flatnonzero(same)
@@ -142,19 +150,25 @@ def _one_fan_per_vertex(F: np.ndarray, twin: np.ndarray, n: int) -> bool:
 def _edges_from_twins(F: np.ndarray, tail: np.ndarray, head: np.ndarray,
                       twin: np.ndarray) -> EdgeTopology:
     """Edges in OpenMesh's order from the halfedges and their twins."""
-    h = np.arange(len(tail))
+    h = np.arange(len(tail), dtype=np.int32 if len(tail) < 2**31 else np.int64)
     # an edge is created by the first of its two halfedges in halfedge order
     creates = (twin < 0) | (h < twin)
     h0 = h[creates]
     h1 = twin[creates]
-    edges = np.stack([tail[h0], head[h0]], axis=1)
-    edge_faces = np.stack([h0 // 3, np.where(h1 >= 0, h1 // 3, -1)], axis=1)
+    edges = np.empty((len(h0), 2), dtype=np.int64)
+    edges[:, 0], edges[:, 1] = tail[h0], head[h0]
+    edge_faces = np.empty((len(h0), 2), dtype=np.int64)
+    edge_faces[:, 0] = h0 // 3
+    edge_faces[:, 1] = np.where(h1 >= 0, h1 // 3, -1)
     return EdgeTopology(edges=edges, edge_faces=edge_faces, twin=twin,
                         boundary_edges=int((twin < 0).sum()))
 
 
-def edge_topology(F: np.ndarray, n_vertices: int) -> EdgeTopology:
+def edge_topology(F: np.ndarray, n_vertices: int, fans: bool = True) -> EdgeTopology:
     """The edges of a clean mesh in OpenMesh's order (see the conventions).
+
+    ``fans=False`` skips the check of the fans around the vertices, for meshes that are
+    manifold by construction (a Loop subdivision of a clean mesh).
 
     Raises
     ------
@@ -162,7 +176,7 @@ def edge_topology(F: np.ndarray, n_vertices: int) -> EdgeTopology:
         If the mesh is not clean (:func:`check_clean`); repair it first
         (:func:`voroskel.io.repair_mesh`).
     """
-    topo = check_clean(F, n_vertices)
+    topo = check_clean(F, n_vertices, fans)
     if topo is None:
         raise ValueError("the mesh is not clean: repair it first (voroskel.io.repair_mesh)")
     return topo
