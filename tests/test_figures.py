@@ -42,8 +42,12 @@ def made(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, dict
 
 def blob_run(**params: Any) -> voroskel.Result:
     """An independent pipeline run on the same blob (not through the figures' cache)."""
-    return voroskel.extract(shapes.demo_shape(LEVEL),
-                            voroskel.Params.preset("paper", min_vertices=0, **params))
+    # the figures' recipe and backend (on this symmetric blob backends may pick other,
+    # equally valid tetrahedra)
+    from paper_figures.common import BACKEND
+
+    return voroskel.extract(shapes.demo_shape(LEVEL), voroskel.Params.preset(
+        "paper", min_vertices=0, backend=BACKEND, **params))
 
 
 def edge_chains_by_union_find(edges: np.ndarray) -> int:
