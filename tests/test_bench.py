@@ -37,6 +37,9 @@ def test_smoke_benchmark_writes_a_consistent_report(tmp_path: Path) -> None:
     assert all(data["deterministic"].values())
     md = (tmp_path / "benchmark.md").read_text()
     assert "## Machine" in md and "## Scaling" in md and "| delaunay |" in md
+    from analysis.provenance import git_commit
+
+    assert f"Made from commit {git_commit()} of voroskel" in md
     assert (tmp_path / "benchmark.png").stat().st_size > 10_000
     # what a user runs: the command line on files, per format, backend and method
     whole = data["whole_process"]

@@ -213,11 +213,9 @@ def test_skeleton_ply_matches_summary(demo_dir: Path, summary: dict[str, Any], s
     # strong edges are weak ones too; kept edges survived hysteresis
     assert not (e["strong"] & ~e["weak"]).any()
     assert not (e["kept"] & ~e["hysteresis"]).any()
-    # in the paper's method the kept skeletal edges are the ridges (inner) or ravines
-    # (outer); in the robust one the lines come from the surface (test_architecture)
+    # the drawn lines are in surface.ply as counted (that they are the kept skeletal edges
+    # in the paper's method is tested in test_architecture)
     feature = "ridge_edges" if side == "inner" else "ravine_edges"
-    if summary["features"]["method"] == "paper":
-        assert counts["kept_edges"] == summary["features"][feature]
     mask = surf["mesh_edge"]["ridge" if side == "inner" else "ravine"]
     assert int(mask.sum()) == summary["features"][feature]
     # each skeletal vertex names a distinct surface vertex, at the stated distance

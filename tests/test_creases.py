@@ -1,17 +1,15 @@
-"""The robust crease detector on shapes with known creases, and its chain clean-up."""
+"""The robust crease detector on shapes with known creases, and its exact creases."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
-from scipy.sparse.csgraph import dijkstra
 
 from analysis import truth
 from analysis.metrics import Evaluator
-from voroskel import creases, curves, shapes
+from tests.grids import grid
+from voroskel import creases, shapes
 from voroskel.noise import estimate_noise
-from voroskel.pipeline import Topology
 from voroskel.topology import edge_topology
 
 
@@ -158,138 +156,24 @@ def test_the_wedge_fit_places_a_crease_and_knows_its_side() -> None:
     assert fit.rss_quadric[0] == pytest.approx(q, rel=1e-6)
 
 
-# --- chain clean-up (voroskel.curves) ---------------------------------------------------
-
-
-def grid(nx: int = 30, ny: int = 20) -> Topology:
-    """A flat grid of unit squares, each split by one diagonal."""
-    x, y = np.meshgrid(np.arange(nx + 1.0), np.arange(ny + 1.0), indexing="ij")
-    V = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], axis=1)
-    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-    a = (i * (ny + 1) + j).ravel()
-    b, c, d = a + (ny + 1), a + (ny + 1) + 1, a + 1
-    F = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)]).astype(np.int64)
-    return Topology.from_arrays(V, F)
-
-
-def on_row(t: Topology, y: float, x0: float, x1: float) -> np.ndarray:
-    """The axis edges of the row ``y`` between ``x0`` and ``x1``."""
-    P, Q = t.V[t.ev[:, 0]], t.V[t.ev[:, 1]]
-    return ((P[:, 1] == y) & (Q[:, 1] == y) & (np.minimum(P[:, 0], Q[:, 0]) >= x0)
-            & (np.maximum(P[:, 0], Q[:, 0]) <= x1))
-
-
-def test_spurs_go_long_branches_and_lone_pieces_stay() -> None:
-    t = grid()
-    line = on_row(t, 10, 2, 28)
-    spur = on_column(t, 15, 10, 12)  # a 2-edge branch off the middle
-    branch = on_column(t, 8, 10, 18)  # an 8-edge one
-    lone = on_row(t, 3, 5, 6)  # a 1-edge piece: no junction, not a spur
-    out = curves.prune_spurs(line | spur | branch | lone, t.V, t.ev, 3.0)
-    assert np.array_equal(out, line | branch | lone)
-
-
-def on_column(t: Topology, x: float, y0: float, y1: float) -> np.ndarray:
-    P, Q = t.V[t.ev[:, 0]], t.V[t.ev[:, 1]]
-    return ((P[:, 0] == x) & (Q[:, 0] == x) & (np.minimum(P[:, 1], Q[:, 1]) >= y0)
-            & (np.maximum(P[:, 1], Q[:, 1]) <= y1))
-
-
-def square(t: Topology, x0: float, y0: float, k: int) -> np.ndarray:
-    return (on_row(t, y0, x0, x0 + k) | on_row(t, y0 + k, x0, x0 + k)
-            | on_column(t, x0, y0, y0 + k) | on_column(t, x0 + k, y0, y0 + k))
-
-
-def test_short_cycles_are_broken_at_their_costliest_edge_long_ones_stay() -> None:
-    t = grid()
-    small = square(t, 2, 2, 2)  # 8 edges
-    big = square(t, 10, 2, 8)  # 32 edges
-    cost = np.ones(len(t.ev))
-    costly = np.flatnonzero(small)[3]
-    cost[costly] = 5.0
-    out = curves.break_short_cycles(small | big, t.ev, cost, 12)
-    assert np.array_equal(out, (small | big) & (np.arange(len(t.ev)) != costly))
-
-
-def test_full_triangles_lose_their_costliest_edge() -> None:
-    t = grid()
-    tri = np.isin(np.arange(len(t.ev)), np.flatnonzero(
-        np.isin(t.ef, [0]).any(axis=1)))  # the three edges of face 0
-    assert tri.sum() == 3
-    cost = np.linalg.norm(t.V[t.ev[:, 0]] - t.V[t.ev[:, 1]], axis=1)
-    out = curves.break_triangles(tri, t.ev, t.ef, cost)
-    assert out.sum() == 2 and cost[out].max() == 1.0  # the diagonal went
-
-
-def test_bridges_join_chains_ahead_through_the_band_only() -> None:
-    t = grid()
-    left, right = on_row(t, 10, 2, 12), on_row(t, 10, 14, 28)
-    n = len(t.V)
-    kept = np.zeros(n, dtype=bool)
-    kept[t.ev[left | right].ravel()] = True
-    band = np.abs(t.V[:, 1] - 10) <= 1
-    cost = np.linalg.norm(t.V[t.ev[:, 0]] - t.V[t.ev[:, 1]], axis=1)
-    out = curves.bridge_gaps(left | right, t.V, t.ev, kept, band, cost, 2.5)
-    assert np.array_equal(out, on_row(t, 10, 2, 28))  # the straight two-edge gap
-    # not through a band that does not reach across, nor beyond the cost
-    assert np.array_equal(curves.bridge_gaps(left | right, t.V, t.ev, kept,
-                                             band & (t.V[:, 0] != 13), cost, 2.5),
-                          left | right)
-    assert np.array_equal(curves.bridge_gaps(left | right, t.V, t.ev, kept, band, cost, 1.5),
-                          left | right)
-    # a chain end does not bridge backwards onto a curve behind it
-    behind = on_row(t, 10, 2, 12) | on_column(t, 16, 5, 9)
-    kept2 = np.zeros(n, dtype=bool)
-    kept2[t.ev[behind].ravel()] = True
-    out = curves.bridge_gaps(behind, t.V, t.ev, kept2, np.ones(n, bool), cost, 20.0)
-    assert not (out & ~behind & on_row(t, 10, 12, 16)).any()
-
-
-def test_bounded_paths_are_dijkstras() -> None:
-    rng = np.random.default_rng(5)
-    t = grid(12, 9)
-    cost = rng.uniform(0.5, 2.0, len(t.ev))
-    n = len(t.V)
-    g = curves._edge_graph(t.ev, np.ones(len(t.ev), bool), cost, n)
-    sources = np.array([0, 17, 40, 77])
-    src, v, d, pred = curves._bounded_paths(g, sources, 4.0)
-    D = dijkstra(g, indices=sources, limit=4.0)
-    reach = np.isfinite(D)
-    assert len(src) == reach.sum()
-    assert np.allclose(d, D[src, v])
-    # predecessors lie on cheapest paths
-    step = pred >= 0
-    w = sp.csr_matrix(g)[pred[step], v[step]].A1
-    assert np.allclose(D[src[step], pred[step]] + w, d[step])
-
-
 # --- exact creases on clean meshes --------------------------------------------------
 
 
-def _plane(n: int = 40) -> tuple[np.ndarray, np.ndarray]:
-    """A flat grid of right triangles, unit spacing."""
-    g = np.stack(np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float)),
-                 -1).reshape(-1, 2)
-    q = (np.arange(n - 1)[:, None] * n + np.arange(n - 1)).ravel()
-    F = np.concatenate([np.c_[q, q + 1, q + n + 1], np.c_[q, q + n + 1, q + n]])
-    return np.c_[g, np.zeros(len(g))], F
-
-
 def test_dihedral_noise_matches_the_spread_of_noisy_angles() -> None:
-    V, F = _plane()
-    topo = edge_topology(F, len(V))
-    inner = (topo.edge_faces >= 0).all(axis=1)
+    g = grid(39, 39, alternate=False)  # 40 x 40 vertices, unit spacing
+    V, F = g.V, g.F
+    inner = (g.ef >= 0).all(axis=1)
     sigma = 0.01
-    pred = creases.dihedral_noise(V, F, topo.edge_faces, sigma)
+    pred = creases.dihedral_noise(V, F, g.ef, sigma)
     assert np.isinf(pred[~inner]).all()
     rng = np.random.default_rng(0)
     seen = []
     for _ in range(20):
         Vn = V + np.c_[np.zeros((len(V), 2)), rng.normal(size=len(V)) * sigma]
-        r, v = creases.exact_creases(Vn, F, topo.edges, topo.edge_faces, 0.0)
+        r, v = creases.exact_creases(Vn, F, g.ev, g.ef, 0.0)
         n = np.cross(Vn[F[:, 1]] - Vn[F[:, 0]], Vn[F[:, 2]] - Vn[F[:, 0]])
         n /= np.linalg.norm(n, axis=1)[:, None]
-        f = topo.edge_faces[inner]
+        f = g.ef[inner]
         seen.append(np.arccos(np.clip((n[f[:, 0]] * n[f[:, 1]]).sum(1), -1, 1)))
         assert not (r | v).any()  # noise of 0.01 never bends an edge by 30 degrees
     rms = np.sqrt(np.mean(np.concatenate(seen) ** 2))

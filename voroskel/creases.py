@@ -339,13 +339,30 @@ def local_edge_length(edges: np.ndarray, L: np.ndarray, n: int, rounds: int = 2
     deg = np.bincount(edges.ravel(), minlength=n)
     total = np.bincount(edges[:, 0], L, n) + np.bincount(edges[:, 1], L, n)
     out = np.where(deg > 0, total / np.maximum(deg, 1), L.mean() if len(L) else 0.0)
+    return ring_average(edges, out, n, rounds)
+
+
+def ring_average(edges: np.ndarray, x: np.ndarray, n: int, rounds: int) -> np.ndarray:
+    """``x`` averaged ``rounds`` times over each vertex and its neighbours along ``edges``.
+
+    Parameters
+    ----------
+    edges : (m, 2) int array
+    x : (n,) float array
+    n : int
+    rounds : int
+
+    Returns
+    -------
+    (n,) float array
+    """
     ring = sp.coo_matrix((np.ones(2 * len(edges)),
                           (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
                          shape=(n, n)).tocsr() + sp.identity(n, format="csr")
     size = np.asarray(ring.sum(axis=1)).ravel()
     for _ in range(rounds):
-        out = (ring @ out) / size
-    return out
+        x = (ring @ x) / size
+    return x
 
 
 def ball_sums(tree: cKDTree, radius: float, Q: np.ndarray) -> np.ndarray:
@@ -770,13 +787,7 @@ def convex_edges(edges: np.ndarray, sel: np.ndarray, slope: np.ndarray, n: int
     -------
     (m,) bool array
     """
-    e = edges[sel]
-    ring = sp.coo_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])),
-                         shape=(n, n)).tocsr() + sp.identity(n, format="csr")
-    size = np.asarray(ring.sum(axis=1)).ravel()
-    x = slope
-    for _ in range(TYPE_SMOOTHING):
-        x = (ring @ x) / size
+    x = ring_average(edges[sel], slope, n, TYPE_SMOOTHING)
     return x[edges[:, 0]] + x[edges[:, 1]] < 0
 
 
@@ -864,7 +875,7 @@ def exact_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: n
     """
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    n = face_normals(V, F)
     norm = np.linalg.norm(n, axis=1)
     ok_f = norm > 0
     n = n / np.where(ok_f, norm, 1.0)[:, None]
@@ -925,8 +936,7 @@ def prefer_exact(creases: Creases, V: np.ndarray, F: np.ndarray, edges: np.ndarr
     n = len(V)
     on = np.zeros(n, dtype=bool)
     on[edges[exact].ravel()] = True
-    d, _ = cKDTree(V[on]).query(V, distance_upper_bound=EXACT_CLEARANCE * noise.h_c)
-    near = np.isfinite(d)
+    near = curves.within(V, on, EXACT_CLEARANCE * noise.h_c)
     away = ~(near[edges[:, 0]] | near[edges[:, 1]])
     ridge = ridge | (creases.ridge & away & ~ravine)
     ravine = ravine | (creases.ravine & away & ~ridge)

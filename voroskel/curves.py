@@ -181,6 +181,27 @@ def _drop_triangle_chords(keep: np.ndarray, V: np.ndarray, F: np.ndarray, edges:
     return out
 
 
+def within(V: np.ndarray, marked: np.ndarray, radius: float) -> np.ndarray:
+    """The vertices at most ``radius`` from a ``marked`` one (the marked ones included).
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+    marked : (n,) bool array
+    radius : float
+
+    Returns
+    -------
+    (n,) bool array
+    """
+    from scipy.spatial import cKDTree
+
+    if not marked.any():
+        return np.zeros(len(V), dtype=bool)
+    d, _ = cKDTree(V[marked]).query(V, distance_upper_bound=radius)
+    return np.isfinite(d)
+
+
 def drop_short(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, min_length: float
                ) -> np.ndarray:
     """Marked edges whose connected set of marked edges is at least ``min_length`` long."""

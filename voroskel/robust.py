@@ -86,13 +86,7 @@ def merge(V: np.ndarray, edges: np.ndarray, noise: NoiseEstimate, creases: Any,
     -------
     ridge, ravine : (m,) bool arrays
     """
-    from scipy.spatial import cKDTree
-
-    near = np.zeros(len(V), dtype=bool)
-    cv = np.flatnonzero(creases.crease_vertices)
-    if len(cv):
-        d, _ = cKDTree(V[cv]).query(V, distance_upper_bound=CREST_CLEARANCE * noise.h_c)
-        near = np.isfinite(d)
+    near = curves.within(V, creases.crease_vertices, CREST_CLEARANCE * noise.h_c)
     clear = ~(near[edges[:, 0]] | near[edges[:, 1]])
     out = []
     for crease, crest in ((creases.ridge, crests.ridge), (creases.ravine, crests.ravine)):

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.bench import whole as whole_process
+from analysis.provenance import git_commit
 from voroskel.backends import available_backends
 from voroskel.pipeline import STAGES
 
@@ -63,6 +64,7 @@ def machine() -> dict:
     import voroskel
 
     info["voroskel"] = voroskel.__version__
+    info["commit"] = git_commit()
     for pkg in ("numpy", "scipy", "openmesh", "libigl", "tetgenpy"):
         try:
             info[pkg] = metadata.version(pkg)
@@ -130,6 +132,8 @@ def report(rows: list[dict], info: dict, profiles: dict[str, str], deterministic
     lines = ["# voroskel benchmark", "",
              "Regenerate with `python -m analysis.bench --data ../shared/data/meshes "
              "--out analysis/results` (about ten minutes; every case in its own process).",
+             "", f"Made from commit {info.get('commit', 'unknown')} of voroskel "
+             f"{info.get('voroskel', '?')} on {time.strftime('%Y-%m-%d')}.",
              "", "## Machine", ""]
     lines += [f"- {k}: {v}" for k, v in info.items()]
     lines.append("")

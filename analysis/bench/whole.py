@@ -34,11 +34,6 @@ CGAL_FLOOR_S = 0.71
 FORMATS = ("off", "ply", "obj")
 #: Methods timed (presets).
 METHODS = ("paper", "robust")
-#: Stages of a run that are not the Delaunay step, in pipeline order (``features``
-#: includes the robust detectors' ``noise``, ``creases``, ``crests`` when they ran).
-SERIAL_STAGES = ("load", "subdivide", "circumcenters", "orient", "poles")
-SIDE_STAGES = ("skeleton", "smoothing", "sharpness", "distance filter")
-ROBUST_STAGES = ("noise", "creases", "crests")
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -47,31 +42,38 @@ def write_formats(V: np.ndarray, F: np.ndarray, folder: Path, stem: str) -> dict
     from voroskel.io.write import write_ply
 
     folder.mkdir(parents=True, exist_ok=True)
-    coords = "\n".join(" ".join(f"{x:.17g}" for x in row) for row in V)
-    tris = "\n".join(f"3 {a} {b} {c}" for a, b, c in F)
-    off = folder / f"{stem}.off"
-    off.write_text(f"OFF\n{len(V)} {len(F)} 0\n{coords}\n{tris}\n")
-    ply = folder / f"{stem}.ply"
+    off, ply, obj = (folder / f"{stem}.{suffix}" for suffix in FORMATS)
+    with off.open("w") as fh:
+        fh.write(f"OFF\n{len(V)} {len(F)} 0\n")
+        np.savetxt(fh, V, fmt="%.17g")
+        np.savetxt(fh, F, fmt="3 %d %d %d")
     write_ply(ply, V, F)
-    obj = folder / f"{stem}.obj"
-    vs = "\n".join("v " + " ".join(f"{x:.17g}" for x in row) for row in V)
-    fs = "\n".join(f"f {a} {b} {c}" for a, b, c in F + 1)
-    obj.write_text(f"{vs}\n{fs}\n")
+    with obj.open("w") as fh:
+        np.savetxt(fh, V, fmt="v %.17g %.17g %.17g")
+        np.savetxt(fh, F + 1, fmt="f %d %d %d")
     return {"off": off, "ply": ply, "obj": obj}
 
 
-def timed_process(cmd: list[str]) -> tuple[float, float, int]:
-    """Wall seconds, peak resident MB and exit code of one command run as a process."""
+def timed_process(cmd: list[str]) -> tuple[float, float]:
+    """Wall seconds and peak resident MB of one command run as a process of its own.
+
+    Raises
+    ------
+    RuntimeError
+        If the command fails (with its error output).
+    """
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
-    err = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {err.strip()}")
-    return wall, usage.ru_maxrss / 1024.0, proc.returncode  # Linux: ru_maxrss in KiB
+    # stderr to a file: a pipe nobody reads could fill up and stall the child
+    with tempfile.TemporaryFile() as err:
+        proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=err)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        code = os.waitstatus_to_exitcode(status)
+        if code != 0:
+            err.seek(0)
+            text = err.read().decode(errors="replace").strip()
+            raise RuntimeError(f"{' '.join(cmd)} failed ({code}): {text}")
+    return wall, usage.ru_maxrss / 1024.0  # Linux: ru_maxrss in KiB
 
 
 def startup_seconds(repeats: int = 3) -> float:
@@ -84,7 +86,7 @@ def run_file(path: Path, backend: str, method: str, out: Path) -> dict:
     """One ``voroskel extract`` run on a file; its wall time, peak and stage times."""
     cmd = [sys.executable, "-m", "voroskel", "extract", str(path), "-o", str(out), "-q",
            "--backend", backend, "--preset", method]
-    wall, peak, _ = timed_process(cmd)
+    wall, peak = timed_process(cmd)
     s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     t = dict(s["timings_s"])
     return {"format": path.suffix.lstrip("."), "backend": backend, "method": method,

@@ -1,0 +1,21 @@
+"""Small flat meshes for the tests of the curve and crease code."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from voroskel.pipeline import Topology
+
+
+def grid(nx: int = 40, ny: int = 20, alternate: bool = True) -> Topology:
+    """A flat grid of ``nx`` x ``ny`` unit squares at z = 0, each split into two
+    triangles by a diagonal: alternating from square to square, or all the same way."""
+    x, y = np.meshgrid(np.arange(nx + 1.0), np.arange(ny + 1.0), indexing="ij")
+    V = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], axis=1)
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    a = (i * (ny + 1) + j).ravel()
+    b, c, d = a + (ny + 1), a + (ny + 1) + 1, a + 1
+    flip = ((i + j) % 2 == 0).ravel() if alternate else np.ones(a.size, dtype=bool)
+    t1 = np.where(flip[:, None], np.stack([a, b, c], 1), np.stack([a, b, d], 1))
+    t2 = np.where(flip[:, None], np.stack([a, c, d], 1), np.stack([b, c, d], 1))
+    return Topology.from_arrays(V, np.concatenate([t1, t2]).astype(np.int64))
