@@ -60,6 +60,7 @@ import numpy as np
 import voroskel
 from analysis import truth as truths
 from analysis.metrics import Evaluator, Truth
+from analysis.provenance import git_commit
 from voroskel.backends import resolve_backend
 from voroskel.baselines import DETECTORS, Detector, common
 from voroskel.presets import PRESETS
@@ -310,6 +311,7 @@ def run(out: Path, data: Path | None, quick: bool = False,
             "sigmas_pct": list(sigmas), "seeds": seeds, "tol_h": tol, "quick": quick,
             "methods": method_records(voroskel.Params()),
             "voroskel_version": voroskel.__version__,
+            "commit": git_commit(),  # when the run starts: the code that made the rows
         },
         "shapes": {s.name: {"description": s.truth.description, "vertices": len(s.V),
                             "faces": len(s.F), "h": s.truth.h,

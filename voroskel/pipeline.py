@@ -167,15 +167,16 @@ def prepare_surface(
     rounds = (params.subdivide if params.subdivide is not None
               else rounds_for_counts(len(V), len(edges.edges), len(F), params.min_vertices))
     with timer.stage(Stage.SUBDIVIDE, f"{rounds} Loop rounds"):
-        surface = Topology.from_arrays(V, F, edges)
-        if rounds and params.method == "robust":
+        if not rounds:
+            surface = Topology.from_arrays(V, F, edges)
+        elif params.method == "robust":
             # the robust detectors run on the input and their edges are carried through
             # every level (robust_features): keep each level's edges
-            levels = [surface]
+            levels = [Topology.from_arrays(V, F, edges)]
             for Vk, Fk in loop_levels(V, F, rounds):
                 levels.append(Topology.from_arrays(Vk, Fk, manifold=True))
             surface = dataclasses.replace(levels[-1], coarser=tuple(levels[:-1]))
-        elif rounds:
+        else:
             surface = Topology.from_arrays(*loop_subdivide_arrays(V, F, rounds),
                                            manifold=True)
         V, F = surface.V, surface.F
@@ -497,9 +498,9 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
         for name, dt in other.timings.items():
             timer.timings[name] = timer.timings.get(name, 0.0) + dt
     if params.method == "robust":
-        if len(top.coarser) >= SPARSE_ROUNDS:
-            report.warnings.append(sparse_input_warning(len(top.coarser[0].V),
-                                                        len(top.coarser)))
+        if stats["subdivision_rounds"] >= SPARSE_ROUNDS:
+            report.warnings.append(sparse_input_warning(stats["repaired_vertices"],
+                                                        stats["subdivision_rounds"]))
         with timer.stage(Stage.FEATURES):
             ridges = features.polylines(top.ev, ridge, len(top.V), top.V)
             ravines = features.polylines(top.ev, ravine, len(top.V), top.V)
