@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from voroskel import kernels
 from voroskel.errors import InputError
 
 
@@ -196,8 +197,8 @@ def _poles_once(
     usable: np.ndarray, hull_normals: np.ndarray, on_hull: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     n = len(points)
-    r = np.where(usable, radii, -np.inf)
-    t_plus = _farthest(n, tets, r)
+    r = np.where(usable & np.isfinite(radii), radii, -np.inf)
+    t_plus = kernels.farthest(n, tets, r) if kernels.AVAILABLE else _farthest(n, tets, r)
     has_plus = (t_plus >= 0) & ~on_hull
     plus = np.full((n, 3), np.nan)
     plus[has_plus] = centers[t_plus[has_plus]]
@@ -207,8 +208,11 @@ def _poles_once(
     plus_dir[has_plus] = d / np.where(length > 0, length, 1.0)[:, None]
     plus_dir[on_hull] = hull_normals[on_hull]
     # p-: farthest cell vertex on the far side of the plane through v normal to p+ - v.
-    other_side = [usable & (s < 0) for s in _sides(points, tets, centers, plus_dir)]
-    t_minus = _farthest(n, tets, r, other_side)
+    if kernels.AVAILABLE:
+        t_minus = kernels.farthest(n, tets, r, -1, centers, points, plus_dir)
+    else:
+        other_side = [usable & (s < 0) for s in _sides(points, tets, centers, plus_dir)]
+        t_minus = _farthest(n, tets, r, other_side)
     has_minus = t_minus >= 0
     minus = np.full((n, 3), np.nan)
     minus[has_minus] = centers[t_minus[has_minus]]
@@ -274,12 +278,15 @@ def classify_poles(
         # only the cells of the few fallback vertices matter
         near = np.flatnonzero(fallback[tets].any(axis=1))
         sub, c_sub = tets[near], centers[near]
-        r = np.where(usable[near], radii[near], -np.inf)
-        sides = _sides(points, sub, c_sub, normals)
+        r = np.where(usable[near] & np.isfinite(radii[near]), radii[near], -np.inf)
         n = len(points)
-        ok_sub = usable[near]
-        t_in = _farthest(n, sub, r, [ok_sub & (sd < 0) for sd in sides])
-        t_out = _farthest(n, sub, r, [ok_sub & (sd > 0) for sd in sides])
+        if kernels.AVAILABLE:
+            t_in = kernels.farthest(n, sub, r, -1, c_sub, points, normals)
+            t_out = kernels.farthest(n, sub, r, 1, c_sub, points, normals)
+        else:
+            sides = _sides(points, sub, c_sub, normals)
+            t_in = _farthest(n, sub, r, [np.isfinite(r) & (sd < 0) for sd in sides])
+            t_out = _farthest(n, sub, r, [np.isfinite(r) & (sd > 0) for sd in sides])
         t_in = np.where(t_in >= 0, near[np.maximum(t_in, 0)], -1)
         t_out = np.where(t_out >= 0, near[np.maximum(t_out, 0)], -1)
         fb_in = fallback & (t_in >= 0)

@@ -1,0 +1,19 @@
+"""The optional compiled kernels (voroskel/_kernels.c); everything else is in pyproject.toml.
+
+``optional=True``: where no C compiler is at hand the install goes on without them and
+voroskel runs its numpy code instead (the same outputs, slower).
+"""
+
+from setuptools import Extension, setup
+
+setup(
+    ext_modules=[
+        Extension(
+            "voroskel._kernels",
+            ["voroskel/_kernels.c"],
+            # no fused multiply-add: the kernels must round exactly as numpy does
+            extra_compile_args=["-O3", "-ffp-contract=off"],
+            optional=True,
+        )
+    ]
+)
