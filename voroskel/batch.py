@@ -218,9 +218,13 @@ def _run_local(tasks: list[tuple[str, str, str]], params: Params, force: bool,
 
 
 def _ignore_sigint() -> None:
+    """Initialise a worker: Ctrl-C is the parent's; freed memory is reused, as in the CLI."""
     import signal
 
+    from voroskel.allocator import reuse_freed_memory
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    reuse_freed_memory()
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:

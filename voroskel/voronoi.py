@@ -30,7 +30,6 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import Delaunay, QhullError
 
 from voroskel.backends import get_backend
 from voroskel.cstreams import silenced_c_output
@@ -110,6 +109,9 @@ def delaunay_qhull(points: np.ndarray) -> Tetrahedralization:
     DegenerateInputError
         If the points are too few or span no volume.
     """
+    # scipy.spatial costs a tenth of a second to import: only this backend needs it
+    from scipy.spatial import Delaunay, QhullError
+
     points = _check_points(points)
     centred = points - points.mean(axis=0)
     try:
