@@ -109,7 +109,10 @@ def test_qhull_failures_are_said_in_words(monkeypatch: pytest.MonkeyPatch) -> No
     def fail(*a, **k):
         raise QhullError("QH6271 qhull topology error (qh_check_dupridge): wide merge ...")
 
-    monkeypatch.setattr(voronoi, "Delaunay", fail)
+    import scipy.spatial
+
+    # the backend imports Delaunay from scipy.spatial when it runs
+    monkeypatch.setattr(scipy.spatial, "Delaunay", fail)
     with pytest.raises(DegenerateInputError) as exc:
         voronoi.delaunay(np.random.default_rng(0).normal(size=(50, 3)), "qhull")
     msg = str(exc.value)

@@ -25,6 +25,8 @@ def _modules_with_examples() -> list[str]:
         path = ROOT / Path(*name.split("."))
         source = path.with_suffix(".py") if path.with_suffix(".py").is_file() \
             else path / "__init__.py"
+        if not source.is_file():  # a compiled extension (voroskel._kernels)
+            continue
         if ">>>" in source.read_text():
             out.append(name)
     return out

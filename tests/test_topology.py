@@ -6,7 +6,16 @@ import numpy as np
 import openmesh as om
 import pytest
 
-from voroskel import shapes, topology
+from voroskel import kernels, shapes, topology
+
+
+@pytest.fixture(autouse=True, params=["compiled", "numpy"])
+def path(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Every test runs on the compiled kernels and on the numpy code they stand in for."""
+    if request.param == "compiled" and not kernels.AVAILABLE:
+        pytest.skip("voroskel._kernels is not built")
+    monkeypatch.setattr(kernels, "AVAILABLE", request.param == "compiled")
+    return request.param
 
 
 def openmesh_edges(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:

@@ -90,9 +90,241 @@ static PyObject *farthest(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+
+/*
+ * halfedge_twins(F, n, twin) -> 0 if clean, 1 if a directed side repeats
+ *
+ * F (f, 3) int32 triangles of n vertices; halfedge 3 f + k runs from F[f, k] to
+ * F[f, (k + 1) % 3]. Fills twin (3 f, int64) with the opposite halfedge, -1 on the
+ * boundary. A directed side met twice (two triangles wound the same way across an
+ * edge, or a third triangle on it) makes the mesh unclean: the counterpart of the
+ * sort in voroskel.topology.check_clean. Halfedges are grouped by tail with a
+ * counting sort, and a twin is looked up among the few halfedges leaving the head.
+ */
+static PyObject *halfedge_twins(PyObject *self, PyObject *args) {
+    Py_buffer faces, twins;
+    Py_ssize_t n;
+    if (!PyArg_ParseTuple(args, "y*nw*", &faces, &n, &twins)) return NULL;
+    const int32_t *F = (const int32_t *)faces.buf;
+    int64_t *twin = (int64_t *)twins.buf;
+    Py_ssize_t h3 = faces.len / (Py_ssize_t)sizeof(int32_t);
+    int status = (h3 % 3 == 0 && twins.len == h3 * (Py_ssize_t)sizeof(int64_t) && n >= 0)
+                     ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        int64_t *start = (int64_t *)calloc((size_t)n + 1, sizeof(int64_t));
+        int64_t *out = (int64_t *)malloc((size_t)(h3 > 0 ? h3 : 1) * sizeof(int64_t));
+        if (start == NULL || out == NULL) {
+            status = -1;
+        } else {
+            for (Py_ssize_t h = 0; h < h3 && status == 0; h++) {
+                int32_t a = F[h];
+                if (a < 0 || a >= n) status = -2;
+                else start[a + 1]++;
+            }
+            if (status == 0) {
+                for (Py_ssize_t v = 0; v < n; v++) start[v + 1] += start[v];
+                /* the counting sort's cursor: start[v] moves to the end of v's group */
+                for (Py_ssize_t h = 0; h < h3; h++) out[start[F[h]]++] = h;
+                for (Py_ssize_t v = n; v > 0; v--) start[v] = start[v - 1];
+                start[0] = 0;
+                for (Py_ssize_t h = 0; h < h3 && status == 0; h++) {
+                    Py_ssize_t f3 = h - h % 3;
+                    int32_t a = F[h], b = F[f3 + (h % 3 + 1) % 3];
+                    for (int64_t i = start[a]; i < start[a + 1]; i++) {
+                        int64_t g = out[i];
+                        if (g != h && F[g - g % 3 + (g % 3 + 1) % 3] == b) {
+                            status = 1;
+                            break;
+                        }
+                    }
+                    int64_t tw = -1;
+                    for (int64_t i = start[b]; i < start[b + 1]; i++) {
+                        int64_t g = out[i];
+                        if (F[g - g % 3 + (g % 3 + 1) % 3] == a) {
+                            tw = g;
+                            break;
+                        }
+                    }
+                    twin[h] = tw;
+                }
+            }
+        }
+        free(start);
+        free(out);
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&faces);
+    PyBuffer_Release(&twins);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "halfedge_twins: bad sizes or vertex indices");
+        return NULL;
+    }
+    if (status == -1) return PyErr_NoMemory();
+    return PyLong_FromLong(status);
+}
+
+/*
+ * one_fan_per_vertex(F, twin, n) -> 1 if no vertex has a closed fan and another fan
+ *
+ * Corner c = 3 f + k (vertex F[f, k]) leads to the corner of the same vertex across
+ * the side entering it: twin[3 f + (k + 2) % 3], -1 at a boundary. The fans of a
+ * vertex are the chains of that map. A vertex with no chain end must be one cycle
+ * through all its corners; a vertex with ends must have all its corners on paths.
+ * The counterpart of voroskel.topology._one_fan_per_vertex (pointer doubling there).
+ */
+static PyObject *one_fan_per_vertex(PyObject *self, PyObject *args) {
+    Py_buffer faces, twins;
+    Py_ssize_t n;
+    if (!PyArg_ParseTuple(args, "y*y*n", &faces, &twins, &n)) return NULL;
+    const int32_t *F = (const int32_t *)faces.buf;
+    const int64_t *twin = (const int64_t *)twins.buf;
+    Py_ssize_t h3 = faces.len / (Py_ssize_t)sizeof(int32_t);
+    int status = (h3 % 3 == 0 && twins.len == h3 * (Py_ssize_t)sizeof(int64_t) && n >= 0)
+                     ? 1 : -2;
+    if (status == 1) {
+        Py_BEGIN_ALLOW_THREADS
+        int64_t *corners = (int64_t *)calloc((size_t)n + 1, sizeof(int64_t));
+        int64_t *on_path = (int64_t *)calloc((size_t)n + 1, sizeof(int64_t));
+        int64_t *ends = (int64_t *)calloc((size_t)n + 1, sizeof(int64_t));
+        int64_t *first = (int64_t *)malloc(((size_t)n + 1) * sizeof(int64_t));
+        char *has_prev = (char *)calloc((size_t)(h3 > 0 ? h3 : 1), 1);
+        if (!corners || !on_path || !ends || !first || !has_prev) {
+            status = -1;
+        } else {
+            for (Py_ssize_t v = 0; v < n; v++) first[v] = -1;
+            for (Py_ssize_t c = 0; c < h3 && status == 1; c++) {
+                int32_t v = F[c];
+                int64_t nx = twin[c - c % 3 + (c % 3 + 2) % 3];
+                if (v < 0 || v >= n || nx >= h3 || (nx >= 0 && F[nx] != v)) {
+                    status = -2;
+                    break;
+                }
+                corners[v]++;
+                if (first[v] < 0) first[v] = c;
+                if (nx < 0) ends[v]++;
+                else has_prev[nx] = 1;
+            }
+            /* walk every path from its start: each path corner is visited once */
+            for (Py_ssize_t c = 0; c < h3 && status == 1; c++) {
+                if (has_prev[c]) continue;
+                int32_t v = F[c];
+                int64_t x = c, steps = 0;
+                while (x >= 0 && steps <= corners[v]) {
+                    steps++;
+                    x = twin[x - x % 3 + (x % 3 + 2) % 3];
+                }
+                on_path[v] += steps;
+            }
+            for (Py_ssize_t v = 0; v < n && status == 1; v++) {
+                if (corners[v] == 0) continue;
+                if (ends[v] > 0) {
+                    if (on_path[v] != corners[v]) status = 0; /* a cycle beside paths */
+                } else {
+                    int64_t x = first[v], steps = 0;
+                    do {
+                        steps++;
+                        x = twin[x - x % 3 + (x % 3 + 2) % 3];
+                    } while (x >= 0 && x != first[v] && steps <= corners[v]);
+                    if (x != first[v] || steps != corners[v]) status = 0; /* two cycles */
+                }
+            }
+        }
+        free(corners);
+        free(on_path);
+        free(ends);
+        free(first);
+        free(has_prev);
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&faces);
+    PyBuffer_Release(&twins);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "one_fan_per_vertex: bad sizes or indices");
+        return NULL;
+    }
+    if (status == -1) return PyErr_NoMemory();
+    return PyBool_FromLong(status);
+}
+
+
+static int64_t find_root(int64_t *parent, int64_t x) {
+    while (parent[x] != x) {
+        parent[x] = parent[parent[x]]; /* path halving */
+        x = parent[x];
+    }
+    return x;
+}
+
+/*
+ * pair_components(pairs, n, labels) -> number of components
+ *
+ * Connected components of n nodes joined by the pairs (k, 2) int64 (a pair with a
+ * negative end joins nothing), by union-find. labels (n, int32) are numbered in the
+ * order of each component's smallest node, as scipy's connected_components numbers
+ * them: the counterpart of voroskel.topology.face_components.
+ */
+static PyObject *pair_components(PyObject *self, PyObject *args) {
+    Py_buffer pairs, labels;
+    Py_ssize_t n;
+    if (!PyArg_ParseTuple(args, "y*nw*", &pairs, &n, &labels)) return NULL;
+    const int64_t *P = (const int64_t *)pairs.buf;
+    int32_t *L = (int32_t *)labels.buf;
+    Py_ssize_t k = pairs.len / (Py_ssize_t)(2 * sizeof(int64_t));
+    int64_t count = 0;
+    int status = (pairs.len == k * (Py_ssize_t)(2 * sizeof(int64_t)) &&
+                  labels.len == n * (Py_ssize_t)sizeof(int32_t) && n >= 0 && n < INT32_MAX)
+                     ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        int64_t *parent = (int64_t *)malloc((size_t)(n > 0 ? n : 1) * sizeof(int64_t));
+        if (parent == NULL) {
+            status = -1;
+        } else {
+            for (Py_ssize_t i = 0; i < n; i++) parent[i] = i;
+            for (Py_ssize_t e = 0; e < k && status == 0; e++) {
+                int64_t a = P[2 * e], b = P[2 * e + 1];
+                if (a < 0 || b < 0) continue;
+                if (a >= n || b >= n) {
+                    status = -2;
+                    break;
+                }
+                a = find_root(parent, a);
+                b = find_root(parent, b);
+                if (a < b) parent[b] = a;
+                else if (b < a) parent[a] = b;
+            }
+            if (status == 0) {
+                /* roots are the smallest node of their component: number them in order */
+                for (Py_ssize_t i = 0; i < n; i++) {
+                    int64_t r = find_root(parent, i);
+                    if (r == i) L[i] = (int32_t)count++;
+                    else L[i] = L[r];
+                }
+            }
+        }
+        free(parent);
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&pairs);
+    PyBuffer_Release(&labels);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "pair_components: bad sizes or node indices");
+        return NULL;
+    }
+    if (status == -1) return PyErr_NoMemory();
+    return PyLong_FromLongLong((long long)count);
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
+    {"halfedge_twins", halfedge_twins, METH_VARARGS,
+     "halfedge_twins(F, n, twin) -> 0 clean, 1 a directed side repeats."},
+    {"one_fan_per_vertex", one_fan_per_vertex, METH_VARARGS,
+     "one_fan_per_vertex(F, twin, n) -> True if no vertex has a closed fan and another."},
+    {"pair_components", pair_components, METH_VARARGS,
+     "pair_components(pairs, n, labels) -> number of connected components."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -64,3 +64,59 @@ def farthest(
         args += [_EMPTY, _EMPTY, _EMPTY]
     _kernels.farthest(*args, int(np.sign(side)))
     return best
+
+
+def halfedge_twins(F: np.ndarray, n_vertices: int) -> np.ndarray | None:
+    """The opposite halfedge of every halfedge (``3 f + k`` order), -1 on the boundary.
+
+    The compiled counterpart of the sort in :func:`voroskel.topology.check_clean`:
+    None when a directed side repeats (two triangles wound the same way across an
+    edge, or a third triangle on it).
+
+    Parameters
+    ----------
+    F : (f, 3) int array
+        Triangles without repeated vertices, indices below ``n_vertices`` < 2**31.
+    n_vertices : int
+
+    Returns
+    -------
+    (3 f,) int64 array or None
+    """
+    if _kernels is None:
+        raise RuntimeError("voroskel._kernels is not built")
+    F32 = np.ascontiguousarray(F, dtype=np.int32)
+    twin = np.empty(F32.size, dtype=np.int64)
+    return None if _kernels.halfedge_twins(F32, int(n_vertices), twin) else twin
+
+
+def one_fan_per_vertex(F: np.ndarray, twin: np.ndarray, n_vertices: int) -> bool:
+    """True when no vertex has a closed fan of triangles and another fan.
+
+    The compiled counterpart of :func:`voroskel.topology._one_fan_per_vertex`, with
+    ``twin`` from :func:`halfedge_twins`.
+    """
+    if _kernels is None:
+        raise RuntimeError("voroskel._kernels is not built")
+    return bool(_kernels.one_fan_per_vertex(np.ascontiguousarray(F, dtype=np.int32),
+                                            np.ascontiguousarray(twin, dtype=np.int64),
+                                            int(n_vertices)))
+
+
+def pair_components(pairs: np.ndarray, n: int) -> np.ndarray:
+    """Component label of each of ``n`` nodes joined by ``pairs`` (k, 2).
+
+    Pairs with a negative end join nothing. Labels are numbered in the order of each
+    component's smallest node, as :func:`scipy.sparse.csgraph.connected_components`
+    numbers them (the counterpart used by :func:`voroskel.topology.face_components`).
+
+    Returns
+    -------
+    (n,) int32 array
+    """
+    if _kernels is None:
+        raise RuntimeError("voroskel._kernels is not built")
+    labels = np.empty(n, dtype=np.int32)
+    _kernels.pair_components(np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2),
+                             int(n), labels)
+    return labels

@@ -22,6 +22,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from voroskel import topology
+
 
 @dataclass
 class OrientationReport:
@@ -191,9 +193,7 @@ def orient_outward(
     if edge_faces is not None:
         inner_e = (edge_faces >= 0).all(axis=1)
         if components is None:
-            a, b = edge_faces[inner_e, 0], edge_faces[inner_e, 1]
-            g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(m, m))
-            components = connected_components(g, directed=False)[1]
+            components = topology.face_components(edge_faces, m)
         open_face = np.zeros(m, dtype=bool)
         open_face[edge_faces[~inner_e].max(axis=1)] = True
     else:

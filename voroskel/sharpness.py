@@ -28,12 +28,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from voroskel.errors import InputError
 from voroskel.orientation import face_normals
 from voroskel.properties import SIDES
+from voroskel.topology import connected_labels
 
 
 def below(values: np.ndarray, threshold: float) -> np.ndarray:
@@ -148,9 +147,7 @@ def hysteresis(
     (k,) bool array
     """
     weak = weak | strong
-    e = edge_vertices[weak]
-    g = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n_vertices, n_vertices))
-    _, label = connected_components(g, directed=False)
+    label = connected_labels(edge_vertices[weak], n_vertices)
     seeded = np.zeros(label.max() + 1, dtype=bool)
     seeded[label[edge_vertices[strong, 0]]] = True
     return weak & seeded[label[edge_vertices[:, 0]]]

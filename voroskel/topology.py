@@ -27,6 +27,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from voroskel import kernels
+
 
 @dataclass(frozen=True)
 class EdgeTopology:
@@ -80,6 +82,12 @@ def check_clean(F: np.ndarray, n_vertices: int, fans: bool = True) -> EdgeTopolo
     F = np.asarray(F, dtype=np.int64)
     # indices in 32 bits where they fit: half the memory traffic of every pass
     small = n_vertices < 2**31 and 3 * len(F) < 2**31
+    if small and kernels.AVAILABLE:  # the same twins, found without a sort
+        F32 = F.astype(np.int32)
+        twin = kernels.halfedge_twins(F32, n_vertices)
+        if twin is None or (fans and not kernels.one_fan_per_vertex(F32, twin, n_vertices)):
+            return None
+        return _edges_from_twins(F, *_directed_keys(F32, n_vertices), twin)
     tail, head = _directed_keys(F.astype(np.int32) if small else F, n_vertices)
     # the two sides of an edge are neighbours after sorting by undirected edge (which
     # of two equal keys comes first does not matter: twins are symmetric)
@@ -182,9 +190,21 @@ def edge_topology(F: np.ndarray, n_vertices: int, fans: bool = True) -> EdgeTopo
     return topo
 
 
+def connected_labels(pairs: np.ndarray, n: int) -> np.ndarray:
+    """Component label of each of ``n`` nodes joined by ``pairs`` (k, 2), (n,) int32.
+
+    Labels are numbered in the order of each component's smallest node (scipy's
+    numbering); pairs with a negative end join nothing.
+    """
+    if kernels.AVAILABLE:  # union-find, without building a sparse matrix
+        return kernels.pair_components(pairs, n)
+    pairs = np.asarray(pairs).reshape(-1, 2)
+    pairs = pairs[(pairs >= 0).all(axis=1)]
+    g = sp.coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])),
+                      shape=(n, n))
+    return connected_components(g, directed=False)[1]
+
+
 def face_components(edge_faces: np.ndarray, n_faces: int) -> np.ndarray:
     """Label of the edge-connected component of every triangle, (f,) int."""
-    inner = (edge_faces >= 0).all(axis=1)
-    a, b = edge_faces[inner, 0], edge_faces[inner, 1]
-    g = sp.coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n_faces, n_faces))
-    return connected_components(g, directed=False)[1]
+    return connected_labels(edge_faces, n_faces)

@@ -1,0 +1,127 @@
+"""The compiled kernels give exactly what the numpy code they stand in for gives."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from voroskel import kernels, poles, shapes, voronoi
+
+ROOT = Path(__file__).resolve().parent.parent
+needs_kernels = pytest.mark.skipif(kernels._kernels is None,
+                                   reason="voroskel._kernels is not built")
+
+
+def test_the_kernels_are_built_where_a_compiler_is() -> None:
+    # CI installs with gcc present: a silently failed optional build would show here
+    assert kernels._kernels is not None and kernels.AVAILABLE
+
+
+def _tetrahedra(seed: int, n: int = 400) -> tuple[np.ndarray, ...]:
+    rng = np.random.default_rng(seed)
+    P = rng.normal(size=(n, 3))
+    tet = voronoi.delaunay(P, "qhull")
+    c, r, ok = voronoi.circumcenters(P, tet.tets)
+    return P, tet.tets, c, r, ok
+
+
+@needs_kernels
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_farthest_is_the_numpy_search(seed: int) -> None:
+    P, tets, c, r, ok = _tetrahedra(seed)
+    rng = np.random.default_rng(seed + 10)
+    r = np.where(ok & (rng.random(len(r)) > 0.1), r, -np.inf)  # some not allowed
+    n = len(P)
+    np.testing.assert_array_equal(kernels.farthest(n, tets, r), poles._farthest(n, tets, r))
+    d = rng.normal(size=(n, 3))
+    sides = poles._sides(P, tets, c, d)
+    for sign in (-1, 1):
+        allowed = [np.isfinite(r) & (np.sign(s) == sign) for s in sides]
+        np.testing.assert_array_equal(kernels.farthest(n, tets, r, sign, c, P, d),
+                                      poles._farthest(n, tets, r, allowed))
+
+
+@needs_kernels
+def test_farthest_breaks_ties_to_the_lowest_tetrahedron() -> None:
+    tets = np.array([[0, 1, 2, 3], [0, 1, 2, 4], [3, 1, 2, 4]], dtype=np.int32)
+    r = np.array([1.0, 2.0, 2.0])
+    got = kernels.farthest(6, tets, r)
+    np.testing.assert_array_equal(got, poles._farthest(6, tets, r))
+    np.testing.assert_array_equal(got, [1, 1, 1, 2, 1, -1])  # 5 is in no tetrahedron
+    # non-finite radii are never chosen
+    np.testing.assert_array_equal(kernels.farthest(6, tets, np.array([1.0, np.nan, np.inf])),
+                                  [0, 0, 0, 0, -1, -1])
+
+
+@needs_kernels
+def test_farthest_refuses_arrays_of_the_wrong_size() -> None:
+    tets = np.zeros((3, 4), dtype=np.int32)
+    with pytest.raises(ValueError, match="sizes"):
+        kernels.farthest(2, tets, np.ones(2))
+
+
+@needs_kernels
+@pytest.mark.parametrize("seed", [0, 1])
+def test_components_are_scipys(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = 2000
+    pairs = rng.integers(-5, n, size=(1500, 2))
+    keep = (pairs >= 0).all(axis=1)
+    g = sp.coo_matrix((np.ones(keep.sum()), (pairs[keep, 0], pairs[keep, 1])), shape=(n, n))
+    expected = connected_components(g, directed=False)[1]
+    got = kernels.pair_components(pairs, n)
+    assert got.dtype == expected.dtype
+    np.testing.assert_array_equal(got, expected)
+
+
+@needs_kernels
+def test_the_twins_of_a_clean_mesh_are_the_sorted_ones() -> None:
+    V, F = shapes.torus(n_major=24, n_minor=10)
+    twin = kernels.halfedge_twins(F, len(V))
+    tail, head = F.ravel(), F[:, [1, 2, 0]].ravel()
+    assert twin is not None and (twin >= 0).all()
+    np.testing.assert_array_equal(tail[twin], head)
+    np.testing.assert_array_equal(twin[twin], np.arange(len(twin)))
+    with pytest.raises(ValueError, match="indices"):
+        kernels.halfedge_twins(F, int(F.max()))  # an index past the last vertex
+
+
+_PIPELINE = """
+import hashlib, json, sys
+import numpy as np
+import voroskel
+from voroskel import kernels, shapes
+out = {"compiled": kernels.AVAILABLE}
+for name, mesh in (("ellipsoid", shapes.ellipsoid(seed=3)), ("block", shapes.demo_shape())):
+    for method in ("paper", "robust"):
+        r = voroskel.extract(mesh, voroskel.Params(method=method, backend="qhull"))
+        h = hashlib.sha256()
+        for k in ("v:pole_inner", "v:pole_outer", "v:normal", "e:ridge", "e:ravine"):
+            h.update(np.ascontiguousarray(r.array(k)).tobytes())
+        for side in (r.inner, r.outer):
+            for k in ("e:cos_phi", "e:kept", "v:distance"):
+                h.update(np.ascontiguousarray(side.array(k)).tobytes())
+        out[name + " " + method] = h.hexdigest()
+print(json.dumps(out))
+"""
+
+
+@needs_kernels
+@pytest.mark.slow
+def test_the_pipeline_gives_the_same_bits_without_the_kernels() -> None:
+    def run(flag: str) -> dict[str, object]:
+        env = {**__import__("os").environ, "VOROSKEL_KERNELS": flag}
+        done = subprocess.run([sys.executable, "-c", _PIPELINE], capture_output=True,
+                              text=True, cwd=ROOT, env=env, timeout=600, check=True)
+        return json.loads(done.stdout)
+
+    with_k, without = run("1"), run("0")
+    assert with_k.pop("compiled") is True and without.pop("compiled") is False
+    assert with_k == without
