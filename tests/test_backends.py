@@ -29,10 +29,13 @@ def test_same_tetrahedra_as_qhull_on_random_points(backend: str) -> None:
     assert tet_set(a.hull_facets) == tet_set(b.hull_facets)
 
 
-@pytest.mark.parametrize("backend", OTHERS)
+@pytest.mark.parametrize("backend", [*OTHERS, "qhull"])
 def test_neighbors_are_opposite_their_corner(backend: str) -> None:
     pts = np.random.default_rng(1).uniform(size=(500, 3))
     t = voronoi.delaunay(pts, backend)
+    if t.neighbors is None:  # only the check of an inexact backend's poles needs them
+        assert t.exact
+        return
     for k in range(4):
         has = t.neighbors[:, k] >= 0
         face = np.delete(t.tets[has], k, axis=1)

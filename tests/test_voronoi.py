@@ -96,6 +96,17 @@ def test_hull_normals_of_a_cube_with_inner_points() -> None:
     assert (n[8:] == 0).all()
 
 
+def test_hull_normals_do_not_depend_on_how_the_backend_lists_the_hull() -> None:
+    pts = np.random.default_rng(4).normal(size=(400, 3))
+    hull = voronoi.delaunay(pts, "qhull").hull_facets
+    n, on_hull = voronoi.hull_vertex_normals(pts, hull)
+    rng = np.random.default_rng(5)
+    shuffled = np.roll(hull[rng.permutation(len(hull))], 1, axis=1)[:, ::-1]
+    n2, on_hull2 = voronoi.hull_vertex_normals(pts, shuffled)
+    np.testing.assert_array_equal(n, n2)  # bit for bit: the poles of hull vertices use it
+    np.testing.assert_array_equal(on_hull, on_hull2)
+
+
 def test_symmetric_input_degenerate_tetrahedra_are_flagged_not_nan_poles() -> None:
     V, _ = icosphere(3)
     tet = voronoi.delaunay(V)

@@ -316,6 +316,87 @@ static PyObject *pair_components(PyObject *self, PyObject *args) {
     return PyLong_FromLongLong((long long)count);
 }
 
+
+/*
+ * circumcenters(points, tets, tol, centers, radii, ok)
+ *
+ * The counterpart of voroskel.voronoi.circumcenters, operation for operation (the
+ * same sums in the same order, so the same doubles): corners sorted by index, edge
+ * vectors b, c, d from the first corner a, centre a + (|b|² c×d + |c|² d×b + |d|² b×c)
+ * / (2 b·(c×d)). A tetrahedron with |det| <= tol sqrt(|b|²|c|²|d|²) is degenerate:
+ * NaN centre and radius, ok 0. points (n, 3) float64, tets (m, 4) int32; the outputs
+ * centers (m, 3) float64, radii (m,) float64, ok (m,) bool are filled.
+ */
+static PyObject *circumcenters(PyObject *self, PyObject *args) {
+    Py_buffer points, tets, centers, radii, oks;
+    double tol;
+    if (!PyArg_ParseTuple(args, "y*y*dw*w*w*", &points, &tets, &tol, &centers, &radii, &oks))
+        return NULL;
+    const double *P = (const double *)points.buf;
+    const int32_t *T = (const int32_t *)tets.buf;
+    double *C = (double *)centers.buf, *R = (double *)radii.buf;
+    char *OK = (char *)oks.buf;
+    Py_ssize_t n = points.len / (Py_ssize_t)(3 * sizeof(double));
+    Py_ssize_t m = tets.len / (Py_ssize_t)(4 * sizeof(int32_t));
+    int status = (points.len == n * (Py_ssize_t)(3 * sizeof(double)) &&
+                  tets.len == m * (Py_ssize_t)(4 * sizeof(int32_t)) &&
+                  centers.len == m * (Py_ssize_t)(3 * sizeof(double)) &&
+                  radii.len == m * (Py_ssize_t)sizeof(double) && oks.len == m) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        for (Py_ssize_t t = 0; t < m; t++) {
+            int32_t q[4] = {T[4 * t], T[4 * t + 1], T[4 * t + 2], T[4 * t + 3]};
+            int bad = 0;
+            for (int k = 0; k < 4; k++) bad |= q[k] < 0 || q[k] >= n;
+            if (bad) {
+                status = -2;
+                break;
+            }
+            /* the five-comparison network of voroskel.voronoi._sorted_corners */
+            int32_t x, y;
+            x = q[0] < q[1] ? q[0] : q[1]; y = q[0] < q[1] ? q[1] : q[0]; q[0] = x; q[1] = y;
+            x = q[2] < q[3] ? q[2] : q[3]; y = q[2] < q[3] ? q[3] : q[2]; q[2] = x; q[3] = y;
+            x = q[0] < q[2] ? q[0] : q[2]; y = q[0] < q[2] ? q[2] : q[0]; q[0] = x; q[2] = y;
+            x = q[1] < q[3] ? q[1] : q[3]; y = q[1] < q[3] ? q[3] : q[1]; q[1] = x; q[3] = y;
+            x = q[1] < q[2] ? q[1] : q[2]; y = q[1] < q[2] ? q[2] : q[1]; q[1] = x; q[2] = y;
+            const double *A = P + 3 * (Py_ssize_t)q[0], *B = P + 3 * (Py_ssize_t)q[1];
+            const double *Cc = P + 3 * (Py_ssize_t)q[2], *D = P + 3 * (Py_ssize_t)q[3];
+            double ax = A[0], ay = A[1], az = A[2];
+            double bx = B[0] - ax, by = B[1] - ay, bz = B[2] - az;
+            double cx = Cc[0] - ax, cy = Cc[1] - ay, cz = Cc[2] - az;
+            double dx = D[0] - ax, dy = D[1] - ay, dz = D[2] - az;
+            double u1 = cy * dz - cz * dy, u2 = cz * dx - cx * dz, u3 = cx * dy - cy * dx;
+            double v1 = dy * bz - dz * by, v2 = dz * bx - dx * bz, v3 = dx * by - dy * bx;
+            double w1 = by * cz - bz * cy, w2 = bz * cx - bx * cz, w3 = bx * cy - by * cx;
+            double det = bx * u1 + by * u2 + bz * u3;
+            double bb = bx * bx + by * by + bz * bz;
+            double cc = cx * cx + cy * cy + cz * cz;
+            double dd = dx * dx + dy * dy + dz * dz;
+            int good = fabs(det) > tol * sqrt(bb * cc * dd);
+            double inv = good ? 0.5 / det : NAN;
+            double ox = (bb * u1 + cc * v1 + dd * w1) * inv;
+            double oy = (bb * u2 + cc * v2 + dd * w2) * inv;
+            double oz = (bb * u3 + cc * v3 + dd * w3) * inv;
+            C[3 * t] = ax + ox;
+            C[3 * t + 1] = ay + oy;
+            C[3 * t + 2] = az + oz;
+            R[t] = sqrt(ox * ox + oy * oy + oz * oz);
+            OK[t] = (char)good;
+        }
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&points);
+    PyBuffer_Release(&tets);
+    PyBuffer_Release(&centers);
+    PyBuffer_Release(&radii);
+    PyBuffer_Release(&oks);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "circumcenters: bad sizes or vertex indices");
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -325,6 +406,8 @@ static PyMethodDef methods[] = {
      "one_fan_per_vertex(F, twin, n) -> True if no vertex has a closed fan and another."},
     {"pair_components", pair_components, METH_VARARGS,
      "pair_components(pairs, n, labels) -> number of connected components."},
+    {"circumcenters", circumcenters, METH_VARARGS,
+     "circumcenters(points, tets, tol, centers, radii, ok): see voroskel.voronoi."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -120,3 +120,20 @@ def pair_components(pairs: np.ndarray, n: int) -> np.ndarray:
     _kernels.pair_components(np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2),
                              int(n), labels)
     return labels
+
+
+def circumcenters(points: np.ndarray, tets: np.ndarray, degenerate_tolerance: float,
+                  centers: np.ndarray, radii: np.ndarray, ok: np.ndarray) -> None:
+    """Fill ``centers`` (m, 3), ``radii`` (m,) and ``ok`` (m,) bool for ``tets`` (m, 4).
+
+    The compiled counterpart of :func:`voroskel.voronoi.circumcenters`, bit for bit;
+    the outputs must be C-contiguous arrays of those shapes (float64, float64, bool).
+    """
+    if _kernels is None:
+        raise RuntimeError("voroskel._kernels is not built")
+    for a, dt in ((centers, np.float64), (radii, np.float64), (ok, np.bool_)):
+        if a.dtype != dt or not a.flags.c_contiguous:
+            raise ValueError("circumcenters: outputs must be C-contiguous float64/bool")
+    _kernels.circumcenters(np.ascontiguousarray(points, dtype=np.float64),
+                           np.ascontiguousarray(tets, dtype=np.int32),
+                           float(degenerate_tolerance), centers, radii, ok)

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from voroskel import kernels
 from voroskel.backends import get_backend
 from voroskel.cstreams import silenced_c_output
 from voroskel.errors import DegenerateInputError
@@ -50,7 +51,8 @@ class Tetrahedralization:
     n_points : int
     neighbors : (m, 4) int32 array or None
         ``neighbors[t, k]`` is the tetrahedron across the face opposite corner k of
-        t, -1 on the hull; None if the backend does not give it.
+        t, -1 on the hull; None if the backend does not give it (an exact backend
+        need not: only the check of an inexact one's poles uses them).
     exact : bool
         The backend decides with exact predicates, so every tetrahedron is Delaunay
         (TetGen); Qhull merges nearly degenerate facets instead, so its poles are
@@ -131,13 +133,6 @@ def delaunay_qhull(points: np.ndarray) -> Tetrahedralization:
                               neighbors=tri.neighbors.astype(np.int32, copy=False))
 
 
-def _hull_facets_from_neighbors(tets: np.ndarray, neighbors: np.ndarray) -> np.ndarray:
-    """Faces opposite corners without a neighbour: the convex hull's triangles."""
-    t, k = np.nonzero(neighbors < 0)
-    corners = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
-    return tets[t[:, None], corners[k]].astype(np.int32)
-
-
 def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
     """Delaunay tetrahedralization with TetGen (exact predicates), through ``tetgenpy``.
 
@@ -159,17 +154,18 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
     centred = points - points.mean(axis=0)
     tio = tetgenpy.TetgenIO()
     tio.setup_points(centred)
-    # Q: quiet; n: neighbours (the i-th is opposite the i-th corner, -1 on the hull)
+    # Q: quiet. No neighbours (switch n): its exact tetrahedra need no check, and the
+    # hull comes as TetGen's boundary triangles (0.5 GB and 2 s less at 2 M points)
     try:
         with silenced_c_output():  # TetGen prints its own messages past Python's streams
-            out = tetgenpy.tetrahedralize("Qn", tio)
+            out = tetgenpy.tetrahedralize("Q", tio)
     except RuntimeError:  # tetgenpy turns TetGen's failures into an anonymous error
         raise DegenerateInputError(
             "no Delaunay tetrahedralization: TetGen found the points too close to "
             "degenerate (nearly coplanar parts or points too close together for its "
             "tolerance); try --backend qhull") from None
     tets = np.ascontiguousarray(out.tetrahedra(), dtype=np.int32)
-    neighbors = np.ascontiguousarray(out.neighbors(), dtype=np.int32)
+    hull = np.ascontiguousarray(out.trifaces(), dtype=np.int32)
     P = out.points()
     if P.shape != centred.shape or not np.array_equal(P, centred):
         # TetGen drops coincident points and renumbers the rest: map back by position
@@ -177,10 +173,11 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
 
         _, index = cKDTree(centred).query(P)
         tets = index[tets].astype(np.int32)
+        hull = index[hull].astype(np.int32)
+    del out, P
     missing = _missing_points(tets, len(points))
-    return Tetrahedralization(tets=tets, hull_facets=_hull_facets_from_neighbors(tets, neighbors),
-                              missing=missing, n_points=len(points), neighbors=neighbors,
-                              exact=True)
+    return Tetrahedralization(tets=tets, hull_facets=hull, missing=missing,
+                              n_points=len(points), exact=True)
 
 
 def delaunay(points: np.ndarray, backend: str = "auto") -> Tetrahedralization:
@@ -275,6 +272,18 @@ def circumcenters(
         radii[sl] = np.sqrt(ox * ox + oy * oy + oz * oz)
         ok[sl] = good
 
+    if kernels.AVAILABLE:  # the same doubles from compiled code, in a part per core
+        tets32 = np.ascontiguousarray(tets, dtype=np.int32)
+        parts = np.linspace(0, m, min(os.cpu_count() or 1, max(1, m // chunk)) + 1).astype(int)
+
+        def one_part(i: int) -> None:
+            sl = slice(parts[i], parts[i + 1])
+            kernels.circumcenters(points, tets32[sl], degenerate_tolerance, centers[sl],
+                                  radii[sl], ok[sl])
+
+        with ThreadPoolExecutor(len(parts) - 1) as pool:
+            list(pool.map(one_part, range(len(parts) - 1)))
+        return centers, radii, ok
     starts = range(0, m, chunk)
     workers = min(len(starts), os.cpu_count() or 1)
     if workers > 1:  # numpy releases the GIL in these array operations
@@ -316,6 +325,10 @@ def hull_vertex_normals(
     """
     points = np.asarray(points, dtype=np.float64)
     n = len(points)
+    # the same triangles in one order, with their corners in one order: backends list
+    # them differently, and the sums below must not depend on it
+    hull_facets = np.sort(hull_facets, axis=1)
+    hull_facets = hull_facets[np.lexsort(hull_facets.T[::-1])]
     p0 = points[hull_facets[:, 0]]
     fn = np.cross(points[hull_facets[:, 1]] - p0, points[hull_facets[:, 2]] - p0)
     # The centroid of all points is inside the hull: outward points away from it.
