@@ -106,28 +106,28 @@ def write_ply(
     cols.update(vertex_data or {})
     vh, vd = _ply_element("vertex", cols, len(V))
     parts = [vh]
-    blobs = [vd.tobytes()]
+    blobs: list[np.ndarray] = [vd]  # written from their own memory, not copied to bytes
     if F is not None:
         F = np.asarray(F, dtype=np.int32)
         fd = np.empty(len(F), dtype=[("n", "u1"), ("v", "<i4", (3,))])
         fd["n"] = 3
         fd["v"] = F
         parts.append(f"element face {len(F)}\nproperty list uchar int vertex_indices\n")
-        blobs.append(fd.tobytes())
+        blobs.append(fd)
     if edges is not None:
         edges = np.asarray(edges)
         ecols: dict[str, np.ndarray] = {"vertex1": edges[:, 0], "vertex2": edges[:, 1]}
         ecols.update(edge_data or {})
         eh, ed = _ply_element(edge_element, ecols, len(edges))
         parts.append(eh)
-        blobs.append(ed.tobytes())
+        blobs.append(ed)
     header = "ply\nformat binary_little_endian 1.0\n"
     header += "".join(f"comment {c}\n" for c in comments)
     header += "".join(parts) + "end_header\n"
     with atomic_write(path) as fh:
         fh.write(header.encode("ascii"))
         for b in blobs:
-            fh.write(b)
+            fh.write(memoryview(b).cast("B"))
 
 
 def write_polylines_obj(
