@@ -200,12 +200,12 @@ def _poles_once(
     r = np.where(usable & np.isfinite(radii), radii, -np.inf)
     t_plus = kernels.farthest(n, tets, r) if kernels.AVAILABLE else _farthest(n, tets, r)
     has_plus = (t_plus >= 0) & ~on_hull
-    plus = np.full((n, 3), np.nan)
-    plus[has_plus] = centers[t_plus[has_plus]]
-    plus_dir = np.zeros((n, 3))
-    d = plus[has_plus] - points[has_plus]
+    plus = _centres_of(centers, t_plus, has_plus)
+    # row by row (NaN rows where there is no p+): the same doubles as on the subset
+    d = plus - points
     length = np.linalg.norm(d, axis=1)
-    plus_dir[has_plus] = d / np.where(length > 0, length, 1.0)[:, None]
+    plus_dir = d / np.where(length > 0, length, 1.0)[:, None]
+    plus_dir[~has_plus] = 0.0
     plus_dir[on_hull] = hull_normals[on_hull]
     # p-: farthest cell vertex on the far side of the plane through v normal to p+ - v.
     if kernels.AVAILABLE:
@@ -213,10 +213,15 @@ def _poles_once(
     else:
         other_side = [usable & (s < 0) for s in _sides(points, tets, centers, plus_dir)]
         t_minus = _farthest(n, tets, r, other_side)
-    has_minus = t_minus >= 0
-    minus = np.full((n, 3), np.nan)
-    minus[has_minus] = centers[t_minus[has_minus]]
+    minus = _centres_of(centers, t_minus, t_minus >= 0)
     return plus, plus_dir, minus, t_plus, t_minus
+
+
+def _centres_of(centers: np.ndarray, t: np.ndarray, defined: np.ndarray) -> np.ndarray:
+    """``centers[t]`` row by row, NaN where not ``defined`` (a take, not a masked copy)."""
+    out = centers.take(np.maximum(t, 0), axis=0)
+    out[~defined] = np.nan
+    return out
 
 
 def classify_poles(
@@ -276,7 +281,8 @@ def classify_poles(
     if tets is not None and fallback.any():
         assert centers is not None and radii is not None and usable is not None
         # only the cells of the few fallback vertices matter
-        near = np.flatnonzero(fallback[tets].any(axis=1))
+        # the corners of fallback vertices are few: find them in the flat corner list
+        near = np.unique(np.flatnonzero(fallback[tets.ravel()]) // 4)
         sub, c_sub = tets[near], centers[near]
         r = np.where(usable[near] & np.isfinite(radii[near]), radii[near], -np.inf)
         n = len(points)
