@@ -125,3 +125,25 @@ def test_the_pipeline_gives_the_same_bits_without_the_kernels() -> None:
     with_k, without = run("1"), run("0")
     assert with_k.pop("compiled") is True and without.pop("compiled") is False
     assert with_k == without
+
+
+@needs_kernels
+@pytest.mark.parametrize("step", [0.5, 1.0, 0.3])
+def test_uniform_smoothing_is_the_sparse_products(step: float,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    from voroskel import smoothing, topology
+
+    V, F = shapes.torus(n_major=30, n_minor=12)
+    top = topology.edge_topology(F, len(V))
+    rng = np.random.default_rng(7)
+    X = V + rng.normal(scale=0.05, size=V.shape)
+    X[rng.random(len(V)) < 0.05] = np.nan  # undefined poles
+    valid = np.isfinite(X[F]).all(axis=(1, 2)) & (rng.random(len(F)) > 0.1)
+
+    def run() -> np.ndarray:
+        return smoothing.laplacian_smooth(X, F, valid, 7, step, "uniform", top.edges,
+                                          top.edge_faces)
+
+    compiled = run()
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    np.testing.assert_array_equal(compiled, run())  # NaN where NaN, the same bits elsewhere

@@ -12,6 +12,8 @@
 #include <Python.h>
 #include <math.h>
 #include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
 
 /*
  * farthest(tets, radii, best_t, centers, points, dirs, sign)
@@ -397,6 +399,113 @@ static PyObject *circumcenters(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+
+static int cmp_int64(const void *a, const void *b) {
+    int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
+    return (x > y) - (x < y);
+}
+
+/*
+ * uniform_smooth(edges, n, step, iterations, Y)
+ *
+ * The uniform Laplacian flow of voroskel.smoothing, iterations explicit steps on Y
+ * (n, 3) float64 in place: y_i <- keep_i y_i + sum_j (step / deg_i) y_j over the
+ * neighbours j of i along edges (k, 2) int64 (each edge once), keep_i = 1 - step
+ * (1 where i has no neighbour). Each row is summed as the sparse product of the numpy
+ * path sums it: from zero, the vertex itself first (left out where keep_i is 0), then
+ * its neighbours in increasing order.
+ */
+static PyObject *uniform_smooth(PyObject *self, PyObject *args) {
+    Py_buffer edges, ys;
+    Py_ssize_t n;
+    double step;
+    int iterations;
+    if (!PyArg_ParseTuple(args, "y*ndiw*", &edges, &n, &step, &iterations, &ys)) return NULL;
+    const int64_t *E = (const int64_t *)edges.buf;
+    double *Y = (double *)ys.buf;
+    Py_ssize_t k = edges.len / (Py_ssize_t)(2 * sizeof(int64_t));
+    int status = (edges.len == k * (Py_ssize_t)(2 * sizeof(int64_t)) &&
+                  ys.len == n * (Py_ssize_t)(3 * sizeof(double)) && n >= 0) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        int64_t *start = (int64_t *)calloc((size_t)n + 1, sizeof(int64_t));
+        int64_t *nb = (int64_t *)malloc((size_t)(2 * k > 0 ? 2 * k : 1) * sizeof(int64_t));
+        double *Z = (double *)malloc((size_t)(n > 0 ? 3 * n : 1) * sizeof(double));
+        if (!start || !nb || !Z) {
+            status = -1;
+        } else {
+            for (Py_ssize_t e = 0; e < 2 * k && status == 0; e++) {
+                if (E[e] < 0 || E[e] >= n) status = -2;
+                else start[E[e] + 1]++;
+            }
+            if (status == 0) {
+                for (Py_ssize_t v = 0; v < n; v++) start[v + 1] += start[v];
+                for (Py_ssize_t e = 0; e < k; e++) {
+                    nb[start[E[2 * e]]++] = E[2 * e + 1];
+                    nb[start[E[2 * e + 1]]++] = E[2 * e];
+                }
+                for (Py_ssize_t v = n; v > 0; v--) start[v] = start[v - 1];
+                start[0] = 0;
+                for (Py_ssize_t v = 0; v < n; v++) {
+                    int64_t a = start[v], b = start[v + 1];
+                    if (b - a > 16) {
+                        qsort(nb + a, (size_t)(b - a), sizeof(int64_t), cmp_int64);
+                    } else {
+                        for (int64_t i = a + 1; i < b; i++) { /* rows are short */
+                            int64_t x = nb[i], j = i - 1;
+                            while (j >= a && nb[j] > x) {
+                                nb[j + 1] = nb[j];
+                                j--;
+                            }
+                            nb[j + 1] = x;
+                        }
+                    }
+                }
+                double *src = Y, *dst = Z;
+                for (int it = 0; it < iterations; it++) {
+                    for (Py_ssize_t v = 0; v < n; v++) {
+                        int64_t a = start[v], b = start[v + 1];
+                        double deg = (double)(b - a);
+                        double scale = b > a ? step / deg : 0.0;
+                        double keep = b > a ? 1.0 - step : 1.0;
+                        double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+                        if (keep != 0.0) {
+                            s0 += keep * src[3 * v];
+                            s1 += keep * src[3 * v + 1];
+                            s2 += keep * src[3 * v + 2];
+                        }
+                        for (int64_t i = a; i < b; i++) {
+                            const double *x = src + 3 * nb[i];
+                            s0 += scale * x[0];
+                            s1 += scale * x[1];
+                            s2 += scale * x[2];
+                        }
+                        dst[3 * v] = s0;
+                        dst[3 * v + 1] = s1;
+                        dst[3 * v + 2] = s2;
+                    }
+                    double *t = src;
+                    src = dst;
+                    dst = t;
+                }
+                if (src != Y) memcpy(Y, src, (size_t)n * 3 * sizeof(double));
+            }
+        }
+        free(start);
+        free(nb);
+        free(Z);
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&edges);
+    PyBuffer_Release(&ys);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "uniform_smooth: bad sizes or vertex indices");
+        return NULL;
+    }
+    if (status == -1) return PyErr_NoMemory();
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -408,6 +517,8 @@ static PyMethodDef methods[] = {
      "pair_components(pairs, n, labels) -> number of connected components."},
     {"circumcenters", circumcenters, METH_VARARGS,
      "circumcenters(points, tets, tol, centers, radii, ok): see voroskel.voronoi."},
+    {"uniform_smooth", uniform_smooth, METH_VARARGS,
+     "uniform_smooth(edges, n, step, iterations, Y): see voroskel.smoothing."},
     {NULL, NULL, 0, NULL},
 };
 

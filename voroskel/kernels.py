@@ -137,3 +137,21 @@ def circumcenters(points: np.ndarray, tets: np.ndarray, degenerate_tolerance: fl
     _kernels.circumcenters(np.ascontiguousarray(points, dtype=np.float64),
                            np.ascontiguousarray(tets, dtype=np.int32),
                            float(degenerate_tolerance), centers, radii, ok)
+
+
+def uniform_smooth(edges: np.ndarray, n: int, step: float, iterations: int,
+                   Y: np.ndarray) -> np.ndarray:
+    """``iterations`` steps of the uniform Laplacian flow on ``Y`` (n, 3), in place.
+
+    The compiled counterpart of the uniform branch of
+    :func:`voroskel.smoothing.laplacian_smooth` (bit for bit: each row summed in the
+    order of its sparse product): ``edges`` (k, 2) are the neighbour pairs, each once.
+    ``Y`` must be a C-contiguous float64 array; it is returned.
+    """
+    if _kernels is None:
+        raise RuntimeError("voroskel._kernels is not built")
+    if Y.dtype != np.float64 or not Y.flags.c_contiguous or Y.shape != (n, 3):
+        raise ValueError("uniform_smooth: Y must be a C-contiguous (n, 3) float64 array")
+    _kernels.uniform_smooth(np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2),
+                            int(n), float(step), int(iterations), Y)
+    return Y

@@ -81,8 +81,11 @@ def skeletal_normals(
     scale = np.ptp(V, axis=0).max()
     good = valid_faces & (length > (scale * 1e-12) ** 2)
     sign = np.where(np.einsum("ij,ij->i", n, toward) < 0, -1.0, 1.0)
-    out = np.full_like(n, np.nan)
-    out[good] = n[good] * (sign[good] / length[good])[:, None]
+    # row by row over all triangles (the same doubles as on the good ones alone), then
+    # the others blanked: cheaper than masked copies
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = n * (sign / length)[:, None]
+    out[~good] = np.nan
     return out
 
 
@@ -101,10 +104,13 @@ def cos_phi(normals: np.ndarray, edge_faces: np.ndarray) -> np.ndarray:
     (k,) float array
         In [-1, 1]; NaN on boundary edges and next to undefined normals.
     """
-    interior = (edge_faces >= 0).all(axis=1)
-    out = np.full(len(edge_faces), np.nan)
-    f = edge_faces[interior]
-    out[interior] = np.clip(np.einsum("ij,ij->i", normals[f[:, 0]], normals[f[:, 1]]), -1, 1)
+    a, b = edge_faces[:, 0], edge_faces[:, 1]
+    interior = (a >= 0) & (b >= 0)
+    # every edge at once (boundary edges read face 0 and are blanked after)
+    na = normals.take(np.maximum(a, 0), axis=0)
+    nb = normals.take(np.maximum(b, 0), axis=0)
+    out = np.clip(np.einsum("ij,ij->i", na, nb), -1, 1)
+    out[~interior] = np.nan
     return out
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from voroskel import kernels
 from voroskel.errors import InputError
 
 #: The Laplacian weights :func:`laplacian_smooth` knows (``Params.smooth_weights``).
@@ -106,7 +107,11 @@ def laplacian_smooth(
         used = None
         if edges is not None and edge_faces is not None:
             near = (edge_faces >= 0) & valid_faces[np.maximum(edge_faces, 0)]
-            used = edges[near.any(axis=1)]
+            used = edges[near[:, 0] | near[:, 1]]
+            if kernels.AVAILABLE:  # the same sums, without building the sparse operator
+                Y = kernels.uniform_smooth(used, n, step, iterations, Y)
+                Y[~finite] = np.nan
+                return Y
         M = _step_operator(_uniform_weights(Fv, n, used), step)
     for _ in range(iterations):
         if weights == "cotangent":
