@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from voroskel import features, orientation, sharpness, smoothing, voronoi
+from voroskel import features, kernels, orientation, sharpness, smoothing, voronoi
 from voroskel import properties as prop
 from voroskel.backends import get_backend, resolve_backend
 from voroskel.errors import InputError
@@ -239,6 +239,7 @@ def compute_poles(
     poles.normals = normals
     stats = {
         "delaunay_backend": backend,
+        "compiled_kernels": kernels.AVAILABLE,
         "tetrahedra": n_tets,
         "degenerate_tetrahedra": int((~ok).sum()),
         "non_delaunay_tetrahedra": check["non_delaunay_tetrahedra"],

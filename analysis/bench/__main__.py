@@ -65,6 +65,12 @@ def machine() -> dict:
 
     info["voroskel"] = voroskel.__version__
     info["commit"] = git_commit()
+    from voroskel import kernels
+
+    # the compiled kernels (voroskel/_kernels.c) and the allocator setting the command
+    # line makes: both change the seconds below, neither the outputs
+    info["compiled kernels"] = "yes" if kernels.AVAILABLE else "no (numpy path)"
+    info["freed memory reused (voroskel.allocator)"] = "yes, in every timed process"
     for pkg in ("numpy", "scipy", "openmesh", "libigl", "tetgenpy"):
         try:
             info[pkg] = metadata.version(pkg)
