@@ -236,10 +236,6 @@ def merge_close_vertices(
     merged : int
         Number of vertices removed.
     """
-    import scipy.sparse as sp
-    from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
-
     diag = float(np.linalg.norm(np.ptp(V, axis=0)))
     radius = tolerance * diag
     n = len(V)
@@ -251,6 +247,11 @@ def merge_close_vertices(
         return V, F, 0
     cand = np.zeros(n, dtype=bool)
     cand[by_x[:-1][run]] = cand[by_x[1:][run]] = True
+    # scipy.spatial takes a tenth of a second to import: only for meshes with candidates
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
     idx = np.flatnonzero(cand)
     pairs = idx[cKDTree(V[idx]).query_pairs(radius, output_type="ndarray")]
     if len(pairs) == 0:
