@@ -147,3 +147,16 @@ def test_uniform_smoothing_is_the_sparse_products(step: float,
     compiled = run()
     monkeypatch.setattr(kernels, "AVAILABLE", False)
     np.testing.assert_array_equal(compiled, run())  # NaN where NaN, the same bits elsewhere
+
+
+@needs_kernels
+def test_face_normals_are_the_numpy_cross_products(monkeypatch: pytest.MonkeyPatch) -> None:
+    from voroskel import orientation
+
+    V, F = shapes.torus(n_major=20, n_minor=9, jitter=0.3)
+    V = V * 1e3 + 7.0  # far from the origin: any reordered rounding would show
+    compiled = orientation.face_normals(V, F)
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    np.testing.assert_array_equal(compiled, orientation.face_normals(V, F))
+    with pytest.raises(ValueError, match="indices"):
+        kernels.face_normals(V, F + len(V))

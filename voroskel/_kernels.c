@@ -506,6 +506,100 @@ static PyObject *uniform_smooth(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+
+/*
+ * face_normals(points, faces, out)
+ *
+ * Area-weighted triangle normals (b - a) x (c - a), the counterpart of
+ * voroskel.orientation.face_normals (the same products and differences, so the same
+ * doubles): points (n, 3) float64, faces (m, 3) int64, out (m, 3) float64.
+ */
+static PyObject *face_normals(PyObject *self, PyObject *args) {
+    Py_buffer points, faces, outs;
+    if (!PyArg_ParseTuple(args, "y*y*w*", &points, &faces, &outs)) return NULL;
+    const double *P = (const double *)points.buf;
+    const int64_t *F = (const int64_t *)faces.buf;
+    double *O = (double *)outs.buf;
+    Py_ssize_t n = points.len / (Py_ssize_t)(3 * sizeof(double));
+    Py_ssize_t m = faces.len / (Py_ssize_t)(3 * sizeof(int64_t));
+    int status = (points.len == n * (Py_ssize_t)(3 * sizeof(double)) &&
+                  faces.len == m * (Py_ssize_t)(3 * sizeof(int64_t)) &&
+                  outs.len == m * (Py_ssize_t)(3 * sizeof(double))) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        for (Py_ssize_t f = 0; f < m; f++) {
+            int64_t a = F[3 * f], b = F[3 * f + 1], c = F[3 * f + 2];
+            if (a < 0 || a >= n || b < 0 || b >= n || c < 0 || c >= n) {
+                status = -2;
+                break;
+            }
+            const double *A = P + 3 * a, *B = P + 3 * b, *C = P + 3 * c;
+            double ux = B[0] - A[0], uy = B[1] - A[1], uz = B[2] - A[2];
+            double vx = C[0] - A[0], vy = C[1] - A[1], vz = C[2] - A[2];
+            O[3 * f] = uy * vz - uz * vy;
+            O[3 * f + 1] = uz * vx - ux * vz;
+            O[3 * f + 2] = ux * vy - uy * vx;
+        }
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&points);
+    PyBuffer_Release(&faces);
+    PyBuffer_Release(&outs);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "face_normals: bad sizes or vertex indices");
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
+/*
+ * edges_from_twins(faces, twin, edges, edge_faces)
+ *
+ * OpenMesh's edges from the halfedges (the counterpart of
+ * voroskel.topology._edges_from_twins): an edge is created by the first of its
+ * halfedges in halfedge order, oriented as it runs, with its face and the opposite
+ * halfedge's face (-1 on the boundary). faces (f, 3) int64, twin (3 f) int64; edges and
+ * edge_faces are (k, 2) int64 with k the number of edges (checked).
+ */
+static PyObject *edges_from_twins(PyObject *self, PyObject *args) {
+    Py_buffer faces, twins, edges, efs;
+    if (!PyArg_ParseTuple(args, "y*y*w*w*", &faces, &twins, &edges, &efs)) return NULL;
+    const int64_t *F = (const int64_t *)faces.buf;
+    const int64_t *T = (const int64_t *)twins.buf;
+    int64_t *E = (int64_t *)edges.buf, *EF = (int64_t *)efs.buf;
+    Py_ssize_t h3 = faces.len / (Py_ssize_t)sizeof(int64_t);
+    Py_ssize_t k = edges.len / (Py_ssize_t)(2 * sizeof(int64_t));
+    int status = (twins.len == faces.len && efs.len == edges.len) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        Py_ssize_t e = 0;
+        for (Py_ssize_t h = 0; h < h3; h++) {
+            int64_t t = T[h];
+            if (t >= 0 && t <= h) continue; /* its twin created the edge */
+            if (t >= h3 || e >= k) {
+                status = -2;
+                break;
+            }
+            E[2 * e] = F[h];
+            E[2 * e + 1] = F[h - h % 3 + (h % 3 + 1) % 3];
+            EF[2 * e] = h / 3;
+            EF[2 * e + 1] = t >= 0 ? t / 3 : -1;
+            e++;
+        }
+        if (status == 0 && e != k) status = -2;
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&faces);
+    PyBuffer_Release(&twins);
+    PyBuffer_Release(&edges);
+    PyBuffer_Release(&efs);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "edges_from_twins: bad sizes or twins");
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -519,6 +613,10 @@ static PyMethodDef methods[] = {
      "circumcenters(points, tets, tol, centers, radii, ok): see voroskel.voronoi."},
     {"uniform_smooth", uniform_smooth, METH_VARARGS,
      "uniform_smooth(edges, n, step, iterations, Y): see voroskel.smoothing."},
+    {"face_normals", face_normals, METH_VARARGS,
+     "face_normals(points, faces, out): see voroskel.orientation.face_normals."},
+    {"edges_from_twins", edges_from_twins, METH_VARARGS,
+     "edges_from_twins(faces, twin, edges, edge_faces): see voroskel.topology."},
     {NULL, NULL, 0, NULL},
 };
 

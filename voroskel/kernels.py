@@ -155,3 +155,30 @@ def uniform_smooth(edges: np.ndarray, n: int, step: float, iterations: int,
     _kernels.uniform_smooth(np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2),
                             int(n), float(step), int(iterations), Y)
     return Y
+
+
+def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Area-weighted triangle normals, the compiled counterpart of
+    :func:`voroskel.orientation.face_normals` (bit for bit), (m, 3) float64."""
+    if _kernels is None:
+        raise RuntimeError("voroskel._kernels is not built")
+    F64 = np.ascontiguousarray(F, dtype=np.int64)
+    out = np.empty((len(F64), 3))
+    _kernels.face_normals(np.ascontiguousarray(V, dtype=np.float64), F64, out)
+    return out
+
+
+def edges_from_twins(F: np.ndarray, twin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """OpenMesh's ``(edges, edge_faces)`` from the halfedge twins, the compiled
+    counterpart of :func:`voroskel.topology._edges_from_twins`; (k, 2) int64 each."""
+    if _kernels is None:
+        raise RuntimeError("voroskel._kernels is not built")
+    twin = np.ascontiguousarray(twin, dtype=np.int64)
+    # one edge per boundary halfedge and one per pair of twins
+    boundary = int(np.count_nonzero(twin < 0))
+    k = boundary + (len(twin) - boundary) // 2
+    edges = np.empty((k, 2), dtype=np.int64)
+    edge_faces = np.empty((k, 2), dtype=np.int64)
+    _kernels.edges_from_twins(np.ascontiguousarray(F, dtype=np.int64), twin, edges,
+                              edge_faces)
+    return edges, edge_faces

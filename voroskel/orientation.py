@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from voroskel import topology
+from voroskel import kernels, topology
 
 
 @dataclass
@@ -124,6 +124,8 @@ def orient_consistently(F: np.ndarray) -> tuple[np.ndarray, OrientationReport]:
 
 def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Area-weighted face normals (cross products, length twice the area), (m, 3)."""
+    if kernels.AVAILABLE:  # the same doubles in one pass, without temporaries
+        return kernels.face_normals(V, F)
     X, Y, Z = np.ascontiguousarray(np.asarray(V, dtype=np.float64).T)
     a, b, c = F[:, 0], F[:, 1], F[:, 2]
     ux, uy, uz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]

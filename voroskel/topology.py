@@ -87,7 +87,9 @@ def check_clean(F: np.ndarray, n_vertices: int, fans: bool = True) -> EdgeTopolo
         twin = kernels.halfedge_twins(F32, n_vertices)
         if twin is None or (fans and not kernels.one_fan_per_vertex(F32, twin, n_vertices)):
             return None
-        return _edges_from_twins(F, *_directed_keys(F32, n_vertices), twin)
+        edges, edge_faces = kernels.edges_from_twins(F, twin)
+        return EdgeTopology(edges=edges, edge_faces=edge_faces, twin=twin,
+                            boundary_edges=int(np.count_nonzero(twin < 0)))
     tail, head = _directed_keys(F.astype(np.int32) if small else F, n_vertices)
     # the two sides of an edge are neighbours after sorting by undirected edge (which
     # of two equal keys comes first does not matter: twins are symmetric)
