@@ -20,8 +20,12 @@ needs_kernels = pytest.mark.skipif(kernels._kernels is None,
 
 
 def test_the_kernels_are_built_where_a_compiler_is() -> None:
-    # CI installs with gcc present: a silently failed optional build would show here
-    assert kernels._kernels is not None and kernels.AVAILABLE
+    # CI installs with gcc present: a silently failed optional build would show here,
+    # as would a plain install (the tests import the checkout: install it with -e)
+    assert kernels._kernels is not None, (
+        "voroskel._kernels is not importable from this checkout: `pip install -e .` "
+        "builds it in place")
+    assert kernels.AVAILABLE
 
 
 def _tetrahedra(seed: int, n: int = 400) -> tuple[np.ndarray, ...]:
