@@ -164,3 +164,26 @@ def test_face_normals_are_the_numpy_cross_products(monkeypatch: pytest.MonkeyPat
     np.testing.assert_array_equal(compiled, orientation.face_normals(V, F))
     with pytest.raises(ValueError, match="indices"):
         kernels.face_normals(V, F + len(V))
+
+
+@needs_kernels
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("with_points", [False, True])
+def test_polylines_are_the_graph_search_chains(seed: int, with_points: bool,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    from voroskel import features, topology
+
+    V, F = shapes.torus(n_major=40, n_minor=16)
+    ev = topology.edge_topology(F, len(V)).edges
+    rng = np.random.default_rng(seed)
+    # random edges (junctions, ends) plus two whole rings (cycles through one vertex)
+    mask = rng.random(len(ev)) < 0.3
+    ring = np.isclose(np.arctan2(V[ev, 1], V[ev, 0]), 0.0).all(axis=1)
+    mask |= ring
+    points = V if with_points else None
+    compiled = features.polylines(ev, mask, len(V), points)
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    searched = features.polylines(ev, mask, len(V), points)
+    assert len(compiled) == len(searched) > 10
+    for p, q in zip(compiled, searched, strict=True):
+        np.testing.assert_array_equal(p, q)

@@ -600,6 +600,120 @@ static PyObject *edges_from_twins(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+
+/*
+ * chain_walk(n_nodes, edges, is_end, seq, offsets) -> number of chains, -1 if a node
+ * has more than two edges
+ *
+ * The chains of voroskel.features.polylines: nodes of degree one or two joined by
+ * edges (k, 2) int64 make disjoint paths and cycles. Each chain starts at its smallest
+ * end node (is_end, (n_nodes,) bool) or, for a cycle, at its smallest node, and goes
+ * on to the smaller unvisited neighbour at every step; chains come in increasing order
+ * of their start. That is the order of the depth-first search from a root joined to
+ * every start that the numpy path runs. seq (>= nodes with an edge) and offsets
+ * (>= chains + 1) are int64 outputs.
+ */
+static PyObject *chain_walk(PyObject *self, PyObject *args) {
+    Py_buffer edges, ends, seqs, offs;
+    Py_ssize_t n;
+    if (!PyArg_ParseTuple(args, "ny*y*w*w*", &n, &edges, &ends, &seqs, &offs)) return NULL;
+    const int64_t *E = (const int64_t *)edges.buf;
+    const char *is_end = (const char *)ends.buf;
+    int64_t *seq = (int64_t *)seqs.buf, *off = (int64_t *)offs.buf;
+    Py_ssize_t k = edges.len / (Py_ssize_t)(2 * sizeof(int64_t));
+    Py_ssize_t seq_cap = seqs.len / (Py_ssize_t)sizeof(int64_t);
+    Py_ssize_t off_cap = offs.len / (Py_ssize_t)sizeof(int64_t);
+    long long chains = 0;
+    int status = (ends.len == n && n >= 0) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        int64_t *nb = (int64_t *)malloc((size_t)(n > 0 ? 2 * n : 1) * sizeof(int64_t));
+        int64_t *parent = (int64_t *)malloc((size_t)(n > 0 ? n : 1) * sizeof(int64_t));
+        int64_t *start = (int64_t *)malloc((size_t)(n > 0 ? n : 1) * sizeof(int64_t));
+        char *seen = (char *)calloc((size_t)(n > 0 ? n : 1), 1);
+        if (!nb || !parent || !start || !seen) {
+            status = -3;
+        } else {
+            for (Py_ssize_t v = 0; v < n; v++) {
+                nb[2 * v] = nb[2 * v + 1] = -1;
+                parent[v] = v;
+                start[v] = -1;
+            }
+            for (Py_ssize_t e = 0; e < k && status == 0; e++) {
+                int64_t a = E[2 * e], b = E[2 * e + 1];
+                if (a < 0 || a >= n || b < 0 || b >= n) {
+                    status = -2;
+                    break;
+                }
+                int64_t ab[2] = {a, b};
+                for (int s = 0; s < 2; s++) {
+                    int64_t x = ab[s], y = ab[1 - s];
+                    if (nb[2 * x] < 0) nb[2 * x] = y;
+                    else if (nb[2 * x + 1] < 0) nb[2 * x + 1] = y;
+                    else status = -1; /* a third edge at a node */
+                }
+                a = find_root(parent, a);
+                b = find_root(parent, b);
+                if (a < b) parent[b] = a;
+                else if (b < a) parent[a] = b;
+            }
+            if (status == 0) {
+                /* per component (its root is its smallest node): the smallest end node,
+                   else the smallest node; nodes in increasing order see both first */
+                for (Py_ssize_t v = 0; v < n; v++) {
+                    if (nb[2 * v] < 0) continue;
+                    int64_t r = find_root(parent, v);
+                    if (start[r] < 0) start[r] = v; /* r itself: the smallest */
+                    if (is_end[v] && !is_end[start[r]]) start[r] = v;
+                }
+                /* the chosen starts are later walked in increasing order: mark them */
+                for (Py_ssize_t v = 0; v < n; v++) {
+                    if (nb[2 * v] >= 0 && find_root(parent, v) == v) seen[start[v]] = 2;
+                }
+                Py_ssize_t pos = 0;
+                for (Py_ssize_t s = 0; s < n && status == 0; s++) {
+                    if (seen[s] != 2) continue;
+                    if (chains + 1 >= off_cap) {
+                        status = -2;
+                        break;
+                    }
+                    off[chains++] = pos;
+                    int64_t cur = s;
+                    while (cur >= 0) {
+                        if (pos >= seq_cap) {
+                            status = -2;
+                            break;
+                        }
+                        seq[pos++] = cur;
+                        seen[cur] = 1;
+                        int64_t p = nb[2 * cur], q = nb[2 * cur + 1], nx = -1;
+                        if (p >= 0 && seen[p] != 1) nx = p;
+                        if (q >= 0 && seen[q] != 1 && (nx < 0 || q < nx)) nx = q;
+                        cur = nx;
+                    }
+                }
+                if (status == 0) off[chains] = pos;
+            }
+        }
+        free(nb);
+        free(parent);
+        free(start);
+        free(seen);
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&edges);
+    PyBuffer_Release(&ends);
+    PyBuffer_Release(&seqs);
+    PyBuffer_Release(&offs);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "chain_walk: bad sizes or node indices");
+        return NULL;
+    }
+    if (status == -3) return PyErr_NoMemory();
+    if (status == -1) return PyLong_FromLong(-1);
+    return PyLong_FromLongLong(chains);
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -617,6 +731,8 @@ static PyMethodDef methods[] = {
      "face_normals(points, faces, out): see voroskel.orientation.face_normals."},
     {"edges_from_twins", edges_from_twins, METH_VARARGS,
      "edges_from_twins(faces, twin, edges, edge_faces): see voroskel.topology."},
+    {"chain_walk", chain_walk, METH_VARARGS,
+     "chain_walk(n_nodes, edges, is_end, seq, offsets) -> chains: see voroskel.features."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -18,9 +18,8 @@ Conventions
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components, depth_first_order
 
+from voroskel import kernels
 from voroskel.sharpness import below
 
 
@@ -98,6 +97,34 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int,
         paired = _pair_through_junctions(e, deg, node, np.asarray(points, dtype=np.float64))
     a, b = node[0::2], node[1::2]
     n_nodes = n_vertices + 2 * k + 1
+    is_end = np.zeros(n_nodes, dtype=bool)
+    is_end[node[split & ~paired]] = True
+    orig = np.arange(n_nodes)
+    orig[n_vertices : n_vertices + 2 * k] = ends  # copies map back to their vertex
+    walked = kernels.chain_walk(n_nodes, np.stack([a, b], axis=1), is_end) \
+        if kernels.AVAILABLE else None
+    if walked is not None:  # the same chains in the same order, without a graph search
+        seq, offsets = walked
+        chains = [seq[offsets[i]:offsets[i + 1]] for i in range(len(offsets) - 1)]
+    else:
+        chains = _chains_by_search(a, b, n_nodes, is_end)
+    out = []
+    for chain in chains:
+        verts = orig[chain]
+        if not is_end[chain[0]]:  # a cycle: close it
+            verts = np.append(verts, verts[0])
+        out.append(verts)
+    out.sort(key=lambda p: (int(p[0]), int(p[-1]), len(p)))
+    return out
+
+
+def _chains_by_search(a: np.ndarray, b: np.ndarray, n_nodes: int, is_end: np.ndarray
+                      ) -> list[np.ndarray]:
+    """The chains of :func:`polylines` by one depth-first search (see its Notes)."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components, depth_first_order
+
+    k = len(a)
     root = n_nodes - 1
     g = sp.coo_matrix((np.ones(k), (a, b)), shape=(n_nodes, n_nodes)).tocsr()
     g = g + g.T
@@ -106,8 +133,6 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int,
     present[a] = present[b] = True
     # one start per component: a path end (split copy) if there is one, else the
     # smallest node (a cycle)
-    is_end = np.zeros(n_nodes, dtype=bool)
-    is_end[node[split & ~paired]] = True
     cand = np.flatnonzero(present)
     key = np.where(is_end[cand], 0, 1) * n_nodes + cand
     order = np.lexsort((key, label[cand]))
@@ -118,18 +143,9 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int,
     cols = np.concatenate([starts, np.full(len(starts), root)])
     g = g + sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_nodes, n_nodes)).tocsr()
     seq = depth_first_order(g, root, directed=False, return_predecessors=False)[1:]
-    orig = np.arange(n_nodes)
-    orig[n_vertices : n_vertices + 2 * k] = ends  # copies map back to their vertex
     lab = label[seq]
     cuts = np.flatnonzero(lab[1:] != lab[:-1]) + 1
-    out = []
-    for chain in np.split(seq, cuts):
-        verts = orig[chain]
-        if not is_end[chain[0]]:  # a cycle: close it
-            verts = np.append(verts, verts[0])
-        out.append(verts)
-    out.sort(key=lambda p: (int(p[0]), int(p[-1]), len(p)))
-    return out
+    return np.split(seq, cuts)
 
 
 def _pair_through_junctions(e: np.ndarray, deg: np.ndarray, node: np.ndarray,

@@ -182,3 +182,24 @@ def edges_from_twins(F: np.ndarray, twin: np.ndarray) -> tuple[np.ndarray, np.nd
     _kernels.edges_from_twins(np.ascontiguousarray(F, dtype=np.int64), twin, edges,
                               edge_faces)
     return edges, edge_faces
+
+
+def chain_walk(n_nodes: int, edges: np.ndarray, is_end: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray] | None:
+    """The chains of :func:`voroskel.features.polylines` over nodes of degree one or two.
+
+    Returns ``(seq, offsets)``: the nodes chain after chain, each from its smallest end
+    node (a cycle: its smallest node) on to the smaller unvisited neighbour, chains in
+    increasing order of their start; chain ``i`` is ``seq[offsets[i]:offsets[i + 1]]``.
+    None if a node has more than two edges.
+    """
+    if _kernels is None:
+        raise RuntimeError("voroskel._kernels is not built")
+    E = np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2)
+    ends = np.ascontiguousarray(is_end, dtype=np.bool_)
+    seq = np.empty(2 * len(E) + 1, dtype=np.int64)
+    offsets = np.empty(len(E) + 2, dtype=np.int64)
+    chains = _kernels.chain_walk(int(n_nodes), E, ends, seq, offsets)
+    if chains < 0:
+        return None
+    return seq[: offsets[chains]], offsets[: chains + 1]

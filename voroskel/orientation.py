@@ -19,8 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from voroskel import kernels, topology
 
@@ -52,8 +50,7 @@ def face_components(F: np.ndarray) -> np.ndarray:
     order = np.lexsort((key_hi, key_lo))
     same = (key_lo[order][1:] == key_lo[order][:-1]) & (key_hi[order][1:] == key_hi[order][:-1])
     a, b = face[order][:-1][same], face[order][1:][same]
-    g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n_faces, n_faces))
-    return connected_components(g, directed=False)[1]
+    return topology.connected_labels(np.stack([a, b], axis=1), n_faces)
 
 
 def orient_consistently(F: np.ndarray) -> tuple[np.ndarray, OrientationReport]:
@@ -98,8 +95,7 @@ def orient_consistently(F: np.ndarray) -> tuple[np.ndarray, OrientationReport]:
     b = np.where(opposite, f2, f2 + m)
     rows = np.concatenate([a, a + m])
     cols = np.concatenate([b, (b + m) % (2 * m)])
-    g = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(2 * m, 2 * m))
-    _, label = connected_components(g, directed=False)
+    label = topology.connected_labels(np.stack([rows, cols], axis=1), 2 * m)
     keep_label, flip_label = label[:m], label[m:]
     nonorientable = keep_label == flip_label
     n_labels = label.max() + 1

@@ -16,11 +16,15 @@ to zero so every step is a convex average and the flow cannot blow up.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import scipy.sparse as sp
 
 from voroskel import kernels
 from voroskel.errors import InputError
+
+if TYPE_CHECKING:  # scipy loads only where the sparse operator is built
+    import scipy.sparse as sp
 
 #: The Laplacian weights :func:`laplacian_smooth` knows (``Params.smooth_weights``).
 WEIGHTS = ("uniform", "cotangent")
@@ -28,6 +32,8 @@ WEIGHTS = ("uniform", "cotangent")
 
 def _uniform_weights(F: np.ndarray, n: int, edges: np.ndarray | None = None) -> sp.csr_matrix:
     """1 for every pair of neighbours: from the unique ``edges`` if given, else from ``F``."""
+    import scipy.sparse as sp
+
     if edges is not None:
         i = np.concatenate([edges[:, 0], edges[:, 1]])
         j = np.concatenate([edges[:, 1], edges[:, 0]])
@@ -123,6 +129,8 @@ def laplacian_smooth(
 
 def _step_operator(W: sp.csr_matrix, step: float) -> sp.csr_matrix:
     """``I + step (D^-1 W - I)`` as one sparse matrix; rows without neighbours stay put."""
+    import scipy.sparse as sp
+
     total = np.asarray(W.sum(axis=1)).ravel()
     moving = total > 0
     scale = np.divide(step, total, out=np.zeros_like(total), where=moving)

@@ -24,8 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from voroskel import kernels
 
@@ -200,6 +198,10 @@ def connected_labels(pairs: np.ndarray, n: int) -> np.ndarray:
     """
     if kernels.AVAILABLE:  # union-find, without building a sparse matrix
         return kernels.pair_components(pairs, n)
+    # scipy costs a quarter of a second to import: only the numpy path needs it
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
     pairs = np.asarray(pairs).reshape(-1, 2)
     pairs = pairs[(pairs >= 0).all(axis=1)]
     g = sp.coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])),

@@ -241,18 +241,20 @@ def merge_close_vertices(
     n = len(V)
     # two points that close are also that close in x, and so is every point between
     # them in x order: only points in such runs can merge (usually none at all)
-    by_x = np.argsort(V[:, 0])
-    run = np.diff(V[by_x, 0]) <= radius
-    if not run.any():
-        return V, F, 0
-    cand = np.zeros(n, dtype=bool)
-    cand[by_x[:-1][run]] = cand[by_x[1:][run]] = True
-    # scipy.spatial takes a tenth of a second to import: only for meshes with candidates
+    idx = np.arange(n)
+    for axis in range(3):  # the same holds in y among those, then in z
+        order = idx[np.argsort(V[idx, axis])]
+        run = np.diff(V[order, axis]) <= radius
+        if not run.any():
+            return V, F, 0
+        cand = np.zeros(n, dtype=bool)
+        cand[order[:-1][run]] = cand[order[1:][run]] = True
+        idx = np.flatnonzero(cand)
+    # scipy takes a quarter of a second to import: only for meshes with candidates left
     import scipy.sparse as sp
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
-    idx = np.flatnonzero(cand)
     pairs = idx[cKDTree(V[idx]).query_pairs(radius, output_type="ndarray")]
     if len(pairs) == 0:
         return V, F, 0
