@@ -187,3 +187,13 @@ def test_polylines_are_the_graph_search_chains(seed: int, with_points: bool,
     assert len(compiled) == len(searched) > 10
     for p, q in zip(compiled, searched, strict=True):
         np.testing.assert_array_equal(p, q)
+
+
+@needs_kernels
+def test_vertex_normals_are_the_numpy_sums(monkeypatch: pytest.MonkeyPatch) -> None:
+    from voroskel import orientation
+
+    V, F = shapes.torus(n_major=20, n_minor=9, jitter=0.3)
+    compiled = orientation.vertex_normals(V, F)
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    np.testing.assert_array_equal(compiled, orientation.vertex_normals(V, F))

@@ -714,6 +714,71 @@ static PyObject *chain_walk(PyObject *self, PyObject *args) {
     return PyLong_FromLongLong(chains);
 }
 
+
+/*
+ * corner_sums(faces, weights, n, out)
+ *
+ * out[v] = ((0 + S0[v]) + S1[v]) + S2[v] per column, where Sk[v] sums weights[f] in
+ * face order over the faces f whose corner k is v: the counterpart, sum for sum, of
+ * the three bincounts per column in voroskel.orientation.vertex_normals. faces (m, 3)
+ * int64, weights (m, 3) float64, out (n, 3) float64.
+ */
+static PyObject *corner_sums(PyObject *self, PyObject *args) {
+    Py_buffer faces, weights, outs;
+    Py_ssize_t n;
+    if (!PyArg_ParseTuple(args, "y*y*nw*", &faces, &weights, &n, &outs)) return NULL;
+    const int64_t *F = (const int64_t *)faces.buf;
+    const double *W = (const double *)weights.buf;
+    double *O = (double *)outs.buf;
+    Py_ssize_t m = faces.len / (Py_ssize_t)(3 * sizeof(int64_t));
+    int status = (faces.len == m * (Py_ssize_t)(3 * sizeof(int64_t)) &&
+                  weights.len == m * (Py_ssize_t)(3 * sizeof(double)) &&
+                  outs.len == n * (Py_ssize_t)(3 * sizeof(double)) && n >= 0) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        double *S = (double *)calloc((size_t)(n > 0 ? 9 * n : 1), sizeof(double));
+        if (S == NULL) {
+            status = -1;
+        } else {
+            for (Py_ssize_t f = 0; f < m && status == 0; f++) {
+                for (int k = 0; k < 3; k++) {
+                    int64_t v = F[3 * f + k];
+                    if (v < 0 || v >= n) {
+                        status = -2;
+                        break;
+                    }
+                    double *acc = S + (size_t)k * 3 * n + 3 * v;
+                    acc[0] += W[3 * f];
+                    acc[1] += W[3 * f + 1];
+                    acc[2] += W[3 * f + 2];
+                }
+            }
+            if (status == 0) {
+                for (Py_ssize_t v = 0; v < n; v++) {
+                    for (int c = 0; c < 3; c++) {
+                        double x = 0.0;
+                        x += S[3 * v + c];
+                        x += S[3 * n + 3 * v + c];
+                        x += S[6 * n + 3 * v + c];
+                        O[3 * v + c] = x;
+                    }
+                }
+            }
+            free(S);
+        }
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&faces);
+    PyBuffer_Release(&weights);
+    PyBuffer_Release(&outs);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "corner_sums: bad sizes or vertex indices");
+        return NULL;
+    }
+    if (status == -1) return PyErr_NoMemory();
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -733,6 +798,8 @@ static PyMethodDef methods[] = {
      "edges_from_twins(faces, twin, edges, edge_faces): see voroskel.topology."},
     {"chain_walk", chain_walk, METH_VARARGS,
      "chain_walk(n_nodes, edges, is_end, seq, offsets) -> chains: see voroskel.features."},
+    {"corner_sums", corner_sums, METH_VARARGS,
+     "corner_sums(faces, weights, n, out): see voroskel.orientation.vertex_normals."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -203,3 +203,18 @@ def chain_walk(n_nodes: int, edges: np.ndarray, is_end: np.ndarray
     if chains < 0:
         return None
     return seq[: offsets[chains]], offsets[: chains + 1]
+
+
+def corner_sums(F: np.ndarray, weights: np.ndarray, n: int) -> np.ndarray:
+    """Per vertex, the sum of ``weights`` (m, 3) over its triangles, (n, 3) float64.
+
+    The compiled counterpart of the bincounts of
+    :func:`voroskel.orientation.vertex_normals` (bit for bit: corner 0's sums, then
+    corner 1's, then corner 2's, each in triangle order).
+    """
+    if _kernels is None:
+        raise RuntimeError("voroskel._kernels is not built")
+    out = np.empty((int(n), 3))
+    _kernels.corner_sums(np.ascontiguousarray(F, dtype=np.int64),
+                         np.ascontiguousarray(weights, dtype=np.float64), int(n), out)
+    return out

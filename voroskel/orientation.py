@@ -142,10 +142,13 @@ def vertex_normals(V: np.ndarray, F: np.ndarray,
     already at hand.
     """
     fn = face_normals(V, F) if face_normals_ is None else face_normals_
-    n = np.zeros((len(V), 3))
-    for k in range(3):  # the three corners, not the vertices
-        for c in range(3):
-            n[:, c] += np.bincount(F[:, k], weights=fn[:, c], minlength=len(V))
+    if kernels.AVAILABLE:  # the same sums in one pass
+        n = kernels.corner_sums(F, fn, len(V))
+    else:
+        n = np.zeros((len(V), 3))
+        for k in range(3):  # the three corners, not the vertices
+            for c in range(3):
+                n[:, c] += np.bincount(F[:, k], weights=fn[:, c], minlength=len(V))
     length = np.linalg.norm(n, axis=1)
     return n / np.where(length > 0, length, 1.0)[:, None]
 
