@@ -47,26 +47,47 @@ _PLY_TYPES = {
 }
 
 
-def _ply_element(name: str, columns: Mapping[str, np.ndarray], n: int) -> tuple[str, np.ndarray]:
-    """Header lines and a structured array for one PLY element of scalar properties."""
+#: Rows written at a time: one small record buffer, reused, instead of a copy of every
+#: element (fresh memory is costly to fault in, and millions of rows are common).
+_ROWS = 1 << 16
+
+#: One PLY element: its header lines, record dtype and ``(name, column)`` fields.
+_Element = tuple[str, np.dtype, list[tuple[str, np.ndarray]]]
+
+
+def _ply_element(name: str, columns: Mapping[str, np.ndarray], n: int) -> _Element:
+    """Header lines, record dtype and columns of one PLY element of scalar properties
+    (bool is written as ``uchar``, any integer as ``int``)."""
     fields = []
+    types = []
     for key, col in columns.items():
         col = np.asarray(col)
         if col.dtype == bool:
-            col = col.astype(np.uint8)
+            kind = np.dtype(np.uint8)
         elif col.dtype.kind == "i":
-            col = col.astype(np.int32)
+            kind = np.dtype(np.int32)
+        else:
+            kind = col.dtype
         if col.shape != (n,):
             raise InputError(f"PLY {name}.{key}: expected shape ({n},), got {col.shape}")
         fields.append((key, col))
-    dtype = np.dtype([(k, c.dtype.newbyteorder("<")) for k, c in fields])
-    data = np.empty(n, dtype=dtype)
-    for k, c in fields:
-        data[k] = c
+        types.append(kind)
+    dtype = np.dtype([(k, t.newbyteorder("<")) for (k, _), t in zip(fields, types, strict=True)])
     header = f"element {name} {n}\n" + "".join(
-        f"property {_PLY_TYPES[c.dtype]} {k}\n" for k, c in fields
+        f"property {_PLY_TYPES[t]} {k}\n" for (k, _), t in zip(fields, types, strict=True)
     )
-    return header, data
+    return header, dtype, fields
+
+
+def _write_records(fh: IO[Any], dtype: np.dtype, fields: list[tuple[str, np.ndarray]],
+                   n: int) -> None:
+    """Write ``n`` records of ``dtype`` filled from the columns, a chunk at a time."""
+    buf = np.empty(min(n, _ROWS), dtype=dtype)
+    for s in range(0, n, _ROWS):
+        rows = buf[: min(n, s + _ROWS) - s]
+        for key, col in fields:
+            rows[key] = col[s : s + len(rows)]  # cast as astype casts (bool, int64)
+        fh.write(memoryview(rows).cast("B"))
 
 
 def write_ply(
@@ -104,30 +125,27 @@ def write_ply(
         raise InputError(f"{path}: refusing to write non-finite vertex coordinates")
     cols: dict[str, np.ndarray] = {"x": V[:, 0], "y": V[:, 1], "z": V[:, 2]}
     cols.update(vertex_data or {})
-    vh, vd = _ply_element("vertex", cols, len(V))
-    parts = [vh]
-    blobs: list[np.ndarray] = [vd]  # written from their own memory, not copied to bytes
+    elements = [_ply_element("vertex", cols, len(V))]
     if F is not None:
-        F = np.asarray(F, dtype=np.int32)
-        fd = np.empty(len(F), dtype=[("n", "u1"), ("v", "<i4", (3,))])
-        fd["n"] = 3
-        fd["v"] = F
-        parts.append(f"element face {len(F)}\nproperty list uchar int vertex_indices\n")
-        blobs.append(fd)
+        F = np.asarray(F)
+        if F.ndim != 2 or F.shape[1] != 3:
+            raise InputError(f"PLY faces: expected shape (m, 3), got {F.shape}")
+        # a list property of three ints per face: a count and three indices per record
+        face_dtype = np.dtype([("n", "u1"), ("v", "<i4", (3,))])
+        elements.append((f"element face {len(F)}\nproperty list uchar int vertex_indices\n",
+                         face_dtype, [("n", np.full(len(F), 3, dtype=np.uint8)), ("v", F)]))
     if edges is not None:
         edges = np.asarray(edges)
         ecols: dict[str, np.ndarray] = {"vertex1": edges[:, 0], "vertex2": edges[:, 1]}
         ecols.update(edge_data or {})
-        eh, ed = _ply_element(edge_element, ecols, len(edges))
-        parts.append(eh)
-        blobs.append(ed)
+        elements.append(_ply_element(edge_element, ecols, len(edges)))
     header = "ply\nformat binary_little_endian 1.0\n"
     header += "".join(f"comment {c}\n" for c in comments)
-    header += "".join(parts) + "end_header\n"
+    header += "".join(h for h, _, _ in elements) + "end_header\n"
     with atomic_write(path) as fh:
         fh.write(header.encode("ascii"))
-        for b in blobs:
-            fh.write(memoryview(b).cast("B"))
+        for _, dtype, fields in elements:
+            _write_records(fh, dtype, fields, len(fields[0][1]))
 
 
 def write_polylines_obj(
