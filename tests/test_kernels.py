@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -19,6 +20,8 @@ needs_kernels = pytest.mark.skipif(kernels._kernels is None,
                                    reason="voroskel._kernels is not built")
 
 
+@pytest.mark.skipif(not any(shutil.which(c) for c in ("cc", "gcc", "clang")),
+                    reason="no C compiler here: the numpy path is the install")
 def test_the_kernels_are_built_where_a_compiler_is() -> None:
     # CI installs with gcc present: a silently failed optional build would show here,
     # as would a plain install (the tests import the checkout: install it with -e)
