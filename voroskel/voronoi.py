@@ -155,7 +155,7 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
     tio = tetgenpy.TetgenIO()
     tio.setup_points(centred)
     # Q: quiet. No neighbours (switch n): its exact tetrahedra need no check, and the
-    # hull comes as TetGen's boundary triangles (0.5 GB and 2 s less at 2 M points)
+    # hull comes as TetGen's boundary triangles (0.25 GB and 2 s less at 2 M points)
     try:
         with silenced_c_output():  # TetGen prints its own messages past Python's streams
             out = tetgenpy.tetrahedralize("Q", tio)
