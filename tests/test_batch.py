@@ -213,3 +213,26 @@ def test_ctrl_c_stops_the_batch_and_keeps_what_finished(tmp_path: Path) -> None:
         assert (out / Path(r["file"]).stem / "summary.json").is_file()
     # nothing half written: no staging folder left behind
     assert not list(out.rglob(".voroskel-*"))
+
+
+def test_an_interrupt_keeps_the_row_of_a_mesh_whose_outputs_are_complete(
+        tmp_path: Path) -> None:
+    import json
+    import os
+    import time
+
+    folder = tmp_path / "m00"
+    folder.mkdir()
+    summary = {"mesh": {"vertices": 1234, "subdivision_rounds": 1},
+               "features": {"ridge_edges": 5, "ravine_edges": 7}}
+    (folder / "summary.json").write_text(json.dumps(summary))
+    since = time.time() - 60
+    row = batch._finished_row(folder, "m00.off", since)
+    assert row is not None and row["status"] == "ok" and row["file"] == "m00.off"
+    assert (row["vertices"], row["ridge_edges"], row["ravine_edges"]) == (1234, 5, 7)
+    assert row["seconds"] is None  # not measured: the worker's answer never came
+    # a summary from before the batch started is an earlier run's, not this one's
+    old = since - 3600
+    os.utime(folder / "summary.json", (old, old))
+    assert batch._finished_row(folder, "m00.off", since) is None
+    assert batch._finished_row(tmp_path / "missing", "x.off", since) is None

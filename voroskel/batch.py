@@ -217,6 +217,26 @@ def _run_local(tasks: list[tuple[str, str, str]], params: Params, force: bool,
         pool.shutdown(wait=False, cancel_futures=True)
 
 
+def _finished_row(outdir: Path, label: str, since: float) -> dict[str, Any] | None:
+    """The row of a mesh whose outputs this batch completed (``summary.json`` written
+    after ``since``, wall-clock seconds), or None; its seconds are unknown."""
+    import json
+
+    summary = outdir / "summary.json"
+    try:
+        if summary.stat().st_mtime < since:
+            return None
+        s = json.loads(summary.read_text(encoding="utf-8"))
+        row: dict[str, Any] = dict.fromkeys(COLUMNS)
+        row.update(file=label, status="ok", error="", vertices=s["mesh"]["vertices"],
+                   subdivision_rounds=s["mesh"]["subdivision_rounds"],
+                   ridge_edges=s["features"]["ridge_edges"],
+                   ravine_edges=s["features"]["ravine_edges"])
+        return row
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def _ignore_sigint() -> None:
     """Initialise a worker: Ctrl-C is the parent's; freed memory is reused, as in the CLI."""
     import signal
@@ -354,6 +374,7 @@ def run_batch(
         n = min(jobs or os.cpu_count() or 1, len(tasks))
         stream = _run_local(tasks, params, force, n)
     rows: list[dict[str, Any] | None] = [None] * len(tasks)
+    started = time.time()
     t0 = time.perf_counter()
     done = failed = 0
     try:
@@ -364,7 +385,12 @@ def run_batch(
             if progress:
                 progress(done, len(tasks), failed, time.perf_counter() - t0, row)
     except KeyboardInterrupt:
-        # what finished keeps its outputs and its rows; the rest was never written
+        # what finished keeps its outputs and its rows; the rest was never written. A
+        # mesh whose outputs were in place before its worker's answer came back gets
+        # its row from its own summary.
+        for i, (_, d, label) in enumerate(tasks):
+            if rows[i] is None:
+                rows[i] = _finished_row(Path(d), label, started)
         write_summary([r for r in rows if r is not None], out / SUMMARY_NAME)
         for d in dirs:
             for stage in Path(d).glob(".voroskel-*"):
