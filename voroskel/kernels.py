@@ -9,6 +9,7 @@ kernel gives bit-identical results to its numpy counterpart, which the tests che
 from __future__ import annotations
 
 import os
+from typing import Any
 
 import numpy as np
 
@@ -21,6 +22,13 @@ except ImportError:  # a plain install without a compiler
 AVAILABLE: bool = _kernels is not None and os.environ.get("VOROSKEL_KERNELS", "1") != "0"
 
 _EMPTY = np.empty(0)
+
+
+def _built() -> Any:
+    """The compiled module; RuntimeError where it was not built."""
+    if _kernels is None:
+        raise RuntimeError("voroskel._kernels is not built")
+    return _kernels
 
 
 def farthest(
@@ -50,8 +58,7 @@ def farthest(
     -------
     (n,) int64 array
     """
-    if _kernels is None:
-        raise RuntimeError("voroskel._kernels is not built")
+    lib = _built()
     best = np.full(n, -1, dtype=np.int64)
     args = [np.ascontiguousarray(tets, dtype=np.int32),
             np.ascontiguousarray(radii, dtype=np.float64), best]
@@ -62,7 +69,7 @@ def farthest(
                  for a in (centers, points, directions)]
     else:
         args += [_EMPTY, _EMPTY, _EMPTY]
-    _kernels.farthest(*args, int(np.sign(side)))
+    lib.farthest(*args, int(np.sign(side)))
     return best
 
 
@@ -83,11 +90,10 @@ def halfedge_twins(F: np.ndarray, n_vertices: int) -> np.ndarray | None:
     -------
     (3 f,) int64 array or None
     """
-    if _kernels is None:
-        raise RuntimeError("voroskel._kernels is not built")
+    lib = _built()
     F32 = np.ascontiguousarray(F, dtype=np.int32)
     twin = np.empty(F32.size, dtype=np.int64)
-    return None if _kernels.halfedge_twins(F32, int(n_vertices), twin) else twin
+    return None if lib.halfedge_twins(F32, int(n_vertices), twin) else twin
 
 
 def one_fan_per_vertex(F: np.ndarray, twin: np.ndarray, n_vertices: int) -> bool:
@@ -96,9 +102,8 @@ def one_fan_per_vertex(F: np.ndarray, twin: np.ndarray, n_vertices: int) -> bool
     The compiled counterpart of :func:`voroskel.topology._one_fan_per_vertex`, with
     ``twin`` from :func:`halfedge_twins`.
     """
-    if _kernels is None:
-        raise RuntimeError("voroskel._kernels is not built")
-    return bool(_kernels.one_fan_per_vertex(np.ascontiguousarray(F, dtype=np.int32),
+    lib = _built()
+    return bool(lib.one_fan_per_vertex(np.ascontiguousarray(F, dtype=np.int32),
                                             np.ascontiguousarray(twin, dtype=np.int64),
                                             int(n_vertices)))
 
@@ -114,10 +119,9 @@ def pair_components(pairs: np.ndarray, n: int) -> np.ndarray:
     -------
     (n,) int32 array
     """
-    if _kernels is None:
-        raise RuntimeError("voroskel._kernels is not built")
+    lib = _built()
     labels = np.empty(n, dtype=np.int32)
-    _kernels.pair_components(np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2),
+    lib.pair_components(np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2),
                              int(n), labels)
     return labels
 
@@ -129,12 +133,11 @@ def circumcenters(points: np.ndarray, tets: np.ndarray, degenerate_tolerance: fl
     The compiled counterpart of :func:`voroskel.voronoi.circumcenters`, bit for bit;
     the outputs must be C-contiguous arrays of those shapes (float64, float64, bool).
     """
-    if _kernels is None:
-        raise RuntimeError("voroskel._kernels is not built")
+    lib = _built()
     for a, dt in ((centers, np.float64), (radii, np.float64), (ok, np.bool_)):
         if a.dtype != dt or not a.flags.c_contiguous:
             raise ValueError("circumcenters: outputs must be C-contiguous float64/bool")
-    _kernels.circumcenters(np.ascontiguousarray(points, dtype=np.float64),
+    lib.circumcenters(np.ascontiguousarray(points, dtype=np.float64),
                            np.ascontiguousarray(tets, dtype=np.int32),
                            float(degenerate_tolerance), centers, radii, ok)
 
@@ -148,11 +151,10 @@ def uniform_smooth(edges: np.ndarray, n: int, step: float, iterations: int,
     order of its sparse product): ``edges`` (k, 2) are the neighbour pairs, each once.
     ``Y`` must be a C-contiguous float64 array; it is returned.
     """
-    if _kernels is None:
-        raise RuntimeError("voroskel._kernels is not built")
+    lib = _built()
     if Y.dtype != np.float64 or not Y.flags.c_contiguous or Y.shape != (n, 3):
         raise ValueError("uniform_smooth: Y must be a C-contiguous (n, 3) float64 array")
-    _kernels.uniform_smooth(np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2),
+    lib.uniform_smooth(np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2),
                             int(n), float(step), int(iterations), Y)
     return Y
 
@@ -160,26 +162,24 @@ def uniform_smooth(edges: np.ndarray, n: int, step: float, iterations: int,
 def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Area-weighted triangle normals, the compiled counterpart of
     :func:`voroskel.orientation.face_normals` (bit for bit), (m, 3) float64."""
-    if _kernels is None:
-        raise RuntimeError("voroskel._kernels is not built")
+    lib = _built()
     F64 = np.ascontiguousarray(F, dtype=np.int64)
     out = np.empty((len(F64), 3))
-    _kernels.face_normals(np.ascontiguousarray(V, dtype=np.float64), F64, out)
+    lib.face_normals(np.ascontiguousarray(V, dtype=np.float64), F64, out)
     return out
 
 
 def edges_from_twins(F: np.ndarray, twin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """OpenMesh's ``(edges, edge_faces)`` from the halfedge twins, the compiled
     counterpart of :func:`voroskel.topology._edges_from_twins`; (k, 2) int64 each."""
-    if _kernels is None:
-        raise RuntimeError("voroskel._kernels is not built")
+    lib = _built()
     twin = np.ascontiguousarray(twin, dtype=np.int64)
     # one edge per boundary halfedge and one per pair of twins
     boundary = int(np.count_nonzero(twin < 0))
     k = boundary + (len(twin) - boundary) // 2
     edges = np.empty((k, 2), dtype=np.int64)
     edge_faces = np.empty((k, 2), dtype=np.int64)
-    _kernels.edges_from_twins(np.ascontiguousarray(F, dtype=np.int64), twin, edges,
+    lib.edges_from_twins(np.ascontiguousarray(F, dtype=np.int64), twin, edges,
                               edge_faces)
     return edges, edge_faces
 
@@ -193,13 +193,12 @@ def chain_walk(n_nodes: int, edges: np.ndarray, is_end: np.ndarray
     increasing order of their start; chain ``i`` is ``seq[offsets[i]:offsets[i + 1]]``.
     None if a node has more than two edges.
     """
-    if _kernels is None:
-        raise RuntimeError("voroskel._kernels is not built")
+    lib = _built()
     E = np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2)
     ends = np.ascontiguousarray(is_end, dtype=np.bool_)
     seq = np.empty(2 * len(E) + 1, dtype=np.int64)
     offsets = np.empty(len(E) + 2, dtype=np.int64)
-    chains = _kernels.chain_walk(int(n_nodes), E, ends, seq, offsets)
+    chains = lib.chain_walk(int(n_nodes), E, ends, seq, offsets)
     if chains < 0:
         return None
     return seq[: offsets[chains]], offsets[: chains + 1]
@@ -212,9 +211,8 @@ def corner_sums(F: np.ndarray, weights: np.ndarray, n: int) -> np.ndarray:
     :func:`voroskel.orientation.vertex_normals` (bit for bit: corner 0's sums, then
     corner 1's, then corner 2's, each in triangle order).
     """
-    if _kernels is None:
-        raise RuntimeError("voroskel._kernels is not built")
+    lib = _built()
     out = np.empty((int(n), 3))
-    _kernels.corner_sums(np.ascontiguousarray(F, dtype=np.int64),
+    lib.corner_sums(np.ascontiguousarray(F, dtype=np.int64),
                          np.ascontiguousarray(weights, dtype=np.float64), int(n), out)
     return out

@@ -102,27 +102,26 @@ def laplacian_smooth(
     X = np.array(X, dtype=np.float64)
     if iterations <= 0:
         return X
-    Fv = np.asarray(F, dtype=np.int64)[valid_faces]
+    valid_faces = np.asarray(valid_faces, dtype=bool)
     n = len(X)
-    if len(Fv) == 0:
+    if not valid_faces.any():
         return X
     finite = np.isfinite(X).all(axis=1)
     Y = np.where(finite[:, None], X, 0.0)
-    M = None
-    if weights == "uniform":
-        used = None
-        if edges is not None and edge_faces is not None:
-            near = (edge_faces >= 0) & valid_faces[np.maximum(edge_faces, 0)]
-            used = edges[near[:, 0] | near[:, 1]]
-            if kernels.AVAILABLE:  # the same sums, without building the sparse operator
-                Y = kernels.uniform_smooth(used, n, step, iterations, Y)
-                Y[~finite] = np.nan
-                return Y
-        M = _step_operator(_uniform_weights(Fv, n, used), step)
-    for _ in range(iterations):
-        if weights == "cotangent":
-            M = _step_operator(_cotangent_weights(Y, Fv), step)
-        Y = M @ Y
+    used = None  # the unique edges next to a valid triangle, when the edges are given
+    if weights == "uniform" and edges is not None and edge_faces is not None:
+        near = (edge_faces >= 0) & valid_faces[np.maximum(edge_faces, 0)]
+        used = edges[near[:, 0] | near[:, 1]]
+    if used is not None and kernels.AVAILABLE:  # the same sums, no sparse operator
+        kernels.uniform_smooth(used, n, step, iterations, Y)
+    else:
+        Fv = np.asarray(F, dtype=np.int64)[valid_faces]
+        M = _step_operator(_uniform_weights(Fv, n, used), step) if weights == "uniform" \
+            else None
+        for _ in range(iterations):
+            if weights == "cotangent":
+                M = _step_operator(_cotangent_weights(Y, Fv), step)
+            Y = M @ Y
     Y[~finite] = np.nan
     return Y
 
