@@ -131,3 +131,24 @@ def test_degenerate_inputs_give_no_crest() -> None:
     c, _ = detect(far, F2)
     assert np.isfinite(c.strength).all() and np.isfinite(c.k1).all()
     assert not c.ridge.any() and not c.ravine.any()
+
+
+def test_the_chebyshev_root_is_the_trigonometric_one() -> None:
+    # Newton steps stand in for cos(arccos(r)/3 + 2 pi/3): the same root, to rounding,
+    # wherever the two smallest eigenvalues are apart
+    r = np.concatenate([np.linspace(-1.0, 1.0 - 1e-6, 20001), -1.0 + np.logspace(-16, -1, 50)])
+    want = np.cos(np.arccos(r) / 3.0 + 2.0 * np.pi / 3.0)
+    np.testing.assert_allclose(crests._chebyshev_root(r), want, rtol=0, atol=1e-13)
+    assert np.all(np.abs(crests._chebyshev_root(np.array([1.0])) + 0.5) < 1e-4)
+
+
+def test_the_half_angle_is_half_the_polar_angle() -> None:
+    rng = np.random.default_rng(0)
+    q, off = rng.standard_normal((2, 5000)) * np.exp(rng.uniform(-8, 8, (2, 5000)))
+    q[:3], off[:3] = [1.0, -1.0, 0.0], [0.0, 0.0, 0.0]  # theta 0, pi/2, and undefined
+    cs, sn = crests._half_angle(q, off, np.hypot(q, off))
+    theta = 0.5 * np.arctan2(off, q)
+    np.testing.assert_allclose(cs[3:], np.cos(theta[3:]), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(sn[3:], np.sin(theta[3:]), rtol=0, atol=1e-14)
+    np.testing.assert_allclose([cs[0], sn[0], cs[1], sn[1], cs[2], sn[2]],
+                               [1, 0, 0, 1, 1, 0], atol=1e-15)

@@ -200,3 +200,61 @@ def test_vertex_normals_are_the_numpy_sums(monkeypatch: pytest.MonkeyPatch) -> N
     compiled = orientation.vertex_normals(V, F)
     monkeypatch.setattr(kernels, "AVAILABLE", False)
     np.testing.assert_array_equal(compiled, orientation.vertex_normals(V, F))
+
+
+def _crest_fitter(V: np.ndarray, F: np.ndarray) -> object:
+    from voroskel import crests, noise, topology
+    from voroskel.orientation import vertex_normals
+
+    edges = topology.edge_topology(F, len(V)).edges
+    est = noise.estimate_noise(V, F, edges)
+    h = crests._corrected_h(V, edges, est)
+    rho = crests.fit_radius(est.sigma, h)
+    return crests._Fitter(V, vertex_normals(V, F), rho, crests.KFIELD_RATIO * rho,
+                          float(np.hypot(est.sigma, crests.ROBUST_FLOOR * h)))
+
+
+def _noisy(V: np.ndarray, F: np.ndarray, level: float, seed: int) -> tuple[np.ndarray, ...]:
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    return V + np.random.default_rng(seed).normal(0.0, level * diag, V.shape), F
+
+
+@needs_kernels
+@pytest.mark.parametrize("shape", ["torus", "block", "ellipsoid"])
+def test_the_crest_fits_are_the_numpy_fits(shape: str, monkeypatch: pytest.MonkeyPatch
+                                           ) -> None:
+    # noise flips normals and makes the Tukey weights drop pairs; the block's creases
+    # leave centres whose ball crosses two sheets: every branch of the fit
+    if shape == "torus":
+        V, F = _noisy(*shapes.torus(n_major=90, n_minor=36), 0.002, 0)
+    elif shape == "block":
+        V, F, _ = shapes.stepped_block(h=0.08)
+        V, F = _noisy(V, F, 0.001, 1)
+    else:
+        V, F = shapes.ellipsoid(seed=3)
+    compiled = _crest_fitter(V, F).run()
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    reference = _crest_fitter(V, F).run()
+    for name in ("k1", "k2", "d1", "d2", "e1", "e2", "k1ss", "k2ss"):
+        got, want = getattr(compiled, name), getattr(reference, name)
+        assert np.isfinite(want).all(), name
+        np.testing.assert_array_equal(got.view(np.uint64), want.view(np.uint64), err_msg=name)
+
+
+@needs_kernels
+def test_the_crest_fits_refuse_wrong_arrays() -> None:
+    fitter = _crest_fitter(*shapes.ellipsoid(level=3))
+    fit = {name: getattr(fitter, name) for name in ("P", "N", "k1", "k2", "d1", "d2", "foot",
+                                                    "k32", "e1", "e2", "k1ss", "k2ss")}
+    fit.update(indptr=fitter.indptr.astype(np.int64), indices=fitter.indices.astype(np.int32),
+               keep=np.zeros(len(fitter.indices), dtype=np.uint8), cut=1.0, wd_scale=0.4,
+               rho=1.0, rho2=1.0)
+    rows = np.arange(fitter.n)
+    with pytest.raises(ValueError, match="foot"):
+        kernels.crest_fit(0, {**fit, "foot": fitter.foot.astype(np.float64)}, rows)
+    with pytest.raises(ValueError, match="rows"):
+        kernels.crest_fit(0, fit, np.array([fitter.n]))  # a centre past the last vertex
+    bad = fit["indices"].copy()
+    bad[0] = -1
+    with pytest.raises(ValueError, match="balls"):
+        kernels.crest_fit(0, {**fit, "indices": bad}, rows)

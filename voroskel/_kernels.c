@@ -15,6 +15,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "_crestfit.h"
+
 /*
  * farthest(tets, radii, best_t, centers, points, dirs, sign)
  *
@@ -779,6 +781,73 @@ static PyObject *corner_sums(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/*
+ * crest_fit(which, P, N, indptr, indices, rows, cut, wd_scale, rho, rho2,
+ *           k1, k2, d1, d2, foot, keep, k32, e1, e2, k1ss, k2ss)
+ *
+ * One pass of voroskel.crests._Fitter over the centres rows (int64): which = 0 the
+ * quadric fits (writes k1, k2, d1, d2, foot, keep), 1 the k-field fits (reads foot,
+ * keep, k32, d1, d2; writes e1, e2, k1ss, k2ss). See _crestfit.c. P, N, foot (3, n)
+ * and k32 (2, n) float32; indptr (n + 1) int64; indices int32; keep uint8 per index;
+ * the rest float64. The GIL is released: two calls on disjoint rows may run at once.
+ */
+static PyObject *crest_fit(PyObject *self, PyObject *args) {
+    int which;
+    Py_buffer b[16];
+    CrestArgs A;
+    if (!PyArg_ParseTuple(args, "iy*y*y*y*y*ffddw*w*w*w*w*w*y*w*w*w*w*", &which, &b[0], &b[1],
+                          &b[2], &b[3], &b[4], &A.cut, &A.wd_scale, &A.rho, &A.rho2, &b[5],
+                          &b[6], &b[7], &b[8], &b[9], &b[10], &b[11], &b[12], &b[13], &b[14],
+                          &b[15]))
+        return NULL;
+    const Py_ssize_t F4 = (Py_ssize_t)sizeof(float), D8 = (Py_ssize_t)sizeof(double);
+    Py_ssize_t n = b[5].len / D8;
+    A.n = n;
+    A.P = (const float *)b[0].buf;
+    A.N = (const float *)b[1].buf;
+    A.indptr = (const int64_t *)b[2].buf;
+    A.indices = (const int32_t *)b[3].buf;
+    A.rows = (const int64_t *)b[4].buf;
+    A.nrows = b[4].len / (Py_ssize_t)sizeof(int64_t);
+    A.k1 = (double *)b[5].buf;
+    A.k2 = (double *)b[6].buf;
+    A.d1 = (double *)b[7].buf;
+    A.d2 = (double *)b[8].buf;
+    A.foot = (float *)b[9].buf;
+    A.keep = (unsigned char *)b[10].buf;
+    A.k32 = (const float *)b[11].buf;
+    A.e1 = (double *)b[12].buf;
+    A.e2 = (double *)b[13].buf;
+    A.k1ss = (double *)b[14].buf;
+    A.k2ss = (double *)b[15].buf;
+    Py_ssize_t nnz = b[3].len / (Py_ssize_t)sizeof(int32_t);
+    int status = (which == 0 || which == 1) && b[0].len == 3 * n * F4 &&
+                 b[1].len == 3 * n * F4 && b[2].len == (n + 1) * (Py_ssize_t)sizeof(int64_t) &&
+                 b[6].len == n * D8 && b[7].len == 3 * n * D8 && b[8].len == 3 * n * D8 &&
+                 b[9].len == 3 * n * F4 && b[10].len == nnz && b[11].len == 2 * n * F4 &&
+                 b[12].len == n * D8 && b[13].len == n * D8 && b[14].len == n * D8 &&
+                 b[15].len == n * D8 && A.indptr[0] == 0 && A.indptr[n] == nnz
+                 ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        for (Py_ssize_t v = 0; v < n && status == 0; v++)
+            if (A.indptr[v + 1] < A.indptr[v]) status = -2;
+        for (Py_ssize_t k = 0; k < nnz && status == 0; k++)
+            if (A.indices[k] < 0 || A.indices[k] >= n) status = -2;
+        for (Py_ssize_t r = 0; r < A.nrows && status == 0; r++)
+            if (A.rows[r] < 0 || A.rows[r] >= n) status = -2;
+        if (status == 0 && !crest_pass(&A, which)) status = -1;
+        Py_END_ALLOW_THREADS
+    }
+    for (int k = 0; k < 16; k++) PyBuffer_Release(&b[k]);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "crest_fit: bad sizes, balls or rows");
+        return NULL;
+    }
+    if (status == -1) return PyErr_NoMemory();
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -800,6 +869,8 @@ static PyMethodDef methods[] = {
      "chain_walk(n_nodes, edges, is_end, seq, offsets) -> chains: see voroskel.features."},
     {"corner_sums", corner_sums, METH_VARARGS,
      "corner_sums(faces, weights, n, out): see voroskel.orientation.vertex_normals."},
+    {"crest_fit", crest_fit, METH_VARARGS,
+     "crest_fit(which, P, N, indptr, indices, rows, ...): see voroskel.crests._Fitter."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -75,7 +75,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from voroskel import curves
+from voroskel import curves, kernels
 from voroskel.orientation import vertex_normals
 
 #: Fit radius coefficient, in h: ``rho = RHO_COEF (sigma/h)^RHO_POWER h`` (calibrated in
@@ -139,6 +139,9 @@ THREADS = 2
 RIDGE = 1e-7
 #: Fewest points a curvature fit needs: the quadric has six terms.
 MIN_POINTS = 6
+#: Newton steps of the PCA's smallest eigenvalue (:func:`_chebyshev_root`): exact to
+#: 1e-14 unless the two smallest eigenvalues agree to 1e-6 (no plane to find there).
+NEWTON_STEPS = 16
 
 
 @dataclass(frozen=True)
@@ -378,8 +381,8 @@ def _smallest_eigenvector(C: np.ndarray) -> np.ndarray:
            - B[0, 1] * (B[1, 0] * B[2, 2] - B[1, 2] * B[2, 0])
            + B[0, 2] * (B[1, 0] * B[2, 1] - B[1, 1] * B[2, 0]))
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        r = np.nan_to_num(np.clip(det / (2.0 * p**3), -1.0, 1.0))
-    lam = q + 2.0 * p * np.cos(np.arccos(r) / 3.0 + 2.0 * np.pi / 3.0)
+        r = np.nan_to_num(np.clip(det / (2.0 * (p * p * p)), -1.0, 1.0))
+    lam = q + 2.0 * p * _chebyshev_root(r)
     # the eigenvector is orthogonal to the rows of C - lam I: their longest cross product
     A = C - lam * np.eye(3)[:, :, None]
     cand = np.stack([np.cross(A[0], A[1], axis=0), np.cross(A[0], A[2], axis=0),
@@ -389,6 +392,43 @@ def _smallest_eigenvector(C: np.ndarray) -> np.ndarray:
     cols = np.arange(C.shape[2])
     v = cand[best, :, cols].T
     return v / np.sqrt(np.maximum(size[best, cols], 1e-300))
+
+
+def _chebyshev_root(r: np.ndarray) -> np.ndarray:
+    """The smallest root of ``4x³ - 3x = r`` (``cos(arccos(r)/3 + 2π/3)``, in [-1, -1/2]).
+
+    By :data:`NEWTON_STEPS` Newton steps from -1 rather than by ``arccos`` and ``cos``:
+    numpy's SIMD ``arccos`` rounds differently from the C library's, and with only
+    arithmetic and ``sqrt`` the compiled fitter (:mod:`voroskel.kernels`) repeats this
+    bit for bit. The cubic is increasing and concave there, so the steps rise
+    monotonically to the root.
+    """
+    x = np.full_like(r, -1.0)
+    for _ in range(NEWTON_STEPS):
+        x2 = x * x
+        f = (4.0 * x2 - 3.0) * x - r
+        fp = 12.0 * x2 - 3.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = x - np.where(fp > 0.0, f / fp, 0.0)
+    return x
+
+
+def _half_angle(q: np.ndarray, off: np.ndarray, rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``cos θ``, ``sin θ`` of ``θ = atan2(off, q) / 2`` with ``rad = hypot(q, off)``.
+
+    From the double angle with square roots only (the larger of the two from its square,
+    the other from ``sin 2θ``), for the reason of :func:`_chebyshev_root`; ``θ = 0``
+    where ``rad`` is 0.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cos2 = np.where(rad > 0.0, q / rad, 1.0)
+        sin2 = np.where(rad > 0.0, off / rad, 0.0)
+        hc = np.sqrt(np.maximum(0.5 * (1.0 + cos2), 0.0))
+        hs = np.copysign(np.sqrt(np.maximum(0.5 * (1.0 - cos2), 0.0)), sin2)
+        wide = cos2 >= 0.0
+        cs = np.where(wide, hc, sin2 / (2.0 * hs))
+        sn = np.where(wide, sin2 / (2.0 * hc), hs)
+    return cs, sn
 
 
 def _tukey(r: np.ndarray, cut: np.ndarray | float) -> np.ndarray:
@@ -429,7 +469,10 @@ class _Fitter:
     def chunks(self) -> list[np.ndarray]:
         """Centres in chunks of similar neighbour counts (little padding)."""
         order = np.argsort(self.count, kind="stable")
-        return [order[a:a + CHUNK] for a in range(0, self.n, CHUNK)]
+        out = [order[a:a + CHUNK] for a in range(0, self.n, CHUNK)]
+        if len(out) > 1 and len(out[-1]) == 1:  # no chunk of one centre: see _columns
+            out[-2:] = [np.concatenate(out[-2:])]
+        return out
 
     def neighbours(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(K, c) neighbour indices (padded with the last one) and the valid mask."""
@@ -459,9 +502,10 @@ class _Fitter:
         ref[:, flip] *= -1.0
         other = ~agree & (w0 > 0)
         w0[other] = 0.0
-        redo = np.flatnonzero(other.any(axis=0))  # elsewhere the PCA would not change
+        redo = _columns(np.flatnonzero(other.any(axis=0)))  # elsewhere the PCA would not change
         if len(redo):
-            nrm[:, redo] = _pca(w0[:, redo], D[:, :, redo], ref[:, redo])
+            nrm[:, redo] = _pca(np.ascontiguousarray(w0[:, redo]),
+                                np.ascontiguousarray(D[:, :, redo]), ref[:, redo])
         # a plain fit in the PCA frame, then Tukey rounds in the fitted normal's frame
         frame = _frame(nrm)
         U = np.einsum("bac,akc->bkc", frame, D)  # u, v, z
@@ -505,15 +549,15 @@ class _Fitter:
         p, q = 0.5 * (w11 + w22), 0.5 * (w11 - w22)
         off = 0.5 * (w12 + w21)
         rad = np.sqrt(q * q + off * off)
-        theta = 0.5 * np.arctan2(off, q)  # d1 at angle theta from t1
-        cs, sn = np.cos(theta), np.sin(theta)
+        cs, sn = _half_angle(q, off, rad)  # d1 at angle atan2(off, q) / 2 from t1
         self.k1[rows], self.k2[rows] = p + rad, p - rad
         # d1, d2 in the tangent plane of the fitted normal
         t1, t2 = frame[0].T.astype(np.float64), frame[1].T.astype(np.float64)
         f = _tilt(frame, c).T.astype(np.float64)
         d1 = cs[:, None] * t1 + sn[:, None] * t2
-        d1 -= np.einsum("ij,ij->i", d1, f)[:, None] * f
-        d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
+        # sums written out: einsum's order over a short contiguous axis follows the SIMD
+        d1 -= (d1[:, 0] * f[:, 0] + d1[:, 1] * f[:, 1] + d1[:, 2] * f[:, 2])[:, None] * f
+        d1 /= np.sqrt(d1[:, 0] * d1[:, 0] + d1[:, 1] * d1[:, 1] + d1[:, 2] * d1[:, 2])[:, None]
         self.d1[rows] = d1
         self.d2[rows] = np.cross(f, d1)
 
@@ -545,6 +589,8 @@ class _Fitter:
 
     def run(self) -> _Field:
         """Both passes over all chunks, in :data:`THREADS` threads."""
+        if kernels.AVAILABLE and QUADRIC_ROUNDS == 1 and KFIELD_ROUNDS == 1:
+            return self.run_compiled()
         chunks = self.chunks()
         keys = range(len(chunks))
         with ThreadPoolExecutor(THREADS) as pool:
@@ -553,6 +599,37 @@ class _Fitter:
             list(pool.map(self.kfield, keys, chunks))
         return _Field(self.k1, self.k2, self.d1, self.d2, self.e1, self.e2, self.k1ss,
                       self.k2ss)
+
+
+    def run_compiled(self) -> _Field:
+        """:meth:`run` by :func:`voroskel.kernels.crest_fit` (the same bits), the centres
+        in :data:`THREADS` contiguous runs of about equal pair counts."""
+        fit = {"P": self.P, "N": self.N, "indptr": self.indptr.astype(np.int64, copy=False),
+               "indices": self.indices.astype(np.int32, copy=False),
+               "keep": np.zeros(len(self.indices), dtype=np.uint8), "k1": self.k1,
+               "k2": self.k2, "d1": self.d1, "d2": self.d2, "foot": self.foot,
+               "k32": self.k32, "e1": self.e1, "e2": self.e2, "k1ss": self.k1ss,
+               "k2ss": self.k2ss, "cut": self.cut, "wd_scale": self.wd_scale,
+               "rho": self.rho, "rho2": self.rho**2}
+        cuts = np.searchsorted(fit["indptr"], np.arange(1, THREADS) * (fit["indptr"][-1] / THREADS))
+        runs = np.split(np.arange(self.n, dtype=np.int64), cuts)
+        with ThreadPoolExecutor(THREADS) as pool:
+            list(pool.map(lambda rows: kernels.crest_fit(0, fit, rows), runs))
+            self.k32[0], self.k32[1] = self.k1, self.k2
+            list(pool.map(lambda rows: kernels.crest_fit(1, fit, rows), runs))
+        return _Field(self.k1, self.k2, self.d1, self.d2, self.e1, self.e2, self.k1ss,
+                      self.k2ss)
+
+
+def _columns(idx: np.ndarray) -> np.ndarray:
+    """``idx``, its one entry twice if it has one.
+
+    numpy sums a ``(K, c)`` array over ``K`` row by row, the order the compiled fitter
+    repeats, only while ``c > 1`` and ``c`` is the contiguous axis: one column makes
+    the sum over ``K`` contiguous, and numpy then sums it pairwise. So the fits take
+    contiguous operands of at least two columns.
+    """
+    return np.repeat(idx, 2) if len(idx) == 1 else idx
 
 
 def _pca(w: np.ndarray, D: np.ndarray, ref: np.ndarray) -> np.ndarray:

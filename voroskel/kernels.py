@@ -216,3 +216,38 @@ def corner_sums(F: np.ndarray, weights: np.ndarray, n: int) -> np.ndarray:
     lib.corner_sums(np.ascontiguousarray(F, dtype=np.int64),
                          np.ascontiguousarray(weights, dtype=np.float64), int(n), out)
     return out
+
+
+def crest_fit(which: int, fit: dict[str, Any], rows: np.ndarray) -> None:
+    """One pass of the curvature fits of :class:`voroskel.crests._Fitter` over ``rows``.
+
+    The compiled counterpart of ``_Fitter.quadric`` (``which`` 0: writes ``k1``, ``k2``,
+    ``d1``, ``d2``, ``foot``, ``keep``) and ``_Fitter.kfield`` (1: reads those and
+    ``k32``, writes ``e1``, ``e2``, ``k1ss``, ``k2ss``), bit for bit. The GIL is released,
+    so calls on disjoint ``rows`` may run in threads at once.
+
+    Parameters
+    ----------
+    which : {0, 1}
+    fit : dict
+        The fitter's arrays, written in place: ``P``, ``N``, ``foot`` (3, n) float32,
+        ``k32`` (2, n) float32, ``indptr`` (n + 1,) int64, ``indices`` int32, ``keep``
+        uint8 per index, ``k1``, ``k2``, ``e1``, ``e2``, ``k1ss``, ``k2ss`` (n,) and
+        ``d1``, ``d2`` (n, 3) float64, all C-contiguous; and the numbers ``cut``,
+        ``wd_scale`` (float32 values), ``rho``, ``rho2``.
+    rows : (r,) int64 array
+        The centres.
+    """
+    lib = _built()
+    kinds = {"P": np.float32, "N": np.float32, "foot": np.float32, "k32": np.float32,
+             "indptr": np.int64, "indices": np.int32, "keep": np.uint8}
+    for name in ("P", "N", "indptr", "indices", "k1", "k2", "d1", "d2", "foot", "keep",
+                 "k32", "e1", "e2", "k1ss", "k2ss"):
+        a = fit[name]
+        if a.dtype != kinds.get(name, np.float64) or not a.flags.c_contiguous:
+            raise ValueError(f"crest_fit: {name} must be C-contiguous {kinds.get(name, 'float64')}")
+    lib.crest_fit(int(which), fit["P"], fit["N"], fit["indptr"], fit["indices"],
+                  np.ascontiguousarray(rows, dtype=np.int64), float(fit["cut"]),
+                  float(fit["wd_scale"]), float(fit["rho"]), float(fit["rho2"]), fit["k1"],
+                  fit["k2"], fit["d1"], fit["d2"], fit["foot"], fit["keep"], fit["k32"],
+                  fit["e1"], fit["e2"], fit["k1ss"], fit["k2ss"])
