@@ -160,6 +160,8 @@ PLANAR_RSS = 1e-12
 #: Relative Tikhonov term of the 5-term normal equations: keeps degenerate
 #: neighbourhoods finite while biasing residuals far below PLANAR_RSS.
 RIDGE = 1e-13
+#: Centres per block of the offset scan's last step (its terms are K × 6 per centre).
+WEDGE_BLOCK = 1024
 #: PCA balls flatter than this (λ1 / λ2: nearly collinear points, too few vertices to
 #: span a plane) vote with their triangles' normals instead.
 COLLINEAR = 1e-6
@@ -623,13 +625,15 @@ def fit_wedges(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray, w: 
     weight = sums(w)
     rss_x = np.maximum(sums(w * z * z) - np.einsum("ka,ka->k", bx, beta), 0.0)
 
-    def update(g: np.ndarray, uz: np.ndarray, uu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Residual and coefficient of a sixth term: g (k, M, 5), uz and uu (k, M)."""
-        r = uz - (g @ beta[:, :, None])[:, :, 0]
-        den = uu - np.einsum("kma,kma->km", g, g @ Ginv)
+    def update(g: np.ndarray, uz: np.ndarray, uu: np.ndarray, rows: slice = slice(None)
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """Residual and coefficient of a sixth term: g (k, M, 5), uz and uu (k, M), for
+        the centres ``rows``."""
+        r = uz - (g @ beta[rows, :, None])[:, :, 0]
+        den = uu - np.einsum("kma,kma->km", g, g @ Ginv[rows])
         ok = den > 1e-12 * np.maximum(uu, 1e-300)  # else the term adds nothing new
         c = np.where(ok, r / np.where(ok, den, 1.0), 0.0)
-        return np.maximum(rss_x[:, None] - c * r, 0.0), c
+        return np.maximum(rss_x[rows, None] - c * r, 0.0), c
 
     t2 = t * t
     g_q = np.stack([sums(q * t2) for q in wb], axis=1)
@@ -647,17 +651,23 @@ def fit_wedges(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray, w: 
             out[:, :, c] = cum[:, :K]
             tot[:, c] = cum[:, K]
     dl = offsets[None, :, None]
-    absdev = (total_t[:, None, :] - dl * total[:, None, :]) - 2.0 * (below_t - dl * below)
     uu = (sums(w * t2)[:, None] - 2.0 * offsets[None, :] * sums(w * t)[:, None]
           + offsets[None, :] ** 2 * weight[:, None])
-    rss_w, c2 = update(absdev[:, :, :5], absdev[:, :, 5], uu)
-    # a wedge needs points on both sides of its offset: else |t - δ| is linear in t, the
-    # fit is the plain 5-term one, and only rounding would tell the offsets apart
-    side = below[:, :, 0]
-    rss_w = np.where((side > 0) & (side < total[:, None, 0]), rss_w, np.inf)
-    best = np.argmin(rss_w, axis=1)
-    rows = np.arange(k)
-    return WedgeFits(offset=offsets[best], slope=c2[rows, best], rss_wedge=rss_w[rows, best],
+    best = np.empty(k, dtype=np.int64)
+    slope, rss_wedge = np.empty(k), np.empty(k)
+    for a in range(0, k, WEDGE_BLOCK):  # blocks of centres: the (k, K, 6) terms stay small
+        b = slice(a, min(a + WEDGE_BLOCK, k))
+        absdev = ((total_t[b, None, :] - dl * total[b, None, :])
+                  - 2.0 * (below_t[b] - dl * below[b]))
+        rss_w, c2 = update(absdev[:, :, :5], absdev[:, :, 5], uu[b], b)
+        # a wedge needs points on both sides of its offset: else |t - δ| is linear in t,
+        # the fit is the plain 5-term one, and only rounding would tell the offsets apart
+        side = below[b, :, 0]
+        rss_w = np.where((side > 0) & (side < total[b, None, 0]), rss_w, np.inf)
+        pick = np.argmin(rss_w, axis=1)
+        at = np.arange(len(pick))
+        best[b], slope[b], rss_wedge[b] = pick, c2[at, pick], rss_w[at, pick]
+    return WedgeFits(offset=offsets[best], slope=slope, rss_wedge=rss_wedge,
                      rss_quadric=rss_q[:, 0], weight=weight, count=np.bincount(row, minlength=k))
 
 
