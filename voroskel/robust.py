@@ -27,6 +27,7 @@ Conventions
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -106,7 +107,8 @@ def detect(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: np.ndarr
         In OpenMesh order (:func:`voroskel.topology.edge_topology`).
     stage : callable, optional
         ``stage(name)`` returns a context manager timing that part (the pipeline's
-        timer); names ``"noise"``, ``"creases"``, ``"crests"``.
+        timer); names ``"noise"``, ``"creases"``, ``"crests"``. The creases and the
+        crests are found in two threads at once, so their times overlap.
 
     Returns
     -------
@@ -121,11 +123,20 @@ def detect(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: np.ndarr
     timed = stage or (lambda name: contextlib.nullcontext())
     with timed("noise"):
         noise = estimate_noise(V, F, edges)
-    with timed("creases"):
-        voted = detect_creases(V, F, edges, edge_faces, noise)
-        cr = prefer_exact(voted, V, F, edges, edge_faces, noise)
+
+    def crests() -> Any:
+        with timed("crests"):
+            return detect_crests(V, F, edges, edge_faces, noise)
+
+    # the two detectors are independent: the crests (compiled fits, numpy releasing the
+    # GIL) in a thread beside the creases (numpy, one core); the same results either way
+    with ThreadPoolExecutor(1) as pool:
+        crest_job = pool.submit(crests)
+        with timed("creases"):
+            voted = detect_creases(V, F, edges, edge_faces, noise)
+            cr = prefer_exact(voted, V, F, edges, edge_faces, noise)
+        ct = crest_job.result()
     with timed("crests"):
-        ct = detect_crests(V, F, edges, edge_faces, noise)
         ridge, ravine = merge(V, edges, noise, cr, ct)
     info = {
         "noise_sigma": float(noise.sigma), "noise_sigma_over_h": float(noise.sigma / noise.h),
