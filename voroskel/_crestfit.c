@@ -33,51 +33,6 @@ static const int MOMENT[6][6] = {{0, 1, 2, 3, 4, 5},     {1, 3, 4, 6, 7, 8},
                                  {4, 7, 8, 11, 12, 13},  {5, 8, 9, 12, 13, 14}};
 static const double FAC[6] = {1.0, 1.0, 1.0, 0.5, 1.0, 0.5};
 
-/* _Design.normal_matrix */
-static void normal_matrix(const float *w, const float *u, const float *v, Py_ssize_t n,
-                          double M[6][6]) {
-    float s[15] = {0};
-    for (Py_ssize_t k = 0; k < n; k++) {
-        float uu = u[k] * u[k], uv = u[k] * v[k], vv = v[k] * v[k];
-        float wuu = w[k] * uu, wvv = w[k] * vv;
-        s[0] += w[k];
-        s[1] += w[k] * u[k];
-        s[2] += w[k] * v[k];
-        s[3] += wuu;
-        s[4] += w[k] * uv;
-        s[5] += wvv;
-        s[6] += wuu * u[k];
-        s[7] += wuu * v[k];
-        s[8] += wvv * u[k];
-        s[9] += wvv * v[k];
-        s[10] += wuu * uu;
-        s[11] += wuu * uv;
-        s[12] += wuu * vv;
-        s[13] += wvv * uv;
-        s[14] += wvv * vv;
-    }
-    for (int a = 0; a < 6; a++)
-        for (int b = 0; b < 6; b++) M[a][b] = (double)s[MOMENT[a][b]] * (FAC[a] * FAC[b]);
-}
-
-/* _Design.rhs */
-static void rhs(const float *w, const float *y, const float *u, const float *v,
-                Py_ssize_t n, double out[6]) {
-    float s[6] = {0};
-    for (Py_ssize_t k = 0; k < n; k++) {
-        float wy = w[k] * y[k];
-        s[0] += wy;
-        s[1] += wy * u[k];
-        s[2] += wy * v[k];
-        s[3] += wy * (u[k] * u[k]);
-        s[4] += wy * (u[k] * v[k]);
-        s[5] += wy * (v[k] * v[k]);
-    }
-    for (int a = 0; a < 6; a++) out[a] = (double)s[a];
-    out[3] *= 0.5;
-    out[5] *= 0.5;
-}
-
 /* _Design.value at pair k */
 static inline float value(const float cf[6], float u, float v) {
     float out = cf[0] + cf[1] * u;
@@ -192,24 +147,12 @@ static void smallest_eigenvector(const double C[3][3], double v[3]) {
     for (int a = 0; a < 3; a++) v[a] = cand[best][a] / den;
 }
 
-/* crests._pca over the n pairs of D (3 rows of n) with weights w */
-static void pca(const float *w, float *const D[3], Py_ssize_t n, const float ref[3],
-                float out[3]) {
-    double W = 0.0, mu[3] = {0.0, 0.0, 0.0};
-    float S[3][3] = {{0}};
-    for (Py_ssize_t k = 0; k < n; k++) {
-        float wD[3];
-        W += (double)w[k];
-        for (int a = 0; a < 3; a++) {
-            wD[a] = D[a][k] * w[k];
-            mu[a] += (double)wD[a];
-        }
-        for (int a = 0; a < 3; a++)
-            for (int b = 0; b < 3; b++) S[a][b] += wD[a] * D[b][k];
-    }
+/* the end of crests._pca, from its sums W, mu (float64) and S (float32) */
+static void pca_finish(double W, const double mu_in[3], const float S[3][3], const float ref[3],
+                       float out[3]) {
+    double mu[3], Cm[3][3], v[3];
     W = np_max(W, 1e-30);
-    double Cm[3][3], v[3];
-    for (int a = 0; a < 3; a++) mu[a] = mu[a] / W;
+    for (int a = 0; a < 3; a++) mu[a] = mu_in[a] / W;
     for (int a = 0; a < 3; a++)
         for (int b = 0; b < 3; b++) Cm[a][b] = (double)S[a][b] / W - mu[a] * mu[b];
     smallest_eigenvector(Cm, v);
@@ -246,13 +189,6 @@ static void tilt(const float F[3][3], const double c[6], float out[3]) {
     for (int a = 0; a < 3; a++) m[a] = (F[2][a] - g1 * F[0][a]) - g2 * F[1][a];
     float nn = sqrtf((m[0] * m[0] + m[1] * m[1]) + m[2] * m[2]);
     for (int a = 0; a < 3; a++) out[a] = m[a] / nn;
-}
-
-/* u, v, z of the offsets in frame F */
-static void project(const float F[3][3], float *const D[3], Py_ssize_t n, float *U[3]) {
-    for (int b = 0; b < 3; b++)
-        for (Py_ssize_t k = 0; k < n; k++)
-            U[b][k] = (F[b][0] * D[0][k] + F[b][1] * D[1][k]) + F[b][2] * D[2][k];
 }
 
 /* crests._half_angle */
@@ -296,179 +232,374 @@ static void curvature(const double c[6], const float F[3][3], double rho, double
     cross3(f, d1, d2);
 }
 
-typedef struct {
-    float *D[3], *U[3], *d2, *w0, *w, *r;
-    unsigned char *agree;
-} Scratch;
+/*
+ * The pair loops run over LANES centres at once, as numpy runs them over a chunk: the
+ * arrays are (K, LANES), a lane's neighbours past its own count repeat its last one
+ * with weight 0 (numpy's padding), and the loop over the lanes of one pair is what the
+ * compiler turns into vector instructions. Everything per centre (eigenvectors, the
+ * 6 x 6 solves, frames, curvature) is scalar, lane by lane.
+ */
+#define LANES 8
+#define FOR_LANES for (int l = 0; l < LANES; l++)
 
-static int scratch_alloc(Scratch *s, Py_ssize_t n) {
-    float *block = (float *)malloc((size_t)(n > 0 ? n : 1) * 10 * sizeof(float));
-    s->agree = (unsigned char *)malloc((size_t)(n > 0 ? n : 1));
-    if (block == NULL || s->agree == NULL) {
+typedef struct {
+    Py_ssize_t K; /* rows: the longest ball of the group */
+    int bad;      /* a ball held an index out of range */
+    int32_t *J;
+    float *D[3], *U[3], *d2, *w0, *w, *r, *y, *valid;
+    unsigned char *agree;
+} Group;
+
+static int group_alloc(Group *g, Py_ssize_t most) {
+    size_t n = (size_t)(most > 0 ? most : 1) * LANES;
+    g->J = (int32_t *)malloc(n * sizeof(int32_t));
+    float *block = (float *)malloc(n * 14 * sizeof(float));
+    g->agree = (unsigned char *)malloc(n);
+    if (g->J == NULL || block == NULL || g->agree == NULL) {
+        free(g->J);
         free(block);
-        free(s->agree);
+        free(g->agree);
         return 0;
     }
     for (int a = 0; a < 3; a++) {
-        s->D[a] = block + a * n;
-        s->U[a] = block + (3 + a) * n;
+        g->D[a] = block + a * n;
+        g->U[a] = block + (3 + a) * n;
     }
-    s->d2 = block + 6 * n;
-    s->w0 = block + 7 * n;
-    s->w = block + 8 * n;
-    s->r = block + 9 * n;
+    g->d2 = block + 6 * n;
+    g->w0 = block + 7 * n;
+    g->w = block + 8 * n;
+    g->r = block + 9 * n;
+    g->y = block + 10 * n;
+    g->valid = block + 11 * n;
     return 1;
 }
 
-static void scratch_free(Scratch *s) {
-    free(s->D[0]);
-    free(s->agree);
+static void group_free(Group *g) {
+    free(g->J);
+    free(g->D[0]);
+    free(g->agree);
 }
 
-/* offsets D = P_j - P_i (3 x n, float32) and their squared lengths */
-static void offsets(const float *P, Py_ssize_t npts, const int32_t *J, Py_ssize_t n,
-                    Py_ssize_t i, Scratch *s) {
+/* the neighbours of the group's centres (padded) and their offsets from P */
+static void gather(const CrestArgs *A, const int64_t ids[LANES], Group *g) {
+    Py_ssize_t K = 0, cnt[LANES], n0[LANES];
+    FOR_LANES {
+        n0[l] = A->indptr[ids[l]];
+        cnt[l] = A->indptr[ids[l] + 1] - n0[l];
+        if (cnt[l] > K) K = cnt[l];
+    }
+    g->K = K;
+    for (Py_ssize_t k = 0; k < K; k++)
+        FOR_LANES {
+            Py_ssize_t kk = k < cnt[l] ? k : cnt[l] - 1;
+            int32_t j = A->indices[n0[l] + kk];
+            if (j < 0 || j >= A->n) {
+                g->bad = 1;
+                j = 0;
+            }
+            g->J[k * LANES + l] = j;
+            g->valid[k * LANES + l] = k < cnt[l] ? 1.0f : 0.0f;
+        }
+}
+
+static void offsets(const float *P, Py_ssize_t npts, const int64_t ids[LANES], Group *g) {
     for (int a = 0; a < 3; a++) {
         const float *row = P + a * npts;
-        float pi = row[i];
-        for (Py_ssize_t k = 0; k < n; k++) s->D[a][k] = row[J[k]] - pi;
+        float pi[LANES];
+        FOR_LANES pi[l] = row[ids[l]];
+        for (Py_ssize_t k = 0; k < g->K; k++)
+            FOR_LANES g->D[a][k * LANES + l] = row[g->J[k * LANES + l]] - pi[l];
     }
-    for (Py_ssize_t k = 0; k < n; k++)
-        s->d2[k] = (s->D[0][k] * s->D[0][k] + s->D[1][k] * s->D[1][k]) +
-                   s->D[2][k] * s->D[2][k];
+    for (Py_ssize_t k = 0; k < g->K; k++)
+        FOR_LANES {
+            Py_ssize_t q = k * LANES + l;
+            g->d2[q] = (g->D[0][q] * g->D[0][q] + g->D[1][q] * g->D[1][q]) + g->D[2][q] * g->D[2][q];
+        }
 }
 
-/* _Fitter.quadric for centre i */
-static void quadric_one(const CrestArgs *A, Py_ssize_t i, Scratch *s) {
-    Py_ssize_t n0 = A->indptr[i], n = A->indptr[i + 1] - n0, np_ = A->n;
-    const int32_t *J = A->indices + n0;
-    offsets(A->P, np_, J, n, i, s);
-    for (Py_ssize_t k = 0; k < n; k++) {
-        float w = np_maxf(1.0f - s->d2[k], 0.0f);
-        s->w0[k] = w * w;
-    }
-    float ref[3] = {A->N[i], A->N[np_ + i], A->N[2 * np_ + i]}, nrm[3];
-    pca(s->w0, s->D, n, ref, nrm);
-    float sa = 0.0f, sw = 0.0f;
-    for (Py_ssize_t k = 0; k < n; k++) {
-        Py_ssize_t j = J[k];
-        float dot = (A->N[j] * nrm[0] + A->N[np_ + j] * nrm[1]) + A->N[2 * np_ + j] * nrm[2];
-        s->agree[k] = dot > 0;
-        sa += s->w0[k] * (s->agree[k] ? 1.0f : 0.0f);
-        sw += s->w0[k];
-    }
-    if (2.0f * sa < sw) {
-        for (int a = 0; a < 3; a++) {
-            nrm[a] *= -1.0f;
-            ref[a] *= -1.0f;
+/* _Design.normal_matrix of every lane */
+static void normal_matrix(const float *w, const float *u, const float *v, Py_ssize_t K,
+                          double M[LANES][6][6]) {
+    float s[15][LANES] = {{0}};
+    for (Py_ssize_t k = 0; k < K; k++) {
+        const float *wk = w + k * LANES, *uk = u + k * LANES, *vk = v + k * LANES;
+        FOR_LANES {
+            float uu = uk[l] * uk[l], uv = uk[l] * vk[l], vv = vk[l] * vk[l];
+            float wuu = wk[l] * uu, wvv = wk[l] * vv;
+            s[0][l] += wk[l];
+            s[1][l] += wk[l] * uk[l];
+            s[2][l] += wk[l] * vk[l];
+            s[3][l] += wuu;
+            s[4][l] += wk[l] * uv;
+            s[5][l] += wvv;
+            s[6][l] += wuu * uk[l];
+            s[7][l] += wuu * vk[l];
+            s[8][l] += wvv * uk[l];
+            s[9][l] += wvv * vk[l];
+            s[10][l] += wuu * uu;
+            s[11][l] += wuu * uv;
+            s[12][l] += wuu * vv;
+            s[13][l] += wvv * uv;
+            s[14][l] += wvv * vv;
         }
-        for (Py_ssize_t k = 0; k < n; k++) s->agree[k] = !s->agree[k];
     }
-    int other = 0;
-    for (Py_ssize_t k = 0; k < n; k++)
-        if (!s->agree[k] && s->w0[k] > 0) {
-            s->w0[k] = 0.0f;
-            other = 1;
-        }
-    if (other) pca(s->w0, s->D, n, ref, nrm);
-    float F[3][3], cf[6], t[3];
-    double M[6][6], b[1][6], c[1][6];
-    make_frame(nrm, F);
-    project(F, s->D, n, s->U);
-    normal_matrix(s->w0, s->U[0], s->U[1], n, M);
-    rhs(s->w0, s->U[2], s->U[0], s->U[1], n, b[0]);
-    solve6(M, 1, b, c);
-    as_float(c[0], cf);
-    float inv_cut = 1.0f / A->cut;
-    for (Py_ssize_t k = 0; k < n; k++)
-        s->w[k] = s->w0[k] * tukey(s->U[2][k] - value(cf, s->U[0][k], s->U[1][k]), inv_cut);
-    tilt(F, c[0], t);
-    make_frame(t, F);
-    project(F, s->D, n, s->U);
-    normal_matrix(s->w, s->U[0], s->U[1], n, M);
-    rhs(s->w, s->U[2], s->U[0], s->U[1], n, b[0]);
-    solve6(M, 1, b, c);
-    double k1, k2;
-    curvature(c[0], F, A->rho, &k1, &k2, A->d1 + 3 * i, A->d2 + 3 * i);
-    Py_ssize_t kept = 0;
-    for (Py_ssize_t k = 0; k < n; k++) {
-        A->keep[n0 + k] = s->w[k] > 0;
-        kept += s->w[k] > 0;
-    }
-    if (kept < MIN_POINTS) k1 = k2 = 0.0;
-    A->k1[i] = k1;
-    A->k2[i] = k2;
-    float c0 = (float)c[0][0];
-    for (int a = 0; a < 3; a++) A->foot[a * np_ + i] = A->P[a * np_ + i] + c0 * F[2][a];
+    FOR_LANES
+        for (int a = 0; a < 6; a++)
+            for (int b = 0; b < 6; b++)
+                M[l][a][b] = (double)s[MOMENT[a][b]][l] * (FAC[a] * FAC[b]);
 }
 
-/* _Fitter.kfield for centre i */
-static void kfield_one(const CrestArgs *A, Py_ssize_t i, Scratch *s) {
-    Py_ssize_t n0 = A->indptr[i], n = A->indptr[i + 1] - n0, np_ = A->n;
-    const int32_t *J = A->indices + n0;
-    offsets(A->P, np_, J, n, i, s);
-    for (Py_ssize_t k = 0; k < n; k++) {
-        float w = np_maxf(1.0f - s->d2[k] * A->wd_scale, 0.0f);
+/* _Design.rhs of every lane */
+static void rhs(const float *w, const float *y, const float *u, const float *v, Py_ssize_t K,
+                double out[LANES][6]) {
+    float s[6][LANES] = {{0}};
+    for (Py_ssize_t k = 0; k < K; k++) {
+        const float *wk = w + k * LANES, *yk = y + k * LANES;
+        const float *uk = u + k * LANES, *vk = v + k * LANES;
+        FOR_LANES {
+            float wy = wk[l] * yk[l];
+            s[0][l] += wy;
+            s[1][l] += wy * uk[l];
+            s[2][l] += wy * vk[l];
+            s[3][l] += wy * (uk[l] * uk[l]);
+            s[4][l] += wy * (uk[l] * vk[l]);
+            s[5][l] += wy * (vk[l] * vk[l]);
+        }
+    }
+    FOR_LANES {
+        for (int a = 0; a < 6; a++) out[l][a] = (double)s[a][l];
+        out[l][3] *= 0.5;
+        out[l][5] *= 0.5;
+    }
+}
+
+/* the least-squares fit of y over the group's (u, v) with weights w, lane by lane */
+static void fit(const float *w, const float *y, const float *u, const float *v, Py_ssize_t K,
+                double c[LANES][6]) {
+    double M[LANES][6][6], b[LANES][6];
+    normal_matrix(w, u, v, K, M);
+    rhs(w, y, u, v, K, b);
+    FOR_LANES solve6(M[l], 1, (const double(*)[6])b[l], (double(*)[6])c[l]);
+}
+
+/* crests._pca of every lane: its sums over the pairs, then pca_finish */
+static void pca(const Group *g, const float *w, const float ref[LANES][3], float out[LANES][3]) {
+    double W[LANES] = {0}, mu[3][LANES] = {{0}};
+    float S[3][3][LANES] = {{{0}}};
+    for (Py_ssize_t k = 0; k < g->K; k++) {
+        Py_ssize_t q0 = k * LANES;
+        FOR_LANES {
+            float wk = w[q0 + l], wD[3];
+            W[l] += (double)wk;
+            for (int a = 0; a < 3; a++) {
+                wD[a] = g->D[a][q0 + l] * wk;
+                mu[a][l] += (double)wD[a];
+            }
+            for (int a = 0; a < 3; a++)
+                for (int b = 0; b < 3; b++) S[a][b][l] += wD[a] * g->D[b][q0 + l];
+        }
+    }
+    FOR_LANES {
+        double m[3] = {mu[0][l], mu[1][l], mu[2][l]};
+        float Sl[3][3];
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++) Sl[a][b] = S[a][b][l];
+        pca_finish(W[l], m, (const float(*)[3])Sl, ref[l], out[l]);
+    }
+}
+
+/* u, v, z of the offsets in each lane's frame */
+static void project(Group *g, const float F[LANES][3][3]) {
+    for (int b = 0; b < 3; b++)
+        for (Py_ssize_t k = 0; k < g->K; k++)
+            FOR_LANES {
+                Py_ssize_t q = k * LANES + l;
+                g->U[b][q] = (F[l][b][0] * g->D[0][q] + F[l][b][1] * g->D[1][q]) +
+                             F[l][b][2] * g->D[2][q];
+            }
+}
+
+/* _Fitter.quadric for the centres ids (nl of them real, the rest repeats) */
+static void quadric_group(const CrestArgs *A, const int64_t ids[LANES], int nl, Group *g) {
+    Py_ssize_t np_ = A->n, K;
+    gather(A, ids, g);
+    offsets(A->P, np_, ids, g);
+    K = g->K;
+    for (Py_ssize_t q = 0; q < K * LANES; q++) {
+        float w = np_maxf(1.0f - g->d2[q], 0.0f);
         w *= w;
-        s->w0[k] = w * (A->keep[n0 + k] ? 1.0f : 0.0f);
+        g->w0[q] = w * g->valid[q];
     }
-    /* the foot offsets, in the (d1, d2) frame, reuse D */
-    offsets(A->foot, np_, J, n, i, s);
-    float R[2][3];
-    for (int a = 0; a < 3; a++) {
-        R[0][a] = (float)A->d1[3 * i + a];
-        R[1][a] = (float)A->d2[3 * i + a];
-    }
-    float *u = s->U[0], *v = s->U[1], *y = s->U[2];
-    for (Py_ssize_t k = 0; k < n; k++) {
-        u[k] = (R[0][0] * s->D[0][k] + R[0][1] * s->D[1][k]) + R[0][2] * s->D[2][k];
-        v[k] = (R[1][0] * s->D[0][k] + R[1][1] * s->D[1][k]) + R[1][2] * s->D[2][k];
-    }
-    double M[6][6], b[2][6], coef[2][6];
-    normal_matrix(s->w0, u, v, n, M);
-    for (int col = 0; col < 2; col++) {
-        for (Py_ssize_t k = 0; k < n; k++) y[k] = A->k32[col * np_ + J[k]];
-        rhs(s->w0, y, u, v, n, b[col]);
-    }
-    solve6(M, 2, b, coef);
-    float wsum = (float)np_max(M[0][0], 1e-30);
-    for (int col = 0; col < 2; col++) {
-        for (Py_ssize_t k = 0; k < n; k++) y[k] = A->k32[col * np_ + J[k]];
-        float cf[6], es = 0.0f;
-        as_float(coef[col], cf);
-        for (Py_ssize_t k = 0; k < n; k++) {
-            s->r[k] = y[k] - value(cf, u[k], v[k]);
-            es += s->w0[k] * (s->r[k] * s->r[k]);
+    float ref[LANES][3], nrm[LANES][3];
+    FOR_LANES for (int a = 0; a < 3; a++) ref[l][a] = A->N[a * np_ + ids[l]];
+    pca(g, g->w0, (const float(*)[3])ref, nrm);
+    float sa[LANES] = {0}, sw[LANES] = {0};
+    for (Py_ssize_t k = 0; k < K; k++)
+        FOR_LANES {
+            Py_ssize_t q = k * LANES + l, j = g->J[q];
+            float dot = (A->N[j] * nrm[l][0] + A->N[np_ + j] * nrm[l][1]) +
+                        A->N[2 * np_ + j] * nrm[l][2];
+            g->agree[q] = dot > 0;
+            sa[l] += g->w0[q] * (g->agree[q] ? 1.0f : 0.0f);
+            sw[l] += g->w0[q];
         }
-        float rms = sqrtf(es / wsum);
-        float inv_cut = 1.0f / (3.0f * rms + 1e-30f);
-        for (Py_ssize_t k = 0; k < n; k++) s->w[k] = s->w0[k] * tukey(s->r[k], inv_cut);
-        double Mw[6][6], bw[1][6], cw[1][6];
-        normal_matrix(s->w, u, v, n, Mw);
-        rhs(s->w, y, u, v, n, bw[0]);
-        solve6(Mw, 1, bw, cw);
-        for (int a = 0; a < 6; a++) coef[col][a] = cw[0][a];
+    int other[LANES], any = 0;
+    FOR_LANES {
+        other[l] = 0;
+        if (2.0f * sa[l] < sw[l]) {
+            for (int a = 0; a < 3; a++) {
+                nrm[l][a] *= -1.0f;
+                ref[l][a] *= -1.0f;
+            }
+            for (Py_ssize_t k = 0; k < K; k++) g->agree[k * LANES + l] = !g->agree[k * LANES + l];
+        }
     }
-    A->e1[i] = coef[0][1] / A->rho;
-    A->k1ss[i] = coef[0][3] / A->rho2;
-    A->e2[i] = coef[1][2] / A->rho;
-    A->k2ss[i] = coef[1][5] / A->rho2;
+    for (Py_ssize_t k = 0; k < K; k++)
+        FOR_LANES {
+            Py_ssize_t q = k * LANES + l;
+            if (!g->agree[q] && g->w0[q] > 0) {
+                g->w0[q] = 0.0f;
+                other[l] = 1;
+            }
+        }
+    FOR_LANES any |= other[l];
+    if (any) { /* only the lanes that dropped pairs take the new normal */
+        float again[LANES][3];
+        pca(g, g->w0, (const float(*)[3])ref, again);
+        FOR_LANES if (other[l]) for (int a = 0; a < 3; a++) nrm[l][a] = again[l][a];
+    }
+    float F[LANES][3][3];
+    double c[LANES][6];
+    FOR_LANES make_frame(nrm[l], F[l]);
+    project(g, (const float(*)[3][3])F);
+    fit(g->w0, g->U[2], g->U[0], g->U[1], K, c);
+    float cf[LANES][6], inv_cut = 1.0f / A->cut;
+    FOR_LANES as_float(c[l], cf[l]);
+    for (Py_ssize_t k = 0; k < K; k++)
+        FOR_LANES {
+            Py_ssize_t q = k * LANES + l;
+            g->w[q] = g->w0[q] * tukey(g->U[2][q] - value(cf[l], g->U[0][q], g->U[1][q]), inv_cut);
+        }
+    FOR_LANES {
+        float t[3];
+        tilt(F[l], c[l], t);
+        make_frame(t, F[l]);
+    }
+    project(g, (const float(*)[3][3])F);
+    fit(g->w, g->U[2], g->U[0], g->U[1], K, c);
+    for (int l = 0; l < nl; l++) {
+        Py_ssize_t i = ids[l], n0 = A->indptr[i], cnt = A->indptr[i + 1] - n0, kept = 0;
+        double k1, k2;
+        curvature(c[l], F[l], A->rho, &k1, &k2, A->d1 + 3 * i, A->d2 + 3 * i);
+        for (Py_ssize_t k = 0; k < cnt; k++) {
+            int keep = g->w[k * LANES + l] > 0;
+            A->keep[n0 + k] = (unsigned char)keep;
+            kept += keep;
+        }
+        if (kept < MIN_POINTS) k1 = k2 = 0.0;
+        A->k1[i] = k1;
+        A->k2[i] = k2;
+        float c0 = (float)c[l][0];
+        for (int a = 0; a < 3; a++) A->foot[a * np_ + i] = A->P[a * np_ + i] + c0 * F[l][2][a];
+    }
+}
+
+/* _Fitter.kfield for the centres ids */
+static void kfield_group(const CrestArgs *A, const int64_t ids[LANES], int nl, Group *g) {
+    Py_ssize_t np_ = A->n, K, n0[LANES];
+    gather(A, ids, g);
+    offsets(A->P, np_, ids, g);
+    K = g->K;
+    FOR_LANES n0[l] = A->indptr[ids[l]];
+    for (Py_ssize_t k = 0; k < K; k++)
+        FOR_LANES {
+            Py_ssize_t q = k * LANES + l;
+            float w = np_maxf(1.0f - g->d2[q] * A->wd_scale, 0.0f);
+            w *= w;
+            float kept = g->valid[q] > 0 && A->keep[n0[l] + k] ? 1.0f : 0.0f;
+            g->w0[q] = w * kept;
+        }
+    offsets(A->foot, np_, ids, g); /* the foot offsets, in the (d1, d2) frame */
+    float R[LANES][2][3];
+    FOR_LANES for (int a = 0; a < 3; a++) {
+        R[l][0][a] = (float)A->d1[3 * ids[l] + a];
+        R[l][1][a] = (float)A->d2[3 * ids[l] + a];
+    }
+    float *u = g->U[0], *v = g->U[1], *y = g->y;
+    for (Py_ssize_t k = 0; k < K; k++)
+        FOR_LANES {
+            Py_ssize_t q = k * LANES + l;
+            u[q] = (R[l][0][0] * g->D[0][q] + R[l][0][1] * g->D[1][q]) + R[l][0][2] * g->D[2][q];
+            v[q] = (R[l][1][0] * g->D[0][q] + R[l][1][1] * g->D[1][q]) + R[l][1][2] * g->D[2][q];
+        }
+    double M[LANES][6][6], b[2][LANES][6], coef[2][LANES][6];
+    normal_matrix(g->w0, u, v, K, M);
+    for (int col = 0; col < 2; col++) {
+        for (Py_ssize_t q = 0; q < K * LANES; q++) y[q] = A->k32[col * np_ + g->J[q]];
+        rhs(g->w0, y, u, v, K, b[col]);
+    }
+    FOR_LANES {
+        double B2[2][6], X2[2][6];
+        for (int a = 0; a < 6; a++) {
+            B2[0][a] = b[0][l][a];
+            B2[1][a] = b[1][l][a];
+        }
+        solve6(M[l], 2, (const double(*)[6])B2, X2);
+        for (int a = 0; a < 6; a++) {
+            coef[0][l][a] = X2[0][a];
+            coef[1][l][a] = X2[1][a];
+        }
+    }
+    float wsum[LANES];
+    FOR_LANES wsum[l] = (float)np_max(M[l][0][0], 1e-30);
+    for (int col = 0; col < 2; col++) {
+        for (Py_ssize_t q = 0; q < K * LANES; q++) y[q] = A->k32[col * np_ + g->J[q]];
+        float cf[LANES][6], es[LANES] = {0}, inv_cut[LANES];
+        FOR_LANES as_float(coef[col][l], cf[l]);
+        for (Py_ssize_t k = 0; k < K; k++)
+            FOR_LANES {
+                Py_ssize_t q = k * LANES + l;
+                g->r[q] = y[q] - value(cf[l], u[q], v[q]);
+                es[l] += g->w0[q] * (g->r[q] * g->r[q]);
+            }
+        FOR_LANES inv_cut[l] = 1.0f / (3.0f * sqrtf(es[l] / wsum[l]) + 1e-30f);
+        for (Py_ssize_t k = 0; k < K; k++)
+            FOR_LANES {
+                Py_ssize_t q = k * LANES + l;
+                g->w[q] = g->w0[q] * tukey(g->r[q], inv_cut[l]);
+            }
+        fit(g->w, y, u, v, K, coef[col]);
+    }
+    for (int l = 0; l < nl; l++) {
+        Py_ssize_t i = ids[l];
+        A->e1[i] = coef[0][l][1] / A->rho;
+        A->k1ss[i] = coef[0][l][3] / A->rho2;
+        A->e2[i] = coef[1][l][2] / A->rho;
+        A->k2ss[i] = coef[1][l][5] / A->rho2;
+    }
 }
 
 int crest_pass(const CrestArgs *A, int which) {
     Py_ssize_t most = 0;
     for (Py_ssize_t r = 0; r < A->nrows; r++) {
-        Py_ssize_t i = A->rows[r], c = A->indptr[i + 1] - A->indptr[i];
+        Py_ssize_t i = A->rows[r];
+        if (i < 0 || i >= A->n) return -2;
+        Py_ssize_t c = A->indptr[i + 1] - A->indptr[i];
+        if (c <= 0) return -2; /* a ball holds its centre */
         if (c > most) most = c;
     }
-    Scratch s;
-    if (!scratch_alloc(&s, most)) return 0;
-    for (Py_ssize_t r = 0; r < A->nrows; r++) {
+    Group g;
+    if (!group_alloc(&g, most)) return -1;
+    g.bad = 0;
+    for (Py_ssize_t r = 0; r < A->nrows; r += LANES) {
+        int64_t ids[LANES];
+        int nl = A->nrows - r < LANES ? (int)(A->nrows - r) : LANES;
+        FOR_LANES ids[l] = A->rows[r + (l < nl ? l : nl - 1)];
         if (which == 0)
-            quadric_one(A, A->rows[r], &s);
+            quadric_group(A, ids, nl, &g);
         else
-            kfield_one(A, A->rows[r], &s);
+            kfield_group(A, ids, nl, &g);
     }
-    scratch_free(&s);
-    return 1;
+    group_free(&g);
+    return g.bad ? -2 : 0;
 }

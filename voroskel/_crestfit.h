@@ -20,7 +20,8 @@ typedef struct {
     double *e1, *e2, *k1ss, *k2ss;
 } CrestArgs;
 
-/* which = 0: the quadric fits, 1: the k-field fits; 0 if out of memory */
+/* which = 0: the quadric fits, 1: the k-field fits; 0 done, -1 out of memory, -2 a row
+   or a ball index out of range or an empty ball (outputs then partly written) */
 int crest_pass(const CrestArgs *A, int which);
 
 #endif

@@ -832,11 +832,7 @@ static PyObject *crest_fit(PyObject *self, PyObject *args) {
         Py_BEGIN_ALLOW_THREADS
         for (Py_ssize_t v = 0; v < n && status == 0; v++)
             if (A.indptr[v + 1] < A.indptr[v]) status = -2;
-        for (Py_ssize_t k = 0; k < nnz && status == 0; k++)
-            if (A.indices[k] < 0 || A.indices[k] >= n) status = -2;
-        for (Py_ssize_t r = 0; r < A.nrows && status == 0; r++)
-            if (A.rows[r] < 0 || A.rows[r] >= n) status = -2;
-        if (status == 0 && !crest_pass(&A, which)) status = -1;
+        if (status == 0) status = crest_pass(&A, which); /* checks rows and ball indices */
         Py_END_ALLOW_THREADS
     }
     for (int k = 0; k < 16; k++) PyBuffer_Release(&b[k]);

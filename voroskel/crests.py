@@ -603,7 +603,7 @@ class _Fitter:
 
     def run_compiled(self) -> _Field:
         """:meth:`run` by :func:`voroskel.kernels.crest_fit` (the same bits), the centres
-        in :data:`THREADS` contiguous runs of about equal pair counts."""
+        in :data:`THREADS` runs of about equal pair counts."""
         fit = {"P": self.P, "N": self.N, "indptr": self.indptr.astype(np.int64, copy=False),
                "indices": self.indices.astype(np.int32, copy=False),
                "keep": np.zeros(len(self.indices), dtype=np.uint8), "k1": self.k1,
@@ -611,8 +611,10 @@ class _Fitter:
                "k32": self.k32, "e1": self.e1, "e2": self.e2, "k1ss": self.k1ss,
                "k2ss": self.k2ss, "cut": self.cut, "wd_scale": self.wd_scale,
                "rho": self.rho, "rho2": self.rho**2}
-        cuts = np.searchsorted(fit["indptr"], np.arange(1, THREADS) * (fit["indptr"][-1] / THREADS))
-        runs = np.split(np.arange(self.n, dtype=np.int64), cuts)
+        # centres of similar ball sizes side by side (the kernel fits eight at once)
+        order = np.argsort(self.count, kind="stable")
+        work = np.cumsum(self.count[order])
+        runs = np.split(order, np.searchsorted(work, np.arange(1, THREADS) * (work[-1] / THREADS)))
         with ThreadPoolExecutor(THREADS) as pool:
             list(pool.map(lambda rows: kernels.crest_fit(0, fit, rows), runs))
             self.k32[0], self.k32[1] = self.k1, self.k2
