@@ -61,7 +61,15 @@ crest field fitted in the tangent coordinates of the curvature fit (rotated to
 Cost: the per-vertex fits are sums over ball pairs (about 67 per vertex at
 ``rho = 4h``), taken in float32 over chunks of vertices with similar neighbour counts
 (rectangular ``(K, c)`` arrays, sums by ``einsum``), the 6 × 6 systems solved by a
-Cholesky vectorized over the chunk, chunks spread over two threads.
+Cholesky vectorized over the chunk, chunks spread over two threads. Where the compiled
+kernels are built (:mod:`voroskel.kernels`) the same fits run in C, eight centres at a
+time, bit for bit the numpy ones. For that the numpy code uses only arithmetic and
+square roots in the fits: the PCA's smallest eigenvalue is found by Newton steps
+(:func:`_chebyshev_root`) and the principal direction by a half-angle formula
+(:func:`_half_angle`), where numpy's SIMD ``arccos`` and ``arctan2`` round differently
+from the C library's; its sums run over the pairs in order (no operand of one column,
+whose sum numpy would take pairwise). These replaced ``arccos``/``arctan2`` at the
+rounding level: the robust lines of the seven meshes checked are unchanged.
 """
 
 from __future__ import annotations
