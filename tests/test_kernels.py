@@ -258,3 +258,22 @@ def test_the_crest_fits_refuse_wrong_arrays() -> None:
     bad[0] = -1
     with pytest.raises(ValueError, match="balls"):
         kernels.crest_fit(0, {**fit, "indices": bad}, rows)
+
+
+@needs_kernels
+def test_the_ball_rows_are_scipys_bucket_pass(monkeypatch: pytest.MonkeyPatch) -> None:
+    from scipy.spatial import cKDTree
+
+    from voroskel import crests
+
+    X = np.random.default_rng(4).uniform(0.0, 10.0, (3000, 3))
+    X[7] = X[8]  # a repeated point: its pair at distance 0
+    tree = cKDTree(X)
+    compiled = crests._ball(tree, len(X), 0.9)
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    reference = crests._ball(tree, len(X), 0.9)
+    for got, want in zip(compiled, reference, strict=True):
+        np.testing.assert_array_equal(got, want)
+    assert compiled[0][-1] > 2 * len(X)  # the balls hold neighbours, not only themselves
+    with pytest.raises(ValueError, match="indices"):
+        kernels.ball_rows(np.array([[0, len(X)]]), len(X))

@@ -844,6 +844,60 @@ static PyObject *crest_fit(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/*
+ * ball_rows(pairs, n, indptr, indices)
+ *
+ * CSR rows of the symmetric neighbour relation of pairs (m, 2) int32 (each unordered
+ * pair once, as cKDTree.query_pairs lists them) plus every point itself, laid out as
+ * scipy's COO -> CSR bucket pass lays out the entries (rows p0 -> p1 in pair order,
+ * then p1 -> p0, then the point itself): voroskel.crests._ball. indptr (n + 1) int64,
+ * indices (2 m + n) int32, both written.
+ */
+static PyObject *ball_rows(PyObject *self, PyObject *args) {
+    Py_buffer pairs, ptr, idx;
+    Py_ssize_t n;
+    if (!PyArg_ParseTuple(args, "y*nw*w*", &pairs, &n, &ptr, &idx)) return NULL;
+    const int32_t *P = (const int32_t *)pairs.buf;
+    int64_t *R = (int64_t *)ptr.buf;
+    int32_t *I = (int32_t *)idx.buf;
+    Py_ssize_t m = pairs.len / (Py_ssize_t)(2 * sizeof(int32_t));
+    int status = (n >= 0 && pairs.len == m * (Py_ssize_t)(2 * sizeof(int32_t)) &&
+                  ptr.len == (n + 1) * (Py_ssize_t)sizeof(int64_t) &&
+                  idx.len == (2 * m + n) * (Py_ssize_t)sizeof(int32_t)) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        for (Py_ssize_t v = 0; v <= n; v++) R[v] = 0;
+        for (Py_ssize_t k = 0; k < 2 * m && status == 0; k++) {
+            int32_t v = P[k];
+            if (v < 0 || v >= n) status = -2;
+            else R[v + 1]++;
+        }
+        if (status == 0) {
+            for (Py_ssize_t v = 0; v < n; v++) R[v + 1] += R[v] + 1; /* + the point itself */
+            int64_t *next = (int64_t *)malloc((size_t)(n > 0 ? n : 1) * sizeof(int64_t));
+            if (next == NULL) {
+                status = -1;
+            } else {
+                memcpy(next, R, (size_t)n * sizeof(int64_t));
+                for (Py_ssize_t k = 0; k < m; k++) I[next[P[2 * k]]++] = P[2 * k + 1];
+                for (Py_ssize_t k = 0; k < m; k++) I[next[P[2 * k + 1]]++] = P[2 * k];
+                for (Py_ssize_t v = 0; v < n; v++) I[next[v]++] = (int32_t)v;
+                free(next);
+            }
+        }
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&pairs);
+    PyBuffer_Release(&ptr);
+    PyBuffer_Release(&idx);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "ball_rows: bad sizes or point indices");
+        return NULL;
+    }
+    if (status == -1) return PyErr_NoMemory();
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -867,6 +921,8 @@ static PyMethodDef methods[] = {
      "corner_sums(faces, weights, n, out): see voroskel.orientation.vertex_normals."},
     {"crest_fit", crest_fit, METH_VARARGS,
      "crest_fit(which, P, N, indptr, indices, rows, ...): see voroskel.crests._Fitter."},
+    {"ball_rows", ball_rows, METH_VARARGS,
+     "ball_rows(pairs, n, indptr, indices): see voroskel.crests._ball."},
     {NULL, NULL, 0, NULL},
 };
 

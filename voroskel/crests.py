@@ -275,6 +275,8 @@ class _Field:
 def _ball(tree: cKDTree, n: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
     """CSR rows (``indptr``, ``indices``) of every vertex's ball, itself included."""
     p = tree.query_pairs(radius, output_type="ndarray").astype(np.int32)
+    if kernels.AVAILABLE:
+        return kernels.ball_rows(p, n)
     own = np.arange(n, dtype=np.int32)
     a = sp.coo_matrix((np.ones(2 * len(p) + n, dtype=np.int8),
                        (np.concatenate([p[:, 0], p[:, 1], own]),

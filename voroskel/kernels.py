@@ -251,3 +251,29 @@ def crest_fit(which: int, fit: dict[str, Any], rows: np.ndarray) -> None:
                   float(fit["wd_scale"]), float(fit["rho"]), float(fit["rho2"]), fit["k1"],
                   fit["k2"], fit["d1"], fit["d2"], fit["foot"], fit["keep"], fit["k32"],
                   fit["e1"], fit["e2"], fit["k1ss"], fit["k2ss"])
+
+
+def ball_rows(pairs: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """CSR rows of every point's ball from its pairs, the point itself included.
+
+    The compiled counterpart of the COO -> CSR pass in :func:`voroskel.crests._ball`:
+    row ``i`` lists, in pair order, the partners of the pairs ``(i, j)``, then of the
+    pairs ``(j, i)``, then ``i``.
+
+    Parameters
+    ----------
+    pairs : (m, 2) int array
+        Each unordered pair once.
+    n : int
+        Number of points.
+
+    Returns
+    -------
+    indptr : (n + 1,) int64 array
+    indices : (2 m + n,) int32 array
+    """
+    pairs = np.ascontiguousarray(pairs, dtype=np.int32)
+    indptr = np.empty(n + 1, dtype=np.int64)
+    indices = np.empty(2 * len(pairs) + n, dtype=np.int32)
+    _built().ball_rows(pairs, int(n), indptr, indices)
+    return indptr, indices
