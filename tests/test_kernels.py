@@ -277,3 +277,55 @@ def test_the_ball_rows_are_scipys_bucket_pass(monkeypatch: pytest.MonkeyPatch) -
     assert compiled[0][-1] > 2 * len(X)  # the balls hold neighbours, not only themselves
     with pytest.raises(ValueError, match="indices"):
         kernels.ball_rows(np.array([[0, len(X)]]), len(X))
+
+
+def _decimal_tokens(rng: np.random.Generator, n: int) -> list[str]:
+    """Decimal numbers of every shape the parser takes: signs, leading zeros, no integer
+    or no fraction part, exponents, 1-25 significant digits, tiny and huge values."""
+    out = []
+    for _ in range(n):
+        digits = "".join(rng.choice(list("0123456789"), size=int(rng.integers(1, 26))))
+        cut = int(rng.integers(0, len(digits) + 1))
+        body = digits[:cut] + ("." + digits[cut:] if rng.random() < 0.8 else digits[cut:])
+        if body.startswith("."):
+            body = ("0" if rng.random() < 0.5 else "") + body
+        if rng.random() < 0.4:
+            body += rng.choice(["e", "E"]) + rng.choice(["", "+", "-"]) + str(
+                int(rng.choice([rng.integers(0, 25), rng.integers(0, 330)])))
+        out.append(rng.choice(["", "-", "+"]) + body)
+    return out
+
+
+@needs_kernels
+@pytest.mark.parametrize("seed", [0, 1])
+def test_text_rows_read_the_doubles_numpy_reads(seed: int) -> None:
+    import io
+
+    rng = np.random.default_rng(seed)
+    tokens = _decimal_tokens(rng, 30000) + ["0", "-0.0", "9007199254740993", "1e22",
+                                            "1e23", "123456789012345678901234", "4.9e-324"]
+    tokens += ["1"] * (-len(tokens) % 3)
+    lines = [" ".join(tokens[i:i + 3]) + ("\t extra" if i % 7 == 0 else "")
+             for i in range(0, len(tokens), 3)]
+    text = ("\r\n".join(lines) + "\n\n").encode()
+    got = kernels.text_rows(text, 3, False)
+    want = np.loadtxt(io.BytesIO(text), usecols=(0, 1, 2), ndmin=2)
+    assert got is not None and got.shape == want.shape
+    np.testing.assert_array_equal(got.view(np.uint64), want.view(np.uint64))
+
+
+@needs_kernels
+def test_text_rows_read_integers_and_leave_the_unusual_to_numpy() -> None:
+    got = kernels.text_rows(b"3 0 1 2\n\n 3 2 1 -0\n3 +7 8 9\n", 0, True)
+    assert got is not None and got.dtype == np.int64
+    np.testing.assert_array_equal(got, [[3, 0, 1, 2], [3, 2, 1, 0], [3, 7, 8, 9]])
+    for block, ncols, integer in [
+        (b"3 0 1 2\n4 0 1 2 3\n", 0, True),  # ragged
+        (b"1.5 2 3\n", 0, True),  # a float among integers
+        (b"1 2\n", 3, False),  # short
+        (b"1 2 nan\n", 3, False), (b"1 2 inf\n", 3, False), (b"0x1p3 2 3\n", 3, False),
+        (b"1 2 3 # a comment\n", 3, False), (b"1 2 3\xc2\xa0\n", 3, False),
+        (b"1 2 3e\n", 3, False), (b"1 2 .\n", 3, False), (b"\n \n", 3, False),
+        (b"1234567890123456789 0 0\n", 0, True),  # past 18 digits
+    ]:
+        assert kernels.text_rows(block, ncols, integer) is None, block

@@ -10,6 +10,7 @@
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <locale.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -898,6 +899,175 @@ static PyObject *ball_rows(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/*
+ * text_rows(data, ncols, integer) -> (bytearray, ncols) or None
+ *
+ * The fast path of voroskel.io.read._rows (numpy.loadtxt of whitespace-separated
+ * rows): the first ncols numbers of every non-blank line (ncols 0: all of them, as
+ * many on every line as on the first), as float64 or int64. None, for numpy to
+ * decide, wherever this parser could read differently from loadtxt: a token other
+ * than [+-]digits[.digits][(e|E)[+-]digits] (integers: [+-] and at most 18 digits), a
+ * '#', a byte outside printable ASCII and white space, a short or ragged line, no
+ * rows. The doubles are numpy's (correctly rounded): a significand of at most 2^53
+ * with a power of ten up to 10^22 is one exact product or quotient (Clinger's fast
+ * path); other tokens go to strtod, which rounds correctly too.
+ */
+static int is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
+
+static const double POW10[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                 1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+/* 1 and *out on success, 0 if a, b is not a plain decimal number */
+static int parse_double(const char *a, const char *b, double *out) {
+    const char *p = a;
+    int neg = 0;
+    if (p < b && (*p == '+' || *p == '-')) neg = *p++ == '-';
+    uint64_t w = 0;
+    int digits = 0, sig = 0, exp10 = 0;
+    for (; p < b && *p >= '0' && *p <= '9'; p++, digits++) {
+        if (sig < 19) {
+            if (w != 0 || *p != '0') sig++;
+            w = w * 10 + (uint64_t)(*p - '0');
+        } else {
+            exp10++; /* digits past 19: strtod decides */
+            sig++;
+        }
+    }
+    if (p < b && *p == '.') {
+        for (p++; p < b && *p >= '0' && *p <= '9'; p++, digits++) {
+            if (sig < 19) {
+                if (w != 0 || *p != '0') sig++;
+                w = w * 10 + (uint64_t)(*p - '0');
+                exp10--;
+            } else {
+                sig++;
+            }
+        }
+    }
+    if (digits == 0) return 0;
+    if (p < b && (*p == 'e' || *p == 'E')) {
+        p++;
+        int eneg = 0, e = 0, ed = 0;
+        if (p < b && (*p == '+' || *p == '-')) eneg = *p++ == '-';
+        for (; p < b && *p >= '0' && *p <= '9'; p++, ed++)
+            if (e < 100000) e = e * 10 + (*p - '0');
+        if (ed == 0) return 0;
+        exp10 += eneg ? -e : e;
+    }
+    if (p != b) return 0;
+    if (sig <= 19 && w <= (1ULL << 53) && exp10 >= -22 && exp10 <= 22) {
+        double v = (double)w;
+        v = exp10 < 0 ? v / POW10[-exp10] : v * POW10[exp10];
+        *out = neg ? -v : v;
+        return 1;
+    }
+    char tok[400];
+    if (b - a >= (Py_ssize_t)sizeof(tok)) return 0;
+    memcpy(tok, a, (size_t)(b - a));
+    tok[b - a] = 0;
+    *out = strtod(tok, NULL);
+    return 1;
+}
+
+static int parse_int(const char *a, const char *b, int64_t *out) {
+    const char *p = a;
+    int neg = 0;
+    if (p < b && (*p == '+' || *p == '-')) neg = *p++ == '-';
+    if (p == b || b - p > 18) return 0;
+    int64_t v = 0;
+    for (; p < b; p++) {
+        if (*p < '0' || *p > '9') return 0;
+        v = v * 10 + (*p - '0');
+    }
+    *out = neg ? -v : v;
+    return 1;
+}
+
+static PyObject *text_rows(PyObject *self, PyObject *args) {
+    Py_buffer data;
+    Py_ssize_t ncols;
+    int integer;
+    if (!PyArg_ParseTuple(args, "y*ni", &data, &ncols, &integer)) return NULL;
+    const char *point = localeconv()->decimal_point;
+    if (ncols < 0 || point[0] != '.' || point[1] != 0) { /* strtod would read "1,5" */
+        PyBuffer_Release(&data);
+        Py_RETURN_NONE;
+    }
+    const char *s = (const char *)data.buf, *end = s + data.len;
+    Py_ssize_t lines = 1;
+    for (const char *p = s; p < end; p++) lines += *p == '\n';
+    int fixed = ncols > 0;
+    if (ncols == 0) { /* the first non-blank line's count */
+        for (const char *p = s; p < end && ncols == 0; p++) {
+            for (; p < end && *p != '\n'; ) {
+                while (p < end && is_blank(*p)) p++;
+                if (p < end && *p != '\n') {
+                    ncols++;
+                    while (p < end && *p != '\n' && !is_blank(*p)) p++;
+                }
+            }
+        }
+    }
+    PyObject *out = NULL;
+    if (ncols > 0 && lines <= PY_SSIZE_T_MAX / 8 / ncols)
+        out = PyByteArray_FromStringAndSize(NULL, lines * ncols * 8);
+    if (out == NULL) {
+        PyBuffer_Release(&data);
+        if (PyErr_Occurred()) return NULL;
+        Py_RETURN_NONE;
+    }
+    double *D = (double *)PyByteArray_AS_STRING(out);
+    int64_t *I = (int64_t *)PyByteArray_AS_STRING(out);
+    Py_ssize_t rows = 0;
+    int ok = 1;
+    Py_BEGIN_ALLOW_THREADS
+    const char *p = s;
+    while (ok && p < end) {
+        Py_ssize_t k = 0;
+        while (p < end && *p != '\n') {
+            unsigned char c = (unsigned char)*p;
+            if (is_blank((char)c)) {
+                p++;
+                continue;
+            }
+            if (c < 33 || c > 126 || c == '#') {
+                ok = 0;
+                break;
+            }
+            const char *a = p;
+            while (p < end && *p != '\n' && !is_blank(*p)) p++;
+            if (k < ncols) {
+                Py_ssize_t at = rows * ncols + k;
+                if (!(integer ? parse_int(a, p, I + at) : parse_double(a, p, D + at))) {
+                    ok = 0;
+                    break;
+                }
+            }
+            k++;
+        }
+        if (!ok) break;
+        if (p < end) p++; /* the newline */
+        if (k == 0) continue; /* a blank line */
+        if (k < ncols || (!fixed && k != ncols)) {
+            ok = 0;
+            break;
+        }
+        rows++;
+    }
+    Py_END_ALLOW_THREADS
+    PyBuffer_Release(&data);
+    if (!ok || rows == 0) {
+        Py_DECREF(out);
+        Py_RETURN_NONE;
+    }
+    if (PyByteArray_Resize(out, rows * ncols * 8) < 0) {
+        Py_DECREF(out);
+        return NULL;
+    }
+    return Py_BuildValue("Nn", out, ncols);
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -923,6 +1093,8 @@ static PyMethodDef methods[] = {
      "crest_fit(which, P, N, indptr, indices, rows, ...): see voroskel.crests._Fitter."},
     {"ball_rows", ball_rows, METH_VARARGS,
      "ball_rows(pairs, n, indptr, indices): see voroskel.crests._ball."},
+    {"text_rows", text_rows, METH_VARARGS,
+     "text_rows(data, ncols, integer) -> (bytearray, ncols) or None: see voroskel.io.read."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -277,3 +277,29 @@ def ball_rows(pairs: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     indices = np.empty(2 * len(pairs) + n, dtype=np.int32)
     _built().ball_rows(pairs, int(n), indptr, indices)
     return indptr, indices
+
+
+def text_rows(block: bytes, ncols: int, integer: bool) -> np.ndarray | None:
+    """Rows of whitespace-separated numbers as ``numpy.loadtxt`` reads them, or None.
+
+    The first ``ncols`` numbers of every non-blank line (0: all, as many on every line
+    as on the first), float64 or (``integer``) int64: the compiled fast path of
+    :func:`voroskel.io.read._rows`. None wherever it could read differently from
+    numpy (an unusual token, a comment, ragged rows; see ``text_rows`` in
+    ``_kernels.c``): the caller then asks numpy.
+
+    Parameters
+    ----------
+    block : bytes
+    ncols : int
+    integer : bool
+
+    Returns
+    -------
+    (rows, ncols) array or None
+    """
+    got = _built().text_rows(block, int(ncols), int(bool(integer)))
+    if got is None:
+        return None
+    data, width = got
+    return np.frombuffer(data, dtype=np.int64 if integer else np.float64).reshape(-1, width)
