@@ -922,3 +922,17 @@ def test_writers_make_normal_permissions(tmp_path: Path, umask_022: int) -> None
     for p in tmp_path.iterdir():
         assert stat.S_IMODE(p.stat().st_mode) == 0o644, p.name
         assert not re.match(r"\..*\.part$", p.name)
+
+
+def test_repair_finds_an_opposite_copy_in_an_otherwise_clean_mesh() -> None:
+    """Two triangles on the same three vertices, wound against each other, make a clean
+    two-sided pillow (every side has its twin): the repeat still goes."""
+    V, F = octahedron()
+    V = np.concatenate([V, [[3, 0, 0], [4, 0, 0], [3, 1, 0]]])
+    n = len(V)
+    F = np.concatenate([F, [[n - 3, n - 2, n - 1], [n - 3, n - 1, n - 2]]])
+    _, F2, report = repair_mesh(V, F)
+    assert report.removed_duplicate_faces == 1 and len(F2) == len(F) - 1
+    np.testing.assert_array_equal(F2[-1], [n - 3, n - 2, n - 1])  # the first one stays
+    _, F3, clean = repair_mesh(V, F[:-1])  # without the copy nothing is repaired
+    assert clean.removed_duplicate_faces == 0 and len(F3) == len(F) - 1

@@ -119,9 +119,15 @@ static PyObject *halfedge_twins(PyObject *self, PyObject *args) {
         Py_BEGIN_ALLOW_THREADS
         int64_t *start = (int64_t *)calloc((size_t)n + 1, sizeof(int64_t));
         int64_t *out = (int64_t *)malloc((size_t)(h3 > 0 ? h3 : 1) * sizeof(int64_t));
-        if (start == NULL || out == NULL) {
+        int32_t *head = (int32_t *)malloc((size_t)(h3 > 0 ? h3 : 1) * sizeof(int32_t));
+        if (start == NULL || out == NULL || head == NULL) {
             status = -1;
         } else {
+            for (Py_ssize_t f3 = 0; f3 < h3; f3 += 3) { /* the vertex each halfedge enters */
+                head[f3] = F[f3 + 1];
+                head[f3 + 1] = F[f3 + 2];
+                head[f3 + 2] = F[f3];
+            }
             for (Py_ssize_t h = 0; h < h3 && status == 0; h++) {
                 int32_t a = F[h];
                 if (a < 0 || a >= n) status = -2;
@@ -134,11 +140,10 @@ static PyObject *halfedge_twins(PyObject *self, PyObject *args) {
                 for (Py_ssize_t v = n; v > 0; v--) start[v] = start[v - 1];
                 start[0] = 0;
                 for (Py_ssize_t h = 0; h < h3 && status == 0; h++) {
-                    Py_ssize_t f3 = h - h % 3;
-                    int32_t a = F[h], b = F[f3 + (h % 3 + 1) % 3];
+                    int32_t a = F[h], b = head[h];
                     for (int64_t i = start[a]; i < start[a + 1]; i++) {
                         int64_t g = out[i];
-                        if (g != h && F[g - g % 3 + (g % 3 + 1) % 3] == b) {
+                        if (g != h && head[g] == b) {
                             status = 1;
                             break;
                         }
@@ -146,7 +151,7 @@ static PyObject *halfedge_twins(PyObject *self, PyObject *args) {
                     int64_t tw = -1;
                     for (int64_t i = start[b]; i < start[b + 1]; i++) {
                         int64_t g = out[i];
-                        if (F[g - g % 3 + (g % 3 + 1) % 3] == a) {
+                        if (head[g] == a) {
                             tw = g;
                             break;
                         }
@@ -157,6 +162,7 @@ static PyObject *halfedge_twins(PyObject *self, PyObject *args) {
         }
         free(start);
         free(out);
+        free(head);
         Py_END_ALLOW_THREADS
     }
     PyBuffer_Release(&faces);

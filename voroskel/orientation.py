@@ -34,6 +34,18 @@ class OrientationReport:
     boundary_edges: int
 
 
+
+def extent(V: np.ndarray) -> np.ndarray:
+    """``np.ptp(V, axis=0)``, the extent of points (n, 3) along each axis, column by column.
+
+    The same values; numpy reduces the short rows of an (n, 3) array along axis 0
+    several times slower than each column on its own.
+    """
+    V = np.asarray(V)
+    if len(V) == 0:
+        return np.ptp(V, axis=0)
+    return np.array([np.ptp(V[:, k]) for k in range(V.shape[1])], dtype=V.dtype)
+
 def _halfedges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tail, head and face of every halfedge (3 per triangle)."""
     tail = F.ravel()

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from voroskel.errors import InputError
-from voroskel.orientation import face_normals
+from voroskel.orientation import extent, face_normals
 from voroskel.properties import SIDES
 from voroskel.topology import connected_labels
 
@@ -78,7 +78,7 @@ def skeletal_normals(
     Xf = np.where(np.isfinite(X), X, 0.0)
     n = face_normals(Xf, F)
     length = np.linalg.norm(n, axis=1)
-    scale = np.ptp(V, axis=0).max()
+    scale = extent(V).max()
     good = valid_faces & (length > (scale * 1e-12) ** 2)
     sign = np.where(np.einsum("ij,ij->i", n, toward) < 0, -1.0, 1.0)
     # row by row over all triangles (the same doubles as on the good ones alone), then

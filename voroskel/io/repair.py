@@ -17,7 +17,7 @@ from voroskel.cstreams import silenced_c_output
 from voroskel.errors import InputError
 from voroskel.io.adapters import check_arrays, mesh_from_arrays
 from voroskel.io.read import read_mesh_arrays
-from voroskel.topology import check_clean, face_components
+from voroskel.topology import EdgeTopology, check_clean, face_components
 
 if TYPE_CHECKING:
     import openmesh as om
@@ -108,9 +108,11 @@ def repair_mesh(V: np.ndarray, F: np.ndarray, return_topology: bool = False) -> 
         report.merged_duplicate_vertices = merged
         report.warnings.append(f"merged {merged} duplicate vertices")
     F = _drop_degenerate_faces(V, F, report)
-    F = _drop_duplicate_faces(V, F, report)
-    V, F = _drop_unreferenced(V, F, report)
-    topo = check_clean(F, len(V))
+    topo = _clean_without_repeats(V, F)  # the usual mesh: nothing below changes it
+    if topo is None:
+        F = _drop_duplicate_faces(V, F, report)
+        V, F = _drop_unreferenced(V, F, report)
+        topo = check_clean(F, len(V))
     if topo is None:
         V, F = _orient_and_make_representable(V, F, report)
         # OpenMesh held all that is left: its edges are consistent and manifold
@@ -125,12 +127,12 @@ def repair_mesh(V: np.ndarray, F: np.ndarray, return_topology: bool = False) -> 
 
 def _drop_degenerate_faces(V: np.ndarray, F: np.ndarray, report: MeshReport) -> np.ndarray:
     """Triangles without a repeated vertex and with a non-zero area."""
-    from voroskel.orientation import face_normals
+    from voroskel.orientation import extent, face_normals
 
     a, b, c = F[:, 0], F[:, 1], F[:, 2]
     repeated = (a == b) | (b == c) | (c == a)
     n = face_normals(V, F)
-    scale = float(np.ptp(V, axis=0).max())
+    scale = float(extent(V).max())
     degenerate = repeated | (np.einsum("ij,ij->i", n, n) <= (scale * 1e-12) ** 4)
     if not degenerate.any():
         return F
@@ -139,6 +141,28 @@ def _drop_degenerate_faces(V: np.ndarray, F: np.ndarray, report: MeshReport) -> 
     if degenerate.all():
         raise InputError("every triangle of the mesh has zero area")
     return F[~degenerate]
+
+
+def _clean_without_repeats(V: np.ndarray, F: np.ndarray) -> EdgeTopology | None:
+    """:func:`check_clean`'s topology if the mesh needs no further repair, else None.
+
+    That is: every vertex is used, the mesh is clean, and no triangle repeats another's
+    vertices. In a clean mesh (no directed side twice) a repeated triangle can only be
+    an opposite copy, which holds the three twins of the other: so the sort of
+    :func:`_drop_duplicate_faces` is needed only when this check fails.
+    """
+    used = np.zeros(len(V), dtype=bool)
+    used[F.ravel()] = True
+    if not used.all():
+        return None
+    topo = check_clean(F, len(V))
+    if topo is None:
+        return None
+    across = topo.twin.reshape(-1, 3) // 3  # the face beyond each side (-1: none)
+    if ((across[:, 0] == across[:, 1]) & (across[:, 1] == across[:, 2])
+            & (across[:, 0] >= 0)).any():
+        return None
+    return topo
 
 
 def _drop_duplicate_faces(V: np.ndarray, F: np.ndarray, report: MeshReport) -> np.ndarray:
@@ -236,7 +260,9 @@ def merge_close_vertices(
     merged : int
         Number of vertices removed.
     """
-    diag = float(np.linalg.norm(np.ptp(V, axis=0)))
+    from voroskel.orientation import extent
+
+    diag = float(np.linalg.norm(extent(V)))
     radius = tolerance * diag
     n = len(V)
     # two points that close are also that close in x, and so is every point between
