@@ -239,8 +239,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="a quick run on a small built-in shape (no data needed)")
     ap.add_argument("--no-whole", action="store_true",
                     help="skip the whole-process runs from files")
-    ap.add_argument("--repeats", type=int, default=2,
-                    help="whole-process runs per case (the fastest is kept)")
+    ap.add_argument("--repeats", type=int, default=4,
+                    help="whole-process runs per case (the fastest is kept; these VMs "
+                         "vary by a quarter between runs)")
     a = ap.parse_args(argv)
     backends = a.backends or available_backends()
     out = Path(a.out)

@@ -111,7 +111,8 @@ def run_series(V: np.ndarray, F: np.ndarray, backends: list[str], stem: str,
                     print(f"    whole process {fmt} {b} {m}: {best['wall_s']:.2f} s, "
                           f"{best['peak_mb']:.0f} MB", file=sys.stderr, flush=True)
                     rows.append(best)
-    return {"rows": rows, "startup_s": startup_seconds(), "floor_s": CGAL_FLOOR_S}
+    return {"rows": rows, "startup_s": startup_seconds(), "floor_s": CGAL_FLOOR_S,
+            "repeats": repeats}
 
 
 def non_delaunay(t: dict[str, float]) -> dict[str, float]:
@@ -125,7 +126,8 @@ def report_lines(whole: dict, floor_case: bool) -> list[str]:
     lines = ["## From a file to the outputs (what a user runs)", "",
              "`voroskel extract FILE -o OUT -q --backend B --preset M` as a "
              "fresh process on each file (wall clock and peak resident memory of that "
-             "process; stage seconds from its `summary.json`; the fastest of the runs). "
+             "process; stage seconds from its `summary.json`; the fastest of "
+             f"{whole.get('repeats', 'the')} runs). "
              f"`x floor` is over CGAL's C++ Delaunay + circumcenters, {floor} s on the same "
              "points (measured on these machines; not runnable here). `/ Del.` is each "
              "stage over this run's own Delaunay step (CGAL-free). The skeleton stages of "
