@@ -329,3 +329,17 @@ def test_text_rows_read_integers_and_leave_the_unusual_to_numpy() -> None:
         (b"1234567890123456789 0 0\n", 0, True),  # past 18 digits
     ]:
         assert kernels.text_rows(block, ncols, integer) is None, block
+
+
+@needs_kernels
+def test_the_touching_tetrahedra_are_the_flagged_corners() -> None:
+    rng = np.random.default_rng(5)
+    tets = rng.integers(0, 500, (4000, 4)).astype(np.int32)
+    flags = rng.random(500) < 0.01
+    want = np.unique(np.flatnonzero(flags[tets.ravel()]) // 4)
+    got = kernels.touching(tets, flags)
+    assert len(want) > 10
+    np.testing.assert_array_equal(got, want)
+    assert len(kernels.touching(tets, np.zeros(500, dtype=bool))) == 0
+    with pytest.raises(ValueError, match="indices"):
+        kernels.touching(tets, flags[:100])  # corners past the last flag

@@ -1074,6 +1074,48 @@ static PyObject *text_rows(PyObject *self, PyObject *args) {
     return Py_BuildValue("Nn", out, ncols);
 }
 
+/*
+ * touching(tets, flags, out) -> k
+ *
+ * The tetrahedra (m, 4) int32 with a corner whose flag (n, uint8) is set, ascending,
+ * into out[:k] (m, int64): np.unique(np.flatnonzero(flags[tets.ravel()]) // 4) of
+ * voroskel.poles.classify_poles in one pass.
+ */
+static PyObject *touching(PyObject *self, PyObject *args) {
+    Py_buffer tets, flags, outs;
+    if (!PyArg_ParseTuple(args, "y*y*w*", &tets, &flags, &outs)) return NULL;
+    const int32_t *T = (const int32_t *)tets.buf;
+    const unsigned char *fl = (const unsigned char *)flags.buf;
+    int64_t *O = (int64_t *)outs.buf;
+    Py_ssize_t m = tets.len / (Py_ssize_t)(4 * sizeof(int32_t)), n = flags.len, k = 0;
+    int status = (tets.len == m * (Py_ssize_t)(4 * sizeof(int32_t)) &&
+                  outs.len == m * (Py_ssize_t)sizeof(int64_t)) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        for (Py_ssize_t t = 0; t < m && status == 0; t++) {
+            int hit = 0;
+            for (int c = 0; c < 4; c++) {
+                int32_t v = T[4 * t + c];
+                if (v < 0 || v >= n) {
+                    status = -2;
+                    break;
+                }
+                hit |= fl[v] != 0;
+            }
+            if (hit) O[k++] = t;
+        }
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&tets);
+    PyBuffer_Release(&flags);
+    PyBuffer_Release(&outs);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "touching: bad sizes or vertex indices");
+        return NULL;
+    }
+    return PyLong_FromSsize_t(k);
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -1101,6 +1143,8 @@ static PyMethodDef methods[] = {
      "ball_rows(pairs, n, indptr, indices): see voroskel.crests._ball."},
     {"text_rows", text_rows, METH_VARARGS,
      "text_rows(data, ncols, integer) -> (bytearray, ncols) or None: see voroskel.io.read."},
+    {"touching", touching, METH_VARARGS,
+     "touching(tets, flags, out) -> k: see voroskel.poles.classify_poles."},
     {NULL, NULL, 0, NULL},
 };
 

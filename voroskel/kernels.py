@@ -303,3 +303,24 @@ def text_rows(block: bytes, ncols: int, integer: bool) -> np.ndarray | None:
         return None
     data, width = got
     return np.frombuffer(data, dtype=np.int64 if integer else np.float64).reshape(-1, width)
+
+
+def touching(tets: np.ndarray, flags: np.ndarray) -> np.ndarray:
+    """Indices, ascending, of the tetrahedra with a corner whose flag is set.
+
+    The compiled counterpart of ``np.unique(np.flatnonzero(flags[tets.ravel()]) // 4)``
+    in :func:`voroskel.poles.classify_poles`.
+
+    Parameters
+    ----------
+    tets : (m, 4) int array
+    flags : (n,) bool array
+
+    Returns
+    -------
+    (k,) int64 array
+    """
+    tets = np.ascontiguousarray(tets, dtype=np.int32)
+    out = np.empty(len(tets), dtype=np.int64)
+    k = _built().touching(tets, np.ascontiguousarray(flags, dtype=np.uint8), out)
+    return out[:k].copy()

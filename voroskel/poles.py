@@ -282,7 +282,10 @@ def classify_poles(
         assert centers is not None and radii is not None and usable is not None
         # only the cells of the few fallback vertices matter
         # the corners of fallback vertices are few: find them in the flat corner list
-        near = np.unique(np.flatnonzero(fallback[tets.ravel()]) // 4)
+        if kernels.AVAILABLE:
+            near = kernels.touching(tets, fallback)
+        else:
+            near = np.unique(np.flatnonzero(fallback[tets.ravel()]) // 4)
         sub, c_sub = tets[near], centers[near]
         r = np.where(usable[near] & np.isfinite(radii[near]), radii[near], -np.inf)
         n = len(points)
