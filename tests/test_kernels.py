@@ -202,7 +202,9 @@ def test_vertex_normals_are_the_numpy_sums(monkeypatch: pytest.MonkeyPatch) -> N
     np.testing.assert_array_equal(compiled, orientation.vertex_normals(V, F))
 
 
-def _crest_fitter(V: np.ndarray, F: np.ndarray) -> object:
+def _crest_fitter(V: np.ndarray, F: np.ndarray, flip_every: int = 0) -> object:
+    """The crest fitter of a mesh; with ``flip_every``, that many vertices apart have
+    their normal turned over (a flipped noisy normal: the fit must follow its ball)."""
     from voroskel import crests, noise, topology
     from voroskel.orientation import vertex_normals
 
@@ -210,8 +212,24 @@ def _crest_fitter(V: np.ndarray, F: np.ndarray) -> object:
     est = noise.estimate_noise(V, F, edges)
     h = crests._corrected_h(V, edges, est)
     rho = crests.fit_radius(est.sigma, h)
-    return crests._Fitter(V, vertex_normals(V, F), rho, crests.KFIELD_RATIO * rho,
+    N = vertex_normals(V, F)
+    if flip_every:
+        N[::flip_every] *= -1.0
+    return crests._Fitter(V, N, rho, crests.KFIELD_RATIO * rho,
                           float(np.hypot(est.sigma, crests.ROBUST_FLOOR * h)))
+
+
+def _flipped_balls(fitter: object) -> int:
+    """How many centres take the majority's orientation over their own normal's."""
+    from voroskel import crests
+
+    rows = np.arange(fitter.n)
+    j, valid = fitter.neighbours(rows)
+    D = np.take(fitter.P, j, axis=1) - fitter.P[:, None, :]
+    w0 = np.maximum(1.0 - np.einsum("akc,akc->kc", D, D), 0.0) ** 2 * valid
+    nrm = crests._pca(w0, D, fitter.N)
+    agree = np.einsum("akc,ac->kc", np.take(fitter.N, j, axis=1), nrm) > 0
+    return int((2.0 * (w0 * agree).sum(axis=0) < w0.sum(axis=0)).sum())
 
 
 def _noisy(V: np.ndarray, F: np.ndarray, level: float, seed: int) -> tuple[np.ndarray, ...]:
@@ -220,21 +238,26 @@ def _noisy(V: np.ndarray, F: np.ndarray, level: float, seed: int) -> tuple[np.nd
 
 
 @needs_kernels
-@pytest.mark.parametrize("shape", ["torus", "block", "ellipsoid"])
+@pytest.mark.parametrize("shape", ["torus", "block", "ellipsoid", "flipped"])
 def test_the_crest_fits_are_the_numpy_fits(shape: str, monkeypatch: pytest.MonkeyPatch
                                            ) -> None:
-    # noise flips normals and makes the Tukey weights drop pairs; the block's creases
-    # leave centres whose ball crosses two sheets: every branch of the fit
-    if shape == "torus":
+    # noise makes the Tukey weights drop pairs and neighbours' normals disagree; the
+    # block's creases leave balls across two sheets; turned-over normals make centres
+    # take their ball's orientation: every branch of the fit
+    flip_every = 0
+    if shape in ("torus", "flipped"):
         V, F = _noisy(*shapes.torus(n_major=90, n_minor=36), 0.002, 0)
     elif shape == "block":
         V, F, _ = shapes.stepped_block(h=0.08)
         V, F = _noisy(V, F, 0.001, 1)
     else:
         V, F = shapes.ellipsoid(seed=3)
-    compiled = _crest_fitter(V, F).run()
+    if shape == "flipped":
+        flip_every = 9
+        assert _flipped_balls(_crest_fitter(V, F, flip_every)) > 100
+    compiled = _crest_fitter(V, F, flip_every).run()
     monkeypatch.setattr(kernels, "AVAILABLE", False)
-    reference = _crest_fitter(V, F).run()
+    reference = _crest_fitter(V, F, flip_every).run()
     for name in ("k1", "k2", "d1", "d2", "e1", "e2", "k1ss", "k2ss"):
         got, want = getattr(compiled, name), getattr(reference, name)
         assert np.isfinite(want).all(), name

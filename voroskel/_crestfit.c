@@ -1,11 +1,11 @@
 /*
- * The per-vertex fits of voroskel.crests (its _Fitter.quadric and _Fitter.kfield), one
- * centre at a time instead of numpy's chunks of centres.
+ * The per-vertex fits of voroskel.crests (its _Fitter.quadric and _Fitter.kfield), eight
+ * centres at a time (LANES, below) where numpy takes chunks of thousands.
  *
  * Bit for bit the numpy code: the same float32 and float64 operations in the same
  * order. numpy sums its (K, c) arrays over K one row after another, which is the loop
- * over a centre's neighbours here; its padding of short balls adds zeros, which change
- * no sum. Every sum below starts at 0 and adds in neighbour order, every product and
+ * over a lane's neighbours here; its padding of short balls (and this code's) adds
+ * zeros, which change no sum. Every sum below starts at 0 and adds in neighbour order, every product and
  * quotient is written in numpy's association, and only +, -, *, / and sqrt are used
  * (crests._chebyshev_root and crests._half_angle replace arccos and arctan2 for this).
  * np.maximum's NaN rule is kept by np_max. Built with -ffp-contract=off (setup.py).

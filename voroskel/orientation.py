@@ -34,7 +34,6 @@ class OrientationReport:
     boundary_edges: int
 
 
-
 def extent(V: np.ndarray) -> np.ndarray:
     """``np.ptp(V, axis=0)``, the extent of points (n, 3) along each axis, column by column.
 
@@ -45,6 +44,7 @@ def extent(V: np.ndarray) -> np.ndarray:
     if len(V) == 0:
         return np.ptp(V, axis=0)
     return np.array([np.ptp(V[:, k]) for k in range(V.shape[1])], dtype=V.dtype)
+
 
 def _halfedges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tail, head and face of every halfedge (3 per triangle)."""

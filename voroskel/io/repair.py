@@ -151,9 +151,7 @@ def _clean_without_repeats(V: np.ndarray, F: np.ndarray) -> EdgeTopology | None:
     an opposite copy, which holds the three twins of the other: so the sort of
     :func:`_drop_duplicate_faces` is needed only when this check fails.
     """
-    used = np.zeros(len(V), dtype=bool)
-    used[F.ravel()] = True
-    if not used.all():
+    if not _referenced(len(V), F).all():
         return None
     topo = check_clean(F, len(V))
     if topo is None:
@@ -193,11 +191,17 @@ def _drop_duplicate_faces(V: np.ndarray, F: np.ndarray, report: MeshReport) -> n
     return F[keep]
 
 
+def _referenced(n: int, F: np.ndarray) -> np.ndarray:
+    """(n,) bool: the vertices some triangle uses."""
+    used = np.zeros(n, dtype=bool)
+    used[F.ravel()] = True
+    return used
+
+
 def _drop_unreferenced(V: np.ndarray, F: np.ndarray, report: MeshReport
                        ) -> tuple[np.ndarray, np.ndarray]:
     """The vertices some triangle uses, renumbered in order."""
-    used = np.zeros(len(V), dtype=bool)
-    used[F.ravel()] = True
+    used = _referenced(len(V), F)
     if used.all():
         return V, F
     gone = int((~used).sum())
