@@ -385,6 +385,49 @@ def test_round_trip_of_outputs(tmp_path: Path) -> None:
     assert [p.tolist() for p in back["ravines"]] == [p.tolist() for p in r.ravines]
 
 
+def test_parallel_writers_write_the_same_bytes(tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """The files written by two threads at once are those one thread writes."""
+    import voroskel.output
+
+    r = voroskel.extract(shapes.demo_shape(4))
+    folders = {}
+    for writers in (1, 2):
+        monkeypatch.setattr(voroskel.output, "WRITERS", writers)
+        folders[writers] = tmp_path / f"w{writers}"
+        voroskel.write_outputs(r, folders[writers])
+    for name in OUTPUT_FILES:
+        a, b = (folders[w] / name for w in (1, 2))
+        if name == "summary.json":  # names its own folder
+            a, b = (f.read_text().replace(str(f.parent), "") for f in (a, b))
+            assert a == b
+        else:
+            assert a.read_bytes() == b.read_bytes(), name
+
+
+def test_failing_writer_leaves_no_output(tmp_path: Path,
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """A disk error in one writer thread: one OutputError, and none of the files."""
+    import errno
+
+    import voroskel.output
+    from voroskel.errors import OutputError
+
+    r = voroskel.extract(shapes.demo_shape(4))
+    real = voroskel.output.compact_skeleton
+
+    def full_disk(result: voroskel.Result, side: str) -> dict[str, np.ndarray]:
+        if side == "outer":
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(result, side)
+
+    monkeypatch.setattr(voroskel.output, "compact_skeleton", full_disk)
+    out = tmp_path / "out"
+    with pytest.raises(OutputError, match="No space left on device"):
+        voroskel.write_outputs(r, out)
+    assert list(out.iterdir()) == []
+
+
 def test_input_is_never_overwritten(tmp_path: Path) -> None:
     out = tmp_path / "out"
     out.mkdir()

@@ -40,6 +40,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +55,8 @@ from voroskel.result import Result
 
 OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",
                 "ridges.obj", "ravines.obj", "ridges.ply", "ravines.ply", "summary.json")
+#: Threads writing the output files at once.
+WRITERS = 2
 
 
 def _role(name: str) -> str:
@@ -209,20 +212,28 @@ def write_outputs(
 
 
 def _write_files(result: Result, stage: Path, out: Path) -> dict[str, Path]:
-    """Write every output file into ``stage``; the summary names their places in ``out``."""
+    """Write every output file into ``stage``; the summary names their places in ``out``.
+
+    The files are independent, and numpy and file writes release the GIL: they are
+    written by :data:`WRITERS` threads, the largest first (a fresh page-cache page is
+    as costly to fault in as a fresh array page, and the faults of two threads overlap).
+    """
     paths = {_role(name): stage / name for name in OUTPUT_FILES}
     surf = surface_export(result)
-    normals = surf[prop.V_NORMAL]
     summary = result.summary()
     comments = [f"voroskel {summary['voroskel_version']}"]
-    write_ply(paths["surface"], surf["V"], surf["F"],
-              vertex_data={"nx": normals[:, 0], "ny": normals[:, 1], "nz": normals[:, 2],
-                           **{_ply_name(k): np.nan_to_num(surf[k], nan=-1.0)
-                              for k in (prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER)}},
-              edges=surf["edges"], edge_element="mesh_edge",
-              edge_data={_ply_name(k): surf[k] for k in (prop.E_RIDGE, prop.E_RAVINE)},
-              comments=[*comments, "radius -1: pole undefined"])
-    for side in SIDES:
+
+    def surface() -> None:
+        normals = surf[prop.V_NORMAL]
+        write_ply(paths["surface"], surf["V"], surf["F"],
+                  vertex_data={"nx": normals[:, 0], "ny": normals[:, 1], "nz": normals[:, 2],
+                               **{_ply_name(k): np.nan_to_num(surf[k], nan=-1.0)
+                                  for k in (prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER)}},
+                  edges=surf["edges"], edge_element="mesh_edge",
+                  edge_data={_ply_name(k): surf[k] for k in (prop.E_RIDGE, prop.E_RAVINE)},
+                  comments=[*comments, "radius -1: pole undefined"])
+
+    def skeleton(side: str) -> None:
         a = compact_skeleton(result, side)
         write_ply(paths[f"{side}_skeleton"], a["V"], a["F"],
                   vertex_data={"surface_vertex": a["surface_vertex"],
@@ -230,12 +241,20 @@ def _write_files(result: Result, stage: Path, out: Path) -> dict[str, Path]:
                   edges=a["edges"], edge_element="skeletal_edge",
                   edge_data={_ply_name(k): a[k] for k in SKELETON_EDGE_PROPERTIES},
                   comments=[*comments, f"{side} skeletal mesh"])
-    for kind, key in (("ridges", prop.E_RIDGE), ("ravines", prop.E_RAVINE)):
-        write_polylines_obj(paths[kind], surf["V"], getattr(result, kind), kind)
-        e = surf["edges"][surf[key]]
-        used, local = np.unique(e, return_inverse=True)
-        write_ply(paths[f"{kind}_ply"], surf["V"][used], None, edges=local.reshape(-1, 2),
-                  edge_element="edge", comments=[*comments, f"{kind}: feature edges"])
+
+    def feature_lines() -> None:
+        for kind, key in (("ridges", prop.E_RIDGE), ("ravines", prop.E_RAVINE)):
+            write_polylines_obj(paths[kind], surf["V"], getattr(result, kind), kind)
+            e = surf["edges"][surf[key]]
+            used, local = np.unique(e, return_inverse=True)
+            write_ply(paths[f"{kind}_ply"], surf["V"][used], None,
+                      edges=local.reshape(-1, 2), edge_element="edge",
+                      comments=[*comments, f"{kind}: feature edges"])
+
+    jobs = [lambda: skeleton("inner"), lambda: skeleton("outer"), surface, feature_lines]
+    with ThreadPoolExecutor(WRITERS) as pool:
+        for done in [pool.submit(job) for job in jobs]:
+            done.result()  # the first error, after every writer has stopped
     summary["outputs"] = {k: str(out / v.name) for k, v in paths.items()}
     write_json(paths["summary"], summary)
     return paths
