@@ -181,6 +181,18 @@ def test_dihedral_noise_matches_the_spread_of_noisy_angles() -> None:
     assert rms == pytest.approx(np.mean(pred[inner]), rel=0.25)
 
 
+def test_dihedral_noise_of_some_edges_is_that_of_all_edges_there() -> None:
+    """exact_creases asks only for its candidates: each edge's value must not depend on
+    which other edges (and so which faces) are asked for at the same time."""
+    g = grid(19, 23, alternate=True)
+    rng = np.random.default_rng(3)
+    V = g.V + rng.normal(scale=0.05, size=g.V.shape)
+    full = creases.dihedral_noise(V, g.F, g.ef, 0.01)
+    for pick in (rng.random(len(g.ef)) < 0.05, (g.ef < 0).any(axis=1), np.arange(len(g.ef)) == 7):
+        part = creases.dihedral_noise(V, g.F, g.ef[pick], 0.01)
+        np.testing.assert_array_equal(part, full[pick])
+
+
 def test_a_cube_has_twelve_exact_convex_creases() -> None:
     # a cube of 2 x 2 squares per face: 8 corners, 12 edge midpoints, 6 face centres
     import itertools

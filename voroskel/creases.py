@@ -845,17 +845,21 @@ def dihedral_noise(V: np.ndarray, F: np.ndarray, edge_faces: np.ndarray,
     -------
     (m,) float array
     """
-    P = V[F]
+    both = (edge_faces >= 0).all(axis=1)
+    f = edge_faces[both]
+    # only the faces of these edges (exact_creases asks for its few candidates)
+    need = np.zeros(len(F), dtype=bool)
+    need[f.ravel()] = True
+    where = np.cumsum(need) - 1
+    P = V[F[need]]
     e = np.roll(P, -1, axis=1) - np.roll(P, 1, axis=1)  # the edge opposite each corner
     area2 = np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         # height_i = 2A / |opposite edge|: 1 / height_i² = |e_i|² / (2A)²
         g = np.einsum("fij,fij->f", e, e) / area2**2
     g = np.where(np.isfinite(g), g, np.inf)
-    both = (edge_faces >= 0).all(axis=1)
     out = np.full(len(edge_faces), np.inf)
-    f = edge_faces[both]
-    out[both] = sigma * np.sqrt(0.5 * (g[f[:, 0]] + g[f[:, 1]]))
+    out[both] = sigma * np.sqrt(0.5 * (g[where[f[:, 0]]] + g[where[f[:, 1]]]))
     return out
 
 
@@ -894,12 +898,17 @@ def exact_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: n
     f1 = np.where(both, edge_faces[:, 1], 0)
     both &= ok_f[f0] & ok_f[f1]
     angle = np.arccos(np.clip(np.einsum("ij,ij->i", n[f0], n[f1]), -1.0, 1.0))
-    sharp = both & (angle > np.radians(EXACT_ANGLE))
-    sharp &= angle > EXACT_Z * dihedral_noise(V, F, edge_faces, sigma)
+    # the noise bound and the side only where the angle bound holds: few edges
+    cand = np.flatnonzero(both & (angle > np.radians(EXACT_ANGLE)))
+    cand = cand[angle[cand] > EXACT_Z * dihedral_noise(V, F, edge_faces[cand], sigma)]
     # convex when the vertex of face 1 off the edge lies below face 0's plane
-    off = np.where(both, F[f1].sum(axis=1) - edges.sum(axis=1), edges[:, 0])
-    below = np.einsum("ij,ij->i", V[off] - V[edges[:, 0]], n[f0]) < 0
-    return sharp & below, sharp & ~below
+    off = F[f1[cand]].sum(axis=1) - edges[cand].sum(axis=1)
+    below = np.einsum("ij,ij->i", V[off] - V[edges[cand, 0]], n[f0[cand]]) < 0
+    ridge = np.zeros(len(edges), dtype=bool)
+    ravine = np.zeros(len(edges), dtype=bool)
+    ridge[cand[below]] = True
+    ravine[cand[~below]] = True
+    return ridge, ravine
 
 
 def is_clean(noise: NoiseEstimate) -> bool:
