@@ -302,6 +302,32 @@ def test_the_ball_rows_are_scipys_bucket_pass(monkeypatch: pytest.MonkeyPatch) -
         kernels.ball_rows(np.array([[0, len(X)]]), len(X))
 
 
+@needs_kernels
+@pytest.mark.parametrize("k", [1, 6, 10])
+def test_the_pair_sums_are_scipys_sparse_products(k: int,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    from scipy.spatial import cKDTree
+
+    from voroskel import creases
+
+    rng = np.random.default_rng(k)
+    X = rng.uniform(0.0, 10.0, (4000, 3))
+    X[7] = X[8]  # a repeated point: its pair at distance 0
+    # values whose sums depend on the order they are added in, and signed zeros
+    Q = rng.standard_normal((len(X), k)) * 10.0 ** rng.integers(-12, 12, (len(X), 1))
+    Q[::13] = -0.0
+    tree = cKDTree(X)
+    compiled = creases.ball_sums(tree, 1.1, Q)
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    reference = creases.ball_sums(tree, 1.1, Q)
+    np.testing.assert_array_equal(compiled.view(np.int64), reference.view(np.int64))
+    assert np.abs(compiled - Q).max() > 0  # the balls hold neighbours, not only themselves
+    with pytest.raises(ValueError, match="indices"):
+        kernels.pair_sums(np.array([[0, len(X)]]), Q)
+    with pytest.raises(ValueError, match=r"\(n, k\)"):
+        kernels.pair_sums(np.zeros((1, 2), dtype=np.int64), np.zeros(5))
+
+
 def _decimal_tokens(rng: np.random.Generator, n: int) -> list[str]:
     """Decimal numbers of every shape the parser takes: signs, leading zeros, no integer
     or no fraction part, exponents, 1-25 significant digits, tiny and huge values."""

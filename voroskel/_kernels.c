@@ -1116,6 +1116,65 @@ static PyObject *touching(PyObject *self, PyObject *args) {
     return PyLong_FromSsize_t(k);
 }
 
+/*
+ * pair_sums(pairs, Q, k, out)
+ *
+ * out[i] = (S1[i] + S2[i]) + Q[i], S1[i] the sum of Q[j] over the pairs (i, j) and
+ * S2[i] that of Q[j] over the pairs (j, i), each added in pair order from 0.0: bit for
+ * bit scipy's  coo(pairs) @ Q + coo(pairs).T @ Q + Q  (coo_matmat_dense adds
+ * 1.0 * Q[j] in nonzero order, and 1.0 * x is x) of voroskel.creases.ball_sums.
+ * pairs (m, 2) int64, Q and out (n, k) float64. The GIL is released.
+ */
+static PyObject *pair_sums(PyObject *self, PyObject *args) {
+    Py_buffer pairs, rows, outs;
+    Py_ssize_t k;
+    if (!PyArg_ParseTuple(args, "y*y*nw*", &pairs, &rows, &k, &outs)) return NULL;
+    const int64_t *P = (const int64_t *)pairs.buf;
+    const double *Q = (const double *)rows.buf;
+    double *O = (double *)outs.buf;
+    Py_ssize_t m = pairs.len / (Py_ssize_t)(2 * sizeof(int64_t));
+    Py_ssize_t n = k > 0 ? rows.len / (k * (Py_ssize_t)sizeof(double)) : 0;
+    int status = (k > 0 && pairs.len == m * (Py_ssize_t)(2 * sizeof(int64_t)) &&
+                  rows.len == n * k * (Py_ssize_t)sizeof(double) &&
+                  outs.len == rows.len) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        double *S = (double *)calloc((size_t)(n > 0 ? n * k : 1), sizeof(double));
+        if (S == NULL) {
+            status = -1;
+        } else {
+            memset(O, 0, (size_t)(n * k) * sizeof(double));
+            for (Py_ssize_t p = 0; p < m; p++) {
+                int64_t i = P[2 * p], j = P[2 * p + 1];
+                if (i < 0 || i >= n || j < 0 || j >= n) {
+                    status = -2;
+                    break;
+                }
+                double *a = O + i * k, *b = S + j * k;
+                const double *qi = Q + i * k, *qj = Q + j * k;
+                for (Py_ssize_t c = 0; c < k; c++) {
+                    a[c] += qj[c];
+                    b[c] += qi[c];
+                }
+            }
+            if (status == 0) {
+                for (Py_ssize_t x = 0; x < n * k; x++) O[x] = (O[x] + S[x]) + Q[x];
+            }
+            free(S);
+        }
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&pairs);
+    PyBuffer_Release(&rows);
+    PyBuffer_Release(&outs);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "pair_sums: bad sizes or point indices");
+        return NULL;
+    }
+    if (status == -1) return PyErr_NoMemory();
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -1145,6 +1204,8 @@ static PyMethodDef methods[] = {
      "text_rows(data, ncols, integer) -> (bytearray, ncols) or None: see voroskel.io.read."},
     {"touching", touching, METH_VARARGS,
      "touching(tets, flags, out) -> k: see voroskel.poles.classify_poles."},
+    {"pair_sums", pair_sums, METH_VARARGS,
+     "pair_sums(pairs, Q, k, out): see voroskel.creases.ball_sums."},
     {NULL, NULL, 0, NULL},
 };
 

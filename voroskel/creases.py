@@ -108,7 +108,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from voroskel import curves
+from voroskel import curves, kernels
 from voroskel.noise import NoiseEstimate
 from voroskel.orientation import face_normals
 from voroskel.sharpness import hysteresis
@@ -382,7 +382,10 @@ def ball_sums(tree: cKDTree, radius: float, Q: np.ndarray) -> np.ndarray:
     (n, k) float array
     """
     n = tree.n
-    pairs = tree.query_pairs(radius, output_type="ndarray").astype(np.int32)
+    pairs = tree.query_pairs(radius, output_type="ndarray")
+    if kernels.AVAILABLE:  # the same sums in one pass
+        return kernels.pair_sums(pairs, Q)
+    pairs = pairs.astype(np.int32)
     # each pair once; the sparse product in both directions, plus the point itself
     up = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     return up @ Q + up.T @ Q + Q

@@ -279,6 +279,32 @@ def ball_rows(pairs: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     return indptr, indices
 
 
+def pair_sums(pairs: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """``Σ_j Q[j]`` over each point's pairs, both ways, plus its own row.
+
+    The compiled counterpart of the sparse products of
+    :func:`voroskel.creases.ball_sums`, bit for bit: ``up @ Q + up.T @ Q + Q`` with
+    ``up`` the COO matrix of ones at the pairs (scipy adds in pair order).
+
+    Parameters
+    ----------
+    pairs : (m, 2) int array
+        Each unordered pair once, as ``cKDTree.query_pairs`` gives them.
+    Q : (n, k) float array
+
+    Returns
+    -------
+    (n, k) float64 array
+    """
+    Q = np.ascontiguousarray(Q, dtype=np.float64)
+    if Q.ndim != 2 or Q.shape[1] == 0:
+        raise ValueError(f"pair_sums: Q must be (n, k) with k > 0, got {Q.shape}")
+    out = np.empty_like(Q)
+    _built().pair_sums(np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2), Q,
+                       Q.shape[1], out)
+    return out
+
+
 def text_rows(block: bytes, ncols: int, integer: bool) -> np.ndarray | None:
     """Rows of whitespace-separated numbers as ``numpy.loadtxt`` reads them, or None.
 
