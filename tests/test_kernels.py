@@ -328,6 +328,31 @@ def test_the_pair_sums_are_scipys_sparse_products(k: int,
         kernels.pair_sums(np.zeros((1, 2), dtype=np.int64), np.zeros(5))
 
 
+@needs_kernels
+def test_the_wedge_sums_are_the_numpy_bincounts() -> None:
+    from voroskel import creases
+
+    rng = np.random.default_rng(5)
+    k, p = 300, 40000
+    row = np.sort(rng.integers(0, k - 1, p))  # the last centre has no point
+    t, s, z = (rng.uniform(-3.0, 3.0, p) * 10.0 ** rng.integers(-6, 2, p) for _ in range(3))
+    t[:50] = np.linspace(-2.5, 2.5, 50)  # on the cell borders, and outside the scan
+    w = rng.uniform(0.1, 2.0, p)
+    offsets = np.linspace(-creases.OFFSET_RANGE, creases.OFFSET_RANGE,
+                          round(2 * creases.OFFSET_RANGE / creases.OFFSET_STEP) + 1)
+    want = creases._wedge_sums(row, t, s, z, w, k, offsets)
+    got = creases._WedgeSums(*kernels.wedge_sums(row, t, s, z, w, k, len(offsets),
+                                                 offsets[0], creases.OFFSET_STEP))
+    for name in ("G", "bx", "w", "wzz", "g_q", "wzt2", "wt4", "wt2", "wt", "count", "cells"):
+        a, b = getattr(got, name), getattr(want, name)
+        assert a.shape == b.shape, name
+        np.testing.assert_array_equal(a.view(np.int64), b.view(np.int64), err_msg=name)
+    assert want.count[-1] == 0  # the last cell's running sum of w is all of w:
+    np.testing.assert_allclose(want.cells[0, :, -1, 0], want.w, rtol=1e-12)
+    with pytest.raises(ValueError, match="centre indices"):
+        kernels.wedge_sums(np.full(p, k), t, s, z, w, k, len(offsets), offsets[0], 0.125)
+
+
 def _decimal_tokens(rng: np.random.Generator, n: int) -> list[str]:
     """Decimal numbers of every shape the parser takes: signs, leading zeros, no integer
     or no fraction part, exponents, 1-25 significant digits, tiny and huge values."""

@@ -1175,6 +1175,103 @@ static PyObject *pair_sums(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/*
+ * wedge_sums(row, t, s, z, w, K, off0, step, acc, count, cells)
+ *
+ * The per-centre sums of voroskel.creases._wedge_sums in one pass over the points,
+ * each added in point order as numpy's bincounts add them, from the same products
+ * (b = 1, t, s*s, s, s*t; wb_a = w * b_a): acc (k, 31) holds G's upper triangle
+ * (wb_a * b_b, a <= b, row by row), wb_a * z, w, (w*z)*z, wb_a * t2, (w*z)*t2,
+ * (w*t2)*t2, w*t2, w*t (t2 = t*t); count (k) int64 the points; cells (2, k, K + 1, 6)
+ * q (cells[0]) and q*t (cells[1]) per t-cell for q = wb_0 .. wb_4, w*z, the cell
+ * floor((t - off0) / step) + 1 clipped to 0 .. K, then summed over the cells as
+ * numpy's cumsum does (x[j] = x[j-1] + x[j]). row int64, t, s, z, w float64 (p). The
+ * GIL is released.
+ */
+static PyObject *wedge_sums(PyObject *self, PyObject *args) {
+    Py_buffer rows, tb, sb, zb, wbuf, accb, countb, cellb;
+    Py_ssize_t K;
+    double off0, step;
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*nddw*w*w*", &rows, &tb, &sb, &zb, &wbuf, &K,
+                          &off0, &step, &accb, &countb, &cellb)) return NULL;
+    const int64_t *R = (const int64_t *)rows.buf;
+    const double *T = (const double *)tb.buf, *S = (const double *)sb.buf;
+    const double *Z = (const double *)zb.buf, *W = (const double *)wbuf.buf;
+    double *A = (double *)accb.buf, *C = (double *)cellb.buf;
+    int64_t *N = (int64_t *)countb.buf;
+    Py_ssize_t p = rows.len / (Py_ssize_t)sizeof(int64_t);
+    Py_ssize_t k = countb.len / (Py_ssize_t)sizeof(int64_t);
+    Py_ssize_t plen = p * (Py_ssize_t)sizeof(double);
+    Py_ssize_t span = k * (K + 1);
+    int status = (K > 0 && rows.len == p * (Py_ssize_t)sizeof(int64_t) && tb.len == plen &&
+                  sb.len == plen && zb.len == plen && wbuf.len == plen &&
+                  countb.len == k * (Py_ssize_t)sizeof(int64_t) &&
+                  accb.len == k * 31 * (Py_ssize_t)sizeof(double) &&
+                  cellb.len == 12 * span * (Py_ssize_t)sizeof(double)) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        memset(A, 0, (size_t)(k * 31) * sizeof(double));
+        memset(N, 0, (size_t)k * sizeof(int64_t));
+        memset(C, 0, (size_t)(12 * span) * sizeof(double));
+        for (Py_ssize_t i = 0; i < p; i++) {
+            int64_t r = R[i];
+            if (r < 0 || r >= k) {
+                status = -2;
+                break;
+            }
+            double t = T[i], s = S[i], z = Z[i], w = W[i];
+            double b[5] = {1.0, t, s * s, s, s * t};
+            double wb[6];
+            for (int a = 0; a < 5; a++) wb[a] = w * b[a];
+            wb[5] = w * z;
+            double t2 = t * t;
+            double *acc = A + r * 31;
+            int x = 0;
+            for (int a = 0; a < 5; a++)
+                for (int c = a; c < 5; c++) acc[x++] += wb[a] * b[c];
+            for (int a = 0; a < 5; a++) acc[15 + a] += wb[a] * z;
+            acc[20] += w;
+            acc[21] += wb[5] * z;
+            for (int a = 0; a < 5; a++) acc[22 + a] += wb[a] * t2;
+            acc[27] += wb[5] * t2;
+            double wt2 = w * t2;
+            acc[28] += wt2 * t2;
+            acc[29] += wt2;
+            acc[30] += w * t;
+            N[r] += 1;
+            /* numpy: floor(...).astype(int64) + 1, clipped; NaN would clip to 0 */
+            double q = floor((t - off0) / step);
+            int64_t cell = q >= 0.0 ? (q < (double)K ? (int64_t)q + 1 : K) : 0;
+            double *h = C + (r * (K + 1) + cell) * 6;
+            for (int c = 0; c < 6; c++) {
+                h[c] += wb[c];
+                h[6 * span + c] += wb[c] * t;
+            }
+        }
+        if (status == 0) {
+            for (Py_ssize_t row = 0; row < 2 * k; row++) {
+                double *h = C + row * (K + 1) * 6;
+                for (Py_ssize_t j = 1; j <= K; j++)
+                    for (int c = 0; c < 6; c++) h[6 * j + c] = h[6 * (j - 1) + c] + h[6 * j + c];
+            }
+        }
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&rows);
+    PyBuffer_Release(&tb);
+    PyBuffer_Release(&sb);
+    PyBuffer_Release(&zb);
+    PyBuffer_Release(&wbuf);
+    PyBuffer_Release(&accb);
+    PyBuffer_Release(&countb);
+    PyBuffer_Release(&cellb);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "wedge_sums: bad sizes or centre indices");
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -1206,6 +1303,8 @@ static PyMethodDef methods[] = {
      "touching(tets, flags, out) -> k: see voroskel.poles.classify_poles."},
     {"pair_sums", pair_sums, METH_VARARGS,
      "pair_sums(pairs, Q, k, out): see voroskel.creases.ball_sums."},
+    {"wedge_sums", wedge_sums, METH_VARARGS,
+     "wedge_sums(row, t, s, z, w, K, off0, step, acc, count, cells): see voroskel.creases."},
     {NULL, NULL, 0, NULL},
 };
 

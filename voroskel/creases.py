@@ -610,23 +610,18 @@ def fit_wedges(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray, w: 
     offsets = np.linspace(-OFFSET_RANGE, OFFSET_RANGE,
                           round(2 * OFFSET_RANGE / OFFSET_STEP) + 1)
     K = len(offsets)
-
-    def sums(values: np.ndarray) -> np.ndarray:
-        return np.bincount(row, values, minlength=k)
-
-    base = (np.ones_like(t), t, s * s, s, s * t)
-    wb = [w * b for b in base]
-    G = np.empty((k, 5, 5))
-    for a in range(5):
-        for b in range(a, 5):
-            G[:, a, b] = G[:, b, a] = sums(wb[a] * base[b])
+    if kernels.AVAILABLE:  # the same sums in one pass over the points
+        m = _WedgeSums(*kernels.wedge_sums(row, t, s, z, w, k, K, offsets[0], OFFSET_STEP))
+    else:
+        m = _wedge_sums(row, t, s, z, w, k, offsets)
+    G = m.G
     trace = np.trace(G, axis1=1, axis2=2) / 5.0
     G += (RIDGE * np.maximum(trace, 1e-300))[:, None, None] * np.eye(5)
     Ginv = np.linalg.inv(G)
-    bx = np.stack([sums(q * z) for q in wb], axis=1)
+    bx = m.bx
     beta = np.einsum("kab,kb->ka", Ginv, bx)
-    weight = sums(w)
-    rss_x = np.maximum(sums(w * z * z) - np.einsum("ka,ka->k", bx, beta), 0.0)
+    weight = m.w
+    rss_x = np.maximum(m.wzz - np.einsum("ka,ka->k", bx, beta), 0.0)
 
     def update(g: np.ndarray, uz: np.ndarray, uu: np.ndarray, rows: slice = slice(None)
                ) -> tuple[np.ndarray, np.ndarray]:
@@ -638,23 +633,12 @@ def fit_wedges(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray, w: 
         c = np.where(ok, r / np.where(ok, den, 1.0), 0.0)
         return np.maximum(rss_x[rows, None] - c * r, 0.0), c
 
-    t2 = t * t
-    g_q = np.stack([sums(q * t2) for q in wb], axis=1)
-    rss_q = update(g_q[:, None, :], sums(w * z * t2)[:, None], sums(w * t2 * t2)[:, None])[0]
+    rss_q = update(m.g_q[:, None, :], m.wzt2[:, None], m.wt4[:, None])[0]
     # prefix sums over t-cells: cell c holds offsets[c-1] <= t < offsets[c]
-    cell = np.clip(np.floor((t - offsets[0]) / OFFSET_STEP).astype(np.int64) + 1, 0, K)
-    key = row * (K + 1) + cell
-    below = np.empty((k, K, 6))
-    below_t = np.empty((k, K, 6))
-    total = np.empty((k, 6))
-    total_t = np.empty((k, 6))
-    for c, qc in enumerate([*wb, w * z]):
-        for out, tot, v in ((below, total, qc), (below_t, total_t, qc * t)):
-            cum = np.cumsum(np.bincount(key, v, minlength=k * (K + 1)).reshape(k, K + 1), axis=1)
-            out[:, :, c] = cum[:, :K]
-            tot[:, c] = cum[:, K]
+    below, below_t = m.cells[0, :, :K], m.cells[1, :, :K]
+    total, total_t = m.cells[0, :, K], m.cells[1, :, K]
     dl = offsets[None, :, None]
-    uu = (sums(w * t2)[:, None] - 2.0 * offsets[None, :] * sums(w * t)[:, None]
+    uu = (m.wt2[:, None] - 2.0 * offsets[None, :] * m.wt[:, None]
           + offsets[None, :] ** 2 * weight[:, None])
     best = np.empty(k, dtype=np.int64)
     slope, rss_wedge = np.empty(k), np.empty(k)
@@ -671,7 +655,58 @@ def fit_wedges(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray, w: 
         at = np.arange(len(pick))
         best[b], slope[b], rss_wedge[b] = pick, c2[at, pick], rss_w[at, pick]
     return WedgeFits(offset=offsets[best], slope=slope, rss_wedge=rss_wedge,
-                     rss_quadric=rss_q[:, 0], weight=weight, count=np.bincount(row, minlength=k))
+                     rss_quadric=rss_q[:, 0], weight=weight, count=m.count)
+
+
+@dataclass
+class _WedgeSums:
+    """The per-centre sums of :func:`fit_wedges` (``w`` the weights, ``b`` the five
+    shared terms ``1, t, s², s, s t``): ``G`` (k, 5, 5) of ``w b_a b_b``, ``bx`` (k, 5)
+    of ``w b_a z``, ``w``, ``wzz`` of ``w z z``, ``g_q`` (k, 5) of ``w b_a t²``, ``wzt2``,
+    ``wt4``, ``wt2``, ``wt`` of ``w z t²``, ``w t² t²``, ``w t²``, ``w t``, the point
+    ``count``, and ``cells`` (2, k, K + 1, 6): up to each t-cell (cell c holds
+    ``offsets[c-1] <= t < offsets[c]``; a running sum over the cells) the sums of ``q``
+    (``cells[0]``) and ``q t`` (``cells[1]``) for ``q`` = ``w b_0 … w b_4, w z``."""
+
+    G: np.ndarray
+    bx: np.ndarray
+    w: np.ndarray
+    wzz: np.ndarray
+    g_q: np.ndarray
+    wzt2: np.ndarray
+    wt4: np.ndarray
+    wt2: np.ndarray
+    wt: np.ndarray
+    count: np.ndarray
+    cells: np.ndarray
+
+
+def _wedge_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
+                w: np.ndarray, k: int, offsets: np.ndarray) -> _WedgeSums:
+    """:class:`_WedgeSums` by numpy bincounts (the reference of ``kernels.wedge_sums``)."""
+    K = len(offsets)
+
+    def sums(values: np.ndarray) -> np.ndarray:
+        return np.bincount(row, values, minlength=k)
+
+    base = (np.ones_like(t), t, s * s, s, s * t)
+    wb = [w * b for b in base]
+    G = np.empty((k, 5, 5))
+    for a in range(5):
+        for b in range(a, 5):
+            G[:, a, b] = G[:, b, a] = sums(wb[a] * base[b])
+    t2 = t * t
+    cell = np.clip(np.floor((t - offsets[0]) / OFFSET_STEP).astype(np.int64) + 1, 0, K)
+    key = row * (K + 1) + cell
+    cells = np.empty((2, k, K + 1, 6))
+    for c, qc in enumerate([*wb, w * z]):
+        for j, v in enumerate((qc, qc * t)):
+            cells[j, :, :, c] = np.cumsum(
+                np.bincount(key, v, minlength=k * (K + 1)).reshape(k, K + 1), axis=1)
+    return _WedgeSums(G=G, bx=np.stack([sums(q * z) for q in wb], axis=1), w=sums(w),
+                      wzz=sums(w * z * z), g_q=np.stack([sums(q * t2) for q in wb], axis=1),
+                      wzt2=sums(w * z * t2), wt4=sums(w * t2 * t2), wt2=sums(w * t2),
+                      wt=sums(w * t), count=np.bincount(row, minlength=k), cells=cells)
 
 
 def suppress_non_maxima(X: np.ndarray, frame: np.ndarray, score: np.ndarray,

@@ -305,6 +305,46 @@ def pair_sums(pairs: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return out
 
 
+def wedge_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
+               w: np.ndarray, k: int, K: int, first: float, step: float) -> tuple:
+    """The per-centre sums of the crease wedge fits, in one pass over the points.
+
+    The compiled counterpart of :func:`voroskel.creases._wedge_sums`, bit for bit (the
+    same products, added in point order as its bincounts add them).
+
+    Parameters
+    ----------
+    row : (p,) int array
+        The centre (0 … k-1) of every point.
+    t, s, z, w : (p,) float arrays
+    k : int
+        Number of centres.
+    K : int
+        Number of offsets; the t-cells are ``floor((t - first) / step) + 1`` in 0 … K.
+    first, step : float
+        The first offset and the offsets' step.
+
+    Returns
+    -------
+    tuple
+        The fields of ``voroskel.creases._WedgeSums`` in order.
+    """
+    cols = [np.ascontiguousarray(a, dtype=np.float64) for a in (t, s, z, w)]
+    acc = np.empty((int(k), 31))
+    count = np.empty(int(k), dtype=np.int64)
+    cells = np.empty((2, int(k), int(K) + 1, 6))
+    _built().wedge_sums(np.ascontiguousarray(row, dtype=np.int64), *cols, int(K),
+                        float(first), float(step), acc, count, cells)
+    G = np.empty((int(k), 5, 5))
+    x = 0
+    for a in range(5):
+        for b in range(a, 5):
+            G[:, a, b] = G[:, b, a] = acc[:, x]
+            x += 1
+    return (G, acc[:, 15:20].copy(), acc[:, 20].copy(), acc[:, 21].copy(),
+            acc[:, 22:27].copy(), *(acc[:, c].copy() for c in range(27, 31)), count, cells)
+
+
 def text_rows(block: bytes, ncols: int, integer: bool) -> np.ndarray | None:
     """Rows of whitespace-separated numbers as ``numpy.loadtxt`` reads them, or None.
 
