@@ -329,6 +329,32 @@ def test_the_pair_sums_are_scipys_sparse_products(k: int,
 
 
 @needs_kernels
+@pytest.mark.parametrize("weighted", [False, True])
+def test_the_quadric_sums_are_the_numpy_bincounts(weighted: bool,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    from voroskel import noise
+
+    rng = np.random.default_rng(6)
+    k, p = 200, 30000
+    row = np.sort(rng.integers(0, k - 1, p))  # the last centre has no point
+    t, s, z = (rng.uniform(-1.0, 1.0, p) * 10.0 ** rng.integers(-6, 2, p) for _ in range(3))
+    w = rng.uniform(0.1, 2.0, p) if weighted else np.ones(p)
+    got = kernels.quadric_sums(row, t, s, z, w, k)
+    want = noise._quadric_sums(row, t, s, z, w, k)
+    for a, b in zip(got, want, strict=True):
+        assert a.shape == b.shape
+        np.testing.assert_array_equal(a.view(np.int64), b.view(np.int64))
+    fits = noise.quadric_residuals(row, t, s, z, k, w if weighted else None)
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    reference = noise.quadric_residuals(row, t, s, z, k, w if weighted else None)
+    for a, b in zip(fits, reference, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert reference[1][-1] == 0 and (reference[0][:-1] > 0).all()
+    with pytest.raises(ValueError, match="centre indices"):
+        kernels.quadric_sums(np.full(p, k), t, s, z, w, k)
+
+
+@needs_kernels
 def test_the_wedge_sums_are_the_numpy_bincounts() -> None:
     from voroskel import creases
 

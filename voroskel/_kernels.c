@@ -1272,6 +1272,69 @@ static PyObject *wedge_sums(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/*
+ * quadric_sums(row, t, s, z, w, acc, count)
+ *
+ * The sums of voroskel.noise.quadric_residuals in one pass over the points, each added
+ * in point order as numpy's bincounts add them, from the same products (b = 1, t, t*t,
+ * s*s, s, s*t; wb_a = w * b_a): acc (k, 28) holds G's upper triangle (wb_a * b_c,
+ * a <= c, row by row), then wb_a * z, then (w*z)*z; count (k) int64 the points. row
+ * int64, t, s, z, w float64 (p). The GIL is released.
+ */
+static PyObject *quadric_sums(PyObject *self, PyObject *args) {
+    Py_buffer rows, tb, sb, zb, wbuf, accb, countb;
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*w*w*", &rows, &tb, &sb, &zb, &wbuf, &accb,
+                          &countb)) return NULL;
+    const int64_t *R = (const int64_t *)rows.buf;
+    const double *T = (const double *)tb.buf, *S = (const double *)sb.buf;
+    const double *Z = (const double *)zb.buf, *W = (const double *)wbuf.buf;
+    double *A = (double *)accb.buf;
+    int64_t *N = (int64_t *)countb.buf;
+    Py_ssize_t p = rows.len / (Py_ssize_t)sizeof(int64_t);
+    Py_ssize_t k = countb.len / (Py_ssize_t)sizeof(int64_t);
+    Py_ssize_t plen = p * (Py_ssize_t)sizeof(double);
+    int status = (rows.len == p * (Py_ssize_t)sizeof(int64_t) && tb.len == plen &&
+                  sb.len == plen && zb.len == plen && wbuf.len == plen &&
+                  countb.len == k * (Py_ssize_t)sizeof(int64_t) &&
+                  accb.len == k * 28 * (Py_ssize_t)sizeof(double)) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        memset(A, 0, (size_t)(k * 28) * sizeof(double));
+        memset(N, 0, (size_t)k * sizeof(int64_t));
+        for (Py_ssize_t i = 0; i < p; i++) {
+            int64_t r = R[i];
+            if (r < 0 || r >= k) {
+                status = -2;
+                break;
+            }
+            double t = T[i], s = S[i], z = Z[i], w = W[i];
+            double b[6] = {1.0, t, t * t, s * s, s, s * t};
+            double wb[6];
+            for (int a = 0; a < 6; a++) wb[a] = w * b[a];
+            double *acc = A + r * 28;
+            int x = 0;
+            for (int a = 0; a < 6; a++)
+                for (int c = a; c < 6; c++) acc[x++] += wb[a] * b[c];
+            for (int a = 0; a < 6; a++) acc[21 + a] += wb[a] * z;
+            acc[27] += (w * z) * z;
+            N[r] += 1;
+        }
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&rows);
+    PyBuffer_Release(&tb);
+    PyBuffer_Release(&sb);
+    PyBuffer_Release(&zb);
+    PyBuffer_Release(&wbuf);
+    PyBuffer_Release(&accb);
+    PyBuffer_Release(&countb);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "quadric_sums: bad sizes or centre indices");
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -1303,6 +1366,8 @@ static PyMethodDef methods[] = {
      "touching(tets, flags, out) -> k: see voroskel.poles.classify_poles."},
     {"pair_sums", pair_sums, METH_VARARGS,
      "pair_sums(pairs, Q, k, out): see voroskel.creases.ball_sums."},
+    {"quadric_sums", quadric_sums, METH_VARARGS,
+     "quadric_sums(row, t, s, z, w, acc, count): see voroskel.noise.quadric_residuals."},
     {"wedge_sums", wedge_sums, METH_VARARGS,
      "wedge_sums(row, t, s, z, w, K, off0, step, acc, count, cells): see voroskel.creases."},
     {NULL, NULL, 0, NULL},

@@ -305,6 +305,43 @@ def pair_sums(pairs: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return out
 
 
+def quadric_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
+                 w: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                 np.ndarray]:
+    """The per-centre sums of :func:`voroskel.noise.quadric_residuals`, in one pass.
+
+    Bit for bit its bincounts (the same products, added in point order).
+
+    Parameters
+    ----------
+    row : (p,) int array
+        The centre (0 … k-1) of every point.
+    t, s, z, w : (p,) float arrays
+    k : int
+
+    Returns
+    -------
+    G : (k, 6, 6) float array
+        Sums of ``w b_a b_c`` for the terms ``b = 1, t, t², s², s, s t``.
+    rhs : (k, 6) float array
+        Sums of ``w b_a z``.
+    zz : (k,) float array
+        Sums of ``w z z``.
+    count : (k,) int64 array
+    """
+    cols = [np.ascontiguousarray(a, dtype=np.float64) for a in (t, s, z, w)]
+    acc = np.empty((int(k), 28))
+    count = np.empty(int(k), dtype=np.int64)
+    _built().quadric_sums(np.ascontiguousarray(row, dtype=np.int64), *cols, acc, count)
+    G = np.empty((int(k), 6, 6))
+    x = 0
+    for a in range(6):
+        for b in range(a, 6):
+            G[:, a, b] = G[:, b, a] = acc[:, x]
+            x += 1
+    return G, acc[:, 21:27].copy(), acc[:, 27].copy(), count
+
+
 def wedge_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
                w: np.ndarray, k: int, K: int, first: float, step: float) -> tuple:
     """The per-centre sums of the crease wedge fits, in one pass over the points.

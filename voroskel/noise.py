@@ -59,6 +59,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.special import gammaincinv
 
+from voroskel import kernels
 from voroskel.orientation import vertex_normals
 
 #: Quadric fit radius, in edge lengths: about two rings, enough points (≈ 11) for six
@@ -214,6 +215,22 @@ def quadric_residuals(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarr
         Points per centre.
     """
     w = np.ones_like(t) if weight is None else weight
+    if kernels.AVAILABLE:  # the same sums in one pass over the points
+        G, rhs, zz, count = kernels.quadric_sums(row, t, s, z, w, k)
+    else:
+        G, rhs, zz, count = _quadric_sums(row, t, s, z, w, k)
+    trace = np.trace(G, axis1=1, axis2=2) / 6.0
+    G += (RIDGE * np.maximum(trace, 1e-300))[:, None, None] * np.eye(6)
+    c = np.linalg.solve(G, rhs[..., None])[..., 0]
+    rss = np.maximum(zz - np.einsum("ka,ka->k", c, rhs), 0.0)
+    return rss, count
+
+
+def _quadric_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
+                  w: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray]:
+    """The sums of :func:`quadric_residuals` by numpy bincounts (the reference of
+    ``voroskel.kernels.quadric_sums``, which documents them)."""
     basis = (np.ones_like(t), t, t * t, s * s, s, s * t)
     G = np.empty((k, 6, 6))
     for a in range(6):
@@ -222,8 +239,4 @@ def quadric_residuals(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarr
             G[:, a, b] = G[:, b, a] = np.bincount(row, wa * basis[b], minlength=k)
     rhs = np.stack([np.bincount(row, w * f * z, minlength=k) for f in basis], axis=1)
     zz = np.bincount(row, w * z * z, minlength=k)
-    trace = np.trace(G, axis1=1, axis2=2) / 6.0
-    G += (RIDGE * np.maximum(trace, 1e-300))[:, None, None] * np.eye(6)
-    c = np.linalg.solve(G, rhs[..., None])[..., 0]
-    rss = np.maximum(zz - np.einsum("ka,ka->k", c, rhs), 0.0)
-    return rss, np.bincount(row, minlength=k)
+    return G, rhs, zz, np.bincount(row, minlength=k)
