@@ -328,6 +328,37 @@ def test_the_pair_sums_are_scipys_sparse_products(k: int,
         kernels.pair_sums(np.zeros((1, 2), dtype=np.int64), np.zeros(5))
 
 
+@pytest.mark.parametrize("compiled", [False, True])
+def test_pairs_within_a_radius_are_that_radius_query(compiled: bool,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """Filtered from a larger radius' pairs: the smaller query's pairs in its order,
+    also at radii that are exactly the distance of some pair (ties)."""
+    from scipy.spatial import cKDTree
+
+    from voroskel import creases
+
+    if compiled and not kernels.AVAILABLE:
+        pytest.skip("voroskel._kernels is not built")
+    monkeypatch.setattr(kernels, "AVAILABLE", compiled)
+    rng = np.random.default_rng(7)
+    X = rng.uniform(0.0, 20.0, (6000, 3))
+    X[1] = X[0] + [2.0, 0.0, 0.0]  # a pair at exactly the radius 2
+    tree = cKDTree(X, balanced_tree=False, compact_nodes=False)
+    dist, _ = tree.query(X[2:12], k=21)
+    radii = [2.0, *dist[:, 20]]  # each the distance of a pair
+    ties = 0
+    for r in radii:
+        r = float(r)
+        for radius in (r, np.nextafter(r, 0.0), np.nextafter(r, 9.0)):
+            big = tree.query_pairs(1.5 * radius, output_type="ndarray")
+            got = creases.pairs_within(X, big, radius)
+            want = tree.query_pairs(radius, output_type="ndarray")
+            np.testing.assert_array_equal(got, want)
+            d = X[got[:, 0]] - X[got[:, 1]]
+            ties += int(np.sum((d[:, 0] ** 2 + d[:, 1] ** 2) + d[:, 2] ** 2 == radius**2))
+    assert ties > 0  # some pairs sat exactly on the radius
+
+
 @needs_kernels
 @pytest.mark.parametrize("weighted", [False, True])
 def test_the_quadric_sums_are_the_numpy_bincounts(weighted: bool,

@@ -1335,6 +1335,56 @@ static PyObject *quadric_sums(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/*
+ * pairs_within(points, pairs, r2, out) -> k
+ *
+ * The first k rows of out (m, 2) int64 become, in order, the pairs (m, 2) int64 whose
+ * points (n, 3) float64 are within squared distance r2: d = p_i - p_j, kept when
+ * (d0*d0 + d1*d1) + d2*d2 <= r2, the sum and test of cKDTree.query_pairs, so a
+ * query's pairs filtered to a smaller radius are that radius' own query (see
+ * voroskel.creases.pairs_within). The GIL is released.
+ */
+static PyObject *pairs_within(PyObject *self, PyObject *args) {
+    Py_buffer pts, pairs, outs;
+    double r2;
+    if (!PyArg_ParseTuple(args, "y*y*dw*", &pts, &pairs, &r2, &outs)) return NULL;
+    const double *X = (const double *)pts.buf;
+    const int64_t *P = (const int64_t *)pairs.buf;
+    int64_t *O = (int64_t *)outs.buf;
+    Py_ssize_t n = pts.len / (Py_ssize_t)(3 * sizeof(double));
+    Py_ssize_t m = pairs.len / (Py_ssize_t)(2 * sizeof(int64_t));
+    int status = (pts.len == n * (Py_ssize_t)(3 * sizeof(double)) &&
+                  pairs.len == m * (Py_ssize_t)(2 * sizeof(int64_t)) &&
+                  outs.len == pairs.len) ? 0 : -2;
+    Py_ssize_t k = 0;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        for (Py_ssize_t q = 0; q < m; q++) {
+            int64_t i = P[2 * q], j = P[2 * q + 1];
+            if (i < 0 || i >= n || j < 0 || j >= n) {
+                status = -2;
+                break;
+            }
+            double d0 = X[3 * i] - X[3 * j], d1 = X[3 * i + 1] - X[3 * j + 1];
+            double d2 = X[3 * i + 2] - X[3 * j + 2];
+            if ((d0 * d0 + d1 * d1) + d2 * d2 <= r2) {
+                O[2 * k] = i;
+                O[2 * k + 1] = j;
+                k++;
+            }
+        }
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&pts);
+    PyBuffer_Release(&pairs);
+    PyBuffer_Release(&outs);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "pairs_within: bad sizes or point indices");
+        return NULL;
+    }
+    return PyLong_FromSsize_t(k);
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -1366,6 +1416,8 @@ static PyMethodDef methods[] = {
      "touching(tets, flags, out) -> k: see voroskel.poles.classify_poles."},
     {"pair_sums", pair_sums, METH_VARARGS,
      "pair_sums(pairs, Q, k, out): see voroskel.creases.ball_sums."},
+    {"pairs_within", pairs_within, METH_VARARGS,
+     "pairs_within(points, pairs, r2, out) -> k: see voroskel.creases.pairs_within."},
     {"quadric_sums", quadric_sums, METH_VARARGS,
      "quadric_sums(row, t, s, z, w, acc, count): see voroskel.noise.quadric_residuals."},
     {"wedge_sums", wedge_sums, METH_VARARGS,

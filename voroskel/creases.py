@@ -254,9 +254,16 @@ def detect_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: 
     L = np.linalg.norm(X[edges[:, 1]] - X[edges[:, 0]], axis=1)
     local = local_edge_length(edges, L, n) / L.mean()  # relative: noise inflates both alike
     tree = cKDTree(X, balanced_tree=False, compact_nodes=False)
-    votes = pca_votes(X, F, area, tree, PCA_RADIUS)
+    # one query for both balls: the smaller one's pairs are the larger one's filtered
+    wide = max(PCA_RADIUS, VOTE_RADIUS)
+    pairs = tree.query_pairs(wide, output_type="ndarray")
+
+    def ball(radius: float) -> np.ndarray:
+        return pairs if radius == wide else pairs_within(X, pairs, radius)
+
+    votes = pca_votes(X, F, area, tree, PCA_RADIUS, ball(PCA_RADIUS))
     clock.lap("normals")
-    C = ball_sums(tree, VOTE_RADIUS, votes)
+    C = ball_sums(tree, VOTE_RADIUS, votes, ball(VOTE_RADIUS))
     strength = crease_strength(C)
     band = strength > T_LOW
     bidx = np.flatnonzero(band)
@@ -367,7 +374,8 @@ def ring_average(edges: np.ndarray, x: np.ndarray, n: int, rounds: int) -> np.nd
     return x
 
 
-def ball_sums(tree: cKDTree, radius: float, Q: np.ndarray) -> np.ndarray:
+def ball_sums(tree: cKDTree, radius: float, Q: np.ndarray,
+              pairs: np.ndarray | None = None) -> np.ndarray:
     """``Σ_{|x_j - x_i| <= radius} Q_j`` for every point ``i`` of the tree.
 
     Parameters
@@ -376,19 +384,51 @@ def ball_sums(tree: cKDTree, radius: float, Q: np.ndarray) -> np.ndarray:
         Of the points.
     radius : float
     Q : (n, k) float array
+    pairs : (m, 2) int array, optional
+        ``tree.query_pairs(radius)`` as an array, if known (or :func:`pairs_within` of a
+        larger radius' pairs: the same pairs in the same order).
 
     Returns
     -------
     (n, k) float array
     """
     n = tree.n
-    pairs = tree.query_pairs(radius, output_type="ndarray")
+    if pairs is None:
+        pairs = tree.query_pairs(radius, output_type="ndarray")
     if kernels.AVAILABLE:  # the same sums in one pass
         return kernels.pair_sums(pairs, Q)
     pairs = pairs.astype(np.int32)
     # each pair once; the sparse product in both directions, plus the point itself
     up = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     return up @ Q + up.T @ Q + Q
+
+
+def pairs_within(X: np.ndarray, pairs: np.ndarray, radius: float) -> np.ndarray:
+    """The pairs, in order, whose points are within ``radius`` (Euclidean).
+
+    Kept where ``(d_x² + d_y²) + d_z² <= radius²``, ``d`` the difference of the two
+    points: the sum and the test ``cKDTree.query_pairs`` makes, and its pairs come in
+    the same order whatever the radius (a depth-first walk of the same tree). So the
+    pairs of a larger radius filtered here are those of ``query_pairs(radius)``, in its
+    order (tested, exact ties included), for the cost of one pass over them.
+
+    Parameters
+    ----------
+    X : (n, 3) float array
+        The tree's points.
+    pairs : (m, 2) int array
+        ``query_pairs`` of a radius at least ``radius``.
+    radius : float
+
+    Returns
+    -------
+    (k, 2) int array
+    """
+    if kernels.AVAILABLE:  # the same test in one pass
+        return kernels.pairs_within(X, pairs, radius)
+    d = X[pairs[:, 0]] - X[pairs[:, 1]]
+    return pairs[(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2]
+                 <= radius * radius]
 
 
 def _symmetric(S: np.ndarray) -> np.ndarray:
@@ -461,7 +501,7 @@ def eigenvector3(S: np.ndarray, lam: np.ndarray) -> np.ndarray:
 
 
 def pca_votes(X: np.ndarray, F: np.ndarray, area: np.ndarray, tree: cKDTree,
-              radius: float) -> np.ndarray:
+              radius: float, pairs: np.ndarray | None = None) -> np.ndarray:
     """Each vertex's vote ``A_p n_p n_pᵀ``, ``n_p`` its PCA normal.
 
     The PCA normal is the least principal axis of the area-weighted points within
@@ -480,6 +520,8 @@ def pca_votes(X: np.ndarray, F: np.ndarray, area: np.ndarray, tree: cKDTree,
     tree : cKDTree
         Of ``X``.
     radius : float
+    pairs : (m, 2) int array, optional
+        The pairs within ``radius``, if known (see :func:`ball_sums`).
 
     Returns
     -------
@@ -487,7 +529,7 @@ def pca_votes(X: np.ndarray, F: np.ndarray, area: np.ndarray, tree: cKDTree,
         Components xx, yy, zz, xy, xz, yz.
     """
     Q = np.concatenate([area[:, None], area[:, None] * X, area[:, None] * _outer6(X)], axis=1)
-    S = ball_sums(tree, radius, Q)
+    S = ball_sums(tree, radius, Q, pairs)
     W = np.maximum(S[:, 0], 1e-300)
     mean = S[:, 1:4] / W[:, None]
     cov = S[:, 4:] / W[:, None] - _outer6(mean)

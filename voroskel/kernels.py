@@ -305,6 +305,27 @@ def pair_sums(pairs: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return out
 
 
+def pairs_within(X: np.ndarray, pairs: np.ndarray, radius: float) -> np.ndarray:
+    """The pairs, in order, whose points are within ``radius``: the compiled
+    counterpart of :func:`voroskel.creases.pairs_within`, bit for bit.
+
+    Parameters
+    ----------
+    X : (n, 3) float array
+    pairs : (m, 2) int array
+    radius : float
+
+    Returns
+    -------
+    (k, 2) int64 array
+    """
+    pairs = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2)
+    out = np.empty_like(pairs)
+    k = _built().pairs_within(np.ascontiguousarray(X, dtype=np.float64), pairs,
+                              float(radius) * float(radius), out)
+    return out[:k]
+
+
 def quadric_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
                  w: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                  np.ndarray]:
