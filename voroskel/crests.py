@@ -732,14 +732,17 @@ def _crest_edges(mesh: _Mesh, k: np.ndarray, k_other: np.ndarray, e: np.ndarray,
     crossed[cand[ok]] = True
     snap = np.zeros(mesh.m, dtype=np.int64)
     snap[cand[ok]] = np.where(t[ok] < 0.5, i[ok], j[ok])
-    faces = np.unique(mesh.edge_faces[cand[ok]])
-    fe = mesh.face_edges[faces[faces >= 0]]
+    touched = np.zeros(len(mesh.face_edges) + 1, dtype=bool)  # the last slot: no face
+    touched[mesh.edge_faces[cand[ok]]] = True
+    fe = mesh.face_edges[np.flatnonzero(touched[:-1])]  # each once, ascending
     c = crossed[fe]
     fe, c = fe[c.sum(axis=1) >= 2], c[c.sum(axis=1) >= 2]
     seg = [mesh.lookup(snap[fe[c[:, a] & c[:, b], a]], snap[fe[c[:, a] & c[:, b], b]])
            for a, b in ((0, 1), (1, 2), (2, 0))]
     seg = np.concatenate(seg)
-    return np.unique(seg[seg >= 0])
+    found = np.zeros(mesh.m + 1, dtype=bool)  # the last slot: no edge (-1)
+    found[seg] = True
+    return np.flatnonzero(found[:-1])  # each once, ascending
 
 
 def _thin(mask: np.ndarray, mesh: _Mesh, d: np.ndarray) -> np.ndarray:
