@@ -328,6 +328,25 @@ def test_the_pair_sums_are_scipys_sparse_products(k: int,
         kernels.pair_sums(np.zeros((1, 2), dtype=np.int64), np.zeros(5))
 
 
+@needs_kernels
+def test_the_face_edge_rows_are_the_stable_sort(monkeypatch: pytest.MonkeyPatch) -> None:
+    from voroskel import crests, shapes
+    from voroskel.topology import edge_topology
+
+    V, F = shapes.torus(1.0, 0.4, 24, 12)
+    F = F[F[:, 0] != 0]  # a hole: boundary edges have one face (-1 on the other side)
+    t = edge_topology(F, len(V))
+    assert (t.edge_faces < 0).any()
+    compiled = crests._Mesh(V, F, t.edges, t.edge_faces, None).face_edges
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    reference = crests._Mesh(V, F, t.edges, t.edge_faces, None).face_edges
+    np.testing.assert_array_equal(compiled, reference)
+    assert (np.diff(compiled, axis=1) > 0).all()
+    lame = t.edge_faces.copy()
+    lame[lame == 5] = -1  # face 5 loses its sides: no rows, the caller decides
+    assert kernels.face_edge_rows(lame, len(F)) is None
+
+
 @pytest.mark.parametrize("compiled", [False, True])
 def test_pairs_within_a_radius_are_that_radius_query(compiled: bool,
                                                      monkeypatch: pytest.MonkeyPatch) -> None:

@@ -1385,6 +1385,53 @@ static PyObject *pairs_within(PyObject *self, PyObject *args) {
     return PyLong_FromSsize_t(k);
 }
 
+/*
+ * face_edge_rows(edge_faces, out) -> 0, or -1 if a face has not exactly three sides
+ *
+ * out (nf, 3) int64: the edges of every face in ascending order, as a stable sort of
+ * the (edge, side) entries of edge_faces (m, 2) int64 by face gives them (-1: no face;
+ * voroskel.crests._Mesh). The GIL is released.
+ */
+static PyObject *face_edge_rows(PyObject *self, PyObject *args) {
+    Py_buffer efb, outs;
+    if (!PyArg_ParseTuple(args, "y*w*", &efb, &outs)) return NULL;
+    const int64_t *EF = (const int64_t *)efb.buf;
+    int64_t *O = (int64_t *)outs.buf;
+    Py_ssize_t m = efb.len / (Py_ssize_t)(2 * sizeof(int64_t));
+    Py_ssize_t nf = outs.len / (Py_ssize_t)(3 * sizeof(int64_t));
+    int status = (efb.len == m * (Py_ssize_t)(2 * sizeof(int64_t)) &&
+                  outs.len == nf * (Py_ssize_t)(3 * sizeof(int64_t))) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        unsigned char *cnt = (unsigned char *)calloc((size_t)(nf > 0 ? nf : 1), 1);
+        if (cnt == NULL) {
+            status = -3;
+        } else {
+            for (Py_ssize_t q = 0; q < 2 * m && status == 0; q++) {
+                int64_t f = EF[q];
+                if (f < 0) continue;
+                if (f >= nf || cnt[f] >= 3) {
+                    status = -1;
+                    break;
+                }
+                O[3 * f + cnt[f]++] = q / 2;
+            }
+            for (Py_ssize_t f = 0; f < nf && status == 0; f++)
+                if (cnt[f] != 3) status = -1;
+            free(cnt);
+        }
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&efb);
+    PyBuffer_Release(&outs);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "face_edge_rows: bad sizes");
+        return NULL;
+    }
+    if (status == -3) return PyErr_NoMemory();
+    return PyLong_FromLong(status);
+}
+
 static PyMethodDef methods[] = {
     {"farthest", farthest, METH_VARARGS,
      "farthest(tets, radii, best_t, centers, points, dirs, sign): see voroskel.kernels."},
@@ -1416,6 +1463,8 @@ static PyMethodDef methods[] = {
      "touching(tets, flags, out) -> k: see voroskel.poles.classify_poles."},
     {"pair_sums", pair_sums, METH_VARARGS,
      "pair_sums(pairs, Q, k, out): see voroskel.creases.ball_sums."},
+    {"face_edge_rows", face_edge_rows, METH_VARARGS,
+     "face_edge_rows(edge_faces, out) -> 0 or -1: see voroskel.crests._Mesh."},
     {"pairs_within", pairs_within, METH_VARARGS,
      "pairs_within(points, pairs, r2, out) -> k: see voroskel.creases.pairs_within."},
     {"quadric_sums", quadric_sums, METH_VARARGS,

@@ -695,10 +695,13 @@ class _Mesh:
         key = np.minimum(self.i, self.j) * self.n + np.maximum(self.i, self.j)
         self.order = np.argsort(key)
         self.key = key[self.order]
-        face = edge_faces.ravel()
-        edge = np.repeat(np.arange(self.m), 2)
-        ok = face >= 0
-        self.face_edges = edge[ok][np.argsort(face[ok], kind="stable")].reshape(len(F), 3)
+        rows = kernels.face_edge_rows(edge_faces, len(F)) if kernels.AVAILABLE else None
+        if rows is None:
+            face = edge_faces.ravel()
+            edge = np.repeat(np.arange(self.m), 2)
+            ok = face >= 0
+            rows = edge[ok][np.argsort(face[ok], kind="stable")].reshape(len(F), 3)
+        self.face_edges = rows  # the edges of every face, ascending
 
     def lookup(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Row of the edge joining ``a[k]`` and ``b[k]`` (-1 if none or the same vertex)."""

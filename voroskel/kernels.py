@@ -305,6 +305,17 @@ def pair_sums(pairs: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return out
 
 
+def face_edge_rows(edge_faces: np.ndarray, nf: int) -> np.ndarray | None:
+    """The edges of every face, ascending, (nf, 3) int64; None unless every face has
+    exactly three (the caller's numpy path then decides).
+
+    The compiled counterpart of the stable sort in :class:`voroskel.crests._Mesh`.
+    """
+    out = np.empty((int(nf), 3), dtype=np.int64)
+    status = _built().face_edge_rows(np.ascontiguousarray(edge_faces, dtype=np.int64), out)
+    return out if status == 0 else None
+
+
 def pairs_within(X: np.ndarray, pairs: np.ndarray, radius: float) -> np.ndarray:
     """The pairs, in order, whose points are within ``radius``: the compiled
     counterpart of :func:`voroskel.creases.pairs_within`, bit for bit.
