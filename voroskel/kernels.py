@@ -337,6 +337,18 @@ def pairs_within(X: np.ndarray, pairs: np.ndarray, radius: float) -> np.ndarray:
     return out[:k]
 
 
+def _symmetric(acc: np.ndarray, d: int) -> np.ndarray:
+    """(k, d, d) symmetric matrices from the first columns of ``acc``: their upper
+    triangles row by row, as the kernels write them."""
+    G = np.empty((len(acc), d, d))
+    x = 0
+    for a in range(d):
+        for b in range(a, d):
+            G[:, a, b] = G[:, b, a] = acc[:, x]
+            x += 1
+    return G
+
+
 def quadric_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
                  w: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                  np.ndarray]:
@@ -365,13 +377,7 @@ def quadric_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
     acc = np.empty((int(k), 28))
     count = np.empty(int(k), dtype=np.int64)
     _built().quadric_sums(np.ascontiguousarray(row, dtype=np.int64), *cols, acc, count)
-    G = np.empty((int(k), 6, 6))
-    x = 0
-    for a in range(6):
-        for b in range(a, 6):
-            G[:, a, b] = G[:, b, a] = acc[:, x]
-            x += 1
-    return G, acc[:, 21:27].copy(), acc[:, 27].copy(), count
+    return _symmetric(acc, 6), acc[:, 21:27].copy(), acc[:, 27].copy(), count
 
 
 def wedge_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
@@ -404,13 +410,7 @@ def wedge_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
     cells = np.empty((2, int(k), int(K) + 1, 6))
     _built().wedge_sums(np.ascontiguousarray(row, dtype=np.int64), *cols, int(K),
                         float(first), float(step), acc, count, cells)
-    G = np.empty((int(k), 5, 5))
-    x = 0
-    for a in range(5):
-        for b in range(a, 5):
-            G[:, a, b] = G[:, b, a] = acc[:, x]
-            x += 1
-    return (G, acc[:, 15:20].copy(), acc[:, 20].copy(), acc[:, 21].copy(),
+    return (_symmetric(acc, 5), acc[:, 15:20].copy(), acc[:, 20].copy(), acc[:, 21].copy(),
             acc[:, 22:27].copy(), *(acc[:, c].copy() for c in range(27, 31)), count, cells)
 
 
