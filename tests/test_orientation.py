@@ -366,3 +366,21 @@ def test_orient_outward_with_openmesh_edge_faces_agrees() -> None:
     b = orient_outward(V, F, hn, on_hull, ef)
     np.testing.assert_array_equal(a[0], b[0])
     assert a[1:] == b[1:] == (2, 0)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 7, 8])
+def test_row_norms_are_numpys_bit_for_bit(k: int) -> None:
+    """Every magnitude (squares that overflow or underflow), NaN, infinity, signed zero."""
+    from voroskel.orientation import row_norms
+
+    rng = np.random.default_rng(k)
+    a = rng.standard_normal((20000, k)) * 10.0 ** rng.integers(-170, 170, (20000, 1))
+    a[::17, 0] = np.nan
+    a[::19, -1] = np.inf
+    a[::23] = -0.0
+    with np.errstate(all="ignore"):  # squares beyond the range are meant
+        np.testing.assert_array_equal(row_norms(a), np.linalg.norm(a, axis=1))
+        b = a.astype(np.float32)
+        assert row_norms(b).dtype == np.float32
+        np.testing.assert_array_equal(row_norms(b), np.linalg.norm(b, axis=1))
+    assert row_norms(np.zeros((0, k))).shape == (0,)

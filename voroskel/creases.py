@@ -110,7 +110,7 @@ from scipy.spatial import cKDTree
 
 from voroskel import curves, kernels
 from voroskel.noise import NoiseEstimate
-from voroskel.orientation import face_normals
+from voroskel.orientation import face_normals, row_norms
 from voroskel.sharpness import hysteresis
 
 #: PCA ball radius (h_c): enough vertices (≈ 30) for a stable normal under noise.
@@ -251,7 +251,7 @@ def detect_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: 
         return Creases(none, none.copy(), np.zeros(n), np.zeros(n, bool), np.zeros(n, bool))
     X = (V - V.mean(axis=0)) / noise.h_c
     area, vn = _vertex_areas_normals(X, F)
-    L = np.linalg.norm(X[edges[:, 1]] - X[edges[:, 0]], axis=1)
+    L = row_norms(X[edges[:, 1]] - X[edges[:, 0]])
     local = local_edge_length(edges, L, n) / L.mean()  # relative: noise inflates both alike
     tree = cKDTree(X, balanced_tree=False, compact_nodes=False)
     # one query for both balls: the smaller one's pairs are the larger one's filtered
@@ -316,14 +316,14 @@ def _vertex_areas_normals(X: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.
     """Barycentric vertex areas and unit area-weighted vertex normals."""
     n = len(X)
     fn = face_normals(X, F)
-    fa = 0.5 * np.linalg.norm(fn, axis=1)
+    fa = 0.5 * row_norms(fn)
     area = np.zeros(n)
     vn = np.zeros((n, 3))
     for k in range(3):
         area += np.bincount(F[:, k], fa / 3.0, minlength=n)
         for c in range(3):
             vn[:, c] += np.bincount(F[:, k], fn[:, c], minlength=n)
-    length = np.linalg.norm(vn, axis=1)
+    length = row_norms(vn)
     return area, vn / np.where(length > 0, length, 1.0)[:, None]
 
 
@@ -539,7 +539,7 @@ def pca_votes(X: np.ndarray, F: np.ndarray, area: np.ndarray, tree: cKDTree,
     if len(flat):
         on = np.isin(F, flat).any(axis=1)
         fn = face_normals(X, F[on])
-        fa = np.linalg.norm(fn, axis=1)
+        fa = row_norms(fn)
         fv = _outer6(fn / np.maximum(fa, 1e-300)[:, None]) * (fa / 6.0)[:, None]  # A_f / 3
         own = np.zeros((len(X), 6))
         for k in range(3):
@@ -811,7 +811,7 @@ def crease_edges(X: np.ndarray, edges: np.ndarray, along: np.ndarray, cand: np.n
                            & np.any(along[edges[:, 1]] != 0, axis=1))  # both ends in the band
     e0, e1 = edges[inner, 0], edges[inner, 1]
     d = X[e1] - X[e0]
-    L = np.linalg.norm(d, axis=1)
+    L = row_norms(d)
     a0, a1 = along[e0], along[e1]
     a = a0 + np.where(np.einsum("ij,ij->i", a0, a1) < 0, -1.0, 1.0)[:, None] * a1
     a /= np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-300)
@@ -933,7 +933,7 @@ def dihedral_noise(V: np.ndarray, F: np.ndarray, edge_faces: np.ndarray,
     where = np.cumsum(need) - 1
     P = V[F[need]]
     e = np.roll(P, -1, axis=1) - np.roll(P, 1, axis=1)  # the edge opposite each corner
-    area2 = np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+    area2 = row_norms(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]))
     with np.errstate(divide="ignore", invalid="ignore"):
         # height_i = 2A / |opposite edge|: 1 / height_i² = |e_i|² / (2A)²
         g = np.einsum("fij,fij->f", e, e) / area2**2
@@ -970,7 +970,7 @@ def exact_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: n
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     n = face_normals(V, F)
-    norm = np.linalg.norm(n, axis=1)
+    norm = row_norms(n)
     ok_f = norm > 0
     n = n / np.where(ok_f, norm, 1.0)[:, None]
     both = (edge_faces >= 0).all(axis=1)

@@ -84,7 +84,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from voroskel import curves, kernels
-from voroskel.orientation import vertex_normals
+from voroskel.orientation import row_norms, vertex_normals
 
 #: Fit radius coefficient, in h: ``rho = RHO_COEF (sigma/h)^RHO_POWER h`` (calibrated in
 #: the study on its tuning subset: 4h clean, about 6h at 0.25 %, 8h at 1 %).
@@ -717,7 +717,7 @@ class _Mesh:
         flip = np.where(np.einsum("ij,ij->i", di, dj) < 0, -1.0, 1.0)
         dbar = di + flip[:, None] * dj
         s = np.einsum("ij,ij->i", dbar, self.V[j] - self.V[i])
-        return flip, s / np.maximum(np.linalg.norm(dbar, axis=1), 1e-300)
+        return flip, s / np.maximum(row_norms(dbar), 1e-300)
 
 
 def _crest_edges(mesh: _Mesh, k: np.ndarray, k_other: np.ndarray, e: np.ndarray,
@@ -755,7 +755,7 @@ def _thin(mask: np.ndarray, mesh: _Mesh, d: np.ndarray) -> np.ndarray:
     across = np.zeros(mesh.m)
     i, j = mesh.i[sel], mesh.j[sel]
     across[sel] = np.abs(mesh.cross_direction(sel, d)[1]) / np.maximum(
-        np.linalg.norm(mesh.V[j] - mesh.V[i], axis=1), 1e-300)
+        row_norms(mesh.V[j] - mesh.V[i]), 1e-300)
     out = curves.break_triangles(mask, mesh.edges, mesh.edge_faces, across)
     for _ in range(THIN_ROUNDS):
         sel = np.flatnonzero(out)
@@ -798,7 +798,7 @@ def _close_gaps(mask: np.ndarray, mesh: _Mesh, along: np.ndarray, gap: float) ->
         return mask
     a, b = pr[:, 0], pr[:, 1]
     g = V[ends[b]] - V[ends[a]]
-    dist = np.linalg.norm(g, axis=1)
+    dist = row_norms(g)
     g /= np.maximum(dist[:, None], 1e-300)
     ok = (np.einsum("ij,ij->i", tan[a], g) > GAP_COS) & (np.einsum("ij,ij->i", tan[b], -g)
                                                           > GAP_COS)
@@ -863,7 +863,7 @@ def _keep_lines(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, strength: np
     _, lab = connected_components(g, directed=False)
     line = lab[a]
     nl = int(lab.max()) + 1
-    length = np.bincount(line, np.linalg.norm(V[a] - V[b], axis=1), nl)
+    length = np.bincount(line, row_norms(V[a] - V[b]), nl)
     z = np.minimum(strength[a], strength[b])
     strong = np.bincount(line, z >= Z_STRONG, nl) > 0
     out[se[strong[line] & (length[line] >= MIN_LENGTH * rho)]] = True

@@ -41,6 +41,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from voroskel.orientation import row_norms
+
 
 def _adjacency(edges: np.ndarray, n: int) -> sp.csr_matrix:
     a = sp.coo_matrix((np.ones(len(edges), dtype=np.int8), (edges[:, 0], edges[:, 1])),
@@ -78,7 +80,7 @@ def drop_short(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, min_length: f
     n = len(V)
     e = edges[mask]
     _, label = connected_components(_adjacency(e, n), directed=False)
-    length = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1)
+    length = row_norms(V[e[:, 0]] - V[e[:, 1]])
     total = np.bincount(label[e[:, 0]], weights=length, minlength=label.max() + 1)
     out = np.zeros_like(mask)
     out[np.flatnonzero(mask)[total[label[e[:, 0]]] >= min_length]] = True
@@ -226,17 +228,17 @@ def bridge_gaps(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, kept: np.nda
         for c in range(3):
             out_dir[:, c] += np.bincount(e[:, a], V[e[:, a], c] - V[e[:, b], c], minlength=n)
     gap = V[v] - V[u]
-    gap_len = np.linalg.norm(gap, axis=1)
+    gap_len = row_norms(gap)
     chain_end = deg[u] == 1
     od = out_dir[u]
-    od_len = np.linalg.norm(od, axis=1)
+    od_len = row_norms(od)
     ahead = np.einsum("ij,ij->i", gap, od) >= 0.5 * gap_len * od_len
     if along is not None:
         ahead = np.where(chain_end, ahead,
                          np.abs(np.einsum("ij,ij->i", gap, along[u])) >= 0.5 * gap_len)
     else:
         ahead |= ~chain_end
-    L = np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)
+    L = row_norms(V[edges[:, 0]] - V[edges[:, 1]])
     loop = comp[v] == comp[u]
     ok &= ahead & (~loop | (gap_len > 1.5 * np.median(L)))
     if not ok.any():
@@ -360,7 +362,7 @@ def prune_spurs(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, max_length: 
     for _ in range(rounds):
         idx = np.flatnonzero(out)
         e = edges[idx]
-        L = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1)
+        L = row_norms(V[e[:, 0]] - V[e[:, 1]])
         deg = np.bincount(e.ravel(), minlength=n)
         leaves = np.flatnonzero(deg == 1)
         if len(leaves) == 0:

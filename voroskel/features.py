@@ -20,12 +20,13 @@ from __future__ import annotations
 import numpy as np
 
 from voroskel import kernels
+from voroskel.orientation import row_norms
 from voroskel.sharpness import below
 
 
 def skeleton_distances(X: np.ndarray, V: np.ndarray) -> np.ndarray:
     """Distance of every skeletal vertex to its surface vertex, (n,) (NaN if undefined)."""
-    return np.linalg.norm(X - V, axis=1)
+    return row_norms(X - V)
 
 
 def distance_threshold(distances: np.ndarray, F: np.ndarray, valid_faces: np.ndarray,

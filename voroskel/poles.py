@@ -34,6 +34,7 @@ import numpy as np
 
 from voroskel import kernels
 from voroskel.errors import InputError
+from voroskel.orientation import row_norms
 
 
 @dataclass
@@ -168,7 +169,7 @@ def _locally_delaunay(
         # the corner of nb opposite the shared face is the one whose neighbour is t
         j = np.argmax(neighbors[nb] == t[:, None], axis=1)
         opp = tets[nb, j]
-        dist = np.linalg.norm(points[opp] - centers[t], axis=1)
+        dist = row_norms(points[opp] - centers[t])
         good[np.flatnonzero(has)[dist < radii[t] * (1.0 - 1e-6)]] = False
     return good
 
@@ -203,7 +204,7 @@ def _poles_once(
     plus = _centres_of(centers, t_plus, has_plus)
     # row by row (NaN rows where there is no p+): the same doubles as on the subset
     d = plus - points
-    length = np.linalg.norm(d, axis=1)
+    length = row_norms(d)
     plus_dir = d / np.where(length > 0, length, 1.0)[:, None]
     plus_dir[~has_plus] = 0.0
     plus_dir[on_hull] = hull_normals[on_hull]
@@ -309,8 +310,8 @@ def classify_poles(
         with np.errstate(invalid="ignore"):
             in_wrong = np.einsum("ij,ij->i", inner - points, normals) >= 0
             out_wrong = np.einsum("ij,ij->i", outer - points, normals) <= 0
-    r_in = np.linalg.norm(inner - points, axis=1)
-    r_out = np.linalg.norm(outer - points, axis=1)
+    r_in = row_norms(inner - points)
+    r_out = row_norms(outer - points)
     in_ok = np.isfinite(r_in) & ~in_wrong
     out_ok = np.isfinite(r_out) & ~out_wrong
     inner[~in_ok] = np.nan

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from voroskel.errors import InputError
-from voroskel.orientation import extent, face_normals
+from voroskel.orientation import extent, face_normals, row_norms
 from voroskel.properties import SIDES
 from voroskel.topology import connected_labels
 
@@ -77,7 +77,7 @@ def skeletal_normals(
     toward = fn if side == "inner" else -fn
     Xf = np.where(np.isfinite(X), X, 0.0)
     n = face_normals(Xf, F)
-    length = np.linalg.norm(n, axis=1)
+    length = row_norms(n)
     scale = extent(V).max()
     good = valid_faces & (length > (scale * 1e-12) ** 2)
     sign = np.where(np.einsum("ij,ij->i", n, toward) < 0, -1.0, 1.0)

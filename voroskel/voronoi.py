@@ -35,6 +35,7 @@ from voroskel import kernels
 from voroskel.backends import get_backend
 from voroskel.cstreams import silenced_c_output
 from voroskel.errors import DegenerateInputError
+from voroskel.orientation import row_norms
 
 
 @dataclass
@@ -342,6 +343,6 @@ def hull_vertex_normals(
             normals[:, c] += np.bincount(hull_facets[:, k], weights=fn[:, c], minlength=n)
     on_hull = np.zeros(n, dtype=bool)
     on_hull[hull_facets.ravel()] = True
-    length = np.linalg.norm(normals, axis=1)
+    length = row_norms(normals)
     normals[on_hull] /= np.where(length[on_hull] > 0, length[on_hull], 1.0)[:, None]
     return normals, on_hull
