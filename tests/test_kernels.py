@@ -417,7 +417,7 @@ def test_the_wedge_sums_are_the_numpy_bincounts() -> None:
     offsets = np.linspace(-creases.OFFSET_RANGE, creases.OFFSET_RANGE,
                           round(2 * creases.OFFSET_RANGE / creases.OFFSET_STEP) + 1)
     want = creases._wedge_sums(row, t, s, z, w, k, offsets)
-    got = creases._WedgeSums(*kernels.wedge_sums(row, t, s, z, w, k, len(offsets),
+    got = creases._WedgeSums(**kernels.wedge_sums(row, t, s, z, w, k, len(offsets),
                                                  offsets[0], creases.OFFSET_STEP))
     for name in ("G", "bx", "w", "wzz", "g_q", "wzt2", "wt4", "wt2", "wt", "count", "cells"):
         a, b = getattr(got, name), getattr(want, name)

@@ -653,7 +653,7 @@ def fit_wedges(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray, w: 
                           round(2 * OFFSET_RANGE / OFFSET_STEP) + 1)
     K = len(offsets)
     if kernels.AVAILABLE:  # the same sums in one pass over the points
-        m = _WedgeSums(*kernels.wedge_sums(row, t, s, z, w, k, K, offsets[0], OFFSET_STEP))
+        m = _WedgeSums(**kernels.wedge_sums(row, t, s, z, w, k, K, offsets[0], OFFSET_STEP))
     else:
         m = _wedge_sums(row, t, s, z, w, k, offsets)
     G = m.G
@@ -814,7 +814,7 @@ def crease_edges(X: np.ndarray, edges: np.ndarray, along: np.ndarray, cand: np.n
     L = row_norms(d)
     a0, a1 = along[e0], along[e1]
     a = a0 + np.where(np.einsum("ij,ij->i", a0, a1) < 0, -1.0, 1.0)[:, None] * a1
-    a /= np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-300)
+    a /= np.maximum(row_norms(a)[:, None], 1e-300)
     cos = np.abs(np.einsum("ij,ij->i", d, a)) / np.maximum(L, 1e-300)
     sel = np.zeros(len(edges), dtype=bool)
     sel[inner] = cand[e0] & cand[e1] & (cos >= ALONG_COS)

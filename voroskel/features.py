@@ -167,7 +167,7 @@ def _pair_through_junctions(e: np.ndarray, deg: np.ndarray, node: np.ndarray,
     size = np.diff(np.r_[start, len(v)])
     slot = np.arange(len(j)) - np.repeat(start, size)
     d = points[other[j]] - points[v]
-    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+    d /= np.maximum(row_norms(d)[:, None], 1e-300)
     width = int(size.max())
     dirs = np.zeros((len(start), width, 3))
     dirs[np.repeat(np.arange(len(start)), size), slot] = d

@@ -381,7 +381,8 @@ def quadric_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
 
 
 def wedge_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
-               w: np.ndarray, k: int, K: int, first: float, step: float) -> tuple:
+               w: np.ndarray, k: int, K: int, first: float, step: float
+               ) -> dict[str, np.ndarray]:
     """The per-centre sums of the crease wedge fits, in one pass over the points.
 
     The compiled counterpart of :func:`voroskel.creases._wedge_sums`, bit for bit (the
@@ -401,8 +402,8 @@ def wedge_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
 
     Returns
     -------
-    tuple
-        The fields of ``voroskel.creases._WedgeSums`` in order.
+    dict
+        The fields of ``voroskel.creases._WedgeSums`` by name.
     """
     cols = [np.ascontiguousarray(a, dtype=np.float64) for a in (t, s, z, w)]
     acc = np.empty((int(k), 31))
@@ -410,8 +411,10 @@ def wedge_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
     cells = np.empty((2, int(k), int(K) + 1, 6))
     _built().wedge_sums(np.ascontiguousarray(row, dtype=np.int64), *cols, int(K),
                         float(first), float(step), acc, count, cells)
-    return (_symmetric(acc, 5), acc[:, 15:20].copy(), acc[:, 20].copy(), acc[:, 21].copy(),
-            acc[:, 22:27].copy(), *(acc[:, c].copy() for c in range(27, 31)), count, cells)
+    columns = {"w": 20, "wzz": 21, "wzt2": 27, "wt4": 28, "wt2": 29, "wt": 30}
+    return {"G": _symmetric(acc, 5), "bx": acc[:, 15:20].copy(), "g_q": acc[:, 22:27].copy(),
+            **{name: acc[:, c].copy() for name, c in columns.items()},
+            "count": count, "cells": cells}
 
 
 def text_rows(block: bytes, ncols: int, integer: bool) -> np.ndarray | None:

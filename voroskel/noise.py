@@ -60,7 +60,7 @@ from scipy.spatial import cKDTree
 from scipy.special import gammaincinv
 
 from voroskel import kernels
-from voroskel.orientation import vertex_normals
+from voroskel.orientation import row_norms, vertex_normals
 
 #: Quadric fit radius, in edge lengths: about two rings, enough points (≈ 11) for six
 #: terms, small enough that curvature barely shows.
@@ -164,7 +164,7 @@ def _tangent_frames(normals: np.ndarray) -> np.ndarray:
     """(k, 3, 3) frames, rows: two tangent directions and the normal."""
     helper = np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
     a = np.cross(normals, helper)
-    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    a /= row_norms(a)[:, None]
     return np.stack([a, np.cross(normals, a), normals], axis=1)
 
 
