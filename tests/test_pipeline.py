@@ -9,7 +9,7 @@ import pytest
 
 import voroskel
 from voroskel import properties as prop
-from voroskel import shapes
+from voroskel import forked, shapes
 from voroskel.io import mesh_from_arrays
 from voroskel.pipeline import ROBUST_STAGES, STAGES
 
@@ -225,3 +225,56 @@ def test_keyword_parameters() -> None:
     with pytest.raises(voroskel.InputError,
                        match=r"'subdivisions'.*not a field of voroskel\.Params"):
         voroskel.extract((V, F), subdivisions=0)
+
+
+def _reversed(mesh: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    V, F = mesh
+    return V, F[:, ::-1].copy()
+
+
+@pytest.mark.skipif(not forked.available(), reason="needs fork (Linux)")
+@pytest.mark.parametrize("case, flipped, beside", [
+    ("outward", 0, True),  # the detectors' early run beside the Delaunay is kept
+    ("inward", 1, False),  # the orientation flips their mesh: they run again
+    ("inward, subdivided", 1, False),  # ... flips the input the fine surface came from
+])
+def test_robust_detectors_beside_the_delaunay_change_nothing(
+        case: str, flipped: int, beside: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    V, F, _ = shapes.stepped_block(h=0.1)  # creases of both kinds
+    mesh = _reversed((V, F)) if "inward" in case else (V, F)
+    params = voroskel.Params(method="robust", subdivide=None if "subdivided" in case else 0)
+    seen: list[str] = []
+    early = voroskel.extract(mesh, params, progress=lambda s, t, m: seen.append(s))
+    monkeypatch.setattr(forked, "available", lambda: False)
+    plain = voroskel.extract(mesh, params)
+    assert (early.stats["subdivision_rounds"] > 0) == ("subdivided" in case)
+    assert early.report.flipped_components == plain.report.flipped_components == flipped
+    assert early.stats["robust"]["detected_beside_delaunay"] is beside
+    assert plain.stats["robust"]["detected_beside_delaunay"] is False
+    assert early.stats["delaunay_child_process"]["peak_extra_bytes"] > 0
+    assert "delaunay_child_process" not in plain.stats
+    for name in (prop.V_POLE_INNER, prop.V_POLE_OUTER, prop.V_NORMAL, prop.E_RIDGE,
+                 prop.E_RAVINE):
+        np.testing.assert_array_equal(early.array(name), plain.array(name), err_msg=name)
+    assert early.array(prop.E_RIDGE).any() and early.array(prop.E_RAVINE).any()
+    assert early.stats["robust"] == {**plain.stats["robust"],
+                                     "detected_beside_delaunay": beside}
+    # the robust stages were timed once each, from the run that counted
+    assert set(early.timings) == set(plain.timings)
+    if beside:  # they started while the Delaunay was running
+        assert seen.index("noise") < seen.index("circumcenters")
+
+
+@pytest.mark.skipif(not forked.available(), reason="needs fork (Linux)")
+def test_a_delaunay_error_in_the_child_is_the_same_error(monkeypatch: pytest.MonkeyPatch
+                                                         ) -> None:
+    # a closed mesh squashed flat: it repairs, but its points span no volume
+    V, F = shapes.icosphere(3)
+    V = V * [1.0, 1.0, 0.0]
+    errors = []
+    for fork in (True, False):
+        monkeypatch.setattr(forked, "available", lambda fork=fork: fork)
+        with pytest.raises(voroskel.InputError) as info:
+            voroskel.extract((V, F), voroskel.Params(method="robust", subdivide=0))
+        errors.append((type(info.value), str(info.value)))
+    assert errors[0] == errors[1]

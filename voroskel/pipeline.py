@@ -12,6 +12,7 @@ import dataclasses
 import enum
 import itertools
 import os
+import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -21,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from voroskel import features, kernels, orientation, sharpness, smoothing, voronoi
+from voroskel import features, forked, kernels, orientation, sharpness, smoothing, voronoi
 from voroskel import properties as prop
 from voroskel.backends import get_backend, resolve_backend
 from voroskel.errors import InputError
@@ -187,13 +188,25 @@ def prepare_surface(
 
 def compute_poles(
     surface: Topology, params: Params, report: MeshReport | None = None,
-    timer: _Timer | None = None,
+    timer: _Timer | None = None, tet: voronoi.Tetrahedralization | None = None,
 ) -> tuple[Topology, Poles, dict[str, Any]]:
     """Delaunay, circumcenters, outward orientation and the inner/outer poles.
 
     The surface is rebuilt with some components flipped (outward orientation) when
-    needed. The poles are returned as arrays (:func:`pole_arrays` names them as
-    properties).
+    needed; otherwise the same ``surface`` object is returned. The poles are returned
+    as arrays (:func:`pole_arrays` names them as properties).
+
+    Parameters
+    ----------
+    surface : Topology
+    params : Params
+    report : MeshReport, optional
+        Collects the warnings.
+    timer : optional
+        Collects the stage timings.
+    tet : Tetrahedralization, optional
+        The Delaunay tetrahedralization of ``surface.V`` by ``params.backend``, if
+        already made (:func:`voroskel.voronoi.delaunay_in_child`).
 
     Returns
     -------
@@ -206,8 +219,9 @@ def compute_poles(
     report = report or MeshReport()
     V = surface.V
     backend = resolve_backend(params.backend)
-    with timer.stage(Stage.DELAUNAY, f"{len(V):,} points, backend {backend}"):
-        tet = voronoi.delaunay(V, backend)
+    if tet is None:
+        with timer.stage(Stage.DELAUNAY, _delaunay_message(len(V), backend)):
+            tet = voronoi.delaunay(V, backend)
     with timer.stage(Stage.CIRCUMCENTERS, f"{len(tet.tets):,} tetrahedra"):
         centers, radii, ok = voronoi.circumcenters(V, tet.tets, params.degenerate_tolerance)
     with timer.stage(Stage.ORIENT):
@@ -251,6 +265,10 @@ def compute_poles(
         "bbox_diagonal": diag,
     }
     return surface, poles, stats
+
+
+def _delaunay_message(n: int, backend: str) -> str:
+    return f"{n:,} points, backend {backend}"
 
 
 def pole_arrays(poles: Poles) -> dict[str, np.ndarray]:
@@ -385,22 +403,54 @@ def robust_features(surface: Topology, normals: np.ndarray, timer: _Timer | None
     info : dict
         The noise level and the detectors' counts, for the summary.
     """
+    base = detector_mesh(surface, normals)
+    return carry_features(_detect(base, timer or _Timer(None)), base, surface)
+
+
+def detector_mesh(surface: Topology, normals: np.ndarray | None) -> Topology:
+    """The mesh the robust detectors run on: the repaired input, oriented as ``normals``.
+
+    That is ``surface.coarser[0]`` (``surface`` itself when it was not subdivided),
+    with its components turned to agree with the outward vertex normals of ``surface``
+    (:func:`voroskel.robust.align_orientation`); the same object when they all agree
+    or ``normals`` is None.
+    """
+    base = surface.coarser[0] if surface.coarser else surface
+    if not surface.coarser or normals is None:
+        return base
     from voroskel import robust
+
+    assert base.components is not None  # the repaired input knows its components
+    F = robust.align_orientation(base.V, base.F, base.components, normals)
+    return base if F is base.F else Topology.from_arrays(base.V, F)
+
+
+class _Superseded(Exception):
+    """The detectors' mesh turned out to need another orientation: their run stops."""
+
+
+def _detect(base: Topology, timer: _Timer, stop: threading.Event | None = None) -> Any:
+    """:func:`voroskel.robust.detect` on ``base``, timed; ``stop`` set: it ends at the
+    next stage with :class:`_Superseded`."""
+    from voroskel import robust
+
+    def stage(name: str) -> Any:
+        if stop is not None and stop.is_set():
+            raise _Superseded
+        return timer.stage(Stage(name))
+
+    return robust.detect(base.V, base.F, base.ev, base.ef, stage=stage)
+
+
+def carry_features(found: Any, base: Topology, surface: Topology
+                   ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """The robust detectors' edges on ``base`` carried through every Loop round to the
+    edges of ``surface`` (a marked edge becomes its halves)."""
     from voroskel.subdivision import refine_edge_mask
 
-    timer = timer or _Timer(None)
-    chain = [*surface.coarser, surface]
-    base = chain[0]
-    if len(chain) > 1:
-        assert base.components is not None  # the repaired input knows its components
-        F = robust.align_orientation(base.V, base.F, base.components, normals)
-        if F is not base.F:
-            base = Topology.from_arrays(base.V, F)
-    found = robust.detect(base.V, base.F, base.ev, base.ef,
-                          stage=lambda name: timer.stage(Stage(name)))
     ridge, ravine = found.ridge, found.ravine
-    levels = [base, *chain[1:]]
-    for coarse, fine in itertools.pairwise(levels):
+    for coarse, fine in itertools.pairwise([base, *surface.coarser[1:], surface]
+                                           if surface.coarser else [base]):
         ridge = refine_edge_mask(coarse.ev, len(coarse.V), fine.ev, ridge)
         ravine = refine_edge_mask(coarse.ev, len(coarse.V), fine.ev, ravine)
     return ridge, ravine, found.info
@@ -474,27 +524,73 @@ def extract(
         raise
 
 
+def _delaunay_beside(points: np.ndarray, params: Params, timer: _Timer,
+                     start_threads: Callable[[], Any]) -> tuple[Any, Any, dict[str, Any]]:
+    """The Delaunay of ``points`` in a child process, with ``start_threads()`` called
+    once the child is forked (threads must not exist at the fork).
+
+    Returns
+    -------
+    tet : Tetrahedralization
+    started : Any
+        What ``start_threads`` returned.
+    child : dict
+        The child's seconds and peak memory of its own, for the summary.
+    """
+    backend = resolve_backend(params.backend)
+    with timer.stage(Stage.DELAUNAY, _delaunay_message(len(points), backend)):
+        with voronoi.delaunay_in_child(points, backend) as job:
+            started = start_threads()
+            tet, info = job.result()
+    return tet, started, {"seconds": info.seconds,
+                          "peak_extra_bytes": info.peak_extra_bytes}
+
+
 def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | None
              ) -> Result:
     """:func:`extract` once the parameters and the backend are known to be usable."""
     timer = _Timer(progress)
     top, report, stats = prepare_surface(mesh_or_path, params, timer)
-    top, poles, pstats = compute_poles(top, params, report, timer)
-    stats.update(pstats)
-    # The two skeletons are independent and numpy/scipy release the GIL in their array
-    # work, so the outer one runs in a second thread. Its stage times are added to the
-    # inner one's: per-stage numbers are then summed over both, the total is wall time.
-    # The robust detectors need neither skeleton: they run in a third thread.
+    robust = params.method == "robust"
+    # The robust detectors need no Delaunay, only the outward orientation, which flips
+    # the input's components in few cases: with the Delaunay in a child process
+    # (TetGen holds the interpreter lock) they run beside it on the input as oriented,
+    # and only if the orientation then turns any of their mesh are they run again. The
+    # two skeletons are independent too and numpy/scipy release the GIL in their array
+    # work, so the outer one runs in a second thread. Stage times of every thread are
+    # added up: per-stage numbers are summed over threads, the total is wall time.
     outer_timer = _Timer(progress)  # the display is thread-safe: all report their stages
     robust_timer = _Timer(progress)
+    stop = threading.Event()  # ends the detectors' early run at its next stage
     with ThreadPoolExecutor(2) as pool:
-        fut = pool.submit(process_skeleton, top, poles, "outer", params, outer_timer)
-        found = (pool.submit(robust_features, top, poles.normals, robust_timer)
-                 if params.method == "robust" else None)
-        inner = process_skeleton(top, poles, "inner", params, timer)
-        outer = fut.result()
-        if found is not None:
-            ridge, ravine, stats["robust"] = found.result()
+        try:
+            early, tet = None, None
+            if robust and forked.available():
+                guess = detector_mesh(top, None)
+                tet, early, stats["delaunay_child_process"] = _delaunay_beside(
+                    top.V, params, timer, lambda: pool.submit(_detect, guess, robust_timer,
+                                                              stop))
+            top, poles, pstats = compute_poles(top, params, report, timer, tet=tet)
+            stats.update(pstats)
+            del tet
+            found = None
+            if robust:
+                base = detector_mesh(top, poles.normals)
+                if early is not None and base is guess:
+                    found = early
+                else:  # the early run (if any) is of a mesh oriented otherwise
+                    stop.set()
+                    robust_timer = _Timer(progress)
+                    found = pool.submit(_detect, base, robust_timer)
+            fut = pool.submit(process_skeleton, top, poles, "outer", params, outer_timer)
+            inner = process_skeleton(top, poles, "inner", params, timer)
+            outer = fut.result()
+            if found is not None:
+                ridge, ravine, stats["robust"] = carry_features(found.result(), base, top)
+                stats["robust"]["detected_beside_delaunay"] = found is early
+        except BaseException:  # leaving the pool waits for its threads: end them soon
+            stop.set()
+            raise
     for other in (outer_timer, robust_timer):
         for name, dt in other.timings.items():
             timer.timings[name] = timer.timings.get(name, 0.0) + dt

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from voroskel import kernels
+from voroskel import forked, kernels
 from voroskel.backends import get_backend
 from voroskel.cstreams import silenced_c_output
 from voroskel.errors import DegenerateInputError
@@ -203,6 +203,33 @@ def delaunay(points: np.ndarray, backend: str = "auto") -> Tetrahedralization:
         If the points are too few or span no volume.
     """
     return get_backend(backend).load()(points)
+
+
+def delaunay_in_child(points: np.ndarray, backend: str = "auto") -> forked.Job:
+    """:func:`delaunay` started in a forked child process, returning at once.
+
+    TetGen holds Python's interpreter lock for its whole run, so in process no other
+    thread moves meanwhile; in a child (:mod:`voroskel.forked`, Linux only) it leaves
+    the caller's threads the other cores. Start it before starting those threads.
+
+    Parameters
+    ----------
+    points : (n, 3) float array
+    backend : str
+        As for :func:`delaunay`.
+
+    Returns
+    -------
+    voroskel.forked.Job
+        ``job.result()`` is ``(Tetrahedralization, ChildInfo)``, or raises what
+        :func:`delaunay` would have raised.
+
+    Raises
+    ------
+    InputError
+        If no such backend is registered or its package is not installed.
+    """
+    return forked.start(get_backend(backend).load(), points)
 
 
 def circumcenters(

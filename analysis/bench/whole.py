@@ -88,6 +88,11 @@ def run_file(path: Path, backend: str, method: str, out: Path) -> dict:
            "--backend", backend, "--preset", method]
     wall, peak = timed_process(cmd)
     s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    # the robust method's Delaunay runs in a child process: ru_maxrss is the larger of
+    # the two processes' peaks, and the child's own memory comes on top (an upper bound)
+    child = s["mesh"].get("delaunay_child_process")
+    if child:
+        peak += child["peak_extra_bytes"] / 2**20
     t = dict(s["timings_s"])
     return {"format": path.suffix.lstrip("."), "backend": backend, "method": method,
             "vertices": s["mesh"]["vertices"], "wall_s": wall, "peak_mb": peak,
@@ -126,7 +131,9 @@ def report_lines(whole: dict, floor_case: bool) -> list[str]:
     lines = ["## From a file to the outputs (what a user runs)", "",
              "`voroskel extract FILE -o OUT -q --backend B --preset M` as a "
              "fresh process on each file (wall clock and peak resident memory of that "
-             "process; stage seconds from its `summary.json`; the fastest of "
+             "process; for the robust method plus the peak memory its Delaunay child "
+             "process did not share with it, an upper bound; stage seconds from its "
+             "`summary.json`; the fastest of "
              f"{whole.get('repeats', 'the')} runs). "
              f"`x floor` is over CGAL's C++ Delaunay + circumcenters, {floor} s on the same "
              "points (measured on these machines; not runnable here). `/ Del.` is each "
