@@ -99,21 +99,25 @@ def test_close_ends_a_child_whose_result_is_not_wanted() -> None:
     job.close()  # a second close does nothing
 
 
-def test_the_child_exits_without_the_parents_cleanup() -> None:
-    # a fresh interpreter, with Python's own buffered stdout and an exit handler
+def test_the_child_exits_without_the_parents_cleanup(tmp_path) -> None:
+    # a fresh interpreter whose exit handler and whose child both write to a log
+    log = tmp_path / "log"
     script = (
         "import atexit, sys\n"
         "from voroskel import forked\n"
-        "atexit.register(lambda: print('cleanup'))\n"
+        f"log = {str(log)!r}\n"
+        "atexit.register(lambda: open(log, 'a').write('cleanup\\n'))\n"
         "def child():\n"
-        "    sys.stdout.write('unflushed in the child ')\n"
+        "    open(log, 'a').write('child\\n')\n"
+        "    print('the child prints')\n"
         "    return 5\n"
         "print('before', end=' ')\n"
         "print(forked.call(child)[0])\n")
     env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         check=True, env=env).stdout
-    assert out.split() == ["before", "5", "cleanup"]
+                         check=True, env=env)
+    assert out.stdout.split() == ["before", "5"]  # the child's print went nowhere
+    assert log.read_text().split() == ["child", "cleanup"]  # the exit handler ran once
 
 
 def _allocate(mb: int) -> int:

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import voroskel
-from voroskel import properties as prop
 from voroskel import forked, shapes
+from voroskel import properties as prop
 from voroskel.io import mesh_from_arrays
 from voroskel.pipeline import ROBUST_STAGES, STAGES
 

@@ -12,8 +12,10 @@ views of it (no copy). An exception raised in the child is raised again in the
 parent; a child killed by a signal (a crash, the kernel's out-of-memory killer) gives
 a :class:`ChildProcessError` naming the signal.
 
-Linux only (``fork`` and ``memfd_create``); :func:`available` says whether it can be
-used, and callers run the call in process otherwise.
+The child writes nothing to the terminal (its output goes to ``/dev/null``) and exits
+without any of the parent's clean-up (``atexit`` handlers, buffered output). Linux only
+(``fork`` and ``memfd_create``); :func:`available` says whether it can be used, and
+callers run the call in process otherwise.
 """
 
 from __future__ import annotations
@@ -195,6 +197,7 @@ def _child(fd: int, parent: int, fn: Callable[..., Any], args: tuple[Any, ...]) 
         if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
             signal.signal(signal.SIGINT, signal.SIG_DFL)  # Ctrl-C ends the child at once
         _die_with_parent(parent)
+        _quiet_streams()
         _release_free_heap()
         _reset_peak()
         rss0 = _status_kb("VmRSS")
@@ -255,6 +258,16 @@ def _status_kb(field: str) -> int:
     except OSError:
         pass
     return 0
+
+
+def _quiet_streams() -> None:
+    """Send the child's output (Python's and C's) to ``/dev/null``, through new stream
+    objects: the parent's may be locked by a thread the child does not have."""
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    os.dup2(null, 2)
+    os.close(null)
+    sys.stdout = sys.stderr = open(1, "w", closefd=False)  # lives until _exit
 
 
 def _release_free_heap() -> None:

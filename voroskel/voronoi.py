@@ -24,6 +24,7 @@ name.
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
 from concurrent.futures import ThreadPoolExecutor
@@ -229,7 +230,11 @@ def delaunay_in_child(points: np.ndarray, backend: str = "auto") -> forked.Job:
     InputError
         If no such backend is registered or its package is not installed.
     """
-    return forked.start(get_backend(backend).load(), points)
+    b = get_backend(backend)
+    fn = b.load()
+    if b.requires:  # imported here: the child must not import what a thread may be importing
+        importlib.import_module(b.requires)
+    return forked.start(fn, points)
 
 
 def circumcenters(
