@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -132,3 +135,23 @@ def test_a_missing_backend_package_is_said_before_reading(
     with pytest.raises(voroskel.InputError, match="no_such_pkg_xyz"):
         # the file does not exist: had it been read first, that would be the error
         voroskel.extract("/nonexistent/mesh.off", voroskel.Params(backend="fake"))
+
+
+@pytest.mark.parametrize("name", available_backends())
+def test_a_backend_lists_every_module_it_imports_when_it_runs(name: str) -> None:
+    # a forked child imports them before the fork (voronoi.delaunay_in_child): one it
+    # imported itself could wait forever on an import another thread had under way
+    script = (
+        "import sys, numpy as np\n"
+        "from voroskel.backends import BACKENDS\n"
+        f"b = BACKENDS[{name!r}]\n"
+        "fn = b.load()\n"
+        "for m in b.imports:\n"
+        "    __import__(m)\n"
+        "points = np.random.default_rng(0).random((60, 3))\n"
+        "before = set(sys.modules)\n"
+        "fn(points)\n"
+        "print(' '.join(sorted(set(sys.modules) - before)))\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.split() == []

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from voroskel import voronoi
+from voroskel.backends import available_backends
 from voroskel.errors import DegenerateInputError
 from voroskel.shapes import icosphere
 
@@ -79,6 +80,26 @@ def test_duplicate_points_are_reported_missing() -> None:
     pts = np.vstack([V, V[:3]])
     tet = voronoi.delaunay(pts)
     assert len(tet.missing) == 3
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_duplicates_leave_the_other_points_numbers_and_tetrahedra(backend: str) -> None:
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(size=(300, 3))
+    copies = np.r_[0, 17, 120, 299]
+    mixed = np.vstack([pts[:150], pts[copies], pts[150:]])  # copies inside the list
+    base = voronoi.delaunay(pts, backend)
+    tet = voronoi.delaunay(mixed, backend)
+    assert tet.n_points == len(mixed) and len(tet.missing) == len(copies)
+    # one copy of each point is used, either one: compare by coordinates
+    used = np.setdiff1d(np.arange(len(mixed)), tet.missing)
+    assert np.array_equal(np.unique(mixed[used], axis=0), np.unique(pts, axis=0))
+    assert tet.tets.max() < len(mixed)
+
+    def corners(t: np.ndarray, P: np.ndarray) -> set[bytes]:
+        return {np.sort(P[row], axis=0).tobytes() for row in t}
+
+    assert corners(tet.tets, mixed) == corners(base.tets, pts)
 
 
 def test_hull_normals_of_a_cube_with_inner_points() -> None:

@@ -37,6 +37,10 @@ class Backend:
         poles are re-checked to be empty-ball circumcenters.
     summary : str
         One sentence for the help text and the docs.
+    imports : tuple of str
+        The modules the function imports when it runs (its geometry library):
+        imported before it runs in a forked child (:func:`voroskel.voronoi.delaunay_in_child`),
+        where an import another thread had under way at the fork would never finish.
     """
 
     name: str
@@ -45,6 +49,7 @@ class Backend:
     install: str
     exact: bool
     summary: str
+    imports: tuple[str, ...] = ()
 
     def available(self) -> bool:
         """True when the package it needs is installed."""
@@ -68,11 +73,13 @@ class Backend:
 BACKENDS: dict[str, Backend] = {b.name: b for b in (
     Backend("qhull", "voroskel.voronoi:delaunay_qhull", None, "part of scipy", exact=False,
             summary="scipy.spatial.Delaunay (Qhull), always installed; it merges nearly "
-            "degenerate facets, so every chosen pole is re-checked to be locally Delaunay"),
+            "degenerate facets, so every chosen pole is re-checked to be locally Delaunay",
+            imports=("scipy.spatial",)),
     Backend("tetgen", "voroskel.voronoi:delaunay_tetgen", "tetgenpy",
             "pip install '.[fast]' in the voroskel checkout", exact=True,
             summary="TetGen's exact predicates through tetgenpy (AGPL-3.0); the same "
-            "tetrahedra as Qhull on general input, 3-7x faster on the Delaunay step"),
+            "tetrahedra as Qhull on general input, 3-7x faster on the Delaunay step",
+            imports=("tetgenpy",)),
 )}
 
 

@@ -20,6 +20,7 @@ callers run the call in process otherwise.
 
 from __future__ import annotations
 
+import ctypes  # here, not in the child: it imports nothing (see start)
 import mmap
 import os
 import pickle
@@ -88,8 +89,10 @@ def call(fn: Callable[..., Any], *args: Any) -> tuple[Any, ChildInfo]:
 def start(fn: Callable[..., Any], *args: Any) -> Job:
     """Start ``fn(*args)`` in a forked child process and return at once.
 
-    Fork before starting threads of your own: the child gets a copy of the calling
-    thread only, and must not wait for a lock another thread held at the fork.
+    The child gets a copy of the calling thread only, so it must not wait for a lock
+    another thread held at the fork: ``fn`` must import nothing (import its modules
+    first) and take no lock a thread of the caller's may hold. The child's own steps
+    import nothing and write to new streams.
 
     Parameters
     ----------
@@ -277,8 +280,6 @@ def _release_free_heap() -> None:
     parent's, which is slower than a fresh page and doubles it in memory.
     """
     try:
-        import ctypes
-
         ctypes.CDLL(None).malloc_trim(0)
     except (OSError, AttributeError):  # not glibc
         pass
@@ -317,8 +318,6 @@ def _private_kb() -> int:
 def _die_with_parent(parent: int) -> None:
     """Ask for SIGKILL when the parent dies (no orphan keeps computing)."""
     try:
-        import ctypes
-
         ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
     except (OSError, AttributeError):
         return

@@ -156,11 +156,13 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
     centred = points - points.mean(axis=0)
     tio = tetgenpy.TetgenIO()
     tio.setup_points(centred)
-    # Q: quiet. No neighbours (switch n): its exact tetrahedra need no check, and the
-    # hull comes as TetGen's boundary triangles (0.25 GB and 2 s less at 2 M points)
+    # Q: quiet. J: keep the points TetGen drops as duplicates in its numbering, so the
+    # tetrahedra index the input as it is (no mapping back, no copy of the points).
+    # No neighbours (switch n): its exact tetrahedra need no check, and the hull comes
+    # as TetGen's boundary triangles (0.25 GB and 2 s less at 2 M points)
     try:
         with silenced_c_output():  # TetGen prints its own messages past Python's streams
-            out = tetgenpy.tetrahedralize("Q", tio)
+            out = tetgenpy.tetrahedralize("QJ", tio)
     except RuntimeError:  # tetgenpy turns TetGen's failures into an anonymous error
         raise DegenerateInputError(
             "no Delaunay tetrahedralization: TetGen found the points too close to "
@@ -168,15 +170,7 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
             "tolerance); try --backend qhull") from None
     tets = np.ascontiguousarray(out.tetrahedra(), dtype=np.int32)
     hull = np.ascontiguousarray(out.trifaces(), dtype=np.int32)
-    P = out.points()
-    if P.shape != centred.shape or not np.array_equal(P, centred):
-        # TetGen drops coincident points and renumbers the rest: map back by position
-        from scipy.spatial import cKDTree
-
-        _, index = cKDTree(centred).query(P)
-        tets = index[tets].astype(np.int32)
-        hull = index[hull].astype(np.int32)
-    del out, P
+    del out
     missing = _missing_points(tets, len(points))
     return Tetrahedralization(tets=tets, hull_facets=hull, missing=missing,
                               n_points=len(points), exact=True)
@@ -232,8 +226,8 @@ def delaunay_in_child(points: np.ndarray, backend: str = "auto") -> forked.Job:
     """
     b = get_backend(backend)
     fn = b.load()
-    if b.requires:  # imported here: the child must not import what a thread may be importing
-        importlib.import_module(b.requires)
+    for module in b.imports:  # the child must not import what a thread may be importing
+        importlib.import_module(module)
     return forked.start(fn, points)
 
 
