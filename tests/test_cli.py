@@ -26,7 +26,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 import voroskel
-from voroskel import cli
+from voroskel import cli, forked
 from voroskel.output import OUTPUT_FILES
 from voroskel.params import Params
 from voroskel.shapes import icosphere, torus
@@ -603,6 +603,29 @@ def test_internal_error_one_line_exit_1(tmp_path: Path, torus_off: Path,
     assert "ZeroDivisionError: boom" in lines[0] and "--debug" in lines[0]
     with pytest.raises(ZeroDivisionError):
         cli.main(["extract", str(torus_off), "-o", str(out), "--debug", *FAST])
+
+
+@pytest.mark.skipif(not forked.available(), reason="needs fork (Linux)")
+def test_a_delaunay_killed_for_memory_is_said_in_one_line(
+        tmp_path: Path, torus_off: Path, monkeypatch: pytest.MonkeyPatch,
+        capfd: pytest.CaptureFixture[str]) -> None:
+    """The robust method's Delaunay child killed as the out-of-memory killer does."""
+    import signal
+
+    import voroskel.voronoi
+
+    def killed(points: np.ndarray) -> None:  # runs in the child
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    for name in ("delaunay_tetgen", "delaunay_qhull"):
+        monkeypatch.setattr(voroskel.voronoi, name, killed)
+    out = tmp_path / "out"
+    code, _, err = run(capfd, "extract", str(torus_off), "-o", str(out), "--method",
+                       "robust", *FAST)
+    assert code == 1
+    assert err.strip().splitlines() == [
+        "voroskel: error: out of memory (try fewer --min-vertices or --subdivide 0)"]
+    assert not out.exists() or list(out.iterdir()) == []
 
 
 # --------------------------------------------------------------------------------------

@@ -58,8 +58,10 @@ def _fail(kind: str) -> None:
         class Local(Exception):  # a class defined here cannot be pickled
             pass
         raise Local("a reason of its own")
-    if kind == "signal":
+    if kind == "kill":
         os.kill(os.getpid(), signal.SIGKILL)
+    if kind == "crash":
+        os.kill(os.getpid(), signal.SIGSEGV)
     if kind == "exit":
         sys.exit(3)
 
@@ -74,10 +76,13 @@ def test_an_unpicklable_exception_keeps_its_message() -> None:
         forked.call(_fail, "unpicklable")
 
 
-@pytest.mark.parametrize("kind, words", [("signal", r"was killed by signal 9 \(SIGKILL\)"),
-                                         ("exit", "exited with status 1")])
-def test_a_child_that_dies_gives_a_clear_error(kind: str, words: str) -> None:
-    with pytest.raises(ChildProcessError, match=f"^the child process running _fail {words}"):
+@pytest.mark.parametrize("kind, error, words", [
+    ("kill", MemoryError, r"was killed by signal 9 \(SIGKILL\) .*\(out of memory\?\)"),
+    ("crash", ChildProcessError, r"was killed by signal 11 \(SIGSEGV\)"),
+    ("exit", ChildProcessError, "exited with status 1"),
+])
+def test_a_child_that_dies_gives_a_clear_error(kind: str, error: type, words: str) -> None:
+    with pytest.raises(error, match=f"^the child process running _fail {words}"):
         forked.call(_fail, kind)
 
 

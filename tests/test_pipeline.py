@@ -278,3 +278,26 @@ def test_a_delaunay_error_in_the_child_is_the_same_error(monkeypatch: pytest.Mon
             voroskel.extract((V, F), voroskel.Params(method="robust", subdivide=0))
         errors.append((type(info.value), str(info.value)))
     assert errors[0] == errors[1]
+
+
+@pytest.mark.skipif(not forked.available(), reason="needs fork (Linux)")
+def test_a_refused_fork_runs_the_delaunay_in_process(monkeypatch: pytest.MonkeyPatch
+                                                     ) -> None:
+    import errno
+    import os
+
+    V, F, _ = shapes.stepped_block(h=0.1)
+    params = voroskel.Params(method="robust", subdivide=0)
+    want = voroskel.extract((V, F), params)
+
+    def refused() -> int:
+        raise OSError(errno.EAGAIN, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(os, "fork", refused)
+    got = voroskel.extract((V, F), params)
+    assert "delaunay_child_process" in want.stats
+    assert "delaunay_child_process" not in got.stats
+    assert got.stats["robust"]["detected_beside_delaunay"] is False
+    for name in (prop.V_POLE_INNER, prop.E_RIDGE, prop.E_RAVINE):
+        np.testing.assert_array_equal(got.array(name), want.array(name))
+    assert got.timings["delaunay"] > 0

@@ -9,8 +9,8 @@ The child inherits the parent's memory (copy-on-write: the points are not copied
 makes the call and writes its result into an anonymous in-memory file (``memfd``),
 pickled with its arrays out of band; the parent maps that file and the arrays are
 views of it (no copy). An exception raised in the child is raised again in the
-parent; a child killed by a signal (a crash, the kernel's out-of-memory killer) gives
-a :class:`ChildProcessError` naming the signal.
+parent; a child killed by a signal gives a :class:`ChildProcessError` naming it, or a
+:class:`MemoryError` for ``SIGKILL`` (what the kernel's out-of-memory killer sends).
 
 The child writes nothing to the terminal (its output goes to ``/dev/null``) and exits
 without any of the parent's clean-up (``atexit`` handlers, buffered output). Linux only
@@ -80,7 +80,9 @@ def call(fn: Callable[..., Any], *args: Any) -> tuple[Any, ChildInfo]:
     Exception
         Whatever ``fn`` raised in the child.
     ChildProcessError
-        If the child died without a result (killed by a signal, out of memory).
+        If the child died without a result.
+    MemoryError
+        If it was killed by ``SIGKILL``, as the out-of-memory killer does.
     """
     with start(fn, *args) as job:
         return job.result()
@@ -173,13 +175,13 @@ def _result(fd: int, status: int, name: str) -> tuple[Any, ChildInfo]:
     """The child's pickled ``(ok, value, info)``, its arrays mapped from ``fd``."""
     size = os.fstat(fd).st_size
     if os.WIFSIGNALED(status) or size < _HEAD.size:
-        how = (f"was killed by signal {os.WTERMSIG(status)} "
-               f"({signal.Signals(os.WTERMSIG(status)).name})" if os.WIFSIGNALED(status)
+        sig = os.WTERMSIG(status) if os.WIFSIGNALED(status) else None
+        how = (f"was killed by signal {sig} ({signal.Signals(sig).name})" if sig
                else f"exited with status {os.waitstatus_to_exitcode(status)}")
-        hint = " (out of memory?)" if os.WIFSIGNALED(status) and \
-            os.WTERMSIG(status) == signal.SIGKILL else ""
-        raise ChildProcessError(f"the child process running {name} {how}{hint} before "
-                                "giving its result")
+        message = f"the child process running {name} {how} before giving its result"
+        if sig == signal.SIGKILL:  # what the kernel's out-of-memory killer sends
+            raise MemoryError(message + " (out of memory?)")
+        raise ChildProcessError(message)
     mm = mmap.mmap(fd, size)
     n_pickle, n_buffers = _HEAD.unpack_from(mm, 0)
     table = struct.unpack_from(f"<{2 * n_buffers}Q", mm, _HEAD.size)

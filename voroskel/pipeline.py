@@ -525,23 +525,26 @@ def extract(
 
 
 def _delaunay_beside(points: np.ndarray, params: Params, timer: _Timer,
-                     start_threads: Callable[[], Any]) -> tuple[Any, Any, dict[str, Any]]:
+                     start_threads: Callable[[], Any]
+                     ) -> tuple[Any, Any, dict[str, Any]] | None:
     """The Delaunay of ``points`` in a child process, with ``start_threads()`` called
     once the child is forked (threads must not exist at the fork).
 
     Returns
     -------
-    tet : Tetrahedralization
-    started : Any
-        What ``start_threads`` returned.
-    child : dict
-        The child's seconds and peak memory of its own, for the summary.
+    (tet, started, child) or None
+        The Tetrahedralization, what ``start_threads`` returned, and the child's
+        seconds and peak memory of its own (for the summary); None, with nothing
+        started, if the system refused the fork (no memory or process left for it).
     """
     backend = resolve_backend(params.backend)
-    with timer.stage(Stage.DELAUNAY, _delaunay_message(len(points), backend)):
-        with voronoi.delaunay_in_child(points, backend) as job:
-            started = start_threads()
-            tet, info = job.result()
+    try:
+        job = voronoi.delaunay_in_child(points, backend)
+    except OSError:
+        return None
+    with job, timer.stage(Stage.DELAUNAY, _delaunay_message(len(points), backend)):
+        started = start_threads()
+        tet, info = job.result()
     return tet, started, {"seconds": info.seconds,
                           "peak_extra_bytes": info.peak_extra_bytes}
 
@@ -564,12 +567,13 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
     stop = threading.Event()  # ends the detectors' early run at its next stage
     with ThreadPoolExecutor(2) as pool:
         try:
-            early, tet = None, None
+            early = tet = beside = None
             if robust and forked.available():
                 guess = detector_mesh(top, None)
-                tet, early, stats["delaunay_child_process"] = _delaunay_beside(
-                    top.V, params, timer, lambda: pool.submit(_detect, guess, robust_timer,
-                                                              stop))
+                beside = _delaunay_beside(top.V, params, timer, lambda: pool.submit(
+                    _detect, guess, robust_timer, stop))
+            if beside is not None:
+                tet, early, stats["delaunay_child_process"] = beside
             top, poles, pstats = compute_poles(top, params, report, timer, tet=tet)
             stats.update(pstats)
             del tet
