@@ -565,7 +565,8 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
     outer_timer = _Timer(progress)  # the display is thread-safe: all report their stages
     robust_timer = _Timer(progress)
     stop = threading.Event()  # ends the detectors' early run at its next stage
-    with ThreadPoolExecutor(2) as pool:
+    # three workers: a superseded early run must not hold up the outer skeleton
+    with ThreadPoolExecutor(3) as pool:
         try:
             early = tet = beside = None
             if robust and forked.available():

@@ -157,12 +157,12 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
     tio = tetgenpy.TetgenIO()
     tio.setup_points(centred)
     # Q: quiet. J: keep the points TetGen drops as duplicates in its numbering, so the
-    # tetrahedra index the input as it is (no mapping back, no copy of the points).
-    # No neighbours (switch n): its exact tetrahedra need no check, and the hull comes
-    # as TetGen's boundary triangles (0.25 GB and 2 s less at 2 M points)
+    # tetrahedra index the input as it is, and N: give no points back (50 MB less at
+    # 2 M points). No neighbours (switch n): its exact tetrahedra need no check, and
+    # the hull comes as TetGen's boundary triangles (0.25 GB and 2 s less at 2 M points)
     try:
         with silenced_c_output():  # TetGen prints its own messages past Python's streams
-            out = tetgenpy.tetrahedralize("QJ", tio)
+            out = tetgenpy.tetrahedralize("QJN", tio)
     except RuntimeError:  # tetgenpy turns TetGen's failures into an anonymous error
         raise DegenerateInputError(
             "no Delaunay tetrahedralization: TetGen found the points too close to "
