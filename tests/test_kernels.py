@@ -75,6 +75,68 @@ def test_farthest_refuses_arrays_of_the_wrong_size() -> None:
 
 
 @needs_kernels
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_local_delaunay_check_is_the_numpy_one(seed: int,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(seed)
+    P = rng.normal(size=(600, 3))
+    tet = voronoi.delaunay(P, "qhull")
+    c, r, _ = voronoi.circumcenters(P, tet.tets)
+    nb = tet.neighbors.copy()
+    # make some fail: radii grown past a neighbour's opposite corner, some NaN, and
+    # neighbour rows that do not name the tetrahedron back (numpy's argmax takes 0)
+    r = r * np.where(rng.random(len(r)) < 0.2, 1.5, 1.0)
+    r[rng.random(len(r)) < 0.05] = np.nan
+    broken = rng.choice(len(nb), 40, replace=False)
+    nb[broken] = np.where(nb[broken] >= 0, (nb[broken] + 1) % len(nb), -1)
+    chosen = np.flatnonzero(rng.random(len(r)) < 0.6)
+    got = kernels.locally_delaunay(P, tet.tets, nb, c, r, chosen)
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    want = poles._locally_delaunay(P, tet.tets, nb, c, r, chosen)
+    assert got.dtype == want.dtype == bool
+    np.testing.assert_array_equal(got, want)
+    assert 0.05 < (~want).mean() < 0.95  # both outcomes are exercised
+    # exactly at the margin: a radius whose shrunk value equals a distance
+    t = chosen[0]
+    u = tet.neighbors[t][tet.neighbors[t] >= 0][0]
+    o = tet.tets[u][np.argmax(tet.neighbors[u] == t)]
+    d = float(np.sqrt(((P[o] - c[t]) ** 2).sum()))
+    for rt in (d / (1.0 - 1e-6), np.nextafter(d / (1.0 - 1e-6), np.inf)):
+        r2 = r.copy()
+        r2[t] = rt
+        monkeypatch.setattr(kernels, "AVAILABLE", True)
+        a = kernels.locally_delaunay(P, tet.tets, tet.neighbors, c, r2, chosen[:1])
+        monkeypatch.setattr(kernels, "AVAILABLE", False)
+        b = poles._locally_delaunay(P, tet.tets, tet.neighbors, c, r2, chosen[:1])
+        np.testing.assert_array_equal(a, b)
+
+
+@needs_kernels
+def test_the_local_delaunay_check_of_a_neighbour_that_does_not_name_it_back(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # numpy's argmax over no match gives corner 0 of the neighbour: here inside the
+    # sphere of tetrahedron 0 (radius 1 about the origin), where its corner 3 is not
+    P = np.array([[0.5, 0, 0], [3, 0, 0], [0, 3, 0], [0, 0, 3], [5, 5, 5]], dtype=float)
+    tets = np.array([[1, 2, 3, 4], [0, 1, 2, 4]], dtype=np.int32)
+    nb = np.array([[1, -1, -1, -1], [-1, -1, -1, -1]], dtype=np.int32)
+    c = np.zeros((2, 3))
+    r = np.array([1.0, 1.0])
+    got = kernels.locally_delaunay(P, tets, nb, c, r, np.array([0]))
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    want = poles._locally_delaunay(P, tets, nb, c, r, np.array([0]))
+    np.testing.assert_array_equal(want, [False])
+    np.testing.assert_array_equal(got, want)
+
+
+@needs_kernels
+def test_the_local_delaunay_check_refuses_bad_indices() -> None:
+    P, tets, c, r, _ = _tetrahedra(0)
+    nb = np.full_like(tets, len(tets) + 5)
+    with pytest.raises(ValueError, match="indices"):
+        kernels.locally_delaunay(P, tets, nb, c, r, np.arange(3))
+
+
+@needs_kernels
 @pytest.mark.parametrize("seed", [0, 1])
 def test_components_are_scipys(seed: int) -> None:
     rng = np.random.default_rng(seed)

@@ -1117,6 +1117,91 @@ static PyObject *touching(PyObject *self, PyObject *args) {
 }
 
 /*
+ * locally_delaunay(points, tets, neighbors, centers, radii, chosen, good)
+ *
+ * For each chosen tetrahedron t and each face k with a neighbour u = neighbors[t, k]
+ * >= 0: the corner of u opposite the shared face is tets[u, j], j the first with
+ * neighbors[u, j] == t (0 if none, as numpy's argmax of no match); good[i] is cleared
+ * when its distance to t's centre, sqrt((dx*dx + dy*dy) + dz*dz) as row_norms adds it,
+ * is below radii[t] * (1 - 1e-6). The counterpart of voroskel.poles._locally_delaunay.
+ * points (n, 3) and centers (m, 3) float64, tets and neighbors (m, 4) int32, radii (m,)
+ * float64, chosen (c,) int64, good (c,) uint8 filled with 1. The GIL is released.
+ */
+static PyObject *locally_delaunay(PyObject *self, PyObject *args) {
+    Py_buffer pts, tets, nbs, cen, rad, cho, good;
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*w*", &pts, &tets, &nbs, &cen, &rad, &cho,
+                          &good))
+        return NULL;
+    const double *P = (const double *)pts.buf, *C = (const double *)cen.buf;
+    const double *R = (const double *)rad.buf;
+    const int32_t *T = (const int32_t *)tets.buf, *N = (const int32_t *)nbs.buf;
+    const int64_t *H = (const int64_t *)cho.buf;
+    unsigned char *G = (unsigned char *)good.buf;
+    Py_ssize_t n = pts.len / (Py_ssize_t)(3 * sizeof(double));
+    Py_ssize_t m = rad.len / (Py_ssize_t)sizeof(double);
+    Py_ssize_t c = cho.len / (Py_ssize_t)sizeof(int64_t);
+    int status = (tets.len == m * (Py_ssize_t)(4 * sizeof(int32_t)) &&
+                  nbs.len == tets.len && cen.len == m * (Py_ssize_t)(3 * sizeof(double)) &&
+                  good.len == c) ? 0 : -2;
+    if (status == 0) {
+        Py_BEGIN_ALLOW_THREADS
+        const double shrink = 1.0 - 1e-6;
+        /* a tetrahedron at a time, its four faces in turn: good is an AND over the faces,
+           so the order (numpy's goes face by face) changes nothing */
+        for (Py_ssize_t i = 0; i < c && status == 0; i++) {
+            int64_t t = H[i];
+            if (t < 0 || t >= m) {
+                status = -2;
+                break;
+            }
+            for (int k = 0; k < 4; k++) {
+                int32_t u = N[4 * t + k];
+                if (u < 0) continue;
+                if (u >= m) {
+                    status = -2;
+                    break;
+                }
+                int j = 0;
+                for (int q = 0; q < 4; q++) {
+                    if (N[4 * (Py_ssize_t)u + q] == t) {
+                        j = q;
+                        break;
+                    }
+                }
+                int32_t o = T[4 * (Py_ssize_t)u + j];
+                if (o < 0 || o >= n) {
+                    status = -2;
+                    break;
+                }
+                double dx = P[3 * (Py_ssize_t)o] - C[3 * t];
+                double dy = P[3 * (Py_ssize_t)o + 1] - C[3 * t + 1];
+                double dz = P[3 * (Py_ssize_t)o + 2] - C[3 * t + 2];
+                double sq = dx * dx;
+                sq = sq + dy * dy;
+                sq = sq + dz * dz;
+                if (sqrt(sq) < R[t] * shrink) {
+                    G[i] = 0;
+                    break;
+                }
+            }
+        }
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&pts);
+    PyBuffer_Release(&tets);
+    PyBuffer_Release(&nbs);
+    PyBuffer_Release(&cen);
+    PyBuffer_Release(&rad);
+    PyBuffer_Release(&cho);
+    PyBuffer_Release(&good);
+    if (status == -2) {
+        PyErr_SetString(PyExc_ValueError, "locally_delaunay: bad sizes or indices");
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
+/*
  * pair_sums(pairs, Q, k, out)
  *
  * out[i] = (S1[i] + S2[i]) + Q[i], S1[i] the sum of Q[j] over the pairs (i, j) and
@@ -1459,6 +1544,8 @@ static PyMethodDef methods[] = {
      "ball_rows(pairs, n, indptr, indices): see voroskel.crests._ball."},
     {"text_rows", text_rows, METH_VARARGS,
      "text_rows(data, ncols, integer) -> (bytearray, ncols) or None: see voroskel.io.read."},
+    {"locally_delaunay", locally_delaunay, METH_VARARGS,
+     "Clear good[i] where a neighbour's opposite corner is inside chosen[i]'s sphere."},
     {"touching", touching, METH_VARARGS,
      "touching(tets, flags, out) -> k: see voroskel.poles.classify_poles."},
     {"pair_sums", pair_sums, METH_VARARGS,

@@ -462,3 +462,34 @@ def touching(tets: np.ndarray, flags: np.ndarray) -> np.ndarray:
     out = np.empty(len(tets), dtype=np.int64)
     k = _built().touching(tets, np.ascontiguousarray(flags, dtype=np.uint8), out)
     return out[:k].copy()
+
+
+def locally_delaunay(points: np.ndarray, tets: np.ndarray, neighbors: np.ndarray,
+                     centers: np.ndarray, radii: np.ndarray, chosen: np.ndarray
+                     ) -> np.ndarray:
+    """For each chosen tetrahedron: no opposite neighbour vertex inside its circumsphere.
+
+    The compiled counterpart of :func:`voroskel.poles._locally_delaunay`, the same
+    comparisons on the same doubles, in one pass without its temporaries.
+
+    Parameters
+    ----------
+    points : (n, 3) float array
+    tets, neighbors : (m, 4) int arrays
+    centers : (m, 3) float array
+    radii : (m,) float array
+    chosen : (c,) int array
+
+    Returns
+    -------
+    (c,) bool array
+    """
+    good = np.ones(len(chosen), dtype=np.uint8)
+    _built().locally_delaunay(
+        np.ascontiguousarray(points, dtype=np.float64),
+        np.ascontiguousarray(tets, dtype=np.int32),
+        np.ascontiguousarray(neighbors, dtype=np.int32),
+        np.ascontiguousarray(centers, dtype=np.float64),
+        np.ascontiguousarray(radii, dtype=np.float64),
+        np.ascontiguousarray(chosen, dtype=np.int64), good)
+    return good.view(bool)

@@ -146,8 +146,12 @@ def voronoi_poles(
             points, tets, centers, radii, usable, hull_normals, on_hull)
         if neighbors is None:
             break
-        chosen = np.unique(np.concatenate([t_plus[(t_plus >= 0) & ~on_hull],
-                                           t_minus[t_minus >= 0]]))
+        # the chosen tetrahedra, sorted: a mask over them (np.unique sorts 2n indices,
+        # ten times slower at 2 M vertices)
+        mask = np.zeros(len(tets), dtype=bool)
+        mask[t_plus[(t_plus >= 0) & ~on_hull]] = True
+        mask[t_minus[t_minus >= 0]] = True
+        chosen = np.flatnonzero(mask)
         bad = chosen[~_locally_delaunay(points, tets, neighbors, centers, radii, chosen)]
         if len(bad) == 0:
             break
@@ -161,6 +165,8 @@ def _locally_delaunay(
     radii: np.ndarray, chosen: np.ndarray,
 ) -> np.ndarray:
     """For each chosen tetrahedron: no opposite neighbour vertex inside its circumsphere."""
+    if kernels.AVAILABLE:
+        return kernels.locally_delaunay(points, tets, neighbors, centers, radii, chosen)
     good = np.ones(len(chosen), dtype=bool)
     for k in range(4):  # the four faces of each chosen tetrahedron
         nb = neighbors[chosen, k]
