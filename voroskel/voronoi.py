@@ -156,6 +156,7 @@ def delaunay_tetgen(points: np.ndarray) -> Tetrahedralization:
     centred = points - points.mean(axis=0)
     tio = tetgenpy.TetgenIO()
     tio.setup_points(centred)
+    del centred  # TetGen has its own copy: the memory goes to its structures instead
     # Q: quiet. J: keep the points TetGen drops as duplicates in its numbering, so the
     # tetrahedra index the input as it is, and N: give no points back (50 MB less at
     # 2 M points). No neighbours (switch n): its exact tetrahedra need no check, and
