@@ -146,3 +146,20 @@ def test_the_parents_past_peak_is_not_the_childs() -> None:
     del big
     _, info = forked.call(_allocate, 1)
     assert info.peak_extra_bytes < 48 * 2**20
+
+
+def test_a_child_reaped_by_someone_else_still_gives_its_result() -> None:
+    job = forked.start(_arrays, 50)
+    os.waitpid(job.pid, 0)  # as a SIGCHLD handler of the caller's might
+    got, _ = job.result()
+    assert np.array_equal(got["f"], _arrays(50)["f"])
+    job = forked.start(_fail, "exit")
+    os.waitpid(job.pid, 0)
+    with pytest.raises(ChildProcessError, match="running _fail ended before giving"):
+        job.result()
+
+
+def test_no_fork_where_children_are_reaped_unseen(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(signal, "getsignal", lambda s: signal.SIG_IGN)
+    with pytest.raises(OSError, match="SIGCHLD is ignored"):
+        forked.start(_arrays, 5)

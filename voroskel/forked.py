@@ -108,7 +108,16 @@ def start(fn: Callable[..., Any], *args: Any) -> Job:
     Job
         Its :meth:`Job.result` waits for the child; use it as a context manager (or
         call :meth:`Job.close`) so that a child nobody waits for is ended.
+
+    Raises
+    ------
+    OSError
+        If the system refuses the fork, or the process ignores ``SIGCHLD`` (its
+        children are reaped unseen): run the call in process then.
     """
+    if signal.getsignal(signal.SIGCHLD) == signal.SIG_IGN:
+        raise OSError("SIGCHLD is ignored: the child would be reaped before its result "
+                      "could be waited for")
     fd = os.memfd_create("voroskel-result", os.MFD_CLOEXEC)
     try:
         sys.stdout.flush()
@@ -137,8 +146,11 @@ class Job:
         """Wait for the child; its result and what it used (see :func:`call`)."""
         if self.fd < 0:
             raise RuntimeError("the job's result was already taken or it was closed")
+        status: int | None
         try:
             _, status = os.waitpid(self.pid, 0)
+        except ChildProcessError:  # reaped by a SIGCHLD handler of the caller's
+            status = None  # the result file says whether the child finished
         except BaseException:  # interrupted (Ctrl-C): the child goes too
             self.close()
             raise
@@ -171,19 +183,26 @@ def _kill(pid: int) -> None:
         pass
 
 
-def _result(fd: int, status: int, name: str) -> tuple[Any, ChildInfo]:
-    """The child's pickled ``(ok, value, info)``, its arrays mapped from ``fd``."""
+def _result(fd: int, status: int | None, name: str) -> tuple[Any, ChildInfo]:
+    """The child's pickled ``(ok, value, info)``, its arrays mapped from ``fd``
+    (``status`` None: unknown, the child was reaped by someone else)."""
     size = os.fstat(fd).st_size
-    if os.WIFSIGNALED(status) or size < _HEAD.size:
-        sig = os.WTERMSIG(status) if os.WIFSIGNALED(status) else None
-        how = (f"was killed by signal {sig} ({signal.Signals(sig).name})" if sig
-               else f"exited with status {os.waitstatus_to_exitcode(status)}")
-        message = f"the child process running {name} {how} before giving its result"
+    mm = mmap.mmap(fd, size) if size >= _HEAD.size else None
+    # the head is written last: a zero length there is a child that did not finish
+    n_pickle, n_buffers = _HEAD.unpack_from(mm, 0) if mm is not None else (0, 0)
+    if status is not None and os.WIFSIGNALED(status):
+        sig = os.WTERMSIG(status)
+        message = (f"the child process running {name} was killed by signal {sig} "
+                   f"({signal.Signals(sig).name}) before giving its result")
         if sig == signal.SIGKILL:  # what the kernel's out-of-memory killer sends
             raise MemoryError(message + " (out of memory?)")
         raise ChildProcessError(message)
-    mm = mmap.mmap(fd, size)
-    n_pickle, n_buffers = _HEAD.unpack_from(mm, 0)
+    if n_pickle == 0 or (status is not None and os.waitstatus_to_exitcode(status) != 0):
+        how = ("ended" if status is None
+               else f"exited with status {os.waitstatus_to_exitcode(status)}")
+        raise ChildProcessError(f"the child process running {name} {how} before giving "
+                                "its result")
+    assert mm is not None
     table = struct.unpack_from(f"<{2 * n_buffers}Q", mm, _HEAD.size)
     start = _HEAD.size + 16 * n_buffers
     view = memoryview(mm)
@@ -236,10 +255,11 @@ def _write(fd: int, obj: Any) -> None:
     for raw in raws:
         table += [offset, raw.nbytes]
         offset = _aligned(offset + raw.nbytes)
-    head = _HEAD.pack(len(data), len(raws)) + struct.pack(f"<{len(table)}Q", *table)
-    _pwrite_all(fd, head + data, 0)
     for i, raw in enumerate(raws):
         _pwrite_all(fd, raw, table[2 * i])
+    # the head last: until it is written the file reads as no result
+    head = _HEAD.pack(len(data), len(raws)) + struct.pack(f"<{len(table)}Q", *table)
+    _pwrite_all(fd, head + data, 0)
 
 
 def _aligned(n: int) -> int:
