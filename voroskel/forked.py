@@ -120,12 +120,13 @@ def start(fn: Callable[..., Any], *args: Any) -> Job:
                       "could be waited for")
     fd = os.memfd_create("voroskel-result", os.MFD_CLOEXEC)
     try:
-        sys.stdout.flush()
-        sys.stderr.flush()
+        for stream in (sys.stdout, sys.stderr):  # None without a console
+            if stream is not None:
+                stream.flush()
         parent = os.getpid()
         with warnings.catch_warnings():
-            # Python >= 3.12 warns when other threads exist (here only the BLAS
-            # library's idle workers): the child runs only fn and never takes their locks
+            # Python >= 3.12 warns when other threads exist (a progress display, the BLAS
+            # library's workers): the child runs only fn and never takes their locks
             warnings.simplefilter("ignore", DeprecationWarning)
             pid = os.fork()
     except BaseException:
