@@ -133,15 +133,20 @@ def _allocate(mb: int) -> int:
 def test_the_childs_own_memory_is_measured() -> None:
     _, small = forked.call(_allocate, 1)
     _, large = forked.call(_allocate, 96)
-    # never below what the child allocated (the benchmark adds it to the parent's
-    # peak), and not the parent's own peak, which a forked child inherits
+    # never below what the child allocated (the benchmark adds it to the parent's peak)
     assert large.peak_extra_bytes >= 96 * 2**20
     assert large.peak_extra_bytes - small.peak_extra_bytes >= 90 * 2**20
     assert small.peak_extra_bytes < 48 * 2**20
 
 
-def test_the_parents_past_peak_is_not_the_childs() -> None:
-    big = np.ones(2**26)  # 512 MB at the parent's peak, then given back
+def test_the_parents_freed_heap_is_not_the_childs() -> None:
+    # freed memory kept in the parent's heap is resident in the child at the fork; the
+    # child gives it back first, and its peak must not count it
+    from voroskel.allocator import reuse_freed_memory
+
+    if not reuse_freed_memory():
+        pytest.skip("glibc's malloc settings are not available here")
+    big = np.ones(2**26)  # 512 MB, freed but kept in the heap
     big[::512] = 2.0
     del big
     _, info = forked.call(_allocate, 1)

@@ -278,6 +278,8 @@ def test_a_delaunay_error_in_the_child_is_the_same_error(monkeypatch: pytest.Mon
             voroskel.extract((V, F), voroskel.Params(method="robust", subdivide=0))
         errors.append((type(info.value), str(info.value)))
     assert errors[0] == errors[1]
+    # the Delaunay step's own error, raised in the child and again in the parent
+    assert "coplanar" in errors[0][1] and errors[0][0] is voroskel.DegenerateInputError
 
 
 @pytest.mark.skipif(not forked.available(), reason="needs fork (Linux)")

@@ -309,8 +309,9 @@ def _release_free_heap() -> None:
 
 
 def _reset_peak() -> None:
-    """Start the peak resident size (``VmHWM``) afresh: a forked child inherits the
-    parent's, which may be far above what either has now."""
+    """Start the peak resident size (``VmHWM``) afresh, after :func:`_release_free_heap`:
+    the child's peak so far is the resident size it had at the fork, the parent's freed
+    heap included, which it has just given back."""
     try:
         with open("/proc/self/clear_refs", "w") as f:
             f.write("5")
