@@ -8,7 +8,7 @@ It writes ``comparison.md`` (tables and plots), ``results.csv`` and ``results.js
 
 Protocol
 --------
-* **Shapes and truth**: :mod:`analysis.truth` (analytic shapes whose ridges are known
+* **Shapes and truth**: :mod:`voroskel.datasets.truth` (analytic shapes whose ridges are known
   in closed form: ellipsoid, lens, twin spheroids, peanut; the stepped block, a CAD-like
   solid of analytic pieces, with even and with uneven triangles; mechpart's tagged
   sharp edges; fandisk's creases).
@@ -23,7 +23,7 @@ Protocol
   clean vertices gives the clean position of every vertex of its surface (checked on
   every run; the row says ``judged_by`` which way it went). The metric measures which
   part of the surface a method marks, not the noise displacement itself.
-* **Metrics**: :mod:`analysis.metrics`, tolerance :data:`TOL` average edge lengths of
+* **Metrics**: :mod:`voroskel.datasets.metrics`, tolerance :data:`TOL` average edge lengths of
   the input mesh. The headline is the one-to-one matched typed F1 (``f1_matched``:
   each unit of true length matched by at most one unit of detected length, closest
   pairs first, ridges only with ridges, ravines with ravines), which a band of
@@ -58,11 +58,11 @@ import igl
 import numpy as np
 
 import voroskel
-from analysis import truth as truths
-from analysis.metrics import Evaluator, Truth
 from analysis.provenance import git_commit
 from voroskel.backends import resolve_backend
 from voroskel.baselines import DETECTORS, Detector, common
+from voroskel.datasets import truth as truths
+from voroskel.datasets.metrics import Evaluator, Truth
 from voroskel.presets import PRESETS
 
 #: Noise levels, percent of the bounding-box diagonal (per-coordinate std).

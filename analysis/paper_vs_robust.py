@@ -28,10 +28,10 @@ from typing import Any
 import numpy as np
 
 import voroskel
-from analysis.metrics import curve_quality
-from analysis.truth import lens_case
 from paper_figures import common as c
-from voroskel.io import read_mesh_arrays
+from voroskel.datasets.metrics import curve_quality
+from voroskel.datasets.truth import lens_case
+from voroskel.mesh import read_mesh_arrays
 
 IMAGE = "paper_vs_robust.png"
 #: The scans of the curve-quality table (the paper's bunny and mannequin, the Igea head).

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from analysis.provenance import git_commit
-from voroskel.io import atomic_write
+from voroskel.mesh import atomic_write
 
 #: A baseline "beats" voroskel when its F1 is higher by more than this.
 MARGIN = 0.005
@@ -254,7 +254,7 @@ def markdown(results: dict[str, Any]) -> str:
       f"{results['runtime_s']:.0f} s. Every number below is computed from "
       "`results.csv` / `results.json` (one row per shape, condition, noise level, seed "
       "and method); the protocol is in the docstring of `analysis/compare.py`, the "
-      "metrics in `analysis/metrics.py`, the truths in `analysis/truth.py`.\n")
+      "metrics in `voroskel/datasets/metrics.py`, the truths in `voroskel/datasets/truth.py`.\n")
     w("## Protocol in brief\n")
     w(f"- **Headline metric: one-to-one matched typed F1.** The detected edges and the "
       "true curves are sampled at h/4 (h: the average edge length of the input mesh) and "

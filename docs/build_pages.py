@@ -216,7 +216,8 @@ def comparison_page(source: Path = COMPARISON) -> str:
         "",
         f"This page is `{source.relative_to(ROOT).as_posix()}`, the report written by",
         "`python -m analysis.compare --data DIR` (protocol in `analysis/compare.py`,",
-        "metrics in `analysis/metrics.py`, ground truths in `analysis/truth.py`; the",
+        "metrics in `voroskel/datasets/metrics.py`, ground truths in "
+        "`voroskel/datasets/truth.py`; the",
         "baseline detectors are {mod}`voroskel.baselines`), regenerated into this site",
         "by `docs/build_pages.py` at every build.",
         "",
@@ -287,7 +288,7 @@ def walkthrough_page(notebook: Path = NOTEBOOK) -> str | None:
     env_path = os.environ.get("PYTHONPATH", "")
     os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env_path]))
     os.environ.setdefault("MPLBACKEND", "module://matplotlib_inline.backend_inline")
-    from voroskel.cstreams import silenced_c_output
+    from voroskel.mesh.cstreams import silenced_c_output
 
     try:  # the kernel's own log lines are not the build's (errors raise anyway)
         with silenced_c_output():

@@ -30,8 +30,8 @@ from PIL import Image, ImageDraw, ImageFont
 from scipy.sparse.csgraph import connected_components
 
 import voroskel
-from voroskel import properties as prop
-from voroskel import shapes
+from voroskel.datasets import shapes
+from voroskel.mesh import properties as prop
 from voroskel.output import compact_skeleton
 
 #: A view: direction from the model toward the camera, and the camera's up vector.

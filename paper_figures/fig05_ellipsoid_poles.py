@@ -12,8 +12,9 @@ from typing import Any
 import numpy as np
 
 from paper_figures import common as c
-from voroskel import properties as prop
-from voroskel import shapes, voronoi
+from voroskel.datasets import shapes
+from voroskel.mesh import properties as prop
+from voroskel.skeleton import voronoi
 
 ID, NUMBER = "fig05", 5
 IMAGE = "fig05_ellipsoid_poles.png"

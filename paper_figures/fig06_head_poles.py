@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from paper_figures import common as c
-from voroskel import properties as prop
+from voroskel.mesh import properties as prop
 
 ID, NUMBER = "fig06", 6
 IMAGE = "fig06_head_poles.png"

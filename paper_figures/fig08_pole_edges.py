@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from paper_figures import common as c
-from voroskel import properties as prop
+from voroskel.mesh import properties as prop
 
 ID, NUMBER = "fig08", 8
 IMAGE = "fig08_pole_edges.png"

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from paper_figures import common as c
-from voroskel import properties as prop
+from voroskel.mesh import properties as prop
 
 ID, NUMBER = "fig10", 10
 IMAGE = "fig10_density.png"

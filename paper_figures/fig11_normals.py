@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from paper_figures import common as c
-from voroskel import properties as prop
+from voroskel.mesh import properties as prop
 
 ID, NUMBER = "fig11", 11
 IMAGE = "fig11_normals.png"

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from paper_figures import common as c
-from voroskel import properties as prop
+from voroskel.mesh import properties as prop
 
 ID, NUMBER = "fig12", 12
 IMAGE = "fig12_histogram.png"

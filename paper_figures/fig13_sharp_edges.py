@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from paper_figures import common as c
-from voroskel import properties as prop
+from voroskel.mesh import properties as prop
 
 ID, NUMBER = "fig13", 13
 IMAGE = "fig13_sharp_edges.png"

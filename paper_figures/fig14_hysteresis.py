@@ -12,7 +12,7 @@ from PIL import Image
 
 import voroskel
 from paper_figures import common as c
-from voroskel import properties as prop
+from voroskel.mesh import properties as prop
 
 ID, NUMBER = "fig14", 14
 IMAGE = "fig14_hysteresis.png"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from voroskel.pipeline import Topology
+from voroskel.mesh.adjacency import Topology
 
 
 def grid(nx: int = 40, ny: int = 20, alternate: bool = True) -> Topology:

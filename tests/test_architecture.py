@@ -13,11 +13,14 @@ import numpy as np
 import pytest
 
 import voroskel
-from voroskel import backends, cli, shapes, voronoi
-from voroskel import properties as prop
+from voroskel import backends
+from voroskel.cli import app as cli
+from voroskel.datasets import shapes
 from voroskel.errors import InputError
+from voroskel.mesh import properties as prop
 from voroskel.params import PARAM_FIELDS, Params
-from voroskel.skeleton import valid_faces
+from voroskel.skeleton import voronoi
+from voroskel.skeleton.skeletal import valid_faces
 
 ROOT = Path(__file__).resolve().parent.parent
 HEAVY = ("igl", "openmesh", "scipy", "matplotlib", "pyvista", "trimesh")
@@ -70,13 +73,55 @@ def _imports(path: Path) -> set[str]:
     return out
 
 
-def test_no_module_of_the_package_imports_the_command_line() -> None:
+#: The package's layers, lowest first: a module imports from its own layer and the ones
+#: below, never above. The foundation (parameters, presets, the backend registry,
+#: errors, version) loads no geometry library; the paper's skeleton and the robust
+#: detectors both stand on the mesh layer and not on each other.
+LAYERS = ("foundation", "_native", "mesh", "skeleton|robust", "baselines", "datasets", "top",
+          "cli")
+FOUNDATION = {"_version", "errors", "backends", "params", "presets"}
+
+
+def _layer(module: str) -> str | None:
+    parts = module.split(".")
+    if parts[0] != "voroskel":
+        return None
+    if len(parts) == 1 or parts[1] not in {*FOUNDATION, "_native", "mesh", "skeleton",
+                                            "robust", "baselines", "datasets", "cli"}:
+        return "top"
+    return "foundation" if parts[1] in FOUNDATION else parts[1]
+
+
+def _rank(layer: str) -> int:
+    return next(i for i, names in enumerate(LAYERS) if layer in names.split("|"))
+
+
+def _module_name(path: Path) -> str:
+    return ".".join(path.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+
+
+def test_imports_run_downward_only() -> None:
+    wrong = []
     for path in sorted((ROOT / "voroskel").rglob("*.py")):
-        if path.name in ("cli.py", "__main__.py"):
+        me = _module_name(path)
+        if me.endswith("__main__"):
             continue
-        used = _imports(path)
-        assert "voroskel.cli" not in used, path
-        assert not any(u.startswith("voroskel.cli.") for u in used), path
+        mine = _layer(me)
+        assert mine is not None
+        for used in _imports(path):
+            theirs = _layer(used)
+            if theirs is None or theirs == mine:
+                continue
+            if _rank(theirs) >= _rank(mine):  # above, or a sibling of the same rank
+                wrong.append(f"{me} ({mine}) imports {used} ({theirs})")
+    assert wrong == []
+
+
+def test_the_package_has_few_top_level_modules_and_its_sub_packages() -> None:
+    top = sorted(p.stem for p in (ROOT / "voroskel").glob("*.py"))
+    assert len(top) <= 15, top
+    subs = sorted(p.parent.name for p in (ROOT / "voroskel").glob("*/__init__.py"))
+    assert {"mesh", "skeleton", "robust", "baselines", "_native", "cli", "datasets"} <= set(subs)
 
 
 def test_a_broken_subcommand_module_is_not_hidden(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -142,7 +187,8 @@ def test_unknown_backend_is_an_input_error() -> None:
 
 
 def test_backend_without_its_package_names_the_install(monkeypatch: pytest.MonkeyPatch) -> None:
-    fake = backends.Backend("fake", "voroskel.voronoi:delaunay_qhull", "no_such_package_xyz",
+    fake = backends.Backend("fake", "voroskel.skeleton.voronoi:delaunay_qhull",
+                            "no_such_package_xyz",
                             "pip install no-such-package", exact=True, summary="a test")
     monkeypatch.setitem(backends.BACKENDS, "fake", fake)
     assert "fake" not in backends.available_backends()
@@ -152,7 +198,7 @@ def test_backend_without_its_package_names_the_install(monkeypatch: pytest.Monke
 
 def test_a_registered_backend_is_used_by_name(monkeypatch: pytest.MonkeyPatch) -> None:
     # one entry is all it takes: here Qhull under another name
-    alias = backends.Backend("alias", "voroskel.voronoi:delaunay_qhull", None, "-",
+    alias = backends.Backend("alias", "voroskel.skeleton.voronoi:delaunay_qhull", None, "-",
                              exact=False, summary="a test")
     monkeypatch.setitem(backends.BACKENDS, "alias", alias)
     pts = np.random.default_rng(1).normal(size=(50, 3))
@@ -259,8 +305,8 @@ def test_repr_is_short(result: voroskel.Result) -> None:
 
 
 def test_bad_arguments_of_stage_functions_are_input_errors(result: voroskel.Result) -> None:
-    from voroskel import sharpness, smoothing
     from voroskel.pipeline import process_skeleton
+    from voroskel.skeleton import sharpness, smoothing
 
     X, F = result.inner.points, result.faces
     valid = np.ones(len(F), dtype=bool)
@@ -272,7 +318,7 @@ def test_bad_arguments_of_stage_functions_are_input_errors(result: voroskel.Resu
         sharpness.skeletal_normals(X, result.vertices, F, valid, "middle")
     with pytest.raises(InputError, match="side"):
         Params().distance_percentile("middle")
-    from voroskel.poles import Poles
+    from voroskel.skeleton.poles import Poles
 
     poles = Poles(*(np.zeros((3, 3)),) * 2, *(np.ones(3, bool),) * 2, *(np.ones(3),) * 2,
                   np.zeros(3, bool))
@@ -281,6 +327,6 @@ def test_bad_arguments_of_stage_functions_are_input_errors(result: voroskel.Resu
 
 
 def test_smoothing_weights_are_the_params_choices() -> None:
-    from voroskel import smoothing
+    from voroskel.skeleton import smoothing
 
     assert PARAM_FIELDS["smooth_weights"].metadata["choices"] == smoothing.WEIGHTS

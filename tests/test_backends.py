@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 import voroskel
-from voroskel import properties as prop
-from voroskel import shapes, voronoi
 from voroskel.backends import BACKENDS, available_backends
+from voroskel.datasets import shapes
 from voroskel.errors import DegenerateInputError
+from voroskel.mesh import properties as prop
+from voroskel.skeleton import voronoi
 
 #: Every registered backend but the reference; the installed ones run, the others skip.
 OTHERS = [pytest.param(name, marks=pytest.mark.skipif(
@@ -129,7 +130,7 @@ def test_a_missing_backend_package_is_said_before_reading(
         monkeypatch: pytest.MonkeyPatch) -> None:
     from voroskel import backends
 
-    fake = backends.Backend("fake", "voroskel.voronoi:delaunay_qhull", "no_such_pkg_xyz",
+    fake = backends.Backend("fake", "voroskel.skeleton.voronoi:delaunay_qhull", "no_such_pkg_xyz",
                             "pip install no-such", exact=True, summary="a test")
     monkeypatch.setitem(backends.BACKENDS, "fake", fake)
     with pytest.raises(voroskel.InputError, match="no_such_pkg_xyz"):

@@ -8,10 +8,10 @@ import igl
 import numpy as np
 import pytest
 
-from analysis import truth as truths
-from voroskel import shapes
 from voroskel.baselines import DETECTORS, common, crest_lines, curvature_threshold, dihedral
 from voroskel.baselines.curvature import curvature_derivatives, principal_curvatures
+from voroskel.datasets import shapes
+from voroskel.datasets import truth as truths
 
 ABC = (3.0, 2.0, 1.0)
 
@@ -239,7 +239,7 @@ def test_dihedral_angle_and_convexity_of_a_folded_pair() -> None:
 
 
 def test_mesh_edges_match_openmesh_and_index_lookup() -> None:
-    from voroskel.io import mesh_from_arrays
+    from voroskel.mesh import mesh_from_arrays
 
     V, F = shapes.torus(n_major=12, n_minor=8)
     topo = common.mesh_edges(F, len(V))

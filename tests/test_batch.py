@@ -11,11 +11,10 @@ import numpy as np
 import pytest
 
 import voroskel
-from voroskel import batch
-from voroskel import properties as prop
-from voroskel.cli import main
+from voroskel.cli import batch, main
+from voroskel.datasets.shapes import demo_shape, icosphere, torus
+from voroskel.mesh import properties as prop
 from voroskel.output import read_outputs
-from voroskel.shapes import demo_shape, icosphere, torus
 
 MESHES = {"torus.off": "ok", "sphere.obj": "ok", "sub/blob.obj": "ok",
           "garbage.ply": "failed", "sub/deeper/flat.off": "failed"}

@@ -26,10 +26,11 @@ import pytest
 from scipy.spatial import cKDTree
 
 import voroskel
-from voroskel import cli, forked
+from voroskel._native import forked
+from voroskel.cli import app as cli
+from voroskel.datasets.shapes import icosphere, torus
 from voroskel.output import OUTPUT_FILES
 from voroskel.params import Params
-from voroskel.shapes import icosphere, torus
 
 REPO = Path(__file__).resolve().parents[1]
 FAST = ["--subdivide", "0", "-q"]
@@ -328,7 +329,7 @@ def test_output_that_is_the_input_refused(tmp_path: Path, force: bool,
     out = tmp_path / "out"
     out.mkdir()
     mesh = write_off(tmp_path / "m.off", *torus(n_major=40, n_minor=16))
-    voroskel.io.write_ply(out / "surface.ply", *voroskel.io.read_mesh_arrays(mesh))
+    voroskel.mesh.write_ply(out / "surface.ply", *voroskel.mesh.read_mesh_arrays(mesh))
     before = snapshot(out)
     args = ["extract", str(out / "surface.ply"), "-o", str(out), *FAST]
     code, _, err = run(capfd, *([*args, "--force"] if force else args))
@@ -344,12 +345,12 @@ def test_output_that_is_the_input_by_another_name(tmp_path: Path,
     out.mkdir()
     mesh = tmp_path / "mesh.ply"
     V, F = icosphere(2)
-    voroskel.io.write_ply(mesh, V, F)
+    voroskel.mesh.write_ply(mesh, V, F)
     (out / "surface.ply").symlink_to(mesh)
     code, _, err = run(capfd, "extract", str(mesh), "-o", str(out), "--force", *FAST)
     assert code == 2
     assert_one_line_error(err, "input")
-    assert voroskel.io.read_mesh_arrays(mesh)[1].shape == F.shape
+    assert voroskel.mesh.read_mesh_arrays(mesh)[1].shape == F.shape
 
 
 def test_output_folder_is_a_file(tmp_path: Path, torus_off: Path,
@@ -612,13 +613,13 @@ def test_a_delaunay_killed_for_memory_is_said_in_one_line(
     """The robust method's Delaunay child killed as the out-of-memory killer does."""
     import signal
 
-    import voroskel.voronoi
+    import voroskel.skeleton.voronoi
 
     def killed(points: np.ndarray) -> None:  # runs in the child
         os.kill(os.getpid(), signal.SIGKILL)
 
     for name in ("delaunay_tetgen", "delaunay_qhull"):
-        monkeypatch.setattr(voroskel.voronoi, name, killed)
+        monkeypatch.setattr(voroskel.skeleton.voronoi, name, killed)
     out = tmp_path / "out"
     code, _, err = run(capfd, "extract", str(torus_off), "-o", str(out), "--method",
                        "robust", *FAST)
@@ -752,7 +753,7 @@ class _Terminal(io.StringIO):
 
 
 def test_progress_display_on_a_terminal_shows_both_skeletons() -> None:
-    from voroskel import progress as display
+    from voroskel.cli import progress as display
 
     assert display.stages(io.StringIO()) is None  # not a terminal: quiet
     assert display.stages(_Terminal(), quiet=True) is None
@@ -768,7 +769,7 @@ def test_progress_display_on_a_terminal_shows_both_skeletons() -> None:
 
 
 def test_batch_bar_counts_files() -> None:
-    from voroskel import progress as display
+    from voroskel.cli import progress as display
 
     term = _Terminal()
     bar = display.batch(term, 0)

@@ -11,8 +11,9 @@ import re
 import numpy as np
 import pytest
 
-from analysis import compare, metrics
-from analysis.metrics import RAVINE, RIDGE, Truth, evaluate
+from analysis import compare
+from voroskel.datasets import metrics
+from voroskel.datasets.metrics import RAVINE, RIDGE, Truth, evaluate
 
 
 def line_truth(length: float = 10.0, label: int = RIDGE) -> Truth:

@@ -6,10 +6,10 @@ import igl
 import numpy as np
 import pytest
 
-from analysis import truth as truths
-from voroskel import covariance as vcov
-from voroskel import shapes
 from voroskel.baselines import common, vcm
+from voroskel.baselines import covariance as vcov
+from voroskel.datasets import shapes
+from voroskel.datasets import truth as truths
 from voroskel.errors import InputError
 
 

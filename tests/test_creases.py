@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis import truth
-from analysis.metrics import Evaluator
 from tests.grids import grid
-from voroskel import creases, shapes
-from voroskel.noise import estimate_noise
-from voroskel.topology import edge_topology
+from voroskel.datasets import shapes, truth
+from voroskel.datasets.metrics import Evaluator
+from voroskel.mesh.topology import edge_topology
+from voroskel.robust import creases
+from voroskel.robust.noise import estimate_noise
 
 
 def detect(V: np.ndarray, F: np.ndarray) -> tuple[creases.Creases, np.ndarray]:

@@ -1,4 +1,4 @@
-"""Smooth crests (voroskel.crests): known ridges and ravines of analytic shapes, found
+"""Smooth crests (voroskel.robust.crests): known ridges and ravines of analytic shapes, found
 and typed, with noise; nothing where there is none; masks over the given edges."""
 
 from __future__ import annotations
@@ -6,11 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis import truth as truths
-from analysis.metrics import Evaluator
-from voroskel import crests, shapes
-from voroskel.noise import estimate_noise
-from voroskel.topology import edge_topology
+from voroskel.datasets import shapes
+from voroskel.datasets import truth as truths
+from voroskel.datasets.metrics import Evaluator
+from voroskel.mesh.topology import edge_topology
+from voroskel.robust import crests
+from voroskel.robust.noise import estimate_noise
 
 
 def detect(V: np.ndarray, F: np.ndarray) -> tuple[crests.Crests, np.ndarray]:

@@ -6,10 +6,11 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
-from analysis.metrics import curve_quality
 from tests.grids import grid
-from voroskel import curves
-from voroskel.pipeline import Topology
+from voroskel.datasets.metrics import curve_quality
+from voroskel.mesh import adjacency
+from voroskel.mesh.adjacency import Topology
+from voroskel.robust import curves
 
 
 def edges_where(t: Topology, cond) -> np.ndarray:
@@ -121,7 +122,7 @@ def test_bounded_paths_are_dijkstras() -> None:
     t = grid(12, 9, alternate=False)
     cost = rng.uniform(0.5, 2.0, len(t.ev))
     n = len(t.V)
-    g = curves._edge_graph(t.ev, np.ones(len(t.ev), bool), cost, n)
+    g = adjacency.weighted_graph(t.ev, np.ones(len(t.ev), bool), cost, n)
     sources = np.array([0, 17, 40, 77])
     src, v, d, pred = curves._bounded_paths(g, sources, 4.0)
     D = dijkstra(g, indices=sources, limit=4.0)

@@ -57,7 +57,8 @@ def test_index_and_pages_exist(site: Path) -> None:
 def test_api_documents_every_public_module(site: Path) -> None:
     api = (site / "api.html").read_text(encoding="utf-8")
     modules = _modules()
-    assert {"voroskel.pipeline", "voroskel.poles", "voroskel.baselines.dihedral"} <= set(modules)
+    assert {"voroskel.pipeline", "voroskel.skeleton.poles",
+            "voroskel.baselines.dihedral"} <= set(modules)
     for name in modules:
         page = site / "api" / f"{name}.html"
         assert page.is_file(), f"no API page for {name}"
@@ -67,9 +68,9 @@ def test_api_documents_every_public_module(site: Path) -> None:
     pipeline = (site / "api" / "voroskel.pipeline.html").read_text(encoding="utf-8")
     assert 'id="voroskel.pipeline.extract"' in pipeline
     assert "Parameters" in pipeline
-    poles = (site / "api" / "voroskel.poles.html").read_text(encoding="utf-8")
-    assert 'id="voroskel.poles.voronoi_poles"' in poles
-    assert 'id="voroskel.poles.classify_poles"' in poles
+    poles = (site / "api" / "voroskel.skeleton.poles.html").read_text(encoding="utf-8")
+    assert 'id="voroskel.skeleton.poles.voronoi_poles"' in poles
+    assert 'id="voroskel.skeleton.poles.classify_poles"' in poles
 
 
 def test_params_page_shows_every_option_help(site: Path) -> None:

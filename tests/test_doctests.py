@@ -36,7 +36,7 @@ MODULES = _modules_with_examples()
 
 
 def test_the_examples_are_found() -> None:
-    assert {"voroskel", "voroskel.pipeline", "voroskel.sharpness"} <= set(MODULES)
+    assert {"voroskel", "voroskel.pipeline", "voroskel.skeleton.sharpness"} <= set(MODULES)
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -7,7 +7,8 @@ import itertools
 import numpy as np
 import pytest
 
-from voroskel import features
+from voroskel.mesh import adjacency
+from voroskel.skeleton import features
 
 
 def as_edge_set(lines: list[np.ndarray]) -> set[tuple[int, int]]:
@@ -20,7 +21,7 @@ def as_edge_set(lines: list[np.ndarray]) -> set[tuple[int, int]]:
 
 def test_path_comes_out_in_order() -> None:
     ev = np.array([[2, 3], [0, 1], [1, 2], [3, 4]])
-    lines = features.polylines(ev, np.ones(4, bool), 5)
+    lines = adjacency.polylines(ev, np.ones(4, bool), 5)
     assert len(lines) == 1
     p = lines[0].tolist()
     assert p in ([0, 1, 2, 3, 4], [4, 3, 2, 1, 0])
@@ -28,7 +29,7 @@ def test_path_comes_out_in_order() -> None:
 
 def test_cycle_is_closed() -> None:
     ev = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
-    (p,) = features.polylines(ev, np.ones(4, bool), 4)
+    (p,) = adjacency.polylines(ev, np.ones(4, bool), 4)
     assert len(p) == 5 and p[0] == p[-1]
     assert sorted(p[:-1].tolist()) == [0, 1, 2, 3]
 
@@ -37,7 +38,7 @@ def test_junction_splits_into_three_polylines() -> None:
     # a Y: centre 0 with arms 0-1-2, 0-3-4, 0-5
     ev = np.array([[0, 1], [1, 2], [0, 3], [3, 4], [0, 5], [6, 7]])
     mask = np.array([1, 1, 1, 1, 1, 0], bool)
-    lines = features.polylines(ev, mask, 8)
+    lines = adjacency.polylines(ev, mask, 8)
     assert len(lines) == 3
     assert all(0 in (p[0], p[-1]) for p in lines)  # every arm ends at the junction
     assert as_edge_set(lines) == {(0, 1), (1, 2), (0, 3), (3, 4), (0, 5)}
@@ -49,14 +50,14 @@ def test_polylines_cover_every_edge_once_on_random_graphs() -> None:
     ev = np.unique(np.sort(rng.integers(0, n, size=(120, 2)), axis=1), axis=0)
     ev = ev[ev[:, 0] != ev[:, 1]]
     mask = rng.uniform(size=len(ev)) < 0.6
-    lines = features.polylines(ev, mask, n)
+    lines = adjacency.polylines(ev, mask, n)
     assert sum(len(p) - 1 for p in lines) == mask.sum()
     assert as_edge_set(lines) == {tuple(e) for e in ev[mask]}
     deg = np.bincount(ev[mask].ravel(), minlength=n)
     for p in lines:  # interior vertices of a polyline have feature degree 2
         inner = p[1:-1] if p[0] != p[-1] else p[:-1]
         assert (deg[inner] == 2).all() or p[0] == p[-1]
-    assert features.polylines(ev, np.zeros(len(ev), bool), n) == []
+    assert adjacency.polylines(ev, np.zeros(len(ev), bool), n) == []
 
 
 def test_distance_threshold_and_filter() -> None:
@@ -79,10 +80,10 @@ def test_polylines_run_straight_through_junctions_when_points_are_given() -> Non
     E = np.array([[0, 1], [1, 2], [1, 3], [10, 11], [10, 12], [10, 13], [10, 14],
                   [20, 21], [20, 22], [20, 23]])
     mask = np.ones(len(E), bool)
-    split = features.polylines(E, mask, len(V))
+    split = adjacency.polylines(E, mask, len(V))
     assert len(split) == len(E)  # without points every junction ends its chains
     lines = {min(tuple(p.tolist()), tuple(p[::-1].tolist()))
-             for p in features.polylines(E, mask, len(V), V)}
+             for p in adjacency.polylines(E, mask, len(V), V)}
     # at 20, 21 continues into 23 (a turn of 11 degrees); 22 would turn 157 from 21
     assert lines == {(0, 1, 2), (1, 3), (11, 10, 12), (13, 10, 14), (21, 20, 23), (20, 22)}
     # every feature edge is in exactly one polyline either way

@@ -21,8 +21,8 @@ from paper_figures import FIGURES, SKIPPED
 from paper_figures.__main__ import main, run, select
 from paper_figures.common import Context
 from paper_figures.gallery import fmt
-from voroskel import properties as prop
-from voroskel import shapes
+from voroskel.datasets import shapes
+from voroskel.mesh import properties as prop
 
 LEVEL = 3  # icosphere level of the blob: 642 vertices, a fraction of a second per run
 

@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from voroskel import forked
+from voroskel._native import forked
 from voroskel.errors import DegenerateInputError
 
 pytestmark = pytest.mark.skipif(not forked.available(), reason="needs fork and memfd (Linux)")
@@ -109,7 +109,7 @@ def test_the_child_exits_without_the_parents_cleanup(tmp_path) -> None:
     log = tmp_path / "log"
     script = (
         "import atexit, sys\n"
-        "from voroskel import forked\n"
+        "from voroskel._native import forked\n"
         f"log = {str(log)!r}\n"
         "atexit.register(lambda: open(log, 'a').write('cleanup\\n'))\n"
         "def child():\n"
@@ -142,7 +142,7 @@ def test_the_childs_own_memory_is_measured() -> None:
 def test_the_parents_freed_heap_is_not_the_childs() -> None:
     # freed memory kept in the parent's heap is resident in the child at the fork; the
     # child gives it back first, and its peak must not count it
-    from voroskel.allocator import reuse_freed_memory
+    from voroskel._native.allocator import reuse_freed_memory
 
     if not reuse_freed_memory():
         pytest.skip("glibc's malloc settings are not available here")

@@ -9,10 +9,10 @@ import pytest
 
 import voroskel
 from voroskel import interop
-from voroskel import properties as prop
+from voroskel.datasets.shapes import torus
 from voroskel.errors import InputError
-from voroskel.io import as_arrays
-from voroskel.shapes import torus
+from voroskel.mesh import as_arrays
+from voroskel.mesh import properties as prop
 
 trimesh = pytest.importorskip("trimesh")
 pv = pytest.importorskip("pyvista")

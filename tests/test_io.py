@@ -1,4 +1,4 @@
-"""Tests of voroskel.io: reading OBJ/OFF/PLY/STL, repairing raw meshes, writing results.
+"""Tests of voroskel.mesh: reading OBJ/OFF/PLY/STL, repairing raw meshes, writing results.
 
 Every mesh file here is written by the test itself into ``tmp_path``. The expected
 values come from the hand-made geometry (a pentagonal "tower": a prism with a
@@ -21,7 +21,7 @@ import pytest
 import trimesh
 
 from voroskel.errors import InputError, MeshReadError
-from voroskel.io import (
+from voroskel.mesh import (
     atomic_write,
     check_arrays,
     load_mesh,

@@ -13,7 +13,10 @@ import pytest
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from voroskel import kernels, poles, shapes, voronoi
+from voroskel._native import kernels
+from voroskel.datasets import shapes
+from voroskel.mesh import adjacency
+from voroskel.skeleton import poles, voronoi
 
 ROOT = Path(__file__).resolve().parent.parent
 needs_kernels = pytest.mark.skipif(kernels._kernels is None,
@@ -166,7 +169,9 @@ _PIPELINE = """
 import hashlib, json, sys
 import numpy as np
 import voroskel
-from voroskel import kernels, shapes
+from voroskel._native import kernels
+from voroskel.mesh import adjacency
+from voroskel.datasets import shapes
 out = {"compiled": kernels.AVAILABLE}
 for name, mesh in (("ellipsoid", shapes.ellipsoid(seed=3)), ("block", shapes.demo_shape())):
     for method in ("paper", "robust"):
@@ -200,7 +205,8 @@ def test_the_pipeline_gives_the_same_bits_without_the_kernels() -> None:
 @pytest.mark.parametrize("step", [0.5, 1.0, 0.3])
 def test_uniform_smoothing_is_the_sparse_products(step: float,
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
-    from voroskel import smoothing, topology
+    from voroskel.mesh import topology
+    from voroskel.skeleton import smoothing
 
     V, F = shapes.torus(n_major=30, n_minor=12)
     top = topology.edge_topology(F, len(V))
@@ -220,7 +226,7 @@ def test_uniform_smoothing_is_the_sparse_products(step: float,
 
 @needs_kernels
 def test_face_normals_are_the_numpy_cross_products(monkeypatch: pytest.MonkeyPatch) -> None:
-    from voroskel import orientation
+    from voroskel.mesh import orientation
 
     V, F = shapes.torus(n_major=20, n_minor=9, jitter=0.3)
     V = V * 1e3 + 7.0  # far from the origin: any reordered rounding would show
@@ -236,7 +242,7 @@ def test_face_normals_are_the_numpy_cross_products(monkeypatch: pytest.MonkeyPat
 @pytest.mark.parametrize("with_points", [False, True])
 def test_polylines_are_the_graph_search_chains(seed: int, with_points: bool,
                                                monkeypatch: pytest.MonkeyPatch) -> None:
-    from voroskel import features, topology
+    from voroskel.mesh import topology
 
     V, F = shapes.torus(n_major=40, n_minor=16)
     ev = topology.edge_topology(F, len(V)).edges
@@ -246,9 +252,9 @@ def test_polylines_are_the_graph_search_chains(seed: int, with_points: bool,
     ring = np.isclose(np.arctan2(V[ev, 1], V[ev, 0]), 0.0).all(axis=1)
     mask |= ring
     points = V if with_points else None
-    compiled = features.polylines(ev, mask, len(V), points)
+    compiled = adjacency.polylines(ev, mask, len(V), points)
     monkeypatch.setattr(kernels, "AVAILABLE", False)
-    searched = features.polylines(ev, mask, len(V), points)
+    searched = adjacency.polylines(ev, mask, len(V), points)
     assert len(compiled) == len(searched) > 10
     for p, q in zip(compiled, searched, strict=True):
         np.testing.assert_array_equal(p, q)
@@ -256,7 +262,7 @@ def test_polylines_are_the_graph_search_chains(seed: int, with_points: bool,
 
 @needs_kernels
 def test_vertex_normals_are_the_numpy_sums(monkeypatch: pytest.MonkeyPatch) -> None:
-    from voroskel import orientation
+    from voroskel.mesh import orientation
 
     V, F = shapes.torus(n_major=20, n_minor=9, jitter=0.3)
     compiled = orientation.vertex_normals(V, F)
@@ -267,8 +273,9 @@ def test_vertex_normals_are_the_numpy_sums(monkeypatch: pytest.MonkeyPatch) -> N
 def _crest_fitter(V: np.ndarray, F: np.ndarray, flip_every: int = 0) -> object:
     """The crest fitter of a mesh; with ``flip_every``, that many vertices apart have
     their normal turned over (a flipped noisy normal: the fit must follow its ball)."""
-    from voroskel import crests, noise, topology
-    from voroskel.orientation import vertex_normals
+    from voroskel.mesh import topology
+    from voroskel.mesh.orientation import vertex_normals
+    from voroskel.robust import crests, noise
 
     edges = topology.edge_topology(F, len(V)).edges
     est = noise.estimate_noise(V, F, edges)
@@ -283,7 +290,7 @@ def _crest_fitter(V: np.ndarray, F: np.ndarray, flip_every: int = 0) -> object:
 
 def _flipped_balls(fitter: object) -> int:
     """How many centres take the majority's orientation over their own normal's."""
-    from voroskel import crests
+    from voroskel.robust import crests
 
     rows = np.arange(fitter.n)
     j, valid = fitter.neighbours(rows)
@@ -349,7 +356,7 @@ def test_the_crest_fits_refuse_wrong_arrays() -> None:
 def test_the_ball_rows_are_scipys_bucket_pass(monkeypatch: pytest.MonkeyPatch) -> None:
     from scipy.spatial import cKDTree
 
-    from voroskel import crests
+    from voroskel.robust import crests
 
     X = np.random.default_rng(4).uniform(0.0, 10.0, (3000, 3))
     X[7] = X[8]  # a repeated point: its pair at distance 0
@@ -370,7 +377,7 @@ def test_the_pair_sums_are_scipys_sparse_products(k: int,
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     from scipy.spatial import cKDTree
 
-    from voroskel import creases
+    from voroskel.robust import creases
 
     rng = np.random.default_rng(k)
     X = rng.uniform(0.0, 10.0, (4000, 3))
@@ -392,8 +399,9 @@ def test_the_pair_sums_are_scipys_sparse_products(k: int,
 
 @needs_kernels
 def test_the_face_edge_rows_are_the_stable_sort(monkeypatch: pytest.MonkeyPatch) -> None:
-    from voroskel import crests, shapes
-    from voroskel.topology import edge_topology
+    from voroskel.datasets import shapes
+    from voroskel.mesh.topology import edge_topology
+    from voroskel.robust import crests
 
     V, F = shapes.torus(1.0, 0.4, 24, 12)
     F = F[F[:, 0] != 0]  # a hole: boundary edges have one face (-1 on the other side)
@@ -416,7 +424,7 @@ def test_pairs_within_a_radius_are_that_radius_query(compiled: bool,
     also at radii that are exactly the distance of some pair (ties)."""
     from scipy.spatial import cKDTree
 
-    from voroskel import creases
+    from voroskel.robust import creases
 
     if compiled and not kernels.AVAILABLE:
         pytest.skip("voroskel._kernels is not built")
@@ -444,7 +452,7 @@ def test_pairs_within_a_radius_are_that_radius_query(compiled: bool,
 @pytest.mark.parametrize("weighted", [False, True])
 def test_the_quadric_sums_are_the_numpy_bincounts(weighted: bool,
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
-    from voroskel import noise
+    from voroskel.robust import noise
 
     rng = np.random.default_rng(6)
     k, p = 200, 30000
@@ -468,7 +476,7 @@ def test_the_quadric_sums_are_the_numpy_bincounts(weighted: bool,
 
 @needs_kernels
 def test_the_wedge_sums_are_the_numpy_bincounts() -> None:
-    from voroskel import creases
+    from voroskel.robust import creases
 
     rng = np.random.default_rng(5)
     k, p = 300, 40000

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis.metrics import (
+from voroskel.baselines.common import mesh_edges
+from voroskel.datasets.metrics import (
     RAVINE,
     RIDGE,
     Evaluator,
@@ -15,7 +16,6 @@ from analysis.metrics import (
     sample_curves,
     sample_segments,
 )
-from voroskel.baselines.common import mesh_edges
 
 
 def grid(nx: int, ny: int, dx: float = 1.0, dy: float = 1.0, y0: float = 0.0,

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis import truth
-from voroskel import noise, shapes
-from voroskel.topology import edge_topology
+from voroskel.datasets import shapes, truth
+from voroskel.mesh.topology import edge_topology
+from voroskel.robust import noise
 
 
 def mean_edge(V: np.ndarray, edges: np.ndarray) -> float:

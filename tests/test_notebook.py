@@ -49,7 +49,7 @@ def test_notebook_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
     # the stage-by-stage run (the notebook asserts it equals extract's) prints the
     # features that an independent run of the whole method finds
     import voroskel
-    from voroskel.shapes import demo_shape
+    from voroskel.datasets.shapes import demo_shape
 
     mannequin = Path(data) / "mannequin_hoppe_open.off" if data else None
     if mannequin is not None and mannequin.is_file():

@@ -1,6 +1,6 @@
-"""Tests of voroskel.orientation: consistent and outward winding, vertex normals.
+"""Tests of voroskel.mesh.orientation: consistent and outward winding, vertex normals.
 
-Meshes are the generated icosphere and torus of voroskel.shapes and small hand-made
+Meshes are the generated icosphere and torus of voroskel.datasets.shapes and small hand-made
 ones (a Möbius strip and an annulus built the same way, a "book" of three pages).
 Expected values come from the construction: which faces were flipped, how many
 boundary edges a strip of n quads has, the radial direction on a sphere.
@@ -11,15 +11,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from voroskel.orientation import (
+from voroskel.datasets.shapes import icosphere, torus
+from voroskel.mesh.orientation import (
     face_components,
     face_normals,
     orient_consistently,
     orient_outward,
     vertex_normals,
 )
-from voroskel.shapes import icosphere, torus
-from voroskel.voronoi import delaunay, hull_vertex_normals
+from voroskel.skeleton.voronoi import delaunay, hull_vertex_normals
 
 
 def signed_volume(V: np.ndarray, F: np.ndarray) -> float:
@@ -352,8 +352,9 @@ def test_orient_outward_with_openmesh_edge_faces_agrees() -> None:
     """The fast path through OpenMesh's edge-face table decides exactly as the array path."""
     import openmesh as om
 
-    from voroskel import shapes, voronoi
-    from voroskel.orientation import orient_outward
+    from voroskel.datasets import shapes
+    from voroskel.mesh.orientation import orient_outward
+    from voroskel.skeleton import voronoi
 
     V1, F1 = shapes.torus(n_major=40, n_minor=16, jitter=0.2)
     keep = (V1[F1][:, :, 2] > 0.1).all(axis=1)  # an open cap, inverted, plus a closed torus
@@ -371,7 +372,7 @@ def test_orient_outward_with_openmesh_edge_faces_agrees() -> None:
 @pytest.mark.parametrize("k", [1, 2, 3, 7, 8])
 def test_row_norms_are_numpys_bit_for_bit(k: int) -> None:
     """Every magnitude (squares that overflow or underflow), NaN, infinity, signed zero."""
-    from voroskel.orientation import row_norms
+    from voroskel.mesh.orientation import row_norms
 
     rng = np.random.default_rng(k)
     a = rng.standard_normal((20000, k)) * 10.0 ** rng.integers(-170, 170, (20000, 1))

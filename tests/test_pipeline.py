@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 import voroskel
-from voroskel import forked, shapes
-from voroskel import properties as prop
-from voroskel.io import mesh_from_arrays
+from voroskel._native import forked
+from voroskel.datasets import shapes
+from voroskel.mesh import mesh_from_arrays
+from voroskel.mesh import properties as prop
 from voroskel.pipeline import ROBUST_STAGES, STAGES
 
 

@@ -9,8 +9,8 @@ import pytest
 from PIL import Image
 
 import voroskel
-from voroskel import plots, shapes
-from voroskel.cli import main
+from voroskel.cli import main, plots
+from voroskel.datasets import shapes
 
 
 @pytest.fixture(scope="module")

@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from voroskel import orientation, shapes, voronoi
-from voroskel.io import read_mesh_arrays
+from voroskel.datasets import shapes
+from voroskel.mesh import orientation, read_mesh_arrays
 from voroskel.params import Params
 from voroskel.pipeline import compute_poles, prepare_surface
-from voroskel.poles import classify_poles, voronoi_poles
+from voroskel.skeleton import voronoi
+from voroskel.skeleton.poles import classify_poles, voronoi_poles
 
 
 def poles_of(V: np.ndarray, F: np.ndarray):

@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
 import voroskel
-from voroskel import properties as prop
-from voroskel import shapes
+from voroskel.datasets import shapes
+from voroskel.mesh import properties as prop
 
 SETTINGS = settings(max_examples=12, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])

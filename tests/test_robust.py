@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 import voroskel
-from analysis import truth
-from analysis.metrics import Evaluator
-from voroskel import robust, shapes, subdivision
-from voroskel.noise import NoiseEstimate
-from voroskel.topology import edge_topology
+from voroskel.datasets import shapes, truth
+from voroskel.datasets.metrics import Evaluator
+from voroskel.mesh import subdivision
+from voroskel.mesh.topology import edge_topology
+from voroskel.robust import detect as robust
+from voroskel.robust.noise import NoiseEstimate
 
 
 def test_refine_edge_mask_gives_the_halves_of_marked_edges() -> None:
@@ -58,7 +59,7 @@ def test_align_orientation_flips_only_components_that_disagree() -> None:
     Fc = np.vstack([F, F[:, ::-1] + n])  # the second sphere inside out
     Vc = np.vstack([V, V + [3, 0, 0]])
     comp = np.repeat([0, 1], len(F))
-    from voroskel.orientation import vertex_normals
+    from voroskel.mesh.orientation import vertex_normals
 
     outward = np.vstack([vertex_normals(V, F), vertex_normals(V, F)])
     out = robust.align_orientation(Vc, Fc, comp, outward)
@@ -110,7 +111,7 @@ def test_robust_holds_under_noise_where_the_paper_does_not() -> None:
 
 def test_a_coarse_input_is_said_to_be_coarse_for_the_robust_detectors() -> None:
     import voroskel
-    from voroskel import shapes
+    from voroskel.datasets import shapes
 
     V, F = shapes.icosphere(2)  # 162 vertices: two or more Loop rounds to 10,000
     r = voroskel.extract((V, F), voroskel.Params(method="robust"))
@@ -124,7 +125,7 @@ def test_a_coarse_input_is_said_to_be_coarse_for_the_robust_detectors() -> None:
 
 def test_the_pipeline_draws_exactly_what_the_detectors_find() -> None:
     # the detectors run in a thread beside the skeletons: the same lines as a direct call
-    from voroskel import robust
+    from voroskel.robust import detect as robust
 
     V, F, _ = truth.twin_case()
     r = voroskel.extract((V, F), method="robust", subdivide=0)

@@ -17,12 +17,12 @@ import numpy as np
 import pytest
 
 import voroskel
-from voroskel import properties as prop
-from voroskel import shapes
 from voroskel.cli import main
+from voroskel.datasets import shapes
 from voroskel.errors import DegenerateInputError, InputError, MeshReadError
+from voroskel.mesh import properties as prop
+from voroskel.mesh.properties import SIDES
 from voroskel.output import OUTPUT_FILES, compact_skeleton, read_outputs, surface_export
-from voroskel.properties import SIDES
 
 FAST = ["--subdivide", "0", "-q"]
 

@@ -6,13 +6,13 @@ import igl
 import numpy as np
 import pytest
 
-from analysis import truth as truths
-from analysis.metrics import RAVINE, RIDGE
-from voroskel import shapes
 from voroskel.baselines import dihedral
 from voroskel.baselines.common import mesh_edges
 from voroskel.baselines.curvature import principal_curvatures
-from voroskel.io import repair_mesh
+from voroskel.datasets import shapes
+from voroskel.datasets import truth as truths
+from voroskel.datasets.metrics import RAVINE, RIDGE
+from voroskel.mesh import repair_mesh
 
 
 def volume(V: np.ndarray, F: np.ndarray) -> float:
@@ -199,7 +199,7 @@ def test_peanut_ridge_and_ravine_conditions_in_closed_form() -> None:
     (r, z) = mer.rz(np.array([0.0, sr, S, 2 * S]))
     np.testing.assert_allclose(r[[0, 3]], 0.0, atol=1e-13)  # closes on the axis
     np.testing.assert_allclose([r[1], z[1], r[2], z[2]], [1.43433, 0.84704, 0.58612, 0.0],
-                               atol=1e-5)  # the numbers of analysis.truth
+                               atol=1e-5)  # the numbers of voroskel.datasets.truth
     assert z[0] == pytest.approx(-z[3])
 
 

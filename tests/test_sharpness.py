@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from voroskel import sharpness
 from voroskel.errors import InputError
+from voroskel.mesh import adjacency
+from voroskel.skeleton import sharpness
 
 
 def test_cos_phi_of_known_fold() -> None:
@@ -60,14 +61,14 @@ def test_hysteresis_keeps_weak_chains_holding_a_strong_edge() -> None:
     ev = np.array([[0, 1], [1, 2], [2, 3], [10, 11], [11, 12], [20, 21], [30, 31], [3, 4]])
     strong = np.array([0, 1, 0, 0, 0, 0, 1, 0], bool)
     weak = np.array([1, 1, 1, 1, 1, 1, 1, 0], bool)
-    kept = sharpness.hysteresis(ev, strong, weak, 40)
+    kept = adjacency.hysteresis(ev, strong, weak, 40)
     np.testing.assert_array_equal(kept, [1, 1, 1, 0, 0, 0, 1, 0])
 
 
 def test_hysteresis_chains_join_at_shared_vertices_only() -> None:
     # two weak edges touching at vertex 5 form one chain
     ev = np.array([[4, 5], [5, 6], [7, 8]])
-    kept = sharpness.hysteresis(ev, np.array([1, 0, 0], bool), np.ones(3, bool), 9)
+    kept = adjacency.hysteresis(ev, np.array([1, 0, 0], bool), np.ones(3, bool), 9)
     np.testing.assert_array_equal(kept, [1, 1, 0])
 
 
@@ -79,8 +80,8 @@ def cube() -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_a_cube_has_exactly_twelve_sharp_edges() -> None:
-    from voroskel.io import mesh_from_arrays
-    from voroskel.orientation import face_normals
+    from voroskel.mesh import mesh_from_arrays
+    from voroskel.mesh.orientation import face_normals
 
     V, F = cube()
     m = mesh_from_arrays(V, F)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from voroskel.smoothing import laplacian_smooth
+from voroskel.skeleton.smoothing import laplacian_smooth
 
 
 def grid(n: int = 20) -> tuple[np.ndarray, np.ndarray]:

@@ -1,4 +1,4 @@
-"""Tests of voroskel.subdivision: Loop subdivision and the rounds it takes to be dense.
+"""Tests of voroskel.mesh.subdivision: Loop subdivision and the rounds it takes to be dense.
 
 Expected counts come from counting the edges of the meshes here, and from closed
 forms: an icosphere of level k has 10·4^k + 2 vertices (one Loop round of level k has
@@ -15,9 +15,9 @@ import numpy as np
 import openmesh as om
 import pytest
 
-from voroskel.io import load_mesh, mesh_arrays, mesh_from_arrays
-from voroskel.shapes import icosphere, torus
-from voroskel.subdivision import loop_subdivide, rounds_needed, subdivided_counts
+from voroskel.datasets.shapes import icosphere, torus
+from voroskel.mesh import load_mesh, mesh_arrays, mesh_from_arrays
+from voroskel.mesh.subdivision import loop_subdivide, rounds_needed, subdivided_counts
 
 
 def undirected_edges(F: np.ndarray) -> np.ndarray:
@@ -283,8 +283,8 @@ def test_mannequin_closed_two_rounds(data_dir: Path) -> None:
 def test_levels_one_round_at_a_time_equal_all_rounds_at_once() -> None:
     # the paper's method subdivides in one call, the robust one keeps every level:
     # both must give the very same surface
-    from voroskel import shapes
-    from voroskel.subdivision import loop_levels, loop_subdivide_arrays
+    from voroskel.datasets import shapes
+    from voroskel.mesh.subdivision import loop_levels, loop_subdivide_arrays
 
     V, F = shapes.torus(n_major=24, n_minor=10, jitter=0.2)
     at_once = loop_subdivide_arrays(V, F, 2)

@@ -6,7 +6,9 @@ import numpy as np
 import openmesh as om
 import pytest
 
-from voroskel import kernels, shapes, topology
+from voroskel._native import kernels
+from voroskel.datasets import shapes
+from voroskel.mesh import topology
 
 
 @pytest.fixture(autouse=True, params=["compiled", "numpy"])

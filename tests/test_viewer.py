@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import voroskel
-from voroskel import properties as prop
-from voroskel import shapes
 from voroskel.cli import main
-from voroskel.viewer import feature_edges, from_outdir, from_result, shown_lines
+from voroskel.cli.viewer import feature_edges, from_outdir, from_result, shown_lines
+from voroskel.datasets import shapes
+from voroskel.mesh import properties as prop
 
 pytest.importorskip("pyvista")
 
@@ -109,7 +109,7 @@ def test_screenshot_from_outdir_and_mesh(run, tmp_path: Path) -> None:
 def test_percentile_options_apply_to_a_result_folder(run, tmp_path: Path,
                                                      monkeypatch: pytest.MonkeyPatch,
                                                      capfd: pytest.CaptureFixture[str]) -> None:
-    from voroskel import viewer
+    from voroskel.cli import viewer
 
     _, out = run
     seen = []
@@ -131,7 +131,7 @@ def test_percentile_options_apply_to_a_result_folder(run, tmp_path: Path,
 
 
 def test_up_axis_and_cameras() -> None:
-    from voroskel.viewer import camera_direction, up_axis
+    from voroskel.cli.viewer import camera_direction, up_axis
 
     tall_y = np.array([[0, 0, 0], [1, 3, 0.5]], float)
     tall_z = np.array([[0, 0, 0], [1, 0.5, 3]], float)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from voroskel import voronoi
 from voroskel.backends import available_backends
+from voroskel.datasets.shapes import icosphere
 from voroskel.errors import DegenerateInputError
-from voroskel.shapes import icosphere
+from voroskel.skeleton import voronoi
 
 
 def test_circumcenter_of_corner_simplex() -> None:

@@ -33,8 +33,8 @@ _LAZY = {
     "extract": "voroskel.pipeline",
     "Result": "voroskel.result",
     "SkeletonResult": "voroskel.result",
-    "load_mesh": "voroskel.io",
-    "read_mesh_arrays": "voroskel.io",
+    "load_mesh": "voroskel.mesh",
+    "read_mesh_arrays": "voroskel.mesh",
     "write_outputs": "voroskel.output",
 }
 
@@ -61,7 +61,7 @@ def __getattr__(name: str) -> Any:
         globals()[name] = value  # later lookups skip this function
         return value
     if not name.startswith("_") and importlib.util.find_spec(f"voroskel.{name}") is not None:
-        return importlib.import_module(f"voroskel.{name}")  # voroskel.io, voroskel.shapes...
+        return importlib.import_module(f"voroskel.{name}")  # voroskel.mesh, voroskel.datasets
     raise AttributeError(f"module 'voroskel' has no attribute {name!r}")
 
 

@@ -1,7 +1,7 @@
 """The Delaunay backends: one registry, read by the parameters, the CLI, the benchmark.
 
 A backend takes the (n, 3) points and returns a
-:class:`voroskel.voronoi.Tetrahedralization`. Each is one record of :data:`BACKENDS`;
+:class:`voroskel.skeleton.voronoi.Tetrahedralization`. Each is one record of :data:`BACKENDS`;
 the function itself is named by ``"module:function"`` and imported only when the
 backend runs, so reading the registry (``voroskel --help``) loads no geometry library.
 Adding a backend is one module with its function and one entry here.
@@ -39,7 +39,8 @@ class Backend:
         One sentence for the help text and the docs.
     imports : tuple of str
         The modules the function imports when it runs (its geometry library):
-        imported before it runs in a forked child (:func:`voroskel.voronoi.delaunay_in_child`),
+        imported before it runs in a forked child
+        (:func:`voroskel.skeleton.voronoi.delaunay_in_child`),
         where an import another thread had under way at the fork would never finish.
     """
 
@@ -71,11 +72,11 @@ class Backend:
 
 
 BACKENDS: dict[str, Backend] = {b.name: b for b in (
-    Backend("qhull", "voroskel.voronoi:delaunay_qhull", None, "part of scipy", exact=False,
+    Backend("qhull", "voroskel.skeleton.voronoi:delaunay_qhull", None, "part of scipy", exact=False,
             summary="scipy.spatial.Delaunay (Qhull), always installed; it merges nearly "
             "degenerate facets, so every chosen pole is re-checked to be locally Delaunay",
             imports=("scipy.spatial",)),
-    Backend("tetgen", "voroskel.voronoi:delaunay_tetgen", "tetgenpy",
+    Backend("tetgen", "voroskel.skeleton.voronoi:delaunay_tetgen", "tetgenpy",
             "pip install '.[fast]' in the voroskel checkout", exact=True,
             summary="TetGen's exact predicates through tetgenpy (AGPL-3.0); the same "
             "tetrahedra as Qhull on general input, 3-7x faster on the Delaunay step",

@@ -2,11 +2,11 @@
 
 The other direction needs nothing from here: :func:`voroskel.extract` takes a
 ``trimesh.Trimesh`` or a triangle ``pyvista.PolyData`` as it is
-(:func:`voroskel.io.as_arrays`).
+(:func:`voroskel.mesh.as_arrays`).
 
 trimesh and pyvista are optional dependencies, imported only inside the functions
 that build their objects. Properties are attached under the names of
-:mod:`voroskel.properties` (``v:normal``, ``f:normal``, ``e:ridge``, ...), whose table
+:mod:`voroskel.mesh.properties` (``v:normal``, ``f:normal``, ``e:ridge``, ...), whose table
 gives their shapes and units:
 
 * the surface keeps every vertex, with every ``v:`` property as vertex
@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from voroskel import properties as prop
 from voroskel.errors import InputError
+from voroskel.mesh import properties as prop
 from voroskel.output import SKELETON_EDGE_PROPERTIES, compact_skeleton
 from voroskel.result import Result
 

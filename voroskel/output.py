@@ -46,11 +46,11 @@ from typing import Any
 
 import numpy as np
 
-from voroskel import properties as prop
 from voroskel.errors import InputError, OutputError
-from voroskel.io.read import read_ply_elements
-from voroskel.io.write import read_polylines_obj, write_json, write_ply, write_polylines_obj
-from voroskel.properties import SIDES
+from voroskel.mesh import properties as prop
+from voroskel.mesh.properties import SIDES
+from voroskel.mesh.read import read_ply_elements
+from voroskel.mesh.write import read_polylines_obj, write_json, write_ply, write_polylines_obj
 from voroskel.result import Result
 
 OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",

@@ -17,23 +17,24 @@ import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from voroskel import features, forked, kernels, orientation, sharpness, smoothing, voronoi
-from voroskel import properties as prop
+from voroskel._native import forked, kernels
 from voroskel.backends import get_backend, resolve_backend
 from voroskel.errors import InputError
-from voroskel.io.adapters import as_arrays
-from voroskel.io.repair import MeshReport, repair_mesh
+from voroskel.mesh import adjacency, orientation
+from voroskel.mesh import properties as prop
+from voroskel.mesh.adapters import as_arrays
+from voroskel.mesh.adjacency import Topology
+from voroskel.mesh.repair import MeshReport, repair_mesh
+from voroskel.mesh.subdivision import loop_levels, loop_subdivide_arrays, rounds_for_counts
 from voroskel.params import Params
-from voroskel.poles import Poles, classify_poles, voronoi_poles
 from voroskel.result import Result, SkeletonResult, read_only
-from voroskel.skeleton import valid_faces
-from voroskel.subdivision import loop_levels, loop_subdivide_arrays, rounds_for_counts
-from voroskel.topology import EdgeTopology, edge_topology
+from voroskel.skeleton import features, sharpness, smoothing, voronoi
+from voroskel.skeleton.poles import Poles, classify_poles, voronoi_poles
+from voroskel.skeleton.skeletal import valid_faces
 
 if TYPE_CHECKING:  # a TriMesh is only an optional input: OpenMesh loads when one is given
     import openmesh as om
@@ -68,59 +69,6 @@ class Stage(str, enum.Enum):
 STAGES = tuple(s.value for s in Stage)
 #: The stages only the robust method runs.
 ROBUST_STAGES = (Stage.NOISE.value, Stage.CREASES.value, Stage.CRESTS.value)
-
-
-@dataclass
-class Topology:
-    """The surface as the stages share it: vertices, triangles, edges, face normals.
-
-    The edges are in OpenMesh's order (:mod:`voroskel.topology`), so every ``e:``
-    property indexes the edges of the ``TriMesh`` built from ``V`` and ``F``; the
-    pipeline itself never needs that half-edge structure.
-
-    Attributes
-    ----------
-    V : (n, 3) float array
-    F : (f, 3) int64 array
-    ev : (m, 2) int64 array
-        Edge vertices (OpenMesh edge order).
-    ef : (m, 2) int array
-        Edge faces, -1 on the boundary.
-    face_normals : (f, 3) float array
-        Area-weighted face normals.
-    components : (f,) int array or None
-        The edge-connected component of every triangle, where known.
-    coarser : tuple of Topology
-        The meshes this one was Loop-subdivided from, the repaired input first
-        (empty when it was not subdivided).
-    """
-
-    V: np.ndarray
-    F: np.ndarray
-    ev: np.ndarray
-    ef: np.ndarray
-    face_normals: np.ndarray
-    components: np.ndarray | None = None
-    coarser: tuple[Topology, ...] = ()
-
-    @classmethod
-    def of(cls, mesh: om.TriMesh) -> Topology:
-        """The arrays of an OpenMesh ``TriMesh``."""
-        V = np.array(mesh.points(), dtype=np.float64)
-        F = mesh.fv_indices().astype(np.int64)
-        return cls(V=V, F=F, ev=mesh.ev_indices().astype(np.int64), ef=mesh.ef_indices(),
-                   face_normals=orientation.face_normals(V, F))
-
-    @classmethod
-    def from_arrays(cls, V: np.ndarray, F: np.ndarray,
-                    edges: EdgeTopology | None = None, manifold: bool = False
-                    ) -> Topology:
-        """The arrays of a clean mesh ``(V, F)`` (its edges found unless given;
-        ``manifold``: known to be, as a Loop subdivision of a clean mesh is, so the
-        vertex fans are not checked)."""
-        e = edges if edges is not None else edge_topology(F, len(V), fans=not manifold)
-        return cls(V=V, F=F, ev=e.edges, ef=e.edge_faces,
-                   face_normals=orientation.face_normals(V, F), components=e.components)
 
 
 class _Timer:
@@ -206,7 +154,7 @@ def compute_poles(
         Collects the stage timings.
     tet : Tetrahedralization, optional
         The Delaunay tetrahedralization of ``surface.V`` by ``params.backend``, if
-        already made (:func:`voroskel.voronoi.delaunay_in_child`).
+        already made (:func:`voroskel.skeleton.voronoi.delaunay_in_child`).
 
     Returns
     -------
@@ -370,8 +318,8 @@ def extract_features(
     """
     ridge = inner.array(prop.E_KEPT).copy()
     ravine = outer.array(prop.E_KEPT).copy()
-    return (ridge, ravine, features.polylines(edges, ridge, n_vertices),
-            features.polylines(edges, ravine, n_vertices))
+    return (ridge, ravine, adjacency.polylines(edges, ridge, n_vertices),
+            adjacency.polylines(edges, ravine, n_vertices))
 
 
 #: Loop rounds from which the robust detectors, which see only the input's vertices, are
@@ -412,13 +360,13 @@ def detector_mesh(surface: Topology, normals: np.ndarray | None) -> Topology:
 
     That is ``surface.coarser[0]`` (``surface`` itself when it was not subdivided),
     with its components turned to agree with the outward vertex normals of ``surface``
-    (:func:`voroskel.robust.align_orientation`); the same object when they all agree
+    (:func:`voroskel.robust.detect.align_orientation`); the same object when they all agree
     or ``normals`` is None.
     """
     base = surface.coarser[0] if surface.coarser else surface
     if not surface.coarser or normals is None:
         return base
-    from voroskel import robust
+    from voroskel.robust import detect as robust
 
     assert base.components is not None  # the repaired input knows its components
     F = robust.align_orientation(base.V, base.F, base.components, normals)
@@ -430,9 +378,9 @@ class _Superseded(Exception):
 
 
 def _detect(base: Topology, timer: _Timer, stop: threading.Event | None = None) -> Any:
-    """:func:`voroskel.robust.detect` on ``base``, timed; ``stop`` set: it ends at the
+    """:func:`voroskel.robust.detect.detect` on ``base``, timed; ``stop`` set: it ends at the
     next stage with :class:`_Superseded`."""
-    from voroskel import robust
+    from voroskel.robust import detect as robust
 
     def stage(name: str) -> Any:
         if stop is not None and stop.is_set():
@@ -446,7 +394,7 @@ def carry_features(found: Any, base: Topology, surface: Topology
                    ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """The robust detectors' edges on ``base`` carried through every Loop round to the
     edges of ``surface`` (a marked edge becomes its halves)."""
-    from voroskel.subdivision import refine_edge_mask
+    from voroskel.mesh.subdivision import refine_edge_mask
 
     ridge, ravine = found.ridge, found.ravine
     for coarse, fine in itertools.pairwise([base, *surface.coarser[1:], surface]
@@ -468,10 +416,10 @@ def extract(
     ----------
     mesh_or_path : path, openmesh.TriMesh, (V, F) tuple, trimesh.Trimesh or pyvista.PolyData
         The surface. A path (``.obj``, ``.off``, ``.ply``, ``.stl``) is read with
-        :func:`voroskel.io.read_mesh_arrays`; ``(V, F)`` are an (n, 3) float and an
+        :func:`voroskel.mesh.read_mesh_arrays`; ``(V, F)`` are an (n, 3) float and an
         (m, 3) int array; a ``trimesh.Trimesh`` or a triangle ``pyvista.PolyData`` is
-        taken as it is (:func:`voroskel.io.as_arrays`). Every input is checked and
-        repaired first (:func:`voroskel.io.repair_mesh`).
+        taken as it is (:func:`voroskel.mesh.as_arrays`). Every input is checked and
+        repaired first (:func:`voroskel.mesh.repair_mesh`).
     params : Params, optional
         Every threshold (:class:`voroskel.params.Params`; its defaults are the robust
         method with the paper's skeleton parameters; ``Params.preset("paper")`` is the
@@ -497,7 +445,7 @@ def extract(
     The inner poles of a torus (major radius 2, minor 0.6) lie on its core circle:
 
     >>> import voroskel
-    >>> from voroskel.shapes import torus, torus_core_distance
+    >>> from voroskel.datasets.shapes import torus, torus_core_distance
     >>> r = voroskel.extract(torus(), voroskel.Params(subdivide=0))
     >>> len(r.vertices)
     10240
@@ -604,8 +552,8 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
             report.warnings.append(sparse_input_warning(stats["repaired_vertices"],
                                                         stats["subdivision_rounds"]))
         with timer.stage(Stage.FEATURES):
-            ridges = features.polylines(top.ev, ridge, len(top.V), top.V)
-            ravines = features.polylines(top.ev, ravine, len(top.V), top.V)
+            ridges = adjacency.polylines(top.ev, ridge, len(top.V), top.V)
+            ravines = adjacency.polylines(top.ev, ravine, len(top.V), top.V)
     else:
         with timer.stage(Stage.FEATURES):
             ridge, ravine, ridges, ravines = extract_features(top.ev, len(top.V), inner, outer)

@@ -5,7 +5,7 @@ Conventions
 * Every array of a result is **read-only** (``flags.writeable`` is False) and no two
   properties share one array object: copy an array before changing it. This keeps a
   result consistent with its summary and its written files.
-* Per-element results are stored by property name (:mod:`voroskel.properties`) in
+* Per-element results are stored by property name (:mod:`voroskel.mesh.properties`) in
   ``arrays``; ``result.array(name)`` and ``result.skeleton(side).array(name)`` read
   them. The OpenMesh meshes (``result.surface``, ``result.skeleton(side).mesh``) carry
   the same arrays as properties, attached on first access.
@@ -20,10 +20,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from voroskel import properties as prop
 from voroskel._version import __version__
 from voroskel.errors import InputError
-from voroskel.io.repair import MeshReport
+from voroskel.mesh import properties as prop
+from voroskel.mesh.repair import MeshReport
 from voroskel.params import Params
 
 if TYPE_CHECKING:  # the meshes are built on first use, and OpenMesh loaded then
@@ -53,7 +53,7 @@ class SkeletonResult:
         Valid vertices and triangles, interior edges with a cos phi, and the strong,
         weak, hysteresis and kept edges.
     arrays : dict
-        Every per-element result by property name (see :mod:`voroskel.properties`).
+        Every per-element result by property name (see :mod:`voroskel.mesh.properties`).
     """
 
     side: str
@@ -73,13 +73,14 @@ class SkeletonResult:
         the arrays and most runs never need the half-edge structure.
         """
         if self._mesh is None:
-            from voroskel.skeleton import skeletal_mesh_from_arrays
+            from voroskel.skeleton.skeletal import skeletal_mesh_from_arrays
 
             self._mesh = skeletal_mesh_from_arrays(self.points, self.faces, self.arrays)
         return self._mesh
 
     def array(self, name: str) -> np.ndarray:
-        """A per-element result by property name (read-only; see :mod:`voroskel.properties`)."""
+        """A per-element result by property name (read-only; see
+        :mod:`voroskel.mesh.properties`)."""
         return self.arrays[name]
 
     def __repr__(self) -> str:
@@ -145,7 +146,7 @@ class Result:
         needs the half-edge structure itself).
         """
         if self._mesh is None:
-            from voroskel.io.adapters import mesh_from_arrays
+            from voroskel.mesh.adapters import mesh_from_arrays
 
             self._mesh = mesh_from_arrays(self.vertices, self.faces)
         return self._mesh

@@ -65,12 +65,12 @@ def machine() -> dict:
 
     info["voroskel"] = voroskel.__version__
     info["commit"] = git_commit()
-    from voroskel import kernels
+    from voroskel._native import kernels
 
-    # the compiled kernels (voroskel/_kernels.c) and the allocator setting the command
+    # the compiled kernels (voroskel/_native/_kernels.c) and the allocator setting the command
     # line makes: both change the seconds below, neither the outputs
     info["compiled kernels"] = "yes" if kernels.AVAILABLE else "no (numpy path)"
-    info["freed memory reused (voroskel.allocator)"] = "yes, in every timed process"
+    info["freed memory reused (voroskel._native.allocator)"] = "yes, in every timed process"
     for pkg in ("numpy", "scipy", "openmesh", "libigl", "tetgenpy"):
         try:
             info[pkg] = metadata.version(pkg)
@@ -215,7 +215,7 @@ def report(rows: list[dict], info: dict, profiles: dict[str, str], deterministic
 
 def smoke_mesh(tmp: Path) -> Path:
     """A small built-in shape written as OFF, for the smoke run."""
-    from voroskel.shapes import demo_shape
+    from voroskel.datasets.shapes import demo_shape
 
     V, F = demo_shape(3)
     p = tmp / "blob.off"
@@ -272,8 +272,8 @@ def main(argv: list[str] | None = None) -> int:
                         profiles[b] = prof.read_text()
         whole = None
         if not a.no_whole:
-            from voroskel.io.read import read_mesh_arrays
-            from voroskel.subdivision import loop_subdivide_arrays
+            from voroskel.mesh.read import read_mesh_arrays
+            from voroskel.mesh.subdivision import loop_subdivide_arrays
 
             if a.smoke:
                 V, F = read_mesh_arrays(series[0][0])

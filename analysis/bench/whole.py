@@ -39,7 +39,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def write_formats(V: np.ndarray, F: np.ndarray, folder: Path, stem: str) -> dict[str, Path]:
     """The mesh as ASCII OFF, binary PLY and ASCII OBJ files (full double precision)."""
-    from voroskel.io.write import write_ply
+    from voroskel.mesh.write import write_ply
 
     folder.mkdir(parents=True, exist_ok=True)
     off, ply, obj = (folder / f"{stem}.{suffix}" for suffix in FORMATS)

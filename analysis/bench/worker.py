@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import voroskel
-from voroskel import properties as prop
+from voroskel.mesh import properties as prop
 
 
 def run(mesh: str, rounds: int, backend: str, profile: str | None = None) -> dict:
@@ -73,7 +73,7 @@ def run(mesh: str, rounds: int, backend: str, profile: str | None = None) -> dic
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry of the worker."""
-    from voroskel.allocator import reuse_freed_memory
+    from voroskel._native.allocator import reuse_freed_memory
 
     reuse_freed_memory()  # as the voroskel command does
     ap = argparse.ArgumentParser(description=__doc__)

@@ -4,14 +4,14 @@ Conventions
 -----------
 * A detector's answer is a :class:`Features`: a boolean label per **edge of the mesh
   it worked on** (``ridge``, ``ravine``), the vertex polylines those edges chain into
-  (:func:`voroskel.features.polylines`, so a closed loop repeats its first vertex),
+  (:func:`voroskel.mesh.adjacency.polylines`, so a closed loop repeats its first vertex),
   and the positions ``V`` of that mesh. This is the form :func:`voroskel.extract`
   gives (``e:ridge``/``e:ravine`` per surface edge, ``r.ridges``/``r.ravines``);
   :func:`from_voroskel` converts its result, so a comparison treats all methods alike.
   The mesh may differ from the input: voroskel Loop-subdivides small meshes first.
 * Ridges are convex features (the surface bends away from its outward normal,
   ``k_max > 0``), ravines concave ones. Every detector assumes a consistently,
-  **outward** oriented mesh (what :func:`voroskel.io.repair_mesh` and voroskel's
+  **outward** oriented mesh (what :func:`voroskel.mesh.repair_mesh` and voroskel's
   orientation produce); on an inverted mesh ridges and ravines swap.
 * Edges of a mesh built here are the unique vertex pairs ``(i, j)``, ``i < j``, in
   lexicographic order (:func:`mesh_edges`).
@@ -27,7 +27,7 @@ from typing import Any, Protocol
 import numpy as np
 import scipy.sparse as sp
 
-from voroskel import features as vfeatures
+from voroskel.mesh import adjacency
 
 
 @dataclass
@@ -72,8 +72,8 @@ class Features:
         """Build the result from edge masks, chaining them into polylines."""
         n = len(V)
         return cls(method=method, V=V, edges=edges, ridge=ridge, ravine=ravine,
-                   ridges=vfeatures.polylines(edges, ridge, n),
-                   ravines=vfeatures.polylines(edges, ravine, n), **kw)
+                   ridges=adjacency.polylines(edges, ridge, n),
+                   ravines=adjacency.polylines(edges, ravine, n), **kw)
 
     def counts(self) -> dict[str, int]:
         """Numbers of ridge/ravine edges and polylines."""
@@ -144,7 +144,7 @@ def from_voroskel(result: Any, seconds: float | None = None) -> Features:
     seconds : float, optional
         Wall time of the whole call; defaults to the sum of the stage timings.
     """
-    from voroskel import properties as prop
+    from voroskel.mesh import properties as prop
 
     V = np.array(result.vertices)
     edges = np.array(result.edges)

@@ -39,7 +39,6 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from voroskel import features as vfeatures
 from voroskel.baselines.common import Detector, Features, MeshTopology, mesh_edges
 from voroskel.baselines.curvature import (
     DEFAULT_DERIVATIVE_RINGS,
@@ -48,6 +47,7 @@ from voroskel.baselines.curvature import (
     curvature_derivatives,
     principal_curvatures,
 )
+from voroskel.mesh import adjacency
 
 #: Ridgeness threshold (``∫|k| ds``, dimensionless). One value for every mesh and noise
 #: level; we picked it by looking at the noise-free CAD meshes of the comparison
@@ -99,7 +99,7 @@ class CrestCandidates:
         k = self.keep(threshold)
         if not k.any():
             return []
-        chains = vfeatures.polylines(self.segments, k, len(self.points))
+        chains = adjacency.polylines(self.segments, k, len(self.points))
         return [self.points[c] for c in chains]
 
 

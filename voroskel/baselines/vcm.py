@@ -6,7 +6,7 @@ Conventions
 * The vertices are the samples. Each one's VCM is the covariance tensor of its Voronoi
   cell cut by the ball of radius ``R`` (the offset radius), summed over the vertices
   within ``r`` (the convolution radius), both in units of ``h``, the mean edge length
-  of the mesh (:mod:`voroskel.covariance`; the mesh connectivity plays no part here).
+  of the mesh (:mod:`voroskel.baselines.covariance`; the mesh connectivity plays no part here).
 * A vertex is a **feature vertex** when ``λ1 / (λ0 + λ1 + λ2) >= threshold``
   (eigenvalues increasing; CGAL's test, inclusive), and a **feature edge** is a mesh
   edge (:func:`voroskel.baselines.common.mesh_edges`) whose two ends are feature
@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from voroskel import covariance as vcov
+from voroskel.baselines import covariance as vcov
 from voroskel.baselines.common import Detector, Features, mesh_edges, ring_pairs
 
 #: Offset radius ``R`` in mean edge lengths (CGAL's example: 0.2 on fandisk, 1.85 h).
@@ -59,7 +59,7 @@ DEFAULT_CONVOLUTION_RADIUS = 1.0
 #: Threshold of ``λ1 / (λ0 + λ1 + λ2)`` (CGAL's example).
 DEFAULT_THRESHOLD = 0.16
 #: Quadrature grid step in mean edge lengths (``R / 8``: about 2 % error per vertex
-#: tensor, see :mod:`voroskel.covariance`).
+#: tensor, see :mod:`voroskel.baselines.covariance`).
 DEFAULT_SPACING = 0.25
 #: Rings of the neighbourhood whose height types an edge.
 TYPING_RINGS = 2

@@ -1,0 +1,136 @@
+"""The ``voroskel`` command: ``extract`` a mesh's skeleton and features, or run a ``demo``.
+
+Every field of :class:`voroskel.params.Params` is an option of ``extract`` and
+``demo``, with the paper's default and the help text written beside the field.
+Errors caused by the input print one line and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from voroskel._version import __version__
+from voroskel.cli.options import add_common_options
+from voroskel.errors import VoroskelError
+from voroskel.params import Params
+
+EXIT_INPUT = 2
+#: Further subcommands, each a module with ``register(subparsers)`` adding a parser whose
+#: defaults hold ``func(args) -> exit status``. A module that fails to import is a bug
+#: and must fail loudly, never make its command vanish.
+SUBCOMMAND_MODULES = ("voroskel.cli.batch", "voroskel.cli.viewer", "voroskel.cli.plots")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``voroskel`` command."""
+    parser = argparse.ArgumentParser(
+        prog="voroskel",
+        description="Voronoi-based skeleton, ridges and ravines of triangle meshes "
+        "(Yoshizawa, Belyaev, Seidel, Pacific Graphics 2002).",
+    )
+    parser.add_argument("--version", action="version", version=f"voroskel {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    ex = sub.add_parser(
+        "extract", help="skeletal meshes, ridges and ravines of one mesh",
+        description="Run the whole method on MESH and write the inner and outer skeletal "
+        "meshes, the surface with ridge/ravine edge labels, the polylines and a JSON summary "
+        "to OUTDIR.",
+    )
+    ex.add_argument("mesh", metavar="MESH", help="triangle mesh (.obj, .off, .ply, .stl)")
+    ex.add_argument("-o", "--output", metavar="OUTDIR", required=True,
+                    help="output folder (created if missing)")
+    add_common_options(ex)
+
+    demo = sub.add_parser(
+        "demo", help="run the whole pipeline on a built-in analytic shape",
+        description="Run the method on a built-in three-lobed blob (no data needed) and "
+        "write its outputs.",
+    )
+    demo.add_argument("-o", "--output", metavar="OUTDIR", default=None,
+                      help="output folder (default: ./voroskel-demo)")
+    add_common_options(demo)
+    for name in SUBCOMMAND_MODULES:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
+    from voroskel.output import check_output_dir, write_outputs
+    from voroskel.pipeline import extract
+
+    params = Params.from_namespace(args)
+    inputs = (mesh,) if isinstance(mesh, (str, Path)) else ()
+    check_output_dir(out, args.force, inputs)  # fail before the long stages
+    from voroskel.cli import progress as display
+
+    progress = display.stages(sys.stderr, args.quiet)
+    t0 = time.perf_counter()
+    try:
+        result = extract(mesh, params, progress=progress)
+    finally:
+        if progress is not None:
+            progress.close()
+    paths = write_outputs(result, out, force=args.force, inputs=inputs)
+    for w in result.warnings:
+        print(f"voroskel: warning: {w}", file=sys.stderr)
+    s = result.summary()
+    f = s["features"]
+    print(f"{s['mesh']['vertices']:,} vertices ({s['mesh']['subdivision_rounds']} Loop rounds), "
+          f"{f['ridge_edges']} ridge edges in {f['ridge_polylines']} polylines, "
+          f"{f['ravine_edges']} ravine edges in {f['ravine_polylines']} polylines "
+          f"({f['method']} method, {s['mesh']['delaunay_backend']}), "
+          f"{time.perf_counter() - t0:.1f} s")
+    print(f"outputs written to {out.resolve()}/:")
+    for p in paths.values():
+        print(f"  {p.name}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``voroskel`` command; returns the exit status."""
+    from voroskel._native.allocator import reuse_freed_memory
+
+    reuse_freed_memory()  # before any thread: the skeletons run in two
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if hasattr(args, "func"):
+            return int(args.func(args))
+        if args.command == "extract":
+            return _run(args, args.mesh, Path(args.output))
+        from voroskel.datasets.shapes import demo_shape
+
+        out = Path(args.output) if args.output else Path("voroskel-demo")
+        return _run(args, demo_shape(), out)
+    except VoroskelError as exc:
+        print(f"voroskel: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        if args.command == "batch":
+            print("voroskel: interrupted; the meshes that finished keep their outputs and "
+                  "their rows in the batch summary, the others were stopped",
+                  file=sys.stderr)
+        else:
+            print("voroskel: interrupted; no partial output was left", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print("voroskel: error: out of memory (try fewer --min-vertices or --subdivide 0)",
+              file=sys.stderr)
+        return 1
+    except Exception as exc:  # a bug of ours: say so in one line, keep the trace for --debug
+        if getattr(args, "debug", False):
+            raise
+        print(f"voroskel: internal error: {type(exc).__name__}: {exc} "
+              "(rerun with --debug for the traceback, and please report it)", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

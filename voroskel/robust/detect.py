@@ -1,0 +1,189 @@
+"""The robust ridges and ravines: a noise level, sharp creases, smooth crests, clean curves.
+
+Not the paper's method (that is :mod:`voroskel.skeleton.sharpness` and
+:mod:`voroskel.skeleton.features`
+on the skeletal meshes) but what ``--method robust`` (the default) draws instead. The
+paper's fixed percentile quota of sharp skeletal edges is always filled, with folds of
+noisy poles once the mesh has a little noise, and caps the recall on CAD parts; here
+every decision is relative to a noise level measured on the mesh.
+
+Conventions
+-----------
+* The detectors run on the repaired **input** mesh, before Loop subdivision (which
+  rounds off creases and adds no information), and their edges are then carried to
+  the subdivided surface the skeletons use: a marked edge becomes its halves
+  (:func:`voroskel.mesh.subdivision.refine_edge_mask`). The input is first given the
+  outward orientation of the surface the poles were sorted by.
+* Order: :func:`voroskel.robust.noise.estimate_noise` (σ̂ and the noise-corrected edge length
+  h_c), :func:`voroskel.robust.creases.detect_creases` (sharp creases, by normal voting; on a
+  clean mesh the exact dihedral-angle creases take the place of the voted ones near
+  them, :func:`voroskel.robust.creases.prefer_exact`), then
+  :func:`voroskel.robust.crests.detect_crests` (curvature extrema). Creases win: a crest edge
+  with a vertex closer than :data:`CREST_CLEARANCE` h_c to a crease vertex is the
+  crease's own rounding and is dropped; the pieces this leaves shorter than
+  :data:`MIN_PIECE` h_c go too.
+* Ridges are convex, ravines concave (outward mesh); an edge may be both only where a
+  crease and a crest of opposite kinds meet.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from voroskel.robust import curves
+
+if TYPE_CHECKING:
+    from voroskel.robust.noise import NoiseEstimate
+
+#: Crest edges this close to a crease vertex (in h_c) are the crease's own rounding.
+CREST_CLEARANCE = 2.0
+#: Crest pieces left shorter than this (in h_c) after the clearance are dropped.
+MIN_PIECE = 4.0
+
+
+@dataclass(frozen=True)
+class RobustFeatures:
+    """The robust ridges and ravines of one mesh, and what they were decided from.
+
+    Attributes
+    ----------
+    ridge, ravine : (m,) bool arrays
+        Per edge of the mesh the detectors ran on.
+    noise : NoiseEstimate
+    crease_ridge, crease_ravine, crest_ridge, crest_ravine : (m,) bool arrays
+        The two detectors' own curves (before the merge).
+    info : dict
+        JSON-able numbers for the summary.
+    """
+
+    ridge: np.ndarray
+    ravine: np.ndarray
+    noise: NoiseEstimate
+    crease_ridge: np.ndarray
+    crease_ravine: np.ndarray
+    crest_ridge: np.ndarray
+    crest_ravine: np.ndarray
+    info: dict[str, Any]
+
+
+def merge(V: np.ndarray, edges: np.ndarray, noise: NoiseEstimate, creases: Any,
+          crests: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Creases, and the crests that are not a crease's rounding (see the conventions).
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+    edges : (m, 2) int array
+    noise : NoiseEstimate
+    creases : Creases
+        ``ridge``, ``ravine`` masks and ``crease_vertices`` (n,) bool.
+    crests : Crests
+        ``ridge``, ``ravine`` masks.
+
+    Returns
+    -------
+    ridge, ravine : (m,) bool arrays
+    """
+    near = curves.within(V, creases.crease_vertices, CREST_CLEARANCE * noise.h_c)
+    clear = ~(near[edges[:, 0]] | near[edges[:, 1]])
+    out = []
+    for crease, crest in ((creases.ridge, crests.ridge), (creases.ravine, crests.ravine)):
+        kept = curves.drop_short(crest & clear, V, edges, MIN_PIECE * noise.h_c)
+        out.append(crease | kept)
+    return out[0], out[1]
+
+
+def detect(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: np.ndarray,
+           stage: Any = None) -> RobustFeatures:
+    """Robust ridges and ravines of a clean, outward-oriented mesh.
+
+    Parameters
+    ----------
+    V, F : arrays
+    edges, edge_faces : (m, 2) int arrays
+        In OpenMesh order (:func:`voroskel.mesh.topology.edge_topology`).
+    stage : callable, optional
+        ``stage(name)`` returns a context manager timing that part (the pipeline's
+        timer); names ``"noise"``, ``"creases"``, ``"crests"``. The creases and the
+        crests are found in two threads at once, so their times overlap.
+
+    Returns
+    -------
+    RobustFeatures
+    """
+    import contextlib
+
+    from voroskel.robust.creases import detect_creases, is_clean, prefer_exact
+    from voroskel.robust.crests import detect_crests
+    from voroskel.robust.noise import estimate_noise
+
+    timed = stage or (lambda name: contextlib.nullcontext())
+    with timed("noise"):
+        noise = estimate_noise(V, F, edges)
+
+    def crests() -> Any:
+        with timed("crests"):
+            return detect_crests(V, F, edges, edge_faces, noise)
+
+    # the two detectors are independent: the crests (compiled fits, numpy releasing the
+    # GIL) in a thread beside the creases (numpy, one core); the same results either way
+    with ThreadPoolExecutor(1) as pool:
+        crest_job = pool.submit(crests)
+        with timed("creases"):
+            voted = detect_creases(V, F, edges, edge_faces, noise)
+            cr = prefer_exact(voted, V, F, edges, edge_faces, noise)
+        ct = crest_job.result()
+    with timed("crests"):
+        ridge, ravine = merge(V, edges, noise, cr, ct)
+    info = {
+        "noise_sigma": float(noise.sigma), "noise_sigma_over_h": float(noise.sigma / noise.h),
+        "mean_edge_length": float(noise.h), "corrected_edge_length": float(noise.h_c),
+        "clean_mesh_exact_creases": bool(is_clean(noise)),
+        "crease_ridge_edges": int(cr.ridge.sum()), "crease_ravine_edges": int(cr.ravine.sum()),
+        "crest_ridge_edges": int(ct.ridge.sum()), "crest_ravine_edges": int(ct.ravine.sum()),
+        "detected_on_vertices": len(V),
+    }
+    return RobustFeatures(ridge=ridge, ravine=ravine, noise=noise, crease_ridge=cr.ridge,
+                          crease_ravine=cr.ravine, crest_ridge=ct.ridge,
+                          crest_ravine=ct.ravine, info=info)
+
+
+def align_orientation(Vc: np.ndarray, Fc: np.ndarray, components: np.ndarray,
+                      fine_normals: np.ndarray) -> np.ndarray:
+    """Flip the components of the coarse mesh whose normals oppose the fine surface's.
+
+    Loop subdivision keeps the coarse vertices first, so vertex ``v`` of the coarse
+    mesh is vertex ``v`` of the fine one; a component is flipped when most of its
+    vertices' normals point against the fine normals there (the outward orientation
+    was decided on the fine surface).
+
+    Parameters
+    ----------
+    Vc, Fc : arrays
+        The coarse mesh.
+    components : (fc,) int array
+        Component of every coarse triangle.
+    fine_normals : (nf, 3) float array
+        Outward unit vertex normals of the fine surface.
+
+    Returns
+    -------
+    (fc, 3) int array
+    """
+    from voroskel.mesh.orientation import vertex_normals
+
+    n = vertex_normals(Vc, Fc)
+    agree = np.einsum("ij,ij->i", n, fine_normals[: len(Vc)]) >= 0
+    votes = np.zeros((int(components.max()) + 1, 2))
+    for k in range(3):  # corners of each triangle vote for their component
+        np.add.at(votes, (components, agree[Fc[:, k]].astype(int)), 1.0)
+    flip = (votes[:, 0] > votes[:, 1])[components]
+    if not flip.any():
+        return Fc
+    out = Fc.copy()
+    out[flip] = out[flip][:, ::-1]
+    return out
