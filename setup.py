@@ -1,20 +1,43 @@
-"""The optional compiled kernels (voroskel/_native/_kernels.c, _crestfit.c); everything else is in pyproject.toml.
+"""The optional compiled kernels: every ``voroskel/_native/*.pyx``, by Cython.
 
-``optional=True``: where no C compiler is at hand the install goes on without them and
-voroskel runs its numpy code instead (the same outputs, slower).
+Everything else is in pyproject.toml. Each ``.pyx`` file becomes the extension module of
+its name in :mod:`voroskel._native`; they are ``optional``: where no C compiler is at
+hand the install goes on without them and voroskel runs its numpy code instead (the
+same outputs within rounding, slower).
 """
+
+from pathlib import Path
 
 from setuptools import Extension, setup
 
-setup(
-    ext_modules=[
-        Extension(
-            "voroskel._native._kernels",
-            ["voroskel/_native/_kernels.c", "voroskel/_native/_crestfit.c"],
-            # no fused multiply-add: the kernels must round exactly as numpy does
-            extra_compile_args=["-O3", "-ffp-contract=off"],
-            depends=["voroskel/_native/_crestfit.h"],
-            optional=True,
-        )
-    ]
-)
+try:
+    from Cython.Build import cythonize
+except ImportError:  # the build needs Cython (pyproject.toml); a plain sdist use has none
+    cythonize = None
+
+#: Checks left out of the compiled loops: every index is checked by the Python caller.
+DIRECTIVES = {"language_level": 3, "boundscheck": False, "wraparound": False,
+              "cdivision": True, "initializedcheck": False}
+
+
+def native_extensions() -> list[Extension]:
+    """One optional extension per ``.pyx`` file of ``voroskel/_native``."""
+    sources = sorted(Path("voroskel/_native").glob("*.pyx"))
+    if cythonize is None or not sources:
+        return []
+    exts = [Extension(f"voroskel._native.{p.stem}", [p.as_posix()], optional=True,
+                      extra_compile_args=["-O3"]) for p in sources]
+    built = cythonize(exts, compiler_directives=DIRECTIVES, quiet=True)
+    for ext in built:
+        ext.optional = True
+    return built
+
+
+setup(ext_modules=[
+    # the C kernels of 0.1, until their Cython successors are in
+    Extension("voroskel._native._kernels",
+              ["voroskel/_native/_kernels.c", "voroskel/_native/_crestfit.c"],
+              extra_compile_args=["-O3", "-ffp-contract=off"],
+              depends=["voroskel/_native/_crestfit.h"], optional=True),
+    *native_extensions(),
+])
