@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.sparse as sp
 
-from voroskel._native import kernels
+from voroskel import _native
 from voroskel.mesh import orientation
 from voroskel.mesh.orientation import row_norms
 from voroskel.mesh.topology import EdgeTopology, connected_labels, edge_topology
@@ -190,8 +190,9 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int,
     is_end[node[split & ~paired]] = True
     orig = np.arange(n_nodes)
     orig[n_vertices : n_vertices + 2 * k] = ends  # copies map back to their vertex
-    walked = kernels.chain_walk(n_nodes, np.stack([a, b], axis=1), is_end) \
-        if kernels.AVAILABLE else None
+    mod = _native.compiled("_mesh")
+    walked = mod.chain_walk(n_nodes, np.stack([a, b], axis=1), is_end.view(np.int8)) \
+        if mod is not None else None
     if walked is not None:  # the same chains in the same order, without a graph search
         seq, offsets = walked
         chains = [seq[offsets[i]:offsets[i + 1]] for i in range(len(offsets) - 1)]

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from voroskel._native import kernels
+from voroskel import _native
 
 
 @dataclass(frozen=True)
@@ -80,12 +80,13 @@ def check_clean(F: np.ndarray, n_vertices: int, fans: bool = True) -> EdgeTopolo
     F = np.asarray(F, dtype=np.int64)
     # indices in 32 bits where they fit: half the memory traffic of every pass
     small = n_vertices < 2**31 and 3 * len(F) < 2**31
-    if small and kernels.AVAILABLE:  # the same twins, found without a sort
-        F32 = F.astype(np.int32)
-        twin = kernels.halfedge_twins(F32, n_vertices)
-        if twin is None or (fans and not kernels.one_fan_per_vertex(F32, twin, n_vertices)):
+    mod = _native.compiled("_mesh")
+    if small and mod is not None:  # the same twins, found without a sort
+        F32 = np.ascontiguousarray(F, dtype=np.int32)
+        twin = mod.halfedge_twins(F32, n_vertices)
+        if twin is None or (fans and not mod.one_fan_per_vertex(F32, twin, n_vertices)):
             return None
-        edges, edge_faces = kernels.edges_from_twins(F, twin)
+        edges, edge_faces = mod.edges_from_twins(np.ascontiguousarray(F), twin)
         return EdgeTopology(edges=edges, edge_faces=edge_faces, twin=twin,
                             boundary_edges=int(np.count_nonzero(twin < 0)))
     tail, head = _directed_keys(F.astype(np.int32) if small else F, n_vertices)
@@ -196,8 +197,9 @@ def connected_labels(pairs: np.ndarray, n: int) -> np.ndarray:
     Labels are numbered in the order of each component's smallest node (scipy's
     numbering); pairs with a negative end join nothing.
     """
-    if kernels.AVAILABLE:  # union-find, without building a sparse matrix
-        return kernels.pair_components(pairs, n)
+    mod = _native.compiled("_mesh")
+    if mod is not None:  # union-find, without building a sparse matrix
+        return mod.pair_components(np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2), n)
     # scipy costs a quarter of a second to import: only the numpy path needs it
     import scipy.sparse as sp
     from scipy.sparse.csgraph import connected_components

@@ -32,9 +32,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from voroskel._native import kernels
+from voroskel import _native
 from voroskel.errors import InputError
 from voroskel.mesh.orientation import row_norms
+
+#: A vertex is inside a pole's ball when nearer its centre than (1 - this) times the
+#: radius (the empty-ball check of the Conventions).
+EMPTY_BALL_TOLERANCE = 1e-6
 
 
 @dataclass
@@ -165,8 +169,11 @@ def _locally_delaunay(
     radii: np.ndarray, chosen: np.ndarray,
 ) -> np.ndarray:
     """For each chosen tetrahedron: no opposite neighbour vertex inside its circumsphere."""
-    if kernels.AVAILABLE:
-        return kernels.locally_delaunay(points, tets, neighbors, centers, radii, chosen)
+    mod = _native.compiled("_poles")
+    if mod is not None:
+        (P, C, R), (T, N) = _c64(points, centers, radii), _c32(tets, neighbors)
+        return mod.locally_delaunay(P, T, N, C, R, np.ascontiguousarray(chosen, dtype=np.int64),
+                                    EMPTY_BALL_TOLERANCE)
     good = np.ones(len(chosen), dtype=bool)
     for k in range(4):  # the four faces of each chosen tetrahedron
         nb = neighbors[chosen, k]
@@ -176,7 +183,7 @@ def _locally_delaunay(
         j = np.argmax(neighbors[nb] == t[:, None], axis=1)
         opp = tets[nb, j]
         dist = row_norms(points[opp] - centers[t])
-        good[np.flatnonzero(has)[dist < radii[t] * (1.0 - 1e-6)]] = False
+        good[np.flatnonzero(has)[dist < radii[t] * (1.0 - EMPTY_BALL_TOLERANCE)]] = False
     return good
 
 
@@ -205,7 +212,8 @@ def _poles_once(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     n = len(points)
     r = np.where(usable & np.isfinite(radii), radii, -np.inf)
-    t_plus = kernels.farthest(n, tets, r) if kernels.AVAILABLE else _farthest(n, tets, r)
+    mod = _native.compiled("_poles")
+    t_plus = mod.farthest(n, *_c32(tets), r) if mod is not None else _farthest(n, tets, r)
     has_plus = (t_plus >= 0) & ~on_hull
     plus = _centres_of(centers, t_plus, has_plus)
     # row by row (NaN rows where there is no p+): the same doubles as on the subset
@@ -215,13 +223,23 @@ def _poles_once(
     plus_dir[~has_plus] = 0.0
     plus_dir[on_hull] = hull_normals[on_hull]
     # p-: farthest cell vertex on the far side of the plane through v normal to p+ - v.
-    if kernels.AVAILABLE:
-        t_minus = kernels.farthest(n, tets, r, -1, centers, points, plus_dir)
+    if mod is not None:
+        t_minus = mod.farthest(n, *_c32(tets), r, -1, *_c64(centers, points, plus_dir))
     else:
         other_side = [usable & (s < 0) for s in _sides(points, tets, centers, plus_dir)]
         t_minus = _farthest(n, tets, r, other_side)
     minus = _centres_of(centers, t_minus, t_minus >= 0)
     return plus, plus_dir, minus, t_plus, t_minus
+
+
+def _c32(*arrays: np.ndarray) -> list[np.ndarray]:
+    """C-contiguous int32 copies (where needed) for the compiled kernels."""
+    return [np.ascontiguousarray(a, dtype=np.int32) for a in arrays]
+
+
+def _c64(*arrays: np.ndarray) -> list[np.ndarray]:
+    """C-contiguous float64 copies (where needed) for the compiled kernels."""
+    return [np.ascontiguousarray(a, dtype=np.float64) for a in arrays]
 
 
 def _centres_of(centers: np.ndarray, t: np.ndarray, defined: np.ndarray) -> np.ndarray:
@@ -289,16 +307,18 @@ def classify_poles(
         assert centers is not None and radii is not None and usable is not None
         # only the cells of the few fallback vertices matter
         # the corners of fallback vertices are few: find them in the flat corner list
-        if kernels.AVAILABLE:
-            near = kernels.touching(tets, fallback)
+        mod = _native.compiled("_poles")
+        if mod is not None:
+            near = mod.touching(*_c32(tets), fallback.view(np.int8))
         else:
             near = np.unique(np.flatnonzero(fallback[tets.ravel()]) // 4)
         sub, c_sub = tets[near], centers[near]
         r = np.where(usable[near] & np.isfinite(radii[near]), radii[near], -np.inf)
         n = len(points)
-        if kernels.AVAILABLE:
-            t_in = kernels.farthest(n, sub, r, -1, c_sub, points, normals)
-            t_out = kernels.farthest(n, sub, r, 1, c_sub, points, normals)
+        if mod is not None:
+            args = (n, *_c32(sub), r)
+            t_in = mod.farthest(*args, -1, *_c64(c_sub, points, normals))
+            t_out = mod.farthest(*args, 1, *_c64(c_sub, points, normals))
         else:
             sides = _sides(points, sub, c_sub, normals)
             t_in = _farthest(n, sub, r, [np.isfinite(r) & (sd < 0) for sd in sides])

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from voroskel._native import kernels
+from voroskel import _native
 from voroskel.errors import InputError
 
 if TYPE_CHECKING:  # scipy loads only where the sparse operator is built
@@ -112,8 +112,10 @@ def laplacian_smooth(
     if weights == "uniform" and edges is not None and edge_faces is not None:
         near = (edge_faces >= 0) & valid_faces[np.maximum(edge_faces, 0)]
         used = edges[near[:, 0] | near[:, 1]]
-    if used is not None and kernels.AVAILABLE:  # the same sums, no sparse operator
-        kernels.uniform_smooth(used, n, step, iterations, Y)
+    mod = _native.compiled("_mesh")
+    if used is not None and mod is not None:  # the same sums, no sparse operator
+        Y = mod.uniform_smooth(np.ascontiguousarray(used, dtype=np.int64), step, iterations,
+                               np.ascontiguousarray(Y))
     else:
         Fv = np.asarray(F, dtype=np.int64)[valid_faces]
         M = _step_operator(_uniform_weights(Fv, n, used), step) if weights == "uniform" \

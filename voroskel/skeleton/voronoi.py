@@ -24,7 +24,6 @@ name.
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
 from concurrent.futures import ThreadPoolExecutor
@@ -32,7 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from voroskel._native import forked, kernels
+from voroskel import _native
+from voroskel._native import delaunay_worker
 from voroskel.backends import get_backend
 from voroskel.errors import DegenerateInputError
 from voroskel.mesh.cstreams import silenced_c_output
@@ -201,12 +201,30 @@ def delaunay(points: np.ndarray, backend: str = "auto") -> Tetrahedralization:
     return get_backend(backend).load()(points)
 
 
-def delaunay_in_child(points: np.ndarray, backend: str = "auto") -> forked.Job:
-    """:func:`delaunay` started in a forked child process, returning at once.
+def start_delaunay_worker(backend: str = "auto") -> delaunay_worker.Job:
+    """A worker process for :func:`delaunay`, started before its points exist.
+
+    Its start-up (Python, numpy, the backend's imports) overlaps the caller's work;
+    hand it the points with ``job.submit(points)``. See :func:`delaunay_in_child`.
+
+    Raises
+    ------
+    InputError
+        If no such backend is registered or its package is not installed.
+    OSError
+        If the system refuses the process: run :func:`delaunay` in process then.
+    """
+    b = get_backend(backend)
+    b.load()  # an unknown or missing backend fails here, not in the worker
+    return delaunay_worker.start(b.name)
+
+
+def delaunay_in_child(points: np.ndarray, backend: str = "auto") -> delaunay_worker.Job:
+    """:func:`delaunay` started in a worker process, returning at once.
 
     TetGen holds Python's interpreter lock for its whole run, so in process no other
-    thread moves meanwhile; in a child (:mod:`voroskel._native.forked`, Linux only) it leaves
-    the caller's threads the other cores. Start it before starting those threads.
+    thread moves meanwhile; in a worker process (:mod:`voroskel._native.delaunay_worker`,
+    Linux only: see its ``available()``) it leaves the caller's threads the other cores.
 
     Parameters
     ----------
@@ -216,20 +234,24 @@ def delaunay_in_child(points: np.ndarray, backend: str = "auto") -> forked.Job:
 
     Returns
     -------
-    voroskel._native.forked.Job
-        ``job.result()`` is ``(Tetrahedralization, ChildInfo)``, or raises what
-        :func:`delaunay` would have raised.
+    voroskel._native.delaunay_worker.Job
+        A context manager (leaving it ends a worker whose result was not taken);
+        ``job.result()`` is ``(Tetrahedralization, WorkerInfo)`` (``seconds``,
+        ``peak_extra_bytes``), or raises what :func:`delaunay` would have raised.
 
     Raises
     ------
     InputError
         If no such backend is registered or its package is not installed.
+    OSError
+        If the system refuses the process: run :func:`delaunay` in process then.
     """
-    b = get_backend(backend)
-    fn = b.load()
-    for module in b.imports:  # the child must not import what a thread may be importing
-        importlib.import_module(module)
-    return forked.start(fn, points)
+    job = start_delaunay_worker(backend)
+    try:
+        return job.submit(points)
+    except BaseException:
+        job.close()
+        raise
 
 
 def circumcenters(
@@ -300,14 +322,17 @@ def circumcenters(
         radii[sl] = np.sqrt(ox * ox + oy * oy + oz * oz)
         ok[sl] = good
 
-    if kernels.AVAILABLE:  # the same doubles from compiled code, in a part per core
+    mod = _native.compiled("_poles")
+    if mod is not None:  # the same sums from compiled code, in a part per core
         tets32 = np.ascontiguousarray(tets, dtype=np.int32)
+        P = np.ascontiguousarray(points, dtype=np.float64)
         parts = np.linspace(0, m, min(os.cpu_count() or 1, max(1, m // chunk)) + 1).astype(int)
+        ok8 = ok.view(np.int8)
 
         def one_part(i: int) -> None:
             sl = slice(parts[i], parts[i + 1])
-            kernels.circumcenters(points, tets32[sl], degenerate_tolerance, centers[sl],
-                                  radii[sl], ok[sl])
+            mod.circumcenters(P, tets32[sl], degenerate_tolerance, centers[sl], radii[sl],
+                              ok8[sl])
 
         with ThreadPoolExecutor(len(parts) - 1) as pool:
             list(pool.map(one_part, range(len(parts) - 1)))
