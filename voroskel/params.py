@@ -1,34 +1,349 @@
-"""Every threshold of the method, with the paper's default and where it comes from.
+"""Every number that can change an output, with its default and why it is that.
 
 The paper is Yoshizawa, Belyaev, Seidel, "A 3D Voronoi-based Skeleton and Associated
-Surface Features", Pacific Graphics 2002. Section and figure numbers below refer to it.
-Where the paper gives no number (the smoothing step size and iteration count, the
-numerical safeguards) the default is ours and the help text says so.
+Surface Features", Pacific Graphics 2002; section and figure numbers below refer to
+it. The robust method's numbers (``Params.robust``: :mod:`voroskel.robust`) are ours;
+each says which study or measurement chose it.
 
-The command line is generated from this file: each field becomes one ``--option``
-whose help is the field's ``help`` metadata (:meth:`Params.add_arguments`,
-:meth:`Params.from_namespace`), so the two can never drift apart. This module imports
-no geometry library, so building the command line stays fast.
+One object, :class:`Params`, frozen: the pipeline's own fields (the skeleton, the
+paper's sharp edges) and the section :class:`RobustParams`, itself grouped by stage
+(:class:`NoiseParams`, :class:`CreaseParams`, :class:`CrestParams`). Functions receive
+the part they need explicitly; compiled code receives the values as arguments. Every
+field has a ``help`` (what it means) and a ``why`` (where its default comes from).
+
+* The command line is generated from these fields (:meth:`Params.add_arguments`): one
+  ``--option`` per field, in one argument group per section, with the field's help;
+  a field ``x`` of a robust stage ``s`` is ``--s-x`` (``--creases-pca-radius``), the
+  robust method's own fields have their plain names (``--sensitivity``).
+* ``summary.json`` records every field (:meth:`Params.to_dict`), and
+  :meth:`Params.from_file` reads that summary (or a JSON file of parameters, nested or
+  flat, complete or not) back: a run repeats from its own summary.
+* Keyword changes take the same flat names (:meth:`Params.replace`):
+  ``Params().replace(sensitivity=1.5, crests_rho_min=5.0)``.
+
+This module imports no geometry library, so building the command line stays fast.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from voroskel.backends import AUTO_ORDER, BACKEND_CHOICES, BACKENDS, get_backend
 from voroskel.errors import InputError
 
 
-def _f(default: Any, help: str, section: str, **kw: Any) -> Any:
-    return field(default=default, metadata={"help": help, "section": section, **kw})
+def _f(default: Any, help: str, why: str, *, kind: type | None = None,
+       optional: bool = False, choices: tuple[str, ...] | None = None,
+       low: float | None = None, high: float | None = None, above: float | None = None,
+       section: str = "") -> Any:
+    """A parameter field: its meaning (``help``), the reason for its default (``why``),
+    its type and its bounds (``low <= x <= high``, ``x > above``; ``optional``: None
+    allowed)."""
+    meta = {"help": help, "why": why, "kind": kind or type(default), "optional": optional,
+            "choices": choices, "low": low, "high": high, "above": above,
+            "section": section}
+    return field(default=default, metadata=meta)
+
+
+def _group(cls: type, help: str) -> Any:
+    """A nested section of parameters (a frozen dataclass of fields)."""
+    return field(default_factory=cls, metadata={"group": cls, "help": help})
+
+
+# --------------------------------------------------------------------------- robust
+
+
+@dataclass(frozen=True)
+class NoiseParams:
+    """The noise level and the edge-length scale (:mod:`voroskel.robust.noise`)."""
+
+    fit_radius: float = _f(
+        1.75, "Quadric fit radius of the noise estimate, in edge lengths.",
+        "About two rings: enough points (about 11) for six terms, small enough that "
+        "curvature barely shows.", above=0.0)
+    quantile: float = _f(
+        25.0, "Percentile of the per-centre fit variances taken as the noise variance.",
+        "A low percentile skips creases and corners, where the quadric cannot follow "
+        "the surface; the chi-square correction makes pure noise come back as itself.",
+        above=0.0, high=100.0)
+    min_points: int = _f(
+        9, "Fits with fewer points are not used.",
+        "Three residual degrees of freedom for the six terms; fewer are too noisy.",
+        low=7)
+    rounds: int = _f(
+        2, "Estimation rounds; each after the first fits at the corrected scale.",
+        "Noise lengthens the edges, so the first round's radius is too large; a second "
+        "round at the corrected scale settles it (a third moves sigma by < 1 %).", low=1)
+    max_centres: int = _f(
+        10_000, "Largest number of fit centres (a fixed-seed sample beyond it).",
+        "A percentile of 10,000 fits is that of all vertices within 1 % (measured on "
+        "the comparison shapes); bounds the cost.", low=1)
+    seed: int = _f(0, "Seed of the sample of fit centres.",
+                   "Any fixed seed: the estimate is deterministic for a mesh.", low=0)
+    ridge: float = _f(
+        1e-9, "Relative Tikhonov term of the 6 x 6 normal equations.",
+        "Keeps degenerate neighbourhoods finite, far below any residual that counts.",
+        low=0.0)
+
+
+@dataclass(frozen=True)
+class CreaseParams:
+    """Sharp creases by normal voting and a wedge fit (:mod:`voroskel.robust.creases`).
+
+    Radii and lengths are in the noise-corrected mean edge length ``h_c``.
+    """
+
+    pca_radius: float = _f(
+        3.0, "Radius of the ball whose area-weighted PCA gives each vertex's normal (h_c).",
+        "Enough vertices (about 30) for a stable normal under noise (the crease study, "
+        "issue 11).", above=0.0)
+    vote_radius: float = _f(
+        2.0, "Radius of the normal-voting tensor (h_c).",
+        "The tensor must see the normals of both sheets of a crease (crease study).",
+        above=0.0)
+    band_strength: float = _f(
+        0.02, "Crease measure m2 above which a vertex is in the band (before sensitivity).",
+        "Above the noise floor of smooth sheets, about 0.01 at 0.5 % noise (crease "
+        "study).", low=0.0, high=1.0)
+    seed_strength: float = _f(
+        0.05, "Hysteresis seed: every crease curve must reach this m2 (before sensitivity).",
+        "A curve must pass a vertex sure of a crease; 2.5 times the band (crease study).",
+        low=0.0, high=1.0)
+    fit_radius: float = _f(
+        2.5, "Radius of the wedge fits (h_c).",
+        "Two to three rings on each side of the crease (crease study).", above=0.0)
+    offset_range: float = _f(
+        2.0, "Crease offsets scanned either side of a band vertex (h_c).",
+        "The crease may lie two edges off the band vertex (crease study).", above=0.0)
+    offset_step: float = _f(
+        0.125, "Step of the offset scan (h_c).",
+        "Finer than the acceptance below (three quarters of an edge).", above=0.0)
+    max_offset: float = _f(
+        0.75, "A candidate's crease lies within this fraction of its local edge length.",
+        "The crease passes through the vertex, up to rounding of the scan (crease study).",
+        above=0.0)
+    nms_radius: float = _f(
+        1.0, "Non-maximum suppression radius across the crease (h_c).",
+        "One crease vertex per edge across (crease study).", low=0.0)
+    along_cos: float = _f(
+        0.5, "Crease edges run within this cosine (60 degrees) of the crease direction.",
+        "Lets a crease follow a mesh whose edges are not aligned with it (crease study).",
+        low=-1.0, high=1.0)
+    gap: float = _f(
+        2.5, "Largest bridge cost between chain ends (h_c).",
+        "Gaps of about two edges are closed (crease study).", low=0.0)
+    bridge_cos: float = _f(
+        0.5, "A bridge leaves a chain end within this cosine (60 degrees) of its last edge.",
+        "Ahead of the chain, not back along it (crease study).", low=-1.0, high=1.0)
+    loop_gap: float = _f(
+        1.5, "A bridge closing a chain into a loop spans more than this (median edges).",
+        "Shorter closures are the chain's own neighbours, not a loop (crease study).",
+        low=0.0)
+    spur: float = _f(3.0, "Longest spur pruned (h_c).",
+                     "Spurs of up to three edges are noise (crease study).", low=0.0)
+    spur_rounds: int = _f(2, "Spur pruning rounds.",
+                          "Removing one spur can expose another; two rounds settle it.",
+                          low=0)
+    cycle_edges: int = _f(
+        12, "Cycles of at most this many edges + 1 are broken.",
+        "Noise loops; real closed creases of the comparison shapes are longer.", low=2)
+    passes: int = _f(
+        2, "Bridge-and-clean passes.",
+        "The second bridges the ends the first pruning left (crease study).", low=1)
+    min_length: float = _f(2.0, "Crease pieces shorter than this are dropped (h_c).",
+                           "Two edges: shorter pieces are specks (crease study).", low=0.0)
+    offset_cost: float = _f(
+        1.0, "Path cost per unit of relative offset of an edge's end points.",
+        "Paths keep to the crease vertices (crease study).", low=0.0)
+    turn_cost: float = _f(
+        2.0, "Path cost per unit of (1 - cos) to the crease direction.",
+        "Paths do not zigzag (crease study).", low=0.0)
+    type_smoothing: int = _f(
+        2, "Averaging rounds of the wedge slope along a curve before typing it.",
+        "A curve's type does not flicker from vertex to vertex (crease study).", low=0)
+    local_length_rounds: int = _f(
+        2, "Averaging rounds of each vertex's local edge length over its ring.",
+        "Uneven meshes: a vertex's own edges alone vary too much (crease study).", low=0)
+    min_fit_points: int = _f(
+        7, "Wedge fits with fewer points are taken as lying on their crease.",
+        "Fewer leave no residual degree of freedom (big CAD triangles, whose vertices "
+        "lie on their creases).", low=0)
+    planar_rss: float = _f(
+        1e-12, "Fits with a quadric residual below this (h_c^2 per unit weight) are planar.",
+        "An RMS residual of 1e-6 h_c: no crease in reach; rounding would decide.",
+        low=0.0)
+    ridge: float = _f(1e-13, "Relative Tikhonov term of the 5-term wedge normal equations.",
+                      "Keeps degenerate fits finite, far below the planar residual.",
+                      low=0.0)
+    collinear: float = _f(
+        1e-6, "PCA balls flatter than this (lambda1 / lambda2) vote with their triangles.",
+        "Nearly collinear points span no plane (a vertex of an uneven mesh with one to "
+        "three neighbours in its ball).", low=0.0)
+    exact_angle: float = _f(
+        30.0, "Smallest dihedral angle (degrees) of an exact crease edge (before "
+        "sensitivity).", "The usual CAD feature angle.", above=0.0, high=180.0)
+    exact_z: float = _f(
+        6.0, "An exact crease edge's dihedral angle exceeds this many standard deviations "
+        "of the angle noise alone would give it.",
+        "Six standard deviations: no noise-made edge on a mesh of 10^5 edges.", low=0.0)
+    exact_clearance: float = _f(
+        1.5, "Voted crease edges this close to an exact crease (h_c) give way to it.",
+        "The same crease found less precisely, one or two edges off.", low=0.0)
+    exact_max_single: float = _f(
+        0.1, "Exact creases count as curves when at most this share of their polylines "
+        "are single edges.", "Measured: 0 on every CAD part and analytic shape, "
+        "0.45-0.62 on clean scans (Igea, spot, mannequin, the raw bunny), whose sharp "
+        "dihedral angles are scattered folds.", low=0.0, high=1.0)
+    exact_band: float = _f(
+        1.25, "Exact creases fade out across this factor either side of each gate (noise "
+        "and curve share): long exact pieces first, none beyond the band.",
+        "A switch at one value turns a rounding-level change of the noise estimate into a "
+        "different method; 1.25 keeps every comparison shape and scan measured outside "
+        "the band but the raw bunny (noise gate 1.05), whose curve share is far outside.",
+        low=1.0)
+    exact_fade_length: float = _f(
+        8.0, "Inside the band, the length (h_c) an exact crease piece needs at the band's "
+        "middle (it grows without bound toward the band's noisy end).",
+        "Eight edges: whole creases pass, the pieces the edge test leaves at moderate "
+        "noise do not.", above=0.0)
+
+
+@dataclass(frozen=True)
+class CrestParams:
+    """Smooth crests, curvature extrema at a scale set by the noise
+    (:mod:`voroskel.robust.crests`). Lengths are in ``h_c``."""
+
+    rho_coef: float = _f(
+        9.5, "Fit radius coefficient: rho = rho_coef (sigma/h)^rho_power h, clipped.",
+        "Calibrated on the crest study's tuning shapes (issue 12): 4 h clean, about 6 h "
+        "at 0.25 % noise, 8 h at 1 %.", above=0.0)
+    rho_power: float = _f(
+        0.25, "Power of the noise in the fit radius.",
+        "The noise's position error falls like rho^-4 while the shape's bias grows like "
+        "rho^2.", low=0.0)
+    rho_min: float = _f(4.0, "Smallest fit radius (h).",
+                        "Below 4 h creases fragment on clean meshes (twin: F1 0.73).",
+                        above=0.0)
+    rho_max: float = _f(9.0, "Largest fit radius (h).",
+                        "Beyond it nearby creases bias the crests more than noise does.",
+                        above=0.0)
+    kfield_ratio: float = _f(
+        1.6, "Kernel radius of the crest-field fit over the fit radius.",
+        "A wider, flatter weight for the derivative of k (helped the noisy twin).",
+        above=0.0)
+    tukey: float = _f(4.685, "Tukey constant of the curvature fit's robust weights.",
+                      "95 % efficiency under Gaussian residuals.", above=0.0)
+    robust_floor: float = _f(
+        0.1, "Floor of the robust residual scale (h).",
+        "A clean mesh still has rounding and model error.", low=0.0)
+    kfield_tukey: float = _f(3.0, "Tukey cut of the crest-field fit, in its RMS residuals.",
+                             "The crest study's value.", above=0.0)
+    quadric_rounds: int = _f(
+        1, "Tukey rounds of the curvature fit after its plain fit.",
+        "The study had two: a second moves its results less than a 1 % change of rho, "
+        "for 10 % of the time.", low=0)
+    kfield_rounds: int = _f(1, "Tukey rounds of the crest-field fit.",
+                            "As for the curvature fit.", low=0)
+    c_k: float = _f(9.0, "Curvature noise of one fit: std(k) = c_k sigma h / rho^3.",
+                    "Measured: 8.5-9.4 on the ellipsoid, 7-8 on the twin.", above=0.0)
+    sigma_floor: float = _f(0.02, "Noise floor of the strength, in h.",
+                            "Clean meshes still have discretization noise.", low=0.0)
+    weak_strength: float = _f(
+        2.0, "Strength (k1 - k2) / std(k) both ends of a crest edge need (before "
+        "sensitivity).", "Two standard deviations (crest study).", low=0.0)
+    strong_strength: float = _f(
+        4.0, "Strength some edge of a kept crest line needs (before sensitivity).",
+        "Four standard deviations (crest study).", low=0.0)
+    min_length: float = _f(2.0, "Shortest kept crest line, in fit radii.",
+                           "Shorter lines are noise at the fit's own scale.", low=0.0)
+    t_tol: float = _f(
+        0.1, "Slack of the crossing test, in edge projections.",
+        "A crest through a vertex counts on both of its sides (the peanut's neck lies "
+        "exactly on a vertex ring).", low=0.0)
+    spur: float = _f(3.0, "Spurs up to this long are pruned (h).", "As for creases.",
+                     low=0.0)
+    spur_rounds: int = _f(2, "Spur pruning rounds.", "As for creases.", low=0)
+    gap_h: float = _f(3.0, "Gaps up to max(gap_h h, gap_rho rho) between chain ends close.",
+                      "Three edges, or one fit radius (crest study).", low=0.0)
+    gap_rho: float = _f(1.0, "See gap_h.", "See gap_h.", low=0.0)
+    gap_cos: float = _f(
+        0.7, "Two chain ends join when both crest directions point at the other end "
+        "within this cosine (about 45 degrees).", "Crest study.", low=-1.0, high=1.0)
+    gap_samples: int = _f(12, "Samples of the straight segment of a closed gap.",
+                          "One per quarter edge for the longest gap.", low=1)
+    thin_rounds: int = _f(3, "Thinning rounds at junctions (each removes one layer of "
+                          "rungs).", "Ladders of the noisy twin are three rungs deep.",
+                          low=0)
+    across_cos: float = _f(
+        0.5, "Edges at a junction running across the crest by more than this cosine may go.",
+        "30 degrees off the crest line (crest study).", low=-1.0, high=1.0)
+    ridge: float = _f(1e-7, "Relative Tikhonov term of the 6 x 6 fit systems.",
+                      "Near-degenerate neighbourhoods stay finite.", low=0.0)
+    min_points: int = _f(6, "Fewest points a curvature fit needs.",
+                         "The quadric has six terms.", low=1)
+
+
+@dataclass(frozen=True)
+class RobustParams:
+    """The robust ridges and ravines (:mod:`voroskel.robust`): one knob and the stages.
+
+    ``sensitivity`` moves every strength threshold at once: creases' band and seed
+    (m2), crests' weak and strong strengths and the exact crease angle are divided by
+    it, so 2 draws more and fainter lines, 0.5 fewer and surer ones; 1 is the
+    calibrated default (:meth:`scaled`).
+    """
+
+    sensitivity: float = _f(
+        1.0, "One knob for more (> 1) or fewer (< 1) lines: every strength threshold of "
+        "the robust detectors is divided by it.",
+        "1 is the calibrated parameter set of the crease and crest studies.", above=0.0)
+    crest_clearance: float = _f(
+        2.0, "Crest edges this close to a crease vertex (h_c) are the crease's rounding.",
+        "Two edges: the crest fit's own radius sees the crease from there.", low=0.0)
+    min_piece: float = _f(
+        4.0, "Crest pieces left shorter than this (h_c) after the clearance go.",
+        "Four edges: shorter remnants are the crease's rounding too.", low=0.0)
+    through_junction_deg: float = _f(
+        60.0, "Polylines run straight through a junction between its two edges that turn "
+        "least, if by less than this (degrees).",
+        "A T gives one through-line and a branch, a crossing two through-lines.",
+        low=0.0, high=180.0)
+    sparse_rounds: int = _f(
+        2, "From this many Loop rounds on, a robust run warns that the input was sparse.",
+        "The paper's mannequin (689 vertices) needs two rounds; its detail a few input "
+        "edges wide is then below the detectors' scale.", low=0)
+    noise: NoiseParams = _group(NoiseParams, "noise level and scale")
+    creases: CreaseParams = _group(CreaseParams, "sharp creases")
+    crests: CrestParams = _group(CrestParams, "smooth crests")
+
+    def scaled(self) -> RobustParams:
+        """These parameters with the sensitivity applied to the strength thresholds."""
+        s = self.sensitivity
+        if s == 1.0:
+            return self
+        cr, ct = self.creases, self.crests
+        return dataclasses.replace(
+            self, sensitivity=1.0,
+            creases=dataclasses.replace(cr, band_strength=cr.band_strength / s,
+                                        seed_strength=cr.seed_strength / s,
+                                        exact_angle=min(cr.exact_angle / s, 180.0)),
+            crests=dataclasses.replace(ct, weak_strength=ct.weak_strength / s,
+                                       strong_strength=ct.strong_strength / s))
+
+
+# --------------------------------------------------------------------------- the whole
 
 
 @dataclass(frozen=True)
 class Params:
-    """Parameters of the whole pipeline, defaults from the paper.
+    """Parameters of the whole pipeline: the paper's defaults, and the robust section.
 
     Percentiles are given in percent (``3.0`` means 3 %). ``None`` for a percentile
     means "the paper's choice for the current smoothing setting" and is resolved by
@@ -43,24 +358,28 @@ class Params:
         "noise-adapted curvature fits, clean one-edge curves; the skeletons are computed "
         "as in the paper) or 'paper' (the paper's sharp skeletal edges, Figs. 13-18). "
         "--preset paper gives the paper's whole recipe.",
-        "4",
-        choices=("robust", "paper"),
-    )
+        "Measured: the paper's recipe collapses under vertex noise of 0.1 % of the "
+        "diagonal (analysis/results/comparison.md).",
+        choices=("robust", "paper"), section="4")
+    # --- input ---------------------------------------------------------------------------
+    merge_tolerance: float = _f(
+        1e-12, "Vertices closer than this many bounding-box diagonals are merged when a "
+        "mesh is read and repaired.",
+        "STL files store every triangle on its own; rounding of their shared corners "
+        "stays far below it, distinct vertices far above it.", low=0.0, section="input")
     # --- Section 3: sampling density -------------------------------------------------
     subdivide: int | None = _f(
         None,
-        "Loop subdivision rounds. Default: as many as needed to reach --min-vertices "
-        "(the paper subdivides the 689-vertex mannequin twice, to 10,883 vertices, "
-        "Fig. 10); 0 turns subdivision off.",
-        "3, Fig. 10",
-    )
+        "Loop subdivision rounds. Default: as many as needed to reach --min-vertices; "
+        "0 turns subdivision off.",
+        "The paper subdivides the 689-vertex mannequin twice, to 10,883 vertices (Fig. 10).",
+        kind=int, optional=True, low=0, high=8, section="3, Fig. 10")
     min_vertices: int = _f(
         10_000,
         "With automatic subdivision, subdivide a mesh with fewer vertices than this "
-        "until it has at least this many (the poles approximate the skeleton only "
-        "for dense sampling). 10,000 is ours; the paper's mannequin reaches 10,883.",
-        "3, Fig. 10",
-    )
+        "until it has at least this many.",
+        "The poles approximate the skeleton only for dense sampling; 10,000 is ours, the "
+        "paper's mannequin reaches 10,883.", low=0, section="3, Fig. 10")
     # --- Section 2: Voronoi poles ------------------------------------------------------
     backend: str = _f(
         "auto",
@@ -69,102 +388,81 @@ class Params:
         + ", ".join(AUTO_ORDER) + "; "
         + "; ".join(f"'{b.name}': {b.summary}" for b in BACKENDS.values())
         + ". All give the same tetrahedra on general input.",
-        "2",
-        choices=BACKEND_CHOICES,
-    )
+        "The same poles from every backend; the fastest saves time only.",
+        choices=BACKEND_CHOICES, section="2")
     degenerate_tolerance: float = _f(
         1e-10,
         "Tetrahedra whose volume relative to the product of the three edge lengths at a "
         "corner is below this have no reliable circumcenter and are ignored when "
-        "choosing poles (a numerical safeguard, not in the paper).",
-        "2",
-    )
+        "choosing poles.",
+        "A numerical safeguard, not in the paper: flat tetrahedra of cospherical points "
+        "(thousands on symmetric input) sit at 1e-16, real ones far above.",
+        low=0.0, section="2")
     # --- Section 4: Laplacian smoothing flow ---------------------------------------------
     smooth_iterations: int = _f(
-        10,
-        "Iterations of the Laplacian smoothing flow on the skeletal meshes (Fig. 15); "
-        "0 turns smoothing off. The paper gives no count; 10 is ours.",
-        "4, Fig. 15",
-    )
+        10, "Iterations of the Laplacian smoothing flow on the skeletal meshes; 0 turns "
+        "smoothing off.", "The paper gives no count (Fig. 15); 10 is ours.",
+        low=0, section="4, Fig. 15")
     smooth_step: float = _f(
-        0.5,
-        "Step size (the 'positive scale factor') of the Laplacian smoothing flow, "
-        "in (0, 1]. The paper gives no value; 0.5 is ours.",
-        "4, Fig. 15",
-    )
+        0.5, "Step size (the 'positive scale factor') of the Laplacian smoothing flow, "
+        "in (0, 1].", "The paper gives no value; 0.5 is ours.",
+        above=0.0, high=1.0, section="4, Fig. 15")
     smooth_weights: str = _f(
-        "uniform",
-        "Laplacian weights: 'uniform' (the paper's average of the neighbours) or "
+        "uniform", "Laplacian weights: 'uniform' (the average of the neighbours) or "
         "'cotangent' (libigl's cotmatrix, normalised per vertex).",
-        "4",
-        choices=("uniform", "cotangent"),
-    )
+        "The paper's 'average of the neighboring vertices'.",
+        choices=("uniform", "cotangent"), section="4")
     # --- Section 4: sharp skeletal edges, hysteresis -----------------------------------
     strong_percentile: float | None = _f(
-        None,
-        "Strong sharp edges: cos(phi) below this percentile of all interior skeletal "
-        "edges. Default 3 without smoothing (paper, Fig. 13), 1 with it (Fig. 17).",
-        "4, Fig. 13/17",
-    )
+        None, "Strong sharp edges: cos(phi) below this percentile of all interior "
+        "skeletal edges. Default 3 without smoothing, 1 with it.",
+        "The paper's Fig. 13 (3 %) and Fig. 17 (1 %, after smoothing).",
+        kind=float, optional=True, low=0.0, high=100.0, section="4, Fig. 13/17")
     weak_percentile: float | None = _f(
-        None,
-        "Weak sharp edges, kept when their chain holds a strong edge (hysteresis). "
-        "Default 5 without smoothing (paper, Fig. 14), 3 with it (Fig. 17).",
-        "4, Fig. 14/17",
-    )
+        None, "Weak sharp edges, kept when their chain holds a strong edge (hysteresis). "
+        "Default 5 without smoothing, 3 with it.",
+        "The paper's Fig. 14 (5 %) and Fig. 17 (3 %, after smoothing).",
+        kind=float, optional=True, low=0.0, high=100.0, section="4, Fig. 14/17")
     # --- Section 4: distance filter ----------------------------------------------------
     distance_filter: bool = _f(
-        True,
-        "Keep only sharp edges whose skeletal vertices are close to their surface "
-        "vertices (paper, Fig. 18, right); --no-distance-filter turns it off.",
-        "4, Fig. 18",
-    )
+        True, "Keep only sharp edges whose skeletal vertices are close to their surface "
+        "vertices; --no-distance-filter turns it off.", "The paper's Fig. 18, right.",
+        section="4, Fig. 18")
     inner_distance_percentile: float = _f(
-        40.0,
-        "T_dist for the inner skeleton: percentile of the skeletal vertex to surface "
-        "vertex distances (paper: 40).",
-        "4, Fig. 18",
-    )
+        40.0, "T_dist for the inner skeleton: percentile of the skeletal vertex to surface "
+        "vertex distances.", "The paper: 40.", low=0.0, high=100.0, section="4, Fig. 18")
     outer_distance_percentile: float = _f(
-        50.0,
-        "T_dist for the outer skeleton (paper: 50).",
-        "4, Fig. 18",
-    )
+        50.0, "T_dist for the outer skeleton.", "The paper: 50.", low=0.0, high=100.0,
+        section="4, Fig. 18")
+    # --- the robust method -------------------------------------------------------------
+    robust: RobustParams = _group(RobustParams, "the robust method")
 
     def __post_init__(self) -> None:
         self.validate()
 
+    # ----------------------------------------------------------------- checks, views
+
     def validate(self) -> None:
         """Raise :class:`~voroskel.errors.InputError` naming the first bad value."""
-        if self.subdivide is not None and not 0 <= self.subdivide <= 8:
-            raise InputError(f"subdivide must be between 0 and 8, got {self.subdivide}")
-        if self.min_vertices < 0:
-            raise InputError(f"min_vertices must be >= 0, got {self.min_vertices}")
+        for name, value, f in self.leaves():
+            _check(name, value, f.metadata)
         get_backend(self.backend)
-        if self.method not in _choices("method"):
-            raise InputError(f"method must be 'robust' or 'paper', got {self.method!r}")
-        if self.smooth_weights not in _choices("smooth_weights"):
-            raise InputError(
-                f"smooth_weights must be 'uniform' or 'cotangent', got {self.smooth_weights!r}"
-            )
-        if self.smooth_iterations < 0:
-            raise InputError(f"smooth_iterations must be >= 0, got {self.smooth_iterations}")
-        if not 0.0 < self.smooth_step <= 1.0:
-            raise InputError(f"smooth_step must be in (0, 1], got {self.smooth_step}")
-        if not self.degenerate_tolerance >= 0.0:
-            raise InputError("degenerate_tolerance must be >= 0")
-        for name in ("inner_distance_percentile", "outer_distance_percentile"):
-            v = getattr(self, name)
-            if not 0.0 <= v <= 100.0:
-                raise InputError(f"{name} must be in [0, 100], got {v}")
         strong, weak = self.resolved_percentiles()
-        if not 0.0 <= strong <= 100.0 or not 0.0 <= weak <= 100.0:
-            raise InputError("sharpness percentiles must be in [0, 100]")
         if weak < strong:
             raise InputError(
                 f"weak_percentile ({weak}) must be >= strong_percentile ({strong}): "
-                "weak edges include the strong ones"
-            )
+                "weak edges include the strong ones")
+        ct = self.robust.crests
+        if ct.rho_max < ct.rho_min:
+            raise InputError(f"crests_rho_max ({ct.rho_max}) must be >= crests_rho_min "
+                             f"({ct.rho_min})")
+        cr = self.robust.creases
+        if cr.seed_strength < cr.band_strength:
+            raise InputError(f"creases_seed_strength ({cr.seed_strength}) must be >= "
+                             f"creases_band_strength ({cr.band_strength})")
+        if ct.strong_strength < ct.weak_strength:
+            raise InputError(f"crests_strong_strength ({ct.strong_strength}) must be >= "
+                             f"crests_weak_strength ({ct.weak_strength})")
 
     @property
     def smoothing(self) -> bool:
@@ -190,15 +488,97 @@ class Params:
             raise InputError(f"side must be 'inner' or 'outer', got {side!r}")
         return getattr(self, f"{side}_distance_percentile")
 
-    def replace(self, **changes: Any) -> Params:
-        """A copy with some fields changed (validated)."""
-        return dataclasses.replace(self, **changes)
+    def leaves(self) -> Iterator[tuple[str, Any, dataclasses.Field]]:
+        """Every parameter as ``(flat name, value, field)``, in declaration order."""
+        for name, path in FLAT.items():
+            obj: Any = self
+            for part in path:
+                obj = getattr(obj, part)
+            yield name, obj, LEAVES[name]
 
-    def to_dict(self) -> dict[str, Any]:
-        """All fields, plus the resolved percentiles, as plain JSON-able values."""
+    # ----------------------------------------------------------------- changes, files
+
+    def replace(self, **changes: Any) -> Params:
+        """A copy with some parameters changed, by flat name or by section (validated).
+
+        ``replace(sensitivity=2, creases_pca_radius=2.5)`` and
+        ``replace(robust={"creases": {"pca_radius": 2.5}})`` are the same kind of change.
+
+        Raises
+        ------
+        InputError
+            If a name is not a parameter, or a value is invalid.
+        """
+        tree = self.to_dict(derived=False)
+        _merge(tree, _nest(changes), "")
+        return Params.from_dict(tree)
+
+    def to_dict(self, derived: bool = True) -> dict[str, Any]:
+        """Every parameter as nested plain JSON-able values (the summary's ``params``).
+
+        With ``derived``, also the values in use that follow from them:
+        ``strong_percentile_used``, ``weak_percentile_used`` and, under ``robust``,
+        ``thresholds_used`` (the strength thresholds after the sensitivity).
+        """
         d = dataclasses.asdict(self)
-        d["strong_percentile_used"], d["weak_percentile_used"] = self.resolved_percentiles()
+        if derived:
+            d["strong_percentile_used"], d["weak_percentile_used"] = self.resolved_percentiles()
+            s = self.robust.scaled()
+            d["robust"]["thresholds_used"] = {
+                "creases_band_strength": s.creases.band_strength,
+                "creases_seed_strength": s.creases.seed_strength,
+                "creases_exact_angle": s.creases.exact_angle,
+                "crests_weak_strength": s.crests.weak_strength,
+                "crests_strong_strength": s.crests.strong_strength}
         return d
+
+    def to_flat(self) -> dict[str, Any]:
+        """Every parameter by its flat name (the option names, with ``_``)."""
+        return {name: value for name, value, _ in self.leaves()}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Params:
+        """Parameters from nested (as :meth:`to_dict` writes) or flat names; the missing
+        ones keep their defaults, the derived ``*_used`` values are ignored.
+
+        Raises
+        ------
+        InputError
+            Naming every key that is not a parameter, or the first invalid value.
+        """
+        tree = _nest(d)
+        unknown: list[str] = []
+        built = _build(cls, tree, "", unknown)
+        if unknown:
+            raise InputError(f"not a parameter: {', '.join(unknown)} (see voroskel extract "
+                             "--help)")
+        return built
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> Params:
+        """Parameters from a JSON file: a ``summary.json`` of an earlier run (its
+        ``params``) or a JSON object of parameters, nested or flat.
+
+        Raises
+        ------
+        InputError
+            If the file cannot be read, is not JSON or holds unknown or invalid values.
+        """
+        p = Path(path)
+        try:
+            data = json.loads(p.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise InputError(f"{p}: cannot read the parameter file ({exc.strerror})") from None
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise InputError(f"{p}: not a JSON parameter file ({exc})") from None
+        if isinstance(data, dict) and isinstance(data.get("params"), dict):
+            data = data["params"]  # a summary.json
+        if not isinstance(data, dict):
+            raise InputError(f"{p}: a parameter file holds a JSON object of parameters")
+        try:
+            return cls.from_dict(data)
+        except InputError as exc:
+            raise InputError(f"{p}: {exc}") from None
 
     @classmethod
     def preset(cls, name: str, **changes: Any) -> Params:
@@ -211,50 +591,199 @@ class Params:
         """
         from voroskel.presets import get_preset
 
-        return cls(**{**get_preset(name).values, **changes})
+        return cls.from_dict(get_preset(name).values).replace(**changes)
+
+    # ----------------------------------------------------------------- command line
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
-        """Add one ``--option`` per field to ``parser``, with the field's help and section.
+        """Add ``--preset``, ``--params`` and one ``--option`` per parameter to ``parser``,
+        in one argument group per section, with each field's help and why.
 
         Options left out on the command line are absent from the parsed namespace
-        (``argparse.SUPPRESS``), so :meth:`from_namespace` keeps the field's default.
+        (``argparse.SUPPRESS``), so :meth:`from_namespace` keeps the starting value.
         """
         from voroskel.presets import DEFAULT_PRESET, PRESETS
 
-        group = parser.add_argument_group(
-            "method parameters (defaults from the paper; section numbers in brackets)"
-        )
-        group.add_argument(
+        start = parser.add_argument_group("starting point")
+        start.add_argument(
             "--preset", choices=tuple(PRESETS), default=argparse.SUPPRESS,
             help="start from a named parameter set, then apply the options below: "
             + "; ".join(f"'{p.name}': {p.summary}" for p in PRESETS.values())
             + f" (default: {DEFAULT_PRESET})")
-        for f in dataclasses.fields(cls):
-            meta = f.metadata
-            kw: dict[str, Any] = {"dest": f.name, "default": argparse.SUPPRESS,
-                                  "help": f"{meta['help']} [sec. {meta['section']}]"}
-            if f.type in ("bool", bool):
-                kw["action"] = argparse.BooleanOptionalAction
-            else:
-                type_name = str(f.type).split("|")[0].strip()
-                kw["type"] = {"int": int, "float": float, "str": str}.get(type_name, str)
-                if "choices" in meta:
-                    kw["choices"] = meta["choices"]
-                else:
-                    kw["metavar"] = type_name.upper()
-                kw["help"] += f" (default: {'auto' if f.default is None else f.default})"
-            group.add_argument("--" + f.name.replace("_", "-"), **kw)
+        start.add_argument(
+            "--params", metavar="FILE", default=argparse.SUPPRESS,
+            help="start from the parameters of a JSON file instead: the summary.json of an "
+            "earlier run repeats that run; a JSON object of some parameters (nested as in "
+            "a summary, or by the option names with '_') changes those")
+        groups: dict[str, argparse._ArgumentGroup] = {}
+        for name, path in FLAT.items():
+            title = _GROUP_TITLES[path[:-1]]
+            if title not in groups:
+                groups[title] = parser.add_argument_group(title)
+            _add_option(groups[title], name, LEAVES[name])
 
     @classmethod
     def from_namespace(cls, ns: argparse.Namespace) -> Params:
-        """The parameters given on a command line built with :meth:`add_arguments`."""
-        given = {k: getattr(ns, k) for k in PARAM_FIELDS if hasattr(ns, k)}
-        return cls.preset(ns.preset, **given) if hasattr(ns, "preset") else cls(**given)
+        """The parameters given on a command line built with :meth:`add_arguments`.
+
+        Raises
+        ------
+        InputError
+            If ``--preset`` and ``--params`` are both given, or a value is invalid.
+        """
+        given = {k: getattr(ns, k) for k in FLAT if hasattr(ns, k)}
+        if hasattr(ns, "params"):
+            if hasattr(ns, "preset"):
+                raise InputError("--preset and --params both give the starting parameters: "
+                                 "use one")
+            return cls.from_file(ns.params).replace(**given)
+        if hasattr(ns, "preset"):
+            return cls.preset(ns.preset, **given)
+        return cls().replace(**given)
 
 
-def _choices(name: str) -> tuple[str, ...]:
-    return PARAM_FIELDS[name].metadata["choices"]
+# --------------------------------------------------------------------------- machinery
 
 
+def _walk(cls: type, path: tuple[str, ...] = ()) -> Iterator[tuple[tuple[str, ...],
+                                                                      dataclasses.Field]]:
+    for f in dataclasses.fields(cls):
+        if "group" in f.metadata:
+            yield from _walk(f.metadata["group"], (*path, f.name))
+        else:
+            yield (*path, f.name), f
+
+
+def _flat_name(path: tuple[str, ...]) -> str:
+    """``('robust', 'creases', 'pca_radius')`` -> ``creases_pca_radius``; the robust
+    method's own fields keep their names (``sensitivity``), the pipeline's too."""
+    return "_".join(path[1:] if path[0] == "robust" else path)
+
+
+#: Flat name -> path of attributes, in declaration order.
+FLAT: dict[str, tuple[str, ...]] = {_flat_name(p): p for p, _ in _walk(Params)}
+#: Flat name -> dataclass field (its metadata holds help, why, kind and bounds).
+LEAVES: dict[str, dataclasses.Field] = {_flat_name(p): f for p, f in _walk(Params)}
+#: The pipeline's own fields by name (the sections' fields are in :data:`FLAT`).
 PARAM_FIELDS: dict[str, dataclasses.Field] = {f.name: f for f in dataclasses.fields(Params)}
+#: Nested section paths, for turning flat names into nested keys.
+_SECTIONS = {("robust",): RobustParams, ("robust", "noise"): NoiseParams,
+             ("robust", "creases"): CreaseParams, ("robust", "crests"): CrestParams}
+_GROUP_TITLES = {
+    (): "paper's method and the skeleton (defaults from the paper; section in brackets)",
+    ("robust",): "robust method (ours): the sensitivity knob and the merge of its detectors",
+    ("robust", "noise"): "robust method, noise level (voroskel.robust.noise)",
+    ("robust", "creases"): "robust method, sharp creases (voroskel.robust.creases; "
+                           "lengths in edge lengths h_c)",
+    ("robust", "crests"): "robust method, smooth crests (voroskel.robust.crests; "
+                          "lengths in edge lengths h)",
+}
+#: Keys a summary writes beside the parameters: derived, never read back.
+_DERIVED = {"strong_percentile_used", "weak_percentile_used", "thresholds_used"}
+
+
+def _nest(d: dict[str, Any]) -> dict[str, Any]:
+    """Flat names (``creases_pca_radius``) to nested keys; nested keys stay."""
+    out: dict[str, Any] = {}
+    for key, value in d.items():
+        if key in FLAT and len(FLAT[key]) > 1:
+            node = out
+            for part in FLAT[key][:-1]:
+                node = node.setdefault(part, {})
+            node[FLAT[key][-1]] = value
+        elif isinstance(value, dict) and isinstance(out.get(key), dict):
+            _merge(out[key], value, key)
+        else:
+            out[key] = value
+    return out
+
+
+def _merge(into: dict[str, Any], changes: dict[str, Any], where: str) -> None:
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(into.get(key), dict):
+            _merge(into[key], value, f"{where}{key}.")
+        else:
+            into[key] = value
+
+
+def _build(cls: type, tree: dict[str, Any], where: str, unknown: list[str]) -> Any:
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs: dict[str, Any] = {}
+    for key, value in tree.items():
+        if key in _DERIVED:
+            continue
+        f = fields.get(key)
+        if f is None:
+            unknown.append(where + key)
+        elif "group" in f.metadata:
+            if not isinstance(value, dict):
+                raise InputError(f"{where}{key} must be a section of parameters, got "
+                                 f"{value!r}")
+            kwargs[key] = _build(f.metadata["group"], value, f"{where}{key}.", unknown)
+        else:
+            kwargs[key] = _coerce(where + key, value, f.metadata)
+    return None if unknown else cls(**kwargs)
+
+
+def _coerce(name: str, value: Any, meta: dict[str, Any]) -> Any:
+    """A value read from JSON or a keyword, as its field's type (ints stay exact)."""
+    kind = meta["kind"]
+    if value is None and meta["optional"]:
+        return None
+    if kind is bool:
+        if isinstance(value, bool):
+            return value
+    elif kind is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+    elif kind is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+    elif kind is str and isinstance(value, str):
+        return value
+    raise InputError(f"{name} must be {'a number' if kind in (int, float) else kind.__name__}"
+                     f"{' or null' if meta['optional'] else ''}, got {value!r}")
+
+
+def _check(name: str, value: Any, meta: dict[str, Any]) -> None:
+    """One value against its field's bounds and choices."""
+    if value is None:
+        if not meta["optional"]:
+            raise InputError(f"{name} must be given")
+        return
+    if meta["choices"] is not None and value not in meta["choices"]:
+        raise InputError(f"{name} must be one of {', '.join(map(repr, meta['choices']))}, "
+                         f"got {value!r}")
+    if meta["kind"] in (int, float):
+        if isinstance(value, float) and not math.isfinite(value):
+            raise InputError(f"{name} must be a finite number, got {value}")
+        low, high, above = meta["low"], meta["high"], meta["above"]
+        if low is not None and value < low:
+            raise InputError(f"{name} must be >= {low:g}, got {value}")
+        if high is not None and value > high:
+            raise InputError(f"{name} must be <= {high:g}, got {value}")
+        if above is not None and not value > above:
+            raise InputError(f"{name} must be > {above:g}, got {value}")
+
+
+def _add_option(group: argparse._ArgumentGroup, name: str, f: dataclasses.Field) -> None:
+    meta = f.metadata
+    sec = f" [sec. {meta['section']}]" if meta["section"] and meta["section"] != "input" else ""
+    kw: dict[str, Any] = {"dest": name, "default": argparse.SUPPRESS}
+    if meta["kind"] is bool:
+        kw["action"] = argparse.BooleanOptionalAction
+        default = "on" if f.default else "off"
+    else:
+        kw["type"] = meta["kind"]
+        if meta["choices"] is not None:
+            kw["choices"] = meta["choices"]
+        else:
+            kw["metavar"] = meta["kind"].__name__.upper()
+        default = "auto" if f.default is None else f"{f.default:g}" \
+            if isinstance(f.default, float) else f"{f.default}"
+    text = f"{meta['help']}{sec} (default: {default}; {meta['why']})"
+    kw["help"] = text.replace("%", "%%")  # argparse formats help strings with %
+    group.add_argument("--" + name.replace("_", "-"), **kw)

@@ -106,7 +106,8 @@ def prepare_surface(
     timer = timer or _Timer(None)
     with timer.stage(Stage.LOAD):
         V, F = as_arrays(mesh_or_path)
-        V, F, report, edges = repair_mesh(V, F, return_topology=True)
+        V, F, report, edges = repair_mesh(V, F, return_topology=True,
+                                          merge_tolerance=params.merge_tolerance)
     stats: dict[str, Any] = {
         "input": str(mesh_or_path) if isinstance(mesh_or_path, (str, os.PathLike))
         else type(mesh_or_path).__name__,
@@ -322,12 +323,6 @@ def extract_features(
             adjacency.polylines(edges, ravine, n_vertices))
 
 
-#: Loop rounds from which the robust detectors, which see only the input's vertices, are
-#: said to be too coarse for detail a few edges wide (the paper's mannequin: 689
-#: vertices, two rounds).
-SPARSE_ROUNDS = 2
-
-
 def sparse_input_warning(n_input: int, rounds: int) -> str:
     """The warning of a robust run on an input sparse enough to need ``rounds`` rounds."""
     return (f"the robust detectors ran on the input's {n_input:,} vertices (the surface "
@@ -336,7 +331,8 @@ def sparse_input_warning(n_input: int, rounds: int) -> str:
             "a clean, coarse mesh")
 
 
-def robust_features(surface: Topology, normals: np.ndarray, timer: _Timer | None = None
+def robust_features(surface: Topology, normals: np.ndarray, params: Params,
+                    timer: _Timer | None = None
                     ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Ridges and ravines of the robust method (:mod:`voroskel.robust`) on ``surface``.
 
@@ -352,7 +348,7 @@ def robust_features(surface: Topology, normals: np.ndarray, timer: _Timer | None
         The noise level and the detectors' counts, for the summary.
     """
     base = detector_mesh(surface, normals)
-    return carry_features(_detect(base, timer or _Timer(None)), base, surface)
+    return carry_features(_detect(base, params, timer or _Timer(None)), base, surface)
 
 
 def detector_mesh(surface: Topology, normals: np.ndarray | None) -> Topology:
@@ -377,7 +373,8 @@ class _Superseded(Exception):
     """The detectors' mesh turned out to need another orientation: their run stops."""
 
 
-def _detect(base: Topology, timer: _Timer, stop: threading.Event | None = None) -> Any:
+def _detect(base: Topology, params: Params, timer: _Timer,
+            stop: threading.Event | None = None) -> Any:
     """:func:`voroskel.robust.detect.detect` on ``base``, timed; ``stop`` set: it ends at the
     next stage with :class:`_Superseded`."""
     from voroskel.robust import detect as robust
@@ -387,7 +384,7 @@ def _detect(base: Topology, timer: _Timer, stop: threading.Event | None = None) 
             raise _Superseded
         return timer.stage(Stage(name))
 
-    return robust.detect(base.V, base.F, base.ev, base.ef, stage=stage)
+    return robust.detect(base, params.robust, stage=stage)
 
 
 def carry_features(found: Any, base: Topology, surface: Topology
@@ -408,9 +405,16 @@ def extract(
     mesh_or_path: Any,
     params: Params | None = None,
     progress: ProgressCallback | None = None,
+    *,
+    preset: str | None = None,
     **changes: Any,
 ) -> Result:
-    """Run the paper's whole method on a triangle mesh.
+    """Skeletons, ridges and ravines of a triangle mesh: the whole pipeline.
+
+    The skeletal meshes are the paper's (Voronoi poles joined by the mesh's
+    connectivity, smoothed, their sharp edges); the ridges and ravines are those of
+    ``params.method``: the robust detectors (the default) or the paper's sharp
+    skeletal edges (``preset="paper"``).
 
     Parameters
     ----------
@@ -421,14 +425,17 @@ def extract(
         taken as it is (:func:`voroskel.mesh.as_arrays`). Every input is checked and
         repaired first (:func:`voroskel.mesh.repair_mesh`).
     params : Params, optional
-        Every threshold (:class:`voroskel.params.Params`; its defaults are the robust
-        method with the paper's skeleton parameters; ``Params.preset("paper")`` is the
-        paper's whole recipe).
+        Every parameter (:class:`voroskel.params.Params`; its defaults are the robust
+        method with the paper's skeleton parameters).
     progress : callable, optional
         ``progress(stage, seconds, message)``, see :data:`ProgressCallback`.
+    preset : str, optional
+        Start from a named parameter set instead of ``params``
+        (:data:`voroskel.presets.PRESETS`: ``"paper"`` is the paper's whole recipe).
     **changes
-        Fields of :class:`~voroskel.params.Params` to change, by name, e.g.
-        ``extract("scan.ply", subdivide=0, method="paper")``.
+        Parameters to change, by their flat names (the option names with ``_``), e.g.
+        ``extract("scan.ply", preset="paper", subdivide=0)`` or
+        ``extract("scan.ply", sensitivity=1.5, crests_rho_min=5.0)``.
 
     Returns
     -------
@@ -437,8 +444,8 @@ def extract(
     Raises
     ------
     voroskel.errors.InputError
-        If the mesh cannot be read or processed, or a keyword is not a ``Params``
-        field (a one-line reason).
+        If the mesh cannot be read or processed, ``params`` and ``preset`` are both
+        given, or a keyword is not a parameter (a one-line reason).
 
     Examples
     --------
@@ -446,21 +453,18 @@ def extract(
 
     >>> import voroskel
     >>> from voroskel.datasets.shapes import torus, torus_core_distance
-    >>> r = voroskel.extract(torus(), voroskel.Params(subdivide=0))
+    >>> r = voroskel.extract(torus(), subdivide=0)
     >>> len(r.vertices)
     10240
     >>> bool(torus_core_distance(r.array("v:pole_inner")).max() < 0.01)
     True
     """
+    if preset is not None:
+        if params is not None:
+            raise InputError("extract() takes params or preset, not both")
+        params = Params.preset(preset)
     params = params or Params()
     if changes:
-        from voroskel.params import PARAM_FIELDS
-
-        unknown = sorted(set(changes) - set(PARAM_FIELDS))
-        if unknown:
-            raise InputError(f"extract() got {', '.join(map(repr, unknown))}, which "
-                             f"{'is' if len(unknown) == 1 else 'are'} not a field of "
-                             f"voroskel.Params (fields: {', '.join(PARAM_FIELDS)})")
         params = params.replace(**changes)
     get_backend(params.backend).load()  # a missing package is said before any work
     try:
@@ -520,7 +524,7 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
             if robust and forked.available():
                 guess = detector_mesh(top, None)
                 beside = _delaunay_beside(top.V, params, timer, lambda: pool.submit(
-                    _detect, guess, robust_timer, stop))
+                    _detect, guess, params, robust_timer, stop))
             if beside is not None:
                 tet, early, stats["delaunay_child_process"] = beside
             top, poles, pstats = compute_poles(top, params, report, timer, tet=tet)
@@ -534,7 +538,7 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
                 else:  # the early run (if any) is of a mesh oriented otherwise
                     stop.set()
                     robust_timer = _Timer(progress)
-                    found = pool.submit(_detect, base, robust_timer)
+                    found = pool.submit(_detect, base, params, robust_timer)
             fut = pool.submit(process_skeleton, top, poles, "outer", params, outer_timer)
             inner = process_skeleton(top, poles, "inner", params, timer)
             outer = fut.result()
@@ -548,12 +552,13 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
         for name, dt in other.timings.items():
             timer.timings[name] = timer.timings.get(name, 0.0) + dt
     if params.method == "robust":
-        if stats["subdivision_rounds"] >= SPARSE_ROUNDS:
+        if stats["subdivision_rounds"] >= params.robust.sparse_rounds:
             report.warnings.append(sparse_input_warning(stats["repaired_vertices"],
                                                         stats["subdivision_rounds"]))
         with timer.stage(Stage.FEATURES):
-            ridges = adjacency.polylines(top.ev, ridge, len(top.V), top.V)
-            ravines = adjacency.polylines(top.ev, ravine, len(top.V), top.V)
+            through = params.robust.through_junction_deg
+            ridges = adjacency.polylines(top.ev, ridge, len(top.V), top.V, through)
+            ravines = adjacency.polylines(top.ev, ravine, len(top.V), top.V, through)
     else:
         with timer.stage(Stage.FEATURES):
             ridge, ravine, ridges, ravines = extract_features(top.ev, len(top.V), inner, outer)

@@ -21,7 +21,7 @@ from typing import Any
 _WHERE = {
     "SUPPORTED_SUFFIXES": "read", "read_mesh_arrays": "read", "read_ply_elements": "read",
     "MeshReport": "repair", "repair_mesh": "repair", "merge_close_vertices": "repair",
-    "MERGE_TOLERANCE": "repair", "load_mesh": "repair",
+    "load_mesh": "repair",
     "as_arrays": "adapters", "check_arrays": "adapters", "mesh_from_arrays": "adapters",
     "mesh_arrays": "adapters",
     "atomic_write": "write", "write_ply": "write", "write_polylines_obj": "write",

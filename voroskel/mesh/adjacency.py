@@ -19,6 +19,7 @@ Conventions
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -28,6 +29,7 @@ from voroskel import _native
 from voroskel.mesh import orientation
 from voroskel.mesh.orientation import row_norms
 from voroskel.mesh.topology import EdgeTopology, connected_labels, edge_topology
+from voroskel.params import RobustParams
 
 if TYPE_CHECKING:  # a TriMesh is only an optional input: OpenMesh loads when one is given
     import openmesh as om
@@ -85,6 +87,67 @@ class Topology:
         return cls(V=V, F=F, ev=e.edges, ef=e.edge_faces,
                    face_normals=orientation.face_normals(V, F), components=e.components)
 
+    # What the detectors ask of the mesh, built on first use and then shared (a mesh
+    # that changes is a new Topology: these are never invalidated).
+
+    @cached_property
+    def vertex_normals(self) -> np.ndarray:
+        """(n, 3) unit area-weighted vertex normals (zero where a vertex has no face)."""
+        return orientation.vertex_normals(self.V, self.F, self.face_normals)
+
+    @cached_property
+    def vertex_areas(self) -> np.ndarray:
+        """(n,) barycentric vertex areas: a third of the area of each incident face."""
+        third = row_norms(self.face_normals) / 6.0
+        return sum(np.bincount(self.F[:, k], third, minlength=len(self.V)) for k in range(3))
+
+    @cached_property
+    def edge_lengths(self) -> np.ndarray:
+        """(m,) lengths of the edges."""
+        return row_norms(self.V[self.ev[:, 1]] - self.V[self.ev[:, 0]])
+
+    @cached_property
+    def face_edges(self) -> np.ndarray:
+        """(f, 3) rows of the edges of every face, ascending (-1 pads a face that has
+        fewer than three edges in ``ev``, which a clean mesh never has)."""
+        face = self.ef.ravel()
+        edge = np.repeat(np.arange(len(self.ev)), 2)
+        ok = face >= 0
+        face, edge = face[ok], edge[ok]
+        order = np.lexsort((edge, face))
+        face, edge = face[order], edge[order]
+        start = np.searchsorted(face, np.arange(len(self.F)))
+        slot = np.arange(len(face)) - start[face]
+        out = np.full((len(self.F), 3), -1, dtype=np.int64)
+        keep = slot < 3
+        out[face[keep], slot[keep]] = edge[keep]
+        return out
+
+    @cached_property
+    def _edge_keys(self) -> tuple[np.ndarray, np.ndarray]:
+        n = len(self.V)
+        key = np.minimum(self.ev[:, 0], self.ev[:, 1]) * n + np.maximum(self.ev[:, 0],
+                                                                        self.ev[:, 1])
+        order = np.argsort(key, kind="stable")
+        return key[order], order
+
+    def edge_between(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Row of the edge joining ``a[k]`` and ``b[k]``, -1 where there is none (or
+        ``a[k] == b[k]``)."""
+        a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+        key, order = self._edge_keys
+        if len(key) == 0:
+            return np.full(a.shape, -1, dtype=np.int64)
+        n = len(self.V)
+        q = np.minimum(a, b) * n + np.maximum(a, b)
+        pos = np.minimum(np.searchsorted(key, q), len(key) - 1)
+        return np.where((key[pos] == q) & (a != b), order[pos], -1)
+
+    @cached_property
+    def ring(self) -> sp.csr_matrix:
+        """(n, n) CSR matrix of ones joining each vertex to itself and its neighbours."""
+        return ring_matrix(self.ev, len(self.V))
+
 
 def hysteresis(
     edge_vertices: np.ndarray, strong: np.ndarray, weak: np.ndarray, n_vertices: int
@@ -110,12 +173,31 @@ def hysteresis(
 
 
 
+def ring_matrix(edges: np.ndarray, n: int) -> sp.csr_matrix:
+    """(n, n) CSR matrix of ones joining each vertex to itself and to its neighbours
+    along ``edges`` (each edge once)."""
+    own = np.arange(n)
+    rows = np.concatenate([edges[:, 0], edges[:, 1], own])
+    cols = np.concatenate([edges[:, 1], edges[:, 0], own])
+    return sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+
+
+def ring_average(edges: np.ndarray, x: np.ndarray, n: int, rounds: int,
+                 ring: sp.csr_matrix | None = None) -> np.ndarray:
+    """``x`` averaged ``rounds`` times over each vertex and its neighbours along ``edges``
+    (``ring``: :func:`ring_matrix` of those edges, if at hand)."""
+    ring = ring_matrix(edges, n) if ring is None else ring
+    size = np.asarray(ring.sum(axis=1)).ravel()
+    for _ in range(rounds):
+        x = (ring @ x) / size
+    return x
+
+
 def mask_graph(edges: np.ndarray, n: int) -> sp.csr_matrix:
     """Symmetric (n, n) int8 graph of the vertices joined by ``edges`` (k, 2)."""
     a = sp.coo_matrix((np.ones(len(edges), dtype=np.int8), (edges[:, 0], edges[:, 1])),
                       shape=(n, n)).tocsr()
     return (a + a.T).tocsr()
-
 
 
 def weighted_graph(edges: np.ndarray, keep: np.ndarray, weight: np.ndarray, n: int
@@ -136,13 +218,10 @@ def edge_rows(edges: np.ndarray, n: int, a: np.ndarray, b: np.ndarray) -> np.nda
     return order[np.searchsorted(key[order], want)]
 
 
-#: With ``points``, :func:`polylines` runs a chain through a junction between its two
-#: edges that turn least, if by less than this (degrees).
-THROUGH_JUNCTION_DEG = 60.0
-
-
 def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int,
-              points: np.ndarray | None = None) -> list[np.ndarray]:
+              points: np.ndarray | None = None,
+              through_deg: float = RobustParams.through_junction_deg
+              ) -> list[np.ndarray]:
     """Chain the selected edges into polylines of vertex indices.
 
     Parameters
@@ -154,9 +233,11 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int,
     points : (n, 3) float array, optional
         Vertex positions. When given, chains run straight through junctions: at a
         vertex where three or more feature edges meet, the two edges that turn least
-        (by less than :data:`THROUGH_JUNCTION_DEG`) continue one chain, then the next
+        (by less than ``through_deg``) continue one chain, then the next
         such pair, and the rest end there (a T gives one through-line and a branch, a
         crossing two through-lines). Without, every junction ends its chains.
+    through_deg : float
+        The largest turn (degrees) of a chain through a junction.
 
     Returns
     -------
@@ -183,7 +264,8 @@ def polylines(edge_vertices: np.ndarray, mask: np.ndarray, n_vertices: int,
     node = np.where(split, n_vertices + np.arange(2 * k), ends)
     paired = np.zeros(2 * k, dtype=bool)
     if points is not None:
-        paired = _pair_through_junctions(e, deg, node, np.asarray(points, dtype=np.float64))
+        paired = _pair_through_junctions(e, deg, node, np.asarray(points, dtype=np.float64),
+                                         through_deg)
     a, b = node[0::2], node[1::2]
     n_nodes = n_vertices + 2 * k + 1
     is_end = np.zeros(n_nodes, dtype=bool)
@@ -239,7 +321,7 @@ def _chains_by_search(a: np.ndarray, b: np.ndarray, n_nodes: int, is_end: np.nda
 
 
 def _pair_through_junctions(e: np.ndarray, deg: np.ndarray, node: np.ndarray,
-                            points: np.ndarray) -> np.ndarray:
+                            points: np.ndarray, through_deg: float) -> np.ndarray:
     """Give the straightest pairs of edge ends at each junction one node (in place).
 
     Returns the (2k,) mask of the edge ends that were paired.
@@ -266,7 +348,7 @@ def _pair_through_junctions(e: np.ndarray, deg: np.ndarray, node: np.ndarray,
     straight = -np.einsum("jad,jbd->jab", dirs, dirs)
     valid = (idx[:, :, None] >= 0) & (idx[:, None, :] >= 0)
     valid &= ~np.eye(width, dtype=bool)[None]
-    limit = np.cos(np.radians(THROUGH_JUNCTION_DEG))
+    limit = np.cos(np.radians(through_deg))
     rows = np.arange(len(start))
     for _ in range(width // 2):  # at most width / 2 pairs per junction
         score = np.where(valid, straight, -np.inf)

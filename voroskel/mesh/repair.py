@@ -18,6 +18,7 @@ from voroskel.mesh.adapters import check_arrays, mesh_from_arrays
 from voroskel.mesh.cstreams import silenced_c_output
 from voroskel.mesh.read import read_mesh_arrays
 from voroskel.mesh.topology import EdgeTopology, check_clean, face_components
+from voroskel.params import Params
 
 if TYPE_CHECKING:
     import openmesh as om
@@ -59,11 +60,12 @@ def load_mesh(path: str | os.PathLike[str]) -> om.TriMesh:
     return mesh_from_arrays(V, F)
 
 
-def repair_mesh(V: np.ndarray, F: np.ndarray, return_topology: bool = False) -> Any:
+def repair_mesh(V: np.ndarray, F: np.ndarray, return_topology: bool = False,
+                merge_tolerance: float = Params.merge_tolerance) -> Any:
     """Check a raw triangle mesh and repair what can be repaired without guessing.
 
     In order: refuse non-finite coordinates; merge vertices closer than
-    :data:`MERGE_TOLERANCE` bounding-box diagonals (STL files store every triangle on
+    ``merge_tolerance`` bounding-box diagonals (STL files store every triangle on
     its own, and duplicate points have no Voronoi cell of their own); drop triangles
     that repeat a vertex or have zero area (they have no normal), and triangles with
     the same three vertices as an earlier one; drop vertices no triangle uses; orient
@@ -103,7 +105,7 @@ def repair_mesh(V: np.ndarray, F: np.ndarray, return_topology: bool = False) -> 
         bad = int((~finite).sum())
         raise InputError(f"{bad} {'vertex has' if bad == 1 else 'vertices have'} NaN or "
                          "infinite coordinates")
-    V, F, merged = merge_close_vertices(V, F)
+    V, F, merged = merge_close_vertices(V, F, merge_tolerance)
     if merged:
         report.merged_duplicate_vertices = merged
         report.warnings.append(f"merged {merged} duplicate vertices")
@@ -244,12 +246,8 @@ def _orient_and_make_representable(V: np.ndarray, F: np.ndarray, report: MeshRep
     return V, F
 
 
-#: Vertices closer than this fraction of the bounding-box diagonal are one vertex.
-MERGE_TOLERANCE = 1e-12
-
-
 def merge_close_vertices(
-    V: np.ndarray, F: np.ndarray, tolerance: float = MERGE_TOLERANCE
+    V: np.ndarray, F: np.ndarray, tolerance: float = Params.merge_tolerance
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Merge vertices closer than ``tolerance`` bounding-box diagonals.
 

@@ -103,70 +103,26 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from voroskel._native import kernels
-from voroskel.mesh.adjacency import hysteresis
+from voroskel.mesh.adjacency import hysteresis, polylines, ring_average
 from voroskel.mesh.orientation import face_normals, row_norms
+from voroskel.mesh.topology import connected_labels
+from voroskel.params import CreaseParams
 from voroskel.robust import curves
+from voroskel.robust.linalg import outer6, solve_spd, sym3_eigenvalues, sym3_eigenvector
 from voroskel.robust.noise import NoiseEstimate
 
-#: PCA ball radius (h_c): enough vertices (≈ 30) for a stable normal under noise.
-PCA_RADIUS = 3.0
-#: Voting radius (h_c): the tensor sees the normals of both sheets of a crease.
-VOTE_RADIUS = 2.0
-#: Band threshold on m₂: above the noise floor of smooth sheets (≈ 0.01 at 0.5 %).
-T_LOW = 0.02
-#: Hysteresis seed on m₂: every curve must pass a vertex this sure of a crease.
-T_HIGH = 0.05
-#: Wedge fit radius (h_c): two to three rings each side of the crease.
-FIT_RADIUS = 2.5
-#: Offsets scanned (h_c) either side: the crease may lie two edges off the band vertex.
-OFFSET_RANGE = 2.0
-#: Step of the offset scan (h_c): finer than the half-edge acceptance below.
-OFFSET_STEP = 0.125
-#: A candidate's crease is within this fraction of its local edge length.
-MAX_OFFSET = 0.75
-#: Non-maximum suppression radius (h_c): one crease vertex per edge across.
-NMS_RADIUS = 1.0
-#: Crease edges run within 60 degrees of the crease direction (cosine).
-ALONG_COS = 0.5
-#: Largest bridge cost (h_c): gaps of about two edges are closed.
-GAP = 2.5
-#: Longest spur pruned (h_c).
-SPUR = 3.0
-#: Cycles of at most this many edges + 1 are broken (noise loops, not real curves).
-CYCLE_EDGES = 12
-#: Bridge-and-clean passes: the second bridges the ends the first pruning left.
-PASSES = 2
-#: Pieces shorter than this (h_c) are dropped.
-MIN_LENGTH = 2.0
-#: Path cost per unit of relative offset of an end point: paths keep to the crease.
-OFFSET_COST = 1.0
-#: Path cost per unit of (1 - cos) to the crease direction: paths do not zigzag.
-TURN_COST = 2.0
-#: Averaging rounds of the wedge slope along a curve before typing.
-TYPE_SMOOTHING = 2
-#: Fits with fewer points have no residual degree of freedom (uneven meshes, big
-#: triangles): they can neither test nor place a crease, so a band vertex with such a
-#: fit is taken as lying on its crease (CAD meshes put vertices on their creases).
-MIN_FIT_POINTS = 7
-#: Fits whose quadric residual is below this (per unit weight, h_c²; an RMS residual of
-#: 1e-6 h_c) are planar, or have too few points to tell: no crease in reach (rounding
-#: would decide between wedge and quadric at random).
-PLANAR_RSS = 1e-12
-#: Relative Tikhonov term of the 5-term normal equations: keeps degenerate
-#: neighbourhoods finite while biasing residuals far below PLANAR_RSS.
-RIDGE = 1e-13
-#: Centres per block of the offset scan's last step (its terms are K × 6 per centre).
-WEDGE_BLOCK = 1024
-#: PCA balls flatter than this (λ1 / λ2: nearly collinear points, too few vertices to
-#: span a plane) vote with their triangles' normals instead.
-COLLINEAR = 1e-6
+if TYPE_CHECKING:
+    from voroskel.mesh.adjacency import Topology
 
+#: Centres per block of the offset scan's last step (its terms are K x 6 per centre): the
+#: size of the temporaries only, not the result.
+_WEDGE_BLOCK = 1024
 
 @dataclass(frozen=True)
 class Creases:
@@ -221,19 +177,20 @@ class WedgeFits:
     count: np.ndarray
 
 
-def detect_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: np.ndarray,
-                   noise: NoiseEstimate) -> Creases:
+def detect_creases(mesh: Topology, noise: NoiseEstimate,
+                   params: CreaseParams | None = None) -> Creases:
     """Sharp creases of a clean, outward-oriented mesh (see the module conventions).
 
     Parameters
     ----------
-    V : (n, 3) float array
-    F : (f, 3) int array
-    edges, edge_faces : (m, 2) int arrays
-        The mesh's edges and their faces, OpenMesh order
-        (:func:`voroskel.mesh.topology.edge_topology`).
+    mesh : Topology
+        The mesh, its edges in OpenMesh order (:mod:`voroskel.mesh.topology`): the masks
+        index ``mesh.ev``.
     noise : NoiseEstimate
         Of this mesh (:func:`voroskel.robust.noise.estimate_noise`).
+    params : CreaseParams, optional
+        Default: ``CreaseParams()``. Thresholds are used as given (the sensitivity is
+        applied by :meth:`voroskel.params.RobustParams.scaled`).
 
     Returns
     -------
@@ -242,56 +199,61 @@ def detect_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: 
         ``"candidates"`` (offset test, suppression, crease edges), ``"chains"`` and
         ``"types"``.
     """
+    p = params or CreaseParams()
     clock = _Clock()
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
-    edges = np.asarray(edges, dtype=np.int64)
+    V, F, edges = mesh.V, mesh.F, mesh.ev
     n = len(V)
     none = np.zeros(len(edges), dtype=bool)
     if n == 0 or len(F) == 0 or noise.h_c <= 0:
         return Creases(none, none.copy(), np.zeros(n), np.zeros(n, bool), np.zeros(n, bool))
     X = (V - V.mean(axis=0)) / noise.h_c
-    area, vn = _vertex_areas_normals(X, F)
-    L = row_norms(X[edges[:, 1]] - X[edges[:, 0]])
-    local = local_edge_length(edges, L, n) / L.mean()  # relative: noise inflates both alike
+    area, vn = mesh.vertex_areas / noise.h_c**2, mesh.vertex_normals
+    L = mesh.edge_lengths
+    # relative to the mean: noise inflates both alike
+    local = local_edge_length(edges, L, n, p.local_length_rounds, mesh.ring) / L.mean()
     tree = cKDTree(X, balanced_tree=False, compact_nodes=False)
     # one query for both balls: the smaller one's pairs are the larger one's filtered
-    wide = max(PCA_RADIUS, VOTE_RADIUS)
+    wide = max(p.pca_radius, p.vote_radius)
     pairs = tree.query_pairs(wide, output_type="ndarray")
 
     def ball(radius: float) -> np.ndarray:
         return pairs if radius == wide else pairs_within(X, pairs, radius)
 
-    votes = pca_votes(X, F, area, tree, PCA_RADIUS, ball(PCA_RADIUS))
+    votes, normals = pca_votes(X, F, area, vn, tree, p.pca_radius, ball(p.pca_radius),
+                               p.collinear)
     clock.lap("normals")
-    C = ball_sums(tree, VOTE_RADIUS, votes, ball(VOTE_RADIUS))
+    # the voting tensors and, beside them, the balls' mean normals
+    sums = ball_sums(tree, p.vote_radius, np.concatenate([votes, area[:, None] * normals],
+                                                         axis=1), ball(p.vote_radius))
+    C, mean_normal = sums[:, :6], sums[:, 6:]
     strength = crease_strength(C)
-    band = strength > T_LOW
+    band = strength > p.band_strength
     bidx = np.flatnonzero(band)
     frame = np.zeros((n, 3, 3))  # only the band needs one
-    frame[bidx] = crease_frames(C[bidx], vn[bidx])
+    frame[bidx] = crease_frames(C[bidx], mean_normal[bidx], vn[bidx])
     clock.lap("voting")
-    fits = wedge_fits(X, frame[bidx], area, tree, bidx)
+    fits = wedge_fits(X, frame[bidx], area, tree, bidx, p)
     clock.lap("wedge")
     offset = np.zeros(n)
     slope = np.zeros(n)
     offset[bidx], slope[bidx] = fits.offset, fits.slope
     rel = np.abs(offset) / local  # how far off its crease a vertex is, in its own edges
     cand = np.zeros(n, dtype=bool)
-    few = fits.count < MIN_FIT_POINTS  # nothing to test: on its crease, as the band says
+    few = fits.count < p.min_fit_points  # nothing to test: on its crease, as the band says
     rel[bidx[few]] = 0.0
-    cand[bidx] = few | ((rel[bidx] <= MAX_OFFSET) & (fits.rss_wedge < fits.rss_quadric)
-                        & (fits.rss_quadric > PLANAR_RSS * fits.weight))
-    cand &= suppress_non_maxima(X, frame, -rel, cand, NMS_RADIUS)
+    cand[bidx] = few | ((rel[bidx] <= p.max_offset) & (fits.rss_wedge < fits.rss_quadric)
+                        & (fits.rss_quadric > p.planar_rss * fits.weight))
+    cand &= suppress_non_maxima(X, frame, -rel, cand, p.nms_radius)
     along = np.where(band[:, None], frame[:, :, 0], 0.0)
-    sel, cost = crease_edges(X, edges, along, cand, rel)
+    sel, cost = crease_edges(X, edges, along, cand, rel, p)
     clock.lap("candidates")
-    sel = clean_chains(sel, X, edges, edge_faces, cand, band, cost, along)
-    strong = sel & ((strength[edges[:, 0]] > T_HIGH) | (strength[edges[:, 1]] > T_HIGH))
+    sel = clean_chains(sel, X, mesh, cand, band, cost, along, p)
+    strong = sel & ((strength[edges[:, 0]] > p.seed_strength)
+                    | (strength[edges[:, 1]] > p.seed_strength))
     sel = hysteresis(edges, strong, sel, n)
-    sel = curves.drop_short(sel, X, edges, MIN_LENGTH)
+    sel = curves.drop_short(sel, X, edges, p.min_length)
     clock.lap("chains")
-    convex = convex_edges(edges, sel, slope, n)
+    convex = convex_edges(edges, sel, slope, n, p.type_smoothing)
     ridge, ravine = sel & convex, sel & ~convex
     on = np.zeros(n, dtype=bool)
     on[edges[sel].ravel()] = True
@@ -313,23 +275,8 @@ class _Clock:
         self.t = now
 
 
-def _vertex_areas_normals(X: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Barycentric vertex areas and unit area-weighted vertex normals."""
-    n = len(X)
-    fn = face_normals(X, F)
-    fa = 0.5 * row_norms(fn)
-    area = np.zeros(n)
-    vn = np.zeros((n, 3))
-    for k in range(3):
-        area += np.bincount(F[:, k], fa / 3.0, minlength=n)
-        for c in range(3):
-            vn[:, c] += np.bincount(F[:, k], fn[:, c], minlength=n)
-    length = row_norms(vn)
-    return area, vn / np.where(length > 0, length, 1.0)[:, None]
-
-
-def local_edge_length(edges: np.ndarray, L: np.ndarray, n: int, rounds: int = 2
-                      ) -> np.ndarray:
+def local_edge_length(edges: np.ndarray, L: np.ndarray, n: int, rounds: int,
+                      ring: sp.csr_matrix | None = None) -> np.ndarray:
     """Mean length of each vertex's edges, averaged ``rounds`` times over its 1-ring.
 
     Parameters
@@ -340,6 +287,8 @@ def local_edge_length(edges: np.ndarray, L: np.ndarray, n: int, rounds: int = 2
     n : int
     rounds : int
         Averaging rounds (each over the vertex and its neighbours).
+    ring : sparse matrix, optional
+        :func:`voroskel.mesh.adjacency.ring_matrix` of ``edges``, if at hand.
 
     Returns
     -------
@@ -349,30 +298,7 @@ def local_edge_length(edges: np.ndarray, L: np.ndarray, n: int, rounds: int = 2
     deg = np.bincount(edges.ravel(), minlength=n)
     total = np.bincount(edges[:, 0], L, n) + np.bincount(edges[:, 1], L, n)
     out = np.where(deg > 0, total / np.maximum(deg, 1), L.mean() if len(L) else 0.0)
-    return ring_average(edges, out, n, rounds)
-
-
-def ring_average(edges: np.ndarray, x: np.ndarray, n: int, rounds: int) -> np.ndarray:
-    """``x`` averaged ``rounds`` times over each vertex and its neighbours along ``edges``.
-
-    Parameters
-    ----------
-    edges : (m, 2) int array
-    x : (n,) float array
-    n : int
-    rounds : int
-
-    Returns
-    -------
-    (n,) float array
-    """
-    ring = sp.coo_matrix((np.ones(2 * len(edges)),
-                          (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
-                         shape=(n, n)).tocsr() + sp.identity(n, format="csr")
-    size = np.asarray(ring.sum(axis=1)).ravel()
-    for _ in range(rounds):
-        x = (ring @ x) / size
-    return x
+    return ring_average(edges, out, n, rounds, ring)
 
 
 def ball_sums(tree: cKDTree, radius: float, Q: np.ndarray,
@@ -396,8 +322,6 @@ def ball_sums(tree: cKDTree, radius: float, Q: np.ndarray,
     n = tree.n
     if pairs is None:
         pairs = tree.query_pairs(radius, output_type="ndarray")
-    if kernels.AVAILABLE:  # the same sums in one pass
-        return kernels.pair_sums(pairs, Q)
     pairs = pairs.astype(np.int32)
     # each pair once; the sparse product in both directions, plus the point itself
     up = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
@@ -425,85 +349,15 @@ def pairs_within(X: np.ndarray, pairs: np.ndarray, radius: float) -> np.ndarray:
     -------
     (k, 2) int array
     """
-    if kernels.AVAILABLE:  # the same test in one pass
-        return kernels.pairs_within(X, pairs, radius)
     d = X[pairs[:, 0]] - X[pairs[:, 1]]
     return pairs[(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2]
                  <= radius * radius]
 
 
-def _symmetric(S: np.ndarray) -> np.ndarray:
-    """(n, 6) components xx, yy, zz, xy, xz, yz -> (n, 3, 3)."""
-    xx, yy, zz, xy, xz, yz = S.T
-    return np.stack([np.stack([xx, xy, xz], -1), np.stack([xy, yy, yz], -1),
-                     np.stack([xz, yz, zz], -1)], -2)
-
-
-def _outer6(u: np.ndarray) -> np.ndarray:
-    """(n, 3) -> (n, 6) components of ``u uᵀ``."""
-    x, y, z = u.T
-    return np.stack([x * x, y * y, z * z, x * y, x * z, y * z], axis=1)
-
-
-def eigenvalues3(S: np.ndarray) -> np.ndarray:
-    """Ascending eigenvalues of symmetric 3 × 3 matrices, in closed form.
-
-    The trigonometric solution (Smith 1961): vectorized and several times faster than
-    a batched ``eigh``; its error is about ``1e-8`` of the largest eigenvalue where two
-    eigenvalues nearly coincide, far below every threshold here.
-
-    Parameters
-    ----------
-    S : (n, 6) float array
-        Components xx, yy, zz, xy, xz, yz.
-
-    Returns
-    -------
-    (n, 3) float array
-    """
-    a, b, c, d, e, f = S.T
-    q = (a + b + c) / 3.0
-    a, b, c = a - q, b - q, c - q
-    p = np.sqrt((a * a + b * b + c * c + 2.0 * (d * d + e * e + f * f)) / 6.0)
-    safe = np.where(p > 0, p, 1.0)
-    a, b, c, d, e, f = a / safe, b / safe, c / safe, d / safe, e / safe, f / safe
-    half_det = 0.5 * (a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e))
-    phi = np.arccos(np.clip(half_det, -1.0, 1.0)) / 3.0
-    top = q + 2.0 * p * np.cos(phi)
-    low = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
-    return np.stack([low, 3.0 * q - low - top, top], axis=1)
-
-
-def eigenvector3(S: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """Unit eigenvectors of symmetric 3 × 3 matrices for simple eigenvalues ``lam``.
-
-    The largest cross product of two rows of ``S - lam I`` (which has rank two).
-
-    Parameters
-    ----------
-    S : (n, 6) float array
-        Components xx, yy, zz, xy, xz, yz.
-    lam : (n,) float array
-
-    Returns
-    -------
-    (n, 3) float array
-        Sign arbitrary.
-    """
-    a, b, c, d, e, f = S.T
-    r0 = np.stack([a - lam, d, e], axis=1)
-    r1 = np.stack([d, b - lam, f], axis=1)
-    r2 = np.stack([e, f, c - lam], axis=1)
-    cand = np.stack([np.cross(r0, r1), np.cross(r0, r2), np.cross(r1, r2)], axis=1)
-    norm2 = np.einsum("nkc,nkc->nk", cand, cand)
-    pick = np.argmax(norm2, axis=1)
-    rows = np.arange(len(S))
-    return cand[rows, pick] / np.sqrt(np.maximum(norm2[rows, pick], 1e-300))[:, None]
-
-
-def pca_votes(X: np.ndarray, F: np.ndarray, area: np.ndarray, tree: cKDTree,
-              radius: float, pairs: np.ndarray | None = None) -> np.ndarray:
-    """Each vertex's vote ``A_p n_p n_pᵀ``, ``n_p`` its PCA normal.
+def pca_votes(X: np.ndarray, F: np.ndarray, area: np.ndarray, vn: np.ndarray,
+              tree: cKDTree, radius: float, pairs: np.ndarray | None, collinear: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Each vertex's vote ``A_p n_p n_pᵀ``, ``n_p`` its PCA normal, and that normal.
 
     The PCA normal is the least principal axis of the area-weighted points within
     ``radius``. Where those points are nearly collinear (a vertex of an uneven mesh
@@ -518,36 +372,45 @@ def pca_votes(X: np.ndarray, F: np.ndarray, area: np.ndarray, tree: cKDTree,
     F : (f, 3) int array
     area : (n,) float array
         Vertex areas.
+    vn : (n, 3) float array
+        Unit vertex normals of the mesh: the outward side of each PCA normal.
     tree : cKDTree
         Of ``X``.
     radius : float
     pairs : (m, 2) int array, optional
         The pairs within ``radius``, if known (see :func:`ball_sums`).
+    collinear : float
+        Balls with ``lambda1 <= collinear lambda2`` vote with their triangles.
 
     Returns
     -------
-    (n, 6) float array
+    votes : (n, 6) float array
         Components xx, yy, zz, xy, xz, yz.
+    normals : (n, 3) float array
+        The PCA normals, on the side of ``vn`` (``vn`` itself where the ball is flat).
     """
-    Q = np.concatenate([area[:, None], area[:, None] * X, area[:, None] * _outer6(X)], axis=1)
+    Q = np.concatenate([area[:, None], area[:, None] * X, area[:, None] * outer6(X)], axis=1)
     S = ball_sums(tree, radius, Q, pairs)
     W = np.maximum(S[:, 0], 1e-300)
     mean = S[:, 1:4] / W[:, None]
-    cov = S[:, 4:] / W[:, None] - _outer6(mean)
-    lam = eigenvalues3(cov)
-    votes = area[:, None] * _outer6(eigenvector3(cov, lam[:, 0]))
-    flat = np.flatnonzero(lam[:, 1] <= COLLINEAR * np.maximum(lam[:, 2], 1e-300))
+    cov = S[:, 4:] / W[:, None] - outer6(mean)
+    lam = sym3_eigenvalues(cov)
+    normals = sym3_eigenvector(cov, lam[:, 0])
+    normals *= np.where(np.einsum("ij,ij->i", normals, vn) < 0, -1.0, 1.0)[:, None]
+    votes = area[:, None] * outer6(normals)
+    flat = np.flatnonzero(lam[:, 1] <= collinear * np.maximum(lam[:, 2], 1e-300))
     if len(flat):
         on = np.isin(F, flat).any(axis=1)
         fn = face_normals(X, F[on])
         fa = row_norms(fn)
-        fv = _outer6(fn / np.maximum(fa, 1e-300)[:, None]) * (fa / 6.0)[:, None]  # A_f / 3
+        fv = outer6(fn / np.maximum(fa, 1e-300)[:, None]) * (fa / 6.0)[:, None]  # A_f / 3
         own = np.zeros((len(X), 6))
         for k in range(3):
             for c in range(6):
                 own[:, c] += np.bincount(F[on, k], fv[:, c], minlength=len(X))
         votes[flat] = own[flat]
-    return votes
+        normals[flat] = vn[flat]
+    return votes, normals
 
 
 def crease_strength(C: np.ndarray) -> np.ndarray:
@@ -563,36 +426,46 @@ def crease_strength(C: np.ndarray) -> np.ndarray:
     (n,) float array
         0 … 1.
     """
-    lam = np.maximum(eigenvalues3(C), 0.0)
+    lam = np.maximum(sym3_eigenvalues(C), 0.0)
     total = lam.sum(axis=1)
     return np.where(total > 0, (lam[:, 1] - lam[:, 0]) / np.where(total > 0, total, 1.0), 0.0)
 
 
-def crease_frames(C: np.ndarray, vn: np.ndarray) -> np.ndarray:
+def crease_frames(C: np.ndarray, mean_normal: np.ndarray, vn: np.ndarray) -> np.ndarray:
     """Frames of voting tensors: along the crease, across it, the outward normal.
+
+    The crease runs along the eigenvector of the smallest eigenvalue ``λ0`` (the
+    normals of both sheets are orthogonal to it; on a band vertex ``λ0`` is well
+    apart from ``λ1``). The normal is the ball's mean normal made orthogonal to it,
+    not the eigenvector of ``λ2``: that one is the bisector of the two sheets' normals
+    only for creases flatter than 90 degrees, the direction across for sharper ones,
+    and either at 90 degrees, where rounding alone would choose (measured: crease
+    types of the uneven block flipping with the processor's BLAS kernels).
 
     Parameters
     ----------
     C : (k, 6) float array
         Voting tensors.
+    mean_normal : (k, 3) float array
+        Area-weighted sums of the (outward) PCA normals over the same balls.
     vn : (k, 3) float array
-        Outward vertex normals, to sign the normal (the eigenvector of ``λ2``).
+        Outward unit vertex normals, where the mean normal vanishes.
 
     Returns
     -------
     (k, 3, 3) float array
-        Columns along (``across × normal``), across (the eigenvector of ``λ1``), normal;
-        right-handed.
+        Columns along, across, normal; right-handed (``along = across × normal``).
     """
-    vec = np.linalg.eigh(_symmetric(C))[1]
-    normal = vec[:, :, 2] * np.where(np.einsum("ij,ij->i", vec[:, :, 2], vn) < 0, -1.0,
-                                     1.0)[:, None]
-    across = vec[:, :, 1]
-    return np.stack([np.cross(across, normal), across, normal], axis=2)
+    along = sym3_eigenvector(C, sym3_eigenvalues(C)[:, 0])
+    m = np.where((row_norms(mean_normal) > 0)[:, None], mean_normal, vn)
+    normal = m - np.einsum("ij,ij->i", m, along)[:, None] * along
+    normal /= np.maximum(row_norms(normal), 1e-300)[:, None]
+    across = np.cross(normal, along)
+    return np.stack([along, across, normal], axis=2)
 
 
 def wedge_fits(X: np.ndarray, frame: np.ndarray, area: np.ndarray, tree: cKDTree,
-               centres: np.ndarray) -> WedgeFits:
+               centres: np.ndarray, params: CreaseParams) -> WedgeFits:
     """Best wedge and quadric fits around ``centres`` (see the module's method, step 2).
 
     Parameters
@@ -606,6 +479,8 @@ def wedge_fits(X: np.ndarray, frame: np.ndarray, area: np.ndarray, tree: cKDTree
     tree : cKDTree
         Of ``X``.
     centres : (k,) int array
+    params : CreaseParams
+        ``fit_radius`` and the offset scan's.
 
     Returns
     -------
@@ -615,18 +490,18 @@ def wedge_fits(X: np.ndarray, frame: np.ndarray, area: np.ndarray, tree: cKDTree
     if k == 0:
         z = np.zeros(0)
         return WedgeFits(z, z, z, z, z, np.zeros(0, dtype=np.int64))
-    pairs = cKDTree(X[centres]).sparse_distance_matrix(tree, FIT_RADIUS,
+    pairs = cKDTree(X[centres]).sparse_distance_matrix(tree, params.fit_radius,
                                                        output_type="ndarray")
     row, col = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
     d = X[col] - X[centres[row]]
     s = np.einsum("ij,ij->i", d, frame[row, :, 0])
     t = np.einsum("ij,ij->i", d, frame[row, :, 1])
     z = np.einsum("ij,ij->i", d, frame[row, :, 2])
-    return fit_wedges(row, t, s, z, area[col], k)
+    return fit_wedges(row, t, s, z, area[col], k, params)
 
 
 def fit_wedges(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray, w: np.ndarray,
-               k: int) -> WedgeFits:
+               k: int, params: CreaseParams) -> WedgeFits:
     """Best wedge (over the offset scan) and quadric fits of heights over tangent frames.
 
     The five terms ``1, t, s², s, s t`` are shared; the sixth (``|t - δ|`` or ``t²``)
@@ -645,24 +520,21 @@ def fit_wedges(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray, w: 
     w : (p,) float array
         Point weights.
     k : int
+    params : CreaseParams
+        ``offset_range``, ``offset_step`` and ``ridge``.
 
     Returns
     -------
     WedgeFits
     """
-    offsets = np.linspace(-OFFSET_RANGE, OFFSET_RANGE,
-                          round(2 * OFFSET_RANGE / OFFSET_STEP) + 1)
+    half = round(params.offset_range / params.offset_step)
+    offsets = params.offset_step * np.arange(-half, half + 1)
     K = len(offsets)
-    if kernels.AVAILABLE:  # the same sums in one pass over the points
-        m = _WedgeSums(**kernels.wedge_sums(row, t, s, z, w, k, K, offsets[0], OFFSET_STEP))
-    else:
-        m = _wedge_sums(row, t, s, z, w, k, offsets)
-    G = m.G
-    trace = np.trace(G, axis1=1, axis2=2) / 5.0
-    G += (RIDGE * np.maximum(trace, 1e-300))[:, None, None] * np.eye(5)
-    Ginv = np.linalg.inv(G)
+    m = _wedge_sums(row, t, s, z, w, k, offsets, params.offset_step)
+    G = np.moveaxis(m.G, 0, -1)  # (5, 5, k): the batch last, as solve_spd wants it
+    reg = params.ridge * np.maximum(np.einsum("aak->k", G) / 5.0, 1e-300)
     bx = m.bx
-    beta = np.einsum("kab,kb->ka", Ginv, bx)
+    beta = solve_spd(G, bx.T[:, None, :], reg)[:, 0].T  # (k, 5)
     weight = m.w
     rss_x = np.maximum(m.wzz - np.einsum("ka,ka->k", bx, beta), 0.0)
 
@@ -670,8 +542,9 @@ def fit_wedges(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray, w: 
                ) -> tuple[np.ndarray, np.ndarray]:
         """Residual and coefficient of a sixth term: g (k, M, 5), uz and uu (k, M), for
         the centres ``rows``."""
-        r = uz - (g @ beta[rows, :, None])[:, :, 0]
-        den = uu - np.einsum("kma,kma->km", g, g @ Ginv[rows])
+        r = uz - np.einsum("kma,ka->km", g, beta[rows])
+        gi = solve_spd(G[:, :, rows], np.transpose(g, (2, 1, 0)), reg[rows])  # G^-1 g
+        den = uu - np.einsum("kma,amk->km", g, gi)
         ok = den > 1e-12 * np.maximum(uu, 1e-300)  # else the term adds nothing new
         c = np.where(ok, r / np.where(ok, den, 1.0), 0.0)
         return np.maximum(rss_x[rows, None] - c * r, 0.0), c
@@ -685,8 +558,8 @@ def fit_wedges(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray, w: 
           + offsets[None, :] ** 2 * weight[:, None])
     best = np.empty(k, dtype=np.int64)
     slope, rss_wedge = np.empty(k), np.empty(k)
-    for a in range(0, k, WEDGE_BLOCK):  # blocks of centres: the (k, K, 6) terms stay small
-        b = slice(a, min(a + WEDGE_BLOCK, k))
+    for a in range(0, k, _WEDGE_BLOCK):  # blocks of centres: the (k, K, 6) terms stay small
+        b = slice(a, min(a + _WEDGE_BLOCK, k))
         absdev = ((total_t[b, None, :] - dl * total[b, None, :])
                   - 2.0 * (below_t[b] - dl * below[b]))
         rss_w, c2 = update(absdev[:, :, :5], absdev[:, :, 5], uu[b], b)
@@ -725,8 +598,8 @@ class _WedgeSums:
 
 
 def _wedge_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
-                w: np.ndarray, k: int, offsets: np.ndarray) -> _WedgeSums:
-    """:class:`_WedgeSums` by numpy bincounts (the reference of ``kernels.wedge_sums``)."""
+                w: np.ndarray, k: int, offsets: np.ndarray, step: float) -> _WedgeSums:
+    """:class:`_WedgeSums` by bincounts over the points (``offsets`` ``step`` apart)."""
     K = len(offsets)
 
     def sums(values: np.ndarray) -> np.ndarray:
@@ -739,7 +612,7 @@ def _wedge_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
         for b in range(a, 5):
             G[:, a, b] = G[:, b, a] = sums(wb[a] * base[b])
     t2 = t * t
-    cell = np.clip(np.floor((t - offsets[0]) / OFFSET_STEP).astype(np.int64) + 1, 0, K)
+    cell = np.clip(np.floor((t - offsets[0]) / step).astype(np.int64) + 1, 0, K)
     key = row * (K + 1) + cell
     cells = np.empty((2, k, K + 1, 6))
     for c, qc in enumerate([*wb, w * z]):
@@ -787,7 +660,8 @@ def suppress_non_maxima(X: np.ndarray, frame: np.ndarray, score: np.ndarray,
 
 
 def crease_edges(X: np.ndarray, edges: np.ndarray, along: np.ndarray, cand: np.ndarray,
-                 rel_offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                 rel_offset: np.ndarray, params: CreaseParams
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """Edges between candidates that run along the crease, and every edge's path cost.
 
     Parameters
@@ -800,12 +674,14 @@ def crease_edges(X: np.ndarray, edges: np.ndarray, along: np.ndarray, cand: np.n
         Candidates (in the band).
     rel_offset : (n,) float array
         ``|δ|`` over the local edge length.
+    params : CreaseParams
+        ``along_cos``, ``offset_cost``, ``turn_cost``.
 
     Returns
     -------
     sel : (m,) bool array
     cost : (m,) float array
-        ``L (1 + OFFSET_COST (o0 + o1) + TURN_COST (1 - cos))`` between band vertices,
+        ``L (1 + offset_cost (o0 + o1) + turn_cost (1 - cos))`` between band vertices,
         infinite elsewhere.
     """
     inner = np.flatnonzero(np.any(along[edges[:, 0]] != 0, axis=1)
@@ -818,17 +694,17 @@ def crease_edges(X: np.ndarray, edges: np.ndarray, along: np.ndarray, cand: np.n
     a /= np.maximum(row_norms(a)[:, None], 1e-300)
     cos = np.abs(np.einsum("ij,ij->i", d, a)) / np.maximum(L, 1e-300)
     sel = np.zeros(len(edges), dtype=bool)
-    sel[inner] = cand[e0] & cand[e1] & (cos >= ALONG_COS)
+    sel[inner] = cand[e0] & cand[e1] & (cos >= params.along_cos)
     cost = np.full(len(edges), np.inf)  # no path leaves the band
-    cost[inner] = L * (1.0 + OFFSET_COST * (rel_offset[e0] + rel_offset[e1])
-                       + TURN_COST * (1.0 - cos))
+    cost[inner] = L * (1.0 + params.offset_cost * (rel_offset[e0] + rel_offset[e1])
+                       + params.turn_cost * (1.0 - cos))
     return sel, cost
 
 
-def clean_chains(sel: np.ndarray, X: np.ndarray, edges: np.ndarray, edge_faces: np.ndarray,
-                 cand: np.ndarray, band: np.ndarray, cost: np.ndarray, along: np.ndarray
+def clean_chains(sel: np.ndarray, X: np.ndarray, mesh: Topology, cand: np.ndarray,
+                 band: np.ndarray, cost: np.ndarray, along: np.ndarray, params: CreaseParams
                  ) -> np.ndarray:
-    """Bridge, break triangles and short cycles, prune spurs; :data:`PASSES` times.
+    """Bridge, break triangles and short cycles, prune spurs; ``params.passes`` times.
 
     Parameters
     ----------
@@ -836,7 +712,8 @@ def clean_chains(sel: np.ndarray, X: np.ndarray, edges: np.ndarray, edge_faces: 
         Crease edges.
     X : (n, 3) float array
         Points in units of h_c.
-    edges, edge_faces : (m, 2) int arrays
+    mesh : Topology
+        Its edges and edge faces.
     cand : (n,) bool array
         Candidates (bridges start and end there, and at the curves' vertices after
         the first pass).
@@ -845,24 +722,27 @@ def clean_chains(sel: np.ndarray, X: np.ndarray, edges: np.ndarray, edge_faces: 
     cost : (m,) float array
     along : (n, 3) float array
         Crease direction.
+    params : CreaseParams
 
     Returns
     -------
     (m,) bool array
     """
-    for k in range(PASSES):
+    edges, p = mesh.ev, params
+    for k in range(p.passes):
         kept = cand.copy()
         if k:  # the curves' vertices, bridged in from outside the candidates
             kept[edges[sel].ravel()] = True
-        sel = curves.bridge_gaps(sel, X, edges, kept, band, cost, GAP, along)
-        sel = curves.break_triangles(sel, edges, edge_faces, cost)
-        sel = curves.break_short_cycles(sel, edges, cost, CYCLE_EDGES)
-        sel = curves.prune_spurs(sel, X, edges, SPUR)
+        sel = curves.bridge_gaps(sel, X, edges, kept, band, cost, p.gap, along,
+                                 ahead_cos=p.bridge_cos, loop_gap=p.loop_gap)
+        sel = curves.break_triangles(sel, mesh.face_edges, cost)
+        sel = curves.break_short_cycles(sel, edges, cost, p.cycle_edges)
+        sel = curves.prune_spurs(sel, X, edges, p.spur, p.spur_rounds)
     return sel
 
 
-def convex_edges(edges: np.ndarray, sel: np.ndarray, slope: np.ndarray, n: int
-                 ) -> np.ndarray:
+def convex_edges(edges: np.ndarray, sel: np.ndarray, slope: np.ndarray, n: int,
+                 rounds: int) -> np.ndarray:
     """Edges where the wedge slope, averaged along the curves, is negative (convex).
 
     Parameters
@@ -873,35 +753,15 @@ def convex_edges(edges: np.ndarray, sel: np.ndarray, slope: np.ndarray, n: int
     slope : (n,) float array
         Wedge slope ``c2`` per vertex.
     n : int
+    rounds : int
+        Averaging rounds.
 
     Returns
     -------
     (m,) bool array
     """
-    x = ring_average(edges[sel], slope, n, TYPE_SMOOTHING)
+    x = ring_average(edges[sel], slope, n, rounds)
     return x[edges[:, 0]] + x[edges[:, 1]] < 0
-
-
-#: Smallest dihedral angle (degrees) of an exact crease edge: the usual CAD threshold.
-EXACT_ANGLE = 30.0
-#: An exact crease edge's dihedral angle must also exceed this many standard deviations
-#: of the dihedral angle that the estimated noise alone gives that edge.
-EXACT_Z = 6.0
-#: Exact creases are used only on a clean mesh: where :data:`EXACT_Z` typical noise
-#: deviations of a dihedral angle (``2 sigma / h``) stay below half of
-#: :data:`EXACT_ANGLE`, so that every crease of that angle passes the edge test whole.
-#: Between clean and noisy the edge test passes pieces of creases, and pieces displace
-#: the voting's whole curves (measured: the block at 0.25 % noise, 0.88 -> 0.67).
-EXACT_GATE = np.radians(EXACT_ANGLE) / 2.0 / (2.0 * EXACT_Z)  # in sigma / h, 0.0218
-#: Voting crease edges this close (in h_c) to an exact crease vertex are the same
-#: crease, found less precisely.
-EXACT_CLEARANCE = 1.5
-#: Exact creases are used only when they are curves themselves: at most this share of
-#: their polylines (split at junctions) are single edges, the bound voroskel holds
-#: its own clean curves to. Measured: 0 on every CAD part and analytic shape; 0.45-0.62
-#: on clean scans (Igea, spot, mannequin_11k, the raw Stanford bunny), whose sharp
-#: dihedral angles are scattered folds of the scan, not creases.
-EXACT_MAX_SINGLE = 0.1
 
 
 def dihedral_noise(V: np.ndarray, F: np.ndarray, edge_faces: np.ndarray,
@@ -944,33 +804,32 @@ def dihedral_noise(V: np.ndarray, F: np.ndarray, edge_faces: np.ndarray,
     return out
 
 
-def exact_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: np.ndarray,
-                  sigma: float) -> tuple[np.ndarray, np.ndarray]:
+def exact_creases(mesh: Topology, sigma: float, params: CreaseParams
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """Edges whose dihedral angle is a crease beyond doubt: ridge and ravine masks.
 
-    An edge counts when its dihedral angle exceeds :data:`EXACT_ANGLE` and
-    :data:`EXACT_Z` times :func:`dihedral_noise`: on a clean mesh these are exactly the
-    CAD creases, which the voting of :func:`detect_creases` (made for noise) may
-    round off or break near corners; with noise the second bound closes the gate edge by
-    edge, and the voting takes over. Convex (the opposite vertex below the other face's
-    plane, outward orientation) is a ridge.
+    An edge counts when its dihedral angle exceeds ``exact_angle`` and ``exact_z``
+    times :func:`dihedral_noise`: on a clean mesh these are exactly the CAD creases,
+    which the voting of :func:`detect_creases` (made for noise) may round off or break
+    near corners; with noise the second bound closes the gate edge by edge, and the
+    voting takes over. Convex (the opposite vertex below the other face's plane,
+    outward orientation) is a ridge.
 
     Parameters
     ----------
-    V, F : arrays
+    mesh : Topology
         An outward-oriented mesh.
-    edges, edge_faces : (m, 2) int arrays
-        OpenMesh order (:func:`voroskel.mesh.topology.edge_topology`).
     sigma : float
         Noise per coordinate.
+    params : CreaseParams
+        ``exact_angle`` and ``exact_z``.
 
     Returns
     -------
     ridge, ravine : (m,) bool arrays
     """
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
-    n = face_normals(V, F)
+    V, F, edges, edge_faces = mesh.V, mesh.F, mesh.ev, mesh.ef
+    n = mesh.face_normals
     norm = row_norms(n)
     ok_f = norm > 0
     n = n / np.where(ok_f, norm, 1.0)[:, None]
@@ -980,8 +839,8 @@ def exact_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: n
     both &= ok_f[f0] & ok_f[f1]
     angle = np.arccos(np.clip(np.einsum("ij,ij->i", n[f0], n[f1]), -1.0, 1.0))
     # the noise bound and the side only where the angle bound holds: few edges
-    cand = np.flatnonzero(both & (angle > np.radians(EXACT_ANGLE)))
-    cand = cand[angle[cand] > EXACT_Z * dihedral_noise(V, F, edge_faces[cand], sigma)]
+    cand = np.flatnonzero(both & (angle > np.radians(params.exact_angle)))
+    cand = cand[angle[cand] > params.exact_z * dihedral_noise(V, F, edge_faces[cand], sigma)]
     # convex when the vertex of face 1 off the edge lies below face 0's plane
     off = F[f1[cand]].sum(axis=1) - edges[cand].sum(axis=1)
     below = np.einsum("ij,ij->i", V[off] - V[edges[cand, 0]], n[f0[cand]]) < 0
@@ -992,54 +851,118 @@ def exact_creases(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: n
     return ridge, ravine
 
 
-def is_clean(noise: NoiseEstimate) -> bool:
-    """Whether the mesh is clean enough for :func:`exact_creases` (:data:`EXACT_GATE`)."""
-    return noise.h_c > 0 and noise.sigma / noise.h_c <= EXACT_GATE
+def exact_gate(params: CreaseParams) -> float:
+    """The noise level ``sigma / h_c`` up to which exact creases are taken whole.
+
+    Where ``exact_z`` typical noise deviations of a dihedral angle (``2 sigma / h``)
+    stay below half of ``exact_angle``, every crease of that angle passes the edge test
+    of :func:`exact_creases` whole (0.0218 at the defaults). Between clean and noisy the
+    edge test passes pieces of creases, and pieces displace the voting's whole curves
+    (measured: the block at 0.25 % noise, F1 0.88 -> 0.67).
+    """
+    return float(np.radians(params.exact_angle) / 2.0 / (2.0 * params.exact_z))
 
 
-def curve_like(edges: np.ndarray, mask: np.ndarray, n: int) -> bool:
-    """Whether at most :data:`EXACT_MAX_SINGLE` of the polylines of ``mask`` (split at
-    junctions, :func:`voroskel.mesh.adjacency.polylines`) are single edges."""
-    from voroskel.mesh.adjacency import polylines
+def band_position(x: float, gate: float, band: float) -> float:
+    """Where ``x`` lies in the band ``[gate / band, gate * band]``, on a log scale.
 
+    0 at and below the band, 1 at and above it, 0.5 at the gate itself; with
+    ``band == 1`` a step at the gate (0 up to it, 1 beyond).
+    """
+    if band <= 1.0 or gate <= 0.0:
+        return 0.0 if x <= gate else 1.0
+    if x <= gate / band:
+        return 0.0
+    if x >= gate * band:
+        return 1.0
+    return 0.5 * (1.0 + float(np.log(x / gate)) / float(np.log(band)))
+
+
+def exact_fade(noise: NoiseEstimate, single_share: float, params: CreaseParams) -> float:
+    """How far the exact creases have faded: 0 used whole, 1 not at all.
+
+    The larger of the noise level's position in the band around :func:`exact_gate`
+    and the single-edge share's position in the band around ``exact_max_single``
+    (:func:`band_position`, both bands ``exact_band`` wide).
+    """
+    if not noise.h_c > 0:
+        return 1.0
+    return max(band_position(noise.sigma / noise.h_c, exact_gate(params), params.exact_band),
+               band_position(single_share, params.exact_max_single, params.exact_band))
+
+
+def fade_length(fade: float, params: CreaseParams) -> float:
+    """The length (h_c) a connected piece of exact creases needs at ``fade``: 0 at 0,
+    ``exact_fade_length`` at 0.5, growing without bound toward 1."""
+    if fade <= 0.0:
+        return 0.0
+    if fade >= 1.0:
+        return float("inf")
+    return params.exact_fade_length * fade / (1.0 - fade)
+
+
+def single_edge_share(edges: np.ndarray, mask: np.ndarray, n: int) -> float:
+    """The share of the polylines of ``mask`` (split at junctions,
+    :func:`voroskel.mesh.adjacency.polylines`) that are single edges (0 without any)."""
     lines = polylines(edges, mask, n)
-    single = sum(len(p) == 2 for p in lines)
-    return single <= EXACT_MAX_SINGLE * len(lines)
+    return sum(len(p) == 2 for p in lines) / len(lines) if lines else 0.0
 
 
-def prefer_exact(creases: Creases, V: np.ndarray, F: np.ndarray, edges: np.ndarray,
-                 edge_faces: np.ndarray, noise: NoiseEstimate) -> Creases:
+def prefer_exact(creases: Creases, mesh: Topology, noise: NoiseEstimate,
+                 params: CreaseParams | None = None) -> tuple[Creases, float]:
     """On a clean mesh, the exact creases and the voting's creases away from them.
+
+    Exact creases fade out over a band around each gate instead of switching at one
+    value (:func:`exact_fade`): inside it, only connected pieces of exact creases at
+    least :func:`fade_length` long are used, so that a rounding-level change of the
+    noise estimate changes at most a piece whose length is at that bound, never the
+    method.
 
     Parameters
     ----------
     creases : Creases
         Of :func:`detect_creases` on this mesh.
-    V, F, edges, edge_faces, noise
+    mesh, noise, params
         As for :func:`detect_creases`.
 
     Returns
     -------
-    Creases
-        ``creases`` itself when the mesh is not clean (:func:`is_clean`), has no exact
-        crease or its exact creases are not curves (:func:`curve_like`: the scattered
-        folds of a clean scan); else its curves with every exact crease edge
-        (:func:`exact_creases`) in place of the voting's edges within
-        :data:`EXACT_CLEARANCE` h_c of it, and ``crease_vertices`` to match.
+    creases : Creases
+        ``creases`` itself when no exact crease is used; else its curves with every
+        used exact crease edge (:func:`exact_creases`) in place of the voting's edges
+        within ``exact_clearance`` h_c of it, and ``crease_vertices`` to match.
+    fade : float
+        :func:`exact_fade` (1 when the noise alone rules exact creases out).
     """
-    if not is_clean(noise):
-        return creases
-    ridge, ravine = exact_creases(V, F, edges, edge_faces, noise.sigma)
-    exact = ridge | ravine
-    if not exact.any() or not curve_like(edges, exact, len(V)):
-        return creases
+    p = params or CreaseParams()
+    edges, V = mesh.ev, mesh.V
     n = len(V)
+    if exact_fade(noise, 0.0, p) >= 1.0:
+        return creases, 1.0
+    ridge, ravine = exact_creases(mesh, noise.sigma, p)
+    exact = ridge | ravine
+    if not exact.any():
+        return creases, 1.0
+    fade = exact_fade(noise, single_edge_share(edges, exact, n), p)
+    if fade >= 1.0:
+        return creases, fade
+    if fade > 0.0:  # only the pieces long enough for this point of the band
+        e = edges[exact]
+        label = connected_labels(e, n)[e[:, 0]]
+        length = np.bincount(label, mesh.edge_lengths[exact]) / noise.h_c
+        long_enough = np.zeros(len(edges), dtype=bool)
+        long_enough[np.flatnonzero(exact)[length[label] >= fade_length(fade, p)]] = True
+        ridge, ravine = ridge & long_enough, ravine & long_enough
+        exact = ridge | ravine
+        if not exact.any():
+            return creases, fade
     on = np.zeros(n, dtype=bool)
     on[edges[exact].ravel()] = True
-    near = curves.within(V, on, EXACT_CLEARANCE * noise.h_c)
+    near = curves.within(V, on, p.exact_clearance * noise.h_c)
     away = ~(near[edges[:, 0]] | near[edges[:, 1]])
     ridge = ridge | (creases.ridge & away & ~ravine)
     ravine = ravine | (creases.ravine & away & ~ridge)
     vertices = np.zeros(n, dtype=bool)
     vertices[edges[ridge | ravine].ravel()] = True
-    return dataclasses.replace(creases, ridge=ridge, ravine=ravine, crease_vertices=vertices)
+    return (dataclasses.replace(creases, ridge=ridge, ravine=ravine, crease_vertices=vertices),
+            fade)

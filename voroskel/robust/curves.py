@@ -156,7 +156,8 @@ def _trace_back(key_src: np.ndarray, key_vertex: np.ndarray, pred: np.ndarray, n
 
 def bridge_gaps(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, kept: np.ndarray,
                 through: np.ndarray, cost: np.ndarray, max_cost: float,
-                along: np.ndarray | None = None) -> np.ndarray:
+                along: np.ndarray | None, ahead_cos: float, loop_gap: float
+                ) -> np.ndarray:
     """Join chain ends to the nearest kept vertex ahead, through the band (see the
     module conventions).
 
@@ -177,7 +178,13 @@ def bridge_gaps(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, kept: np.nda
         Most a bridge may cost.
     along : (n, 3) float array, optional
         Unit direction of the curve at each vertex, for the isolated kept vertices
-        (they bridge only within 60 degrees of it, either way); without, any way.
+        (they bridge only within ``ahead_cos`` of it, either way); without, any way.
+    ahead_cos : float
+        A bridge leaves a chain end within this cosine of the chain's last edge
+        (0.5: 60 degrees).
+    loop_gap : float
+        A bridge closing a chain into a loop must span more than this many median
+        edge lengths.
 
     Returns
     -------
@@ -209,15 +216,15 @@ def bridge_gaps(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, kept: np.nda
     chain_end = deg[u] == 1
     od = out_dir[u]
     od_len = row_norms(od)
-    ahead = np.einsum("ij,ij->i", gap, od) >= 0.5 * gap_len * od_len
+    ahead = np.einsum("ij,ij->i", gap, od) >= ahead_cos * gap_len * od_len
     if along is not None:
         ahead = np.where(chain_end, ahead,
-                         np.abs(np.einsum("ij,ij->i", gap, along[u])) >= 0.5 * gap_len)
+                         np.abs(np.einsum("ij,ij->i", gap, along[u])) >= ahead_cos * gap_len)
     else:
         ahead |= ~chain_end
     L = row_norms(V[edges[:, 0]] - V[edges[:, 1]])
     loop = comp[v] == comp[u]
-    ok &= ahead & (~loop | (gap_len > 1.5 * np.median(L)))
+    ok &= ahead & (~loop | (gap_len > loop_gap * np.median(L)))
     if not ok.any():
         return mask.copy()
     src_ok, v_ok, d_ok = src[ok], v[ok], dist[ok]
@@ -231,37 +238,27 @@ def bridge_gaps(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, kept: np.nda
     return out
 
 
-def break_triangles(mask: np.ndarray, edges: np.ndarray, edge_faces: np.ndarray,
-                    cost: np.ndarray) -> np.ndarray:
+def break_triangles(mask: np.ndarray, face_edges: np.ndarray, cost: np.ndarray
+                    ) -> np.ndarray:
     """Drop the costliest edge of every triangle whose three edges are marked.
 
     Parameters
     ----------
     mask : (m,) bool array
-    edges, edge_faces : (m, 2) int arrays
-        The mesh's edges and their faces (-1 on the boundary).
+    face_edges : (f, 3) int array
+        The edges of every triangle (:attr:`voroskel.mesh.adjacency.Topology.face_edges`).
     cost : (m,) float array
+        Ties go to the triangle's lowest edge row.
 
     Returns
     -------
     (m,) bool array
     """
-    mask = np.asarray(mask, dtype=bool)
-    sel = np.flatnonzero(mask)
-    face = edge_faces[sel].ravel()
-    edge = np.repeat(sel, 2)
-    edge, face = edge[face >= 0], face[face >= 0]
-    if len(face) == 0:
-        return mask.copy()
-    o = np.argsort(face, kind="stable")
-    edge, face = edge[o], face[o]
-    start = np.flatnonzero(np.r_[True, face[1:] != face[:-1]])
-    full = start[np.diff(np.r_[start, len(face)]) == 3]  # a triangle has three edges
-    if len(full) == 0:
-        return mask.copy()
-    tri = edge[full[:, None] + np.arange(3)]
-    out = mask.copy()
-    out[tri[np.arange(len(tri)), np.argmax(cost[tri], axis=1)]] = False
+    out = np.array(mask, dtype=bool)
+    full = face_edges[(face_edges >= 0).all(axis=1)]
+    full = full[out[full].all(axis=1)]
+    if len(full):
+        out[full[np.arange(len(full)), np.argmax(cost[full], axis=1)]] = False
     return out
 
 
@@ -317,7 +314,7 @@ def break_short_cycles(mask: np.ndarray, edges: np.ndarray, cost: np.ndarray,
 
 
 def prune_spurs(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, max_length: float,
-                rounds: int = 2) -> np.ndarray:
+                rounds: int) -> np.ndarray:
     """Remove the spurs of at most ``max_length`` (see the module conventions).
 
     Parameters

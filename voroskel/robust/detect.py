@@ -19,30 +19,30 @@ Conventions
   clean mesh the exact dihedral-angle creases take the place of the voted ones near
   them, :func:`voroskel.robust.creases.prefer_exact`), then
   :func:`voroskel.robust.crests.detect_crests` (curvature extrema). Creases win: a crest edge
-  with a vertex closer than :data:`CREST_CLEARANCE` h_c to a crease vertex is the
+  with a vertex closer than ``crest_clearance`` h_c to a crease vertex is the
   crease's own rounding and is dropped; the pieces this leaves shorter than
-  :data:`MIN_PIECE` h_c go too.
+  ``min_piece`` h_c go too.
+* Parameters: :class:`voroskel.params.RobustParams`; its ``sensitivity`` is applied to the
+  strength thresholds once, here (:meth:`~voroskel.params.RobustParams.scaled`).
 * Ridges are convex, ravines concave (outward mesh); an edge may be both only where a
   crease and a crest of opposite kinds meet.
 """
 
 from __future__ import annotations
 
+import contextlib
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from voroskel.params import RobustParams
 from voroskel.robust import curves
 
 if TYPE_CHECKING:
+    from voroskel.mesh.adjacency import Topology
     from voroskel.robust.noise import NoiseEstimate
-
-#: Crest edges this close to a crease vertex (in h_c) are the crease's own rounding.
-CREST_CLEARANCE = 2.0
-#: Crest pieces left shorter than this (in h_c) after the clearance are dropped.
-MIN_PIECE = 4.0
 
 
 @dataclass(frozen=True)
@@ -70,42 +70,46 @@ class RobustFeatures:
     info: dict[str, Any]
 
 
-def merge(V: np.ndarray, edges: np.ndarray, noise: NoiseEstimate, creases: Any,
-          crests: Any) -> tuple[np.ndarray, np.ndarray]:
+def merge(mesh: Topology, noise: NoiseEstimate, creases: Any, crests: Any,
+          params: RobustParams) -> tuple[np.ndarray, np.ndarray]:
     """Creases, and the crests that are not a crease's rounding (see the conventions).
 
     Parameters
     ----------
-    V : (n, 3) float array
-    edges : (m, 2) int array
+    mesh : Topology
     noise : NoiseEstimate
     creases : Creases
         ``ridge``, ``ravine`` masks and ``crease_vertices`` (n,) bool.
     crests : Crests
         ``ridge``, ``ravine`` masks.
+    params : RobustParams
+        ``crest_clearance`` and ``min_piece``.
 
     Returns
     -------
     ridge, ravine : (m,) bool arrays
     """
-    near = curves.within(V, creases.crease_vertices, CREST_CLEARANCE * noise.h_c)
+    V, edges = mesh.V, mesh.ev
+    near = curves.within(V, creases.crease_vertices, params.crest_clearance * noise.h_c)
     clear = ~(near[edges[:, 0]] | near[edges[:, 1]])
     out = []
     for crease, crest in ((creases.ridge, crests.ridge), (creases.ravine, crests.ravine)):
-        kept = curves.drop_short(crest & clear, V, edges, MIN_PIECE * noise.h_c)
+        kept = curves.drop_short(crest & clear, V, edges, params.min_piece * noise.h_c)
         out.append(crease | kept)
     return out[0], out[1]
 
 
-def detect(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: np.ndarray,
-           stage: Any = None) -> RobustFeatures:
+def detect(mesh: Topology, params: RobustParams | None = None, stage: Any = None
+           ) -> RobustFeatures:
     """Robust ridges and ravines of a clean, outward-oriented mesh.
 
     Parameters
     ----------
-    V, F : arrays
-    edges, edge_faces : (m, 2) int arrays
-        In OpenMesh order (:func:`voroskel.mesh.topology.edge_topology`).
+    mesh : Topology
+        Its edges in OpenMesh order (:mod:`voroskel.mesh.topology`); the masks index them.
+        The detectors share its adjacency (built once, on first use).
+    params : RobustParams, optional
+        Default: ``RobustParams()``.
     stage : callable, optional
         ``stage(name)`` returns a context manager timing that part (the pipeline's
         timer); names ``"noise"``, ``"creases"``, ``"crests"``. The creases and the
@@ -115,37 +119,42 @@ def detect(V: np.ndarray, F: np.ndarray, edges: np.ndarray, edge_faces: np.ndarr
     -------
     RobustFeatures
     """
-    import contextlib
-
-    from voroskel.robust.creases import detect_creases, is_clean, prefer_exact
+    from voroskel.robust.creases import detect_creases, prefer_exact
     from voroskel.robust.crests import detect_crests
     from voroskel.robust.noise import estimate_noise
 
+    given = params or RobustParams()
+    p = given.scaled()
     timed = stage or (lambda name: contextlib.nullcontext())
     with timed("noise"):
-        noise = estimate_noise(V, F, edges)
+        noise = estimate_noise(mesh, p.noise)
+    # what the detectors share, built once before the two threads ask for it
+    for name in ("vertex_normals", "vertex_areas", "edge_lengths", "face_edges", "ring"):
+        getattr(mesh, name)
 
     def crests() -> Any:
         with timed("crests"):
-            return detect_crests(V, F, edges, edge_faces, noise)
+            return detect_crests(mesh, noise, p.crests)
 
     # the two detectors are independent: the crests (compiled fits, numpy releasing the
-    # GIL) in a thread beside the creases (numpy, one core); the same results either way
+    # GIL) in a thread beside the creases; the same results either way
     with ThreadPoolExecutor(1) as pool:
         crest_job = pool.submit(crests)
         with timed("creases"):
-            voted = detect_creases(V, F, edges, edge_faces, noise)
-            cr = prefer_exact(voted, V, F, edges, edge_faces, noise)
+            voted = detect_creases(mesh, noise, p.creases)
+            cr, fade = prefer_exact(voted, mesh, noise, p.creases)
         ct = crest_job.result()
     with timed("crests"):
-        ridge, ravine = merge(V, edges, noise, cr, ct)
+        ridge, ravine = merge(mesh, noise, cr, ct, p)
     info = {
         "noise_sigma": float(noise.sigma), "noise_sigma_over_h": float(noise.sigma / noise.h),
         "mean_edge_length": float(noise.h), "corrected_edge_length": float(noise.h_c),
-        "clean_mesh_exact_creases": bool(is_clean(noise)),
+        "exact_crease_fade": float(fade),
+        "clean_mesh_exact_creases": bool(cr is not voted),
         "crease_ridge_edges": int(cr.ridge.sum()), "crease_ravine_edges": int(cr.ravine.sum()),
         "crest_ridge_edges": int(ct.ridge.sum()), "crest_ravine_edges": int(ct.ravine.sum()),
-        "detected_on_vertices": len(V),
+        "crest_fit_radius": float(ct.rho),
+        "detected_on_vertices": len(mesh.V),
     }
     return RobustFeatures(ridge=ridge, ravine=ravine, noise=noise, crease_ridge=cr.ridge,
                           crease_ravine=cr.ravine, crest_ridge=ct.ridge,

@@ -6,14 +6,15 @@ Conventions
   by independent Gaussian noise of standard deviation ``sigma`` per coordinate
   (isotropic, mesh units). Nothing but the mesh is known: no clean copy, no scan
   parameters.
+* **Parameters**: :class:`voroskel.params.NoiseParams` (named in ``code`` below).
 * **sigma** is measured along the surface normal, where noise and surface cannot
-  trade places: around a centre vertex the vertices within :data:`FIT_RADIUS` ``h``
+  trade places: around a centre vertex the vertices within ``fit_radius`` ``h``
   are expressed as heights ``z`` over the tangent plane of the centre's area-weighted
   normal, and a full quadric ``z = c0 + c1 t + c2 t² + c3 s² + c4 s + c5 s t`` is
   fitted by unweighted least squares. ``RSS / (N - 6)`` (``N`` points, 6 terms)
   estimates the variance of the normal noise component, which is ``sigma²`` for
   isotropic noise, plus the model error where the quadric cannot follow the surface
-  (creases, corners, tight curvature), which only adds. The :data:`QUANTILE`-th
+  (creases, corners, tight curvature), which only adds. The ``quantile``-th
   percentile over the centres ignores those; as that percentile of a ``χ²_k / k``
   variable lies below 1, it is divided by the ``χ²_k`` quantile (``k`` the median
   number of degrees of freedom), so that pure noise gives back ``sigma``.
@@ -24,9 +25,9 @@ Conventions
   edge, so an overestimated ``sigma`` cannot collapse it). Detectors state their
   radii in ``h_c``, so that they do not grow with the noise.
 * The fit radius is a multiple of the scale, which ``sigma`` corrects: the estimate
-  runs once at ``FIT_RADIUS h`` and once more at ``FIT_RADIUS h_c``
-  (:data:`ROUNDS`).
-* At most :data:`MAX_CENTRES` vertices, drawn with a fixed seed, serve as centres (the
+  runs once at ``fit_radius h`` and again at ``fit_radius h_c``
+  (``rounds`` in all).
+* At most ``max_centres`` vertices, drawn with a fixed ``seed``, serve as centres (the
   fits still use every vertex), so the cost is bounded and the result deterministic;
   a percentile of 10,000 fits is as good as one of all of them (measured on the
   comparison shapes: ``sigma`` within 1 % of the all-vertex estimate).
@@ -39,14 +40,14 @@ edge length (the measured ``h`` is up to 1.8 times it at 1 %).
 Examples
 --------
 >>> from voroskel.datasets import shapes
->>> from voroskel.mesh.topology import edge_topology
+>>> from voroskel.mesh.adjacency import Topology
 >>> V, F = shapes.icosphere(4)
->>> edges = edge_topology(F, len(V)).edges
->>> clean = estimate_noise(V, F, edges)
+>>> clean = estimate_noise(Topology.from_arrays(V, F))
 >>> bool(clean.sigma < 0.01 * clean.h)
 True
 >>> rng = np.random.default_rng(0)
->>> noisy = estimate_noise(V + rng.normal(scale=0.2 * clean.h, size=V.shape), F, edges)
+>>> Vn = V + rng.normal(scale=0.2 * clean.h, size=V.shape)
+>>> noisy = estimate_noise(Topology.from_arrays(Vn, F))
 >>> bool(abs(noisy.sigma / (0.2 * clean.h) - 1) < 0.2), bool(abs(noisy.h_c / clean.h - 1) < 0.1)
 (True, True)
 """
@@ -54,29 +55,18 @@ True
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial import cKDTree
 from scipy.special import gammaincinv
 
-from voroskel._native import kernels
-from voroskel.mesh.orientation import row_norms, vertex_normals
+from voroskel.mesh.orientation import row_norms
+from voroskel.params import NoiseParams
+from voroskel.robust.linalg import solve_spd
 
-#: Quadric fit radius, in edge lengths: about two rings, enough points (≈ 11) for six
-#: terms, small enough that curvature barely shows.
-FIT_RADIUS = 1.75
-#: Percentile of the per-centre variances: a low one skips creases and corners.
-QUANTILE = 25.0
-#: Fits with fewer points (3 degrees of freedom) are too noisy to use.
-MIN_POINTS = 9
-#: Estimation rounds: the second uses the fit radius of the corrected scale.
-ROUNDS = 2
-#: Largest number of fit centres (a fixed-seed sample beyond it).
-MAX_CENTRES = 10_000
-#: Seed of that sample.
-SEED = 0
-#: Relative Tikhonov term of the 6 × 6 normal equations (degenerate neighbourhoods).
-RIDGE = 1e-9
+if TYPE_CHECKING:
+    from voroskel.mesh.adjacency import Topology
 
 
 @dataclass(frozen=True)
@@ -99,37 +89,34 @@ class NoiseEstimate:
     h_c: float
 
 
-def estimate_noise(V: np.ndarray, F: np.ndarray, edges: np.ndarray) -> NoiseEstimate:
+def estimate_noise(mesh: Topology, params: NoiseParams | None = None) -> NoiseEstimate:
     """Estimate the noise level and the noise-corrected edge length of a mesh.
 
     Parameters
     ----------
-    V : (n, 3) float array
-    F : (f, 3) int array
-        Triangles, consistently oriented (the sign of the normals does not matter).
-    edges : (m, 2) int array
-        The unique edges of the mesh.
+    mesh : Topology
+        Consistently oriented triangles (the sign of the normals does not matter).
+    params : NoiseParams, optional
+        Default: ``NoiseParams()``.
 
     Returns
     -------
     NoiseEstimate
-        Deterministic for a given mesh.
+        Deterministic for a given mesh and parameters.
     """
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
-    edges = np.asarray(edges, dtype=np.int64)
-    D = V[edges[:, 1]] - V[edges[:, 0]]
-    L2 = np.einsum("ij,ij->i", D, D)
-    h = float(np.sqrt(L2).mean()) if len(L2) else 0.0
+    p = params or NoiseParams()
+    V = np.asarray(mesh.V, dtype=np.float64)
+    L2 = mesh.edge_lengths**2
+    h = float(mesh.edge_lengths.mean()) if len(L2) else 0.0
     if h == 0.0:
         return NoiseEstimate(0.0, h, h)
-    normals = vertex_normals(V, F)
-    centres = _centres(normals)
+    normals = mesh.vertex_normals
+    centres = _centres(normals, p.max_centres, p.seed)
     tree = cKDTree(V, balanced_tree=False, compact_nodes=False)  # faster to build, same answers
     frames = _tangent_frames(normals[centres])
     scale, sigma = h, 0.0
-    for _ in range(ROUNDS):
-        sigma = _sigma(V, tree, centres, frames, scale)
+    for _ in range(p.rounds):
+        sigma = _sigma(V, tree, centres, frames, scale, p)
         scale = corrected_scale(L2, sigma)
     return NoiseEstimate(sigma=sigma, h=h, h_c=scale)
 
@@ -151,12 +138,12 @@ def corrected_scale(L2: np.ndarray, sigma: float) -> float:
     return float(np.mean(np.sqrt(np.maximum(L2 - 6.0 * sigma * sigma, L2 / 9.0))))
 
 
-def _centres(normals: np.ndarray) -> np.ndarray:
-    """Indices of the fit centres: vertices with a normal, at most MAX_CENTRES, sorted."""
+def _centres(normals: np.ndarray, most: int, seed: int) -> np.ndarray:
+    """Indices of the fit centres: vertices with a normal, at most ``most``, sorted."""
     ok = np.flatnonzero(np.any(normals != 0.0, axis=1))  # unreferenced vertices have none
-    if len(ok) <= MAX_CENTRES:
+    if len(ok) <= most:
         return ok
-    pick = np.random.default_rng(SEED).choice(len(ok), size=MAX_CENTRES, replace=False)
+    pick = np.random.default_rng(seed).choice(len(ok), size=most, replace=False)
     return ok[np.sort(pick)]
 
 
@@ -169,29 +156,29 @@ def _tangent_frames(normals: np.ndarray) -> np.ndarray:
 
 
 def _sigma(V: np.ndarray, tree: cKDTree, centres: np.ndarray, frames: np.ndarray,
-           scale: float) -> float:
-    """The noise level from the quadric fits around ``centres`` at ``FIT_RADIUS scale``."""
+           scale: float, p: NoiseParams) -> float:
+    """The noise level from the quadric fits around ``centres`` at ``fit_radius scale``."""
     k = len(centres)
-    pairs = cKDTree(V[centres]).sparse_distance_matrix(tree, FIT_RADIUS * scale,
+    pairs = cKDTree(V[centres]).sparse_distance_matrix(tree, p.fit_radius * scale,
                                                        output_type="ndarray")
     row, col = pairs["i"], pairs["j"]
     # heights and tangent coordinates in units of the scale: well-conditioned moments
     d = (V[col] - V[centres[row]]) / scale
     t, s, z = (np.einsum("ij,ij->i", d, frames[row, c]) for c in range(3))
-    rss, count = quadric_residuals(row, t, s, z, k)
-    ok = count >= MIN_POINTS
+    rss, count = quadric_residuals(row, t, s, z, k, None, p.ridge)
+    ok = count >= p.min_points
     if not ok.any():
         return 0.0
     dof = count[ok] - 6
     variance = rss[ok] / dof * scale * scale
     k_dof = float(np.median(dof))
-    # the QUANTILE-th percentile of chi2_k / k: 2 P^-1(k/2, q) / k
-    shrink = 2.0 * gammaincinv(k_dof / 2.0, QUANTILE / 100.0) / k_dof
-    return float(np.sqrt(np.percentile(variance, QUANTILE) / shrink))
+    # the quantile-th percentile of chi2_k / k: 2 P^-1(k/2, q) / k
+    shrink = 2.0 * gammaincinv(k_dof / 2.0, p.quantile / 100.0) / k_dof
+    return float(np.sqrt(np.percentile(variance, p.quantile) / shrink))
 
 
 def quadric_residuals(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
-                      k: int, weight: np.ndarray | None = None
+                      k: int, weight: np.ndarray | None, ridge: float
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Residual sums of squares of per-centre least-squares quadrics ``z(t, s)``.
 
@@ -205,6 +192,8 @@ def quadric_residuals(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarr
         Number of centres.
     weight : (p,) float array, optional
         Point weights (default 1).
+    ridge : float
+        Relative Tikhonov term: ``ridge`` times the mean diagonal of each system.
 
     Returns
     -------
@@ -215,28 +204,15 @@ def quadric_residuals(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarr
         Points per centre.
     """
     w = np.ones_like(t) if weight is None else weight
-    if kernels.AVAILABLE:  # the same sums in one pass over the points
-        G, rhs, zz, count = kernels.quadric_sums(row, t, s, z, w, k)
-    else:
-        G, rhs, zz, count = _quadric_sums(row, t, s, z, w, k)
-    trace = np.trace(G, axis1=1, axis2=2) / 6.0
-    G += (RIDGE * np.maximum(trace, 1e-300))[:, None, None] * np.eye(6)
-    c = np.linalg.solve(G, rhs[..., None])[..., 0]
-    rss = np.maximum(zz - np.einsum("ka,ka->k", c, rhs), 0.0)
-    return rss, count
-
-
-def _quadric_sums(row: np.ndarray, t: np.ndarray, s: np.ndarray, z: np.ndarray,
-                  w: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                  np.ndarray]:
-    """The sums of :func:`quadric_residuals` by numpy bincounts (the reference of
-    ``voroskel._native.kernels.quadric_sums``, which documents them)."""
     basis = (np.ones_like(t), t, t * t, s * s, s, s * t)
-    G = np.empty((k, 6, 6))
+    G = np.empty((6, 6, k))
     for a in range(6):
         wa = w * basis[a]
         for b in range(a, 6):
-            G[:, a, b] = G[:, b, a] = np.bincount(row, wa * basis[b], minlength=k)
-    rhs = np.stack([np.bincount(row, w * f * z, minlength=k) for f in basis], axis=1)
+            G[a, b] = G[b, a] = np.bincount(row, wa * basis[b], minlength=k)
+    rhs = np.stack([np.bincount(row, w * f * z, minlength=k) for f in basis])  # (6, k)
     zz = np.bincount(row, w * z * z, minlength=k)
-    return G, rhs, zz, np.bincount(row, minlength=k)
+    trace = np.einsum("aak->k", G) / 6.0
+    c = solve_spd(G, rhs[:, None, :], ridge * np.maximum(trace, 1e-300))[:, 0]
+    rss = np.maximum(zz - np.einsum("ak,ak->k", c, rhs), 0.0)
+    return rss, np.bincount(row, minlength=k)
