@@ -108,7 +108,7 @@ def test_imports_run_downward_only() -> None:
             continue
         mine = _layer(me)
         assert mine is not None
-        for used in _imports(path):
+        for used in _imports(path) - {"voroskel"}:  # the root itself: its names are checked
             theirs = _layer(used)
             if theirs is None or theirs == mine:
                 continue

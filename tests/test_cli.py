@@ -30,7 +30,7 @@ from voroskel._native import forked
 from voroskel.cli import app as cli
 from voroskel.datasets.shapes import icosphere, torus
 from voroskel.output import OUTPUT_FILES
-from voroskel.params import Params
+from voroskel.params import LEAVES, Params
 
 REPO = Path(__file__).resolve().parents[1]
 FAST = ["--subdivide", "0", "-q"]
@@ -485,26 +485,33 @@ def test_usage_errors_exit_2(argv: list[str], capfd: pytest.CaptureFixture[str])
 
 @pytest.mark.parametrize("command", ["extract", "demo"])
 def test_help_lists_every_parameter(command: str, capsys: pytest.CaptureFixture[str]) -> None:
-    """``--help`` has an option per Params field, with its help text and default."""
+    """``--help`` has an option per parameter, robust ones included, with its help text,
+    its default and the reason for it."""
     with pytest.raises(SystemExit) as info:
         cli.main([command, "--help"])
     assert info.value.code == 0
     out = capsys.readouterr().out
     squeezed = "".join(out.split())
-    fields = dataclasses.fields(Params)
-    assert len(fields) >= 5
-    for f in fields:
-        option = "--" + f.name.replace("_", "-")
+    assert len(LEAVES) >= 80
+    for name, f in LEAVES.items():
+        option = "--" + name.replace("_", "-")
         assert option in out, option
-        assert "".join(f.metadata["help"].split()) in squeezed, f.name
-        assert f"[sec.{''.join(f.metadata['section'].split())}]" in squeezed, f.name
+        assert "".join(f.metadata["help"].split()) in squeezed, name
+        assert "".join(f.metadata["why"].split()) in squeezed, name
+        if f.metadata["section"] not in ("", "input"):
+            assert f"[sec.{''.join(f.metadata['section'].split())}]" in squeezed, name
         if isinstance(f.default, bool):
-            assert "--no-" + f.name.replace("_", "-") in out
+            assert "--no-" + name.replace("_", "-") in out
+        elif f.default is None:
+            assert "(default:auto;" in squeezed
         else:
-            shown = "auto" if f.default is None else str(f.default)
-            assert f"(default:{shown})" in squeezed, f.name
-        for choice in f.metadata.get("choices", ()):
+            shown = f"{f.default:g}" if isinstance(f.default, float) else str(f.default)
+            assert f"{option}" in out and f"(default:{shown};" in squeezed, name
+        for choice in f.metadata.get("choices") or ():
             assert choice in out
+    for group in ("robust method, noise level", "robust method, sharp creases",
+                  "robust method, smooth crests"):
+        assert group in out
 
 
 def test_help_options_set_the_parameters(tmp_path: Path, torus_off: Path) -> None:

@@ -9,15 +9,17 @@ import pytest
 from voroskel.datasets import shapes
 from voroskel.datasets import truth as truths
 from voroskel.datasets.metrics import Evaluator
-from voroskel.mesh.topology import edge_topology
+from voroskel.mesh.adjacency import Topology
+from voroskel.params import CrestParams
 from voroskel.robust import crests
 from voroskel.robust.noise import estimate_noise
 
+DEFAULT = CrestParams()
+
 
 def detect(V: np.ndarray, F: np.ndarray) -> tuple[crests.Crests, np.ndarray]:
-    topo = edge_topology(F, len(V))
-    noise = estimate_noise(V, F, topo.edges)
-    return crests.detect_crests(V, F, topo.edges, topo.edge_faces, noise), topo.edges
+    mesh = Topology.from_arrays(V, F)
+    return crests.detect_crests(mesh, estimate_noise(mesh)), mesh.ev
 
 
 def matched(truth, V_judge: np.ndarray, edges: np.ndarray, c: crests.Crests) -> dict:
@@ -34,7 +36,7 @@ def test_the_ellipsoid_ridge_is_its_long_equator() -> None:
     mid = V[edges[c.ridge]].mean(axis=1)
     assert np.abs(mid[:, 2]).max() < 2 * truth.h
     assert np.ptp(mid[:, 0]) > 5.5 and np.ptp(mid[:, 1]) > 3.5
-    assert c.rho == pytest.approx(crests.RHO_MIN * c.h)  # clean: the smallest scale
+    assert c.rho == pytest.approx(DEFAULT.rho_min * c.h)  # clean: the smallest scale
 
 
 def test_the_peanut_has_two_ridges_and_a_ravine_neck() -> None:
@@ -75,7 +77,7 @@ def test_nothing_on_a_sphere(level: int) -> None:
     V, F = shapes.icosphere(level)
     c, _ = detect(V, F)
     assert not c.ridge.any() and not c.ravine.any()
-    assert np.abs(c.strength).max() < crests.Z_WEAK / 10  # isotropic: no crest direction
+    assert np.abs(c.strength).max() < DEFAULT.weak_strength / 10  # isotropic: no crest direction
 
 
 def test_a_noisy_sphere_gives_at_most_a_stray_short_line() -> None:
@@ -99,10 +101,12 @@ def test_curvature_signs_follow_the_orientation() -> None:
 def test_masks_are_over_the_given_edges_in_openmesh_order() -> None:
     openmesh = pytest.importorskip("openmesh")
     V, F, _ = truths.ellipsoid_case()
-    mesh = openmesh.TriMesh(V, F)
-    ev, ef = mesh.ev_indices().astype(np.int64), mesh.ef_indices().astype(np.int64)
-    noise = estimate_noise(V, F, ev)
-    c = crests.detect_crests(V, F, ev, ef, noise)
+    om_mesh = openmesh.TriMesh(V, F)
+    ev, ef = om_mesh.ev_indices().astype(np.int64), om_mesh.ef_indices().astype(np.int64)
+    mesh = Topology.from_arrays(V, F)
+    assert np.array_equal(mesh.ev, ev) and np.array_equal(mesh.ef, ef)
+    noise = estimate_noise(mesh)
+    c = crests.detect_crests(mesh, noise)
     assert c.ridge.shape == (len(ev),) and c.ravine.shape == (len(ev),)
     assert c.strength.shape == (len(V),)
     assert np.abs(V[ev[c.ridge]][:, :, 2]).max() < 0.15  # OpenMesh's edges k lie on z = 0
@@ -110,7 +114,8 @@ def test_masks_are_over_the_given_edges_in_openmesh_order() -> None:
     perm = np.random.default_rng(1).permutation(len(ev))
     flip = np.random.default_rng(2).random(len(ev)) < 0.5
     ev2 = np.where(flip[:, None], ev[perm][:, ::-1], ev[perm])
-    c2 = crests.detect_crests(V, F, ev2, ef[perm], noise)
+    c2 = crests.detect_crests(Topology(V=V, F=F, ev=ev2, ef=ef[perm],
+                                       face_normals=mesh.face_normals), noise)
     key = np.sort(ev, axis=1) @ np.array([len(V), 1])
     key2 = np.sort(ev2, axis=1) @ np.array([len(V), 1])
     assert set(key[c.ridge]) == set(key2[c2.ridge])
@@ -118,11 +123,14 @@ def test_masks_are_over_the_given_edges_in_openmesh_order() -> None:
 
 
 def test_the_fit_radius_follows_the_noise() -> None:
-    h = 0.5
-    assert crests.fit_radius(0.0, h) == pytest.approx(crests.RHO_MIN * h)
-    assert crests.fit_radius(10.0 * h, h) == pytest.approx(crests.RHO_MAX * h)
-    s = 0.1 * h  # in the middle: RHO_COEF (sigma/h)^(1/4)
-    assert crests.fit_radius(s, h) == pytest.approx(crests.RHO_COEF * 0.1**0.25 * h)
+    h, p = 0.5, DEFAULT
+    assert crests.fit_radius(0.0, h, p) == pytest.approx(p.rho_min * h)
+    assert crests.fit_radius(10.0 * h, h, p) == pytest.approx(p.rho_max * h)
+    s = 0.1 * h  # in the middle: rho_coef (sigma/h)^(1/4)
+    assert crests.fit_radius(s, h, p) == pytest.approx(p.rho_coef * 0.1**0.25 * h)
+    # every number of the rule is a parameter
+    q = CrestParams(rho_coef=12.0, rho_power=0.5, rho_min=2.0, rho_max=20.0)
+    assert crests.fit_radius(s, h, q) == pytest.approx(12.0 * 0.1**0.5 * h)
 
 
 def test_degenerate_inputs_give_no_crest() -> None:
@@ -134,22 +142,20 @@ def test_degenerate_inputs_give_no_crest() -> None:
     assert not c.ridge.any() and not c.ravine.any()
 
 
-def test_the_chebyshev_root_is_the_trigonometric_one() -> None:
-    # Newton steps stand in for cos(arccos(r)/3 + 2 pi/3): the same root, to rounding,
-    # wherever the two smallest eigenvalues are apart
-    r = np.concatenate([np.linspace(-1.0, 1.0 - 1e-6, 20001), -1.0 + np.logspace(-16, -1, 50)])
-    want = np.cos(np.arccos(r) / 3.0 + 2.0 * np.pi / 3.0)
-    np.testing.assert_allclose(crests._chebyshev_root(r), want, rtol=0, atol=1e-13)
-    assert np.all(np.abs(crests._chebyshev_root(np.array([1.0])) + 0.5) < 1e-4)
-
-
-def test_the_half_angle_is_half_the_polar_angle() -> None:
-    rng = np.random.default_rng(0)
-    q, off = rng.standard_normal((2, 5000)) * np.exp(rng.uniform(-8, 8, (2, 5000)))
-    q[:3], off[:3] = [1.0, -1.0, 0.0], [0.0, 0.0, 0.0]  # theta 0, pi/2, and undefined
-    cs, sn = crests._half_angle(q, off, np.hypot(q, off))
-    theta = 0.5 * np.arctan2(off, q)
-    np.testing.assert_allclose(cs[3:], np.cos(theta[3:]), rtol=0, atol=1e-14)
-    np.testing.assert_allclose(sn[3:], np.sin(theta[3:]), rtol=0, atol=1e-14)
-    np.testing.assert_allclose([cs[0], sn[0], cs[1], sn[1], cs[2], sn[2]],
-                               [1, 0, 0, 1, 1, 0], atol=1e-15)
+def test_principal_curvatures_of_a_known_quadric() -> None:
+    # z = (a u^2 + 2 b u v + d v^2) / 2 at the origin of a tilted frame: the shape
+    # operator is minus the Hessian there, its eigenvalues the principal curvatures
+    rng = np.random.default_rng(4)
+    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    frame = np.repeat(Q.T[:, :, None], 200, axis=2)  # rows t1, t2, n
+    c = np.zeros((6, 200))
+    c[3:] = rng.normal(size=(3, 200))
+    k1, k2, d1, d2 = crests.principal(c, frame)
+    H = np.stack([np.stack([c[3], c[4]]), np.stack([c[4], c[5]])])  # (2, 2, c)
+    want = np.linalg.eigvalsh(-H.transpose(2, 0, 1))
+    np.testing.assert_allclose(np.c_[k2, k1], want, atol=1e-12)
+    # d1 is the eigenvector of k1 in the tangent plane, d2 completes the frame
+    u1 = np.einsum("ia,ai->i", d1, frame[0]), np.einsum("ia,ai->i", d1, frame[1])
+    r = -np.einsum("abi,bi->ai", H, np.stack(u1)) - k1 * np.stack(u1)
+    assert np.abs(r).max() < 1e-10
+    assert np.allclose(np.cross(frame[2].T, d1), d2)

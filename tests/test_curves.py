@@ -57,7 +57,7 @@ def test_spurs_go_long_branches_and_lone_pieces_stay() -> None:
     spur = on_column(t, 15, 10, 12)  # a 2-edge branch off the middle
     branch = on_column(t, 8, 10, 18)  # an 8-edge one
     lone = on_row(t, 3, 5, 6)  # a 1-edge piece: no junction, not a spur
-    out = curves.prune_spurs(line | spur | branch | lone, t.V, t.ev, 3.0)
+    out = curves.prune_spurs(line | spur | branch | lone, t.V, t.ev, 3.0, 2)
     assert np.array_equal(out, line | branch | lone)
 
 
@@ -89,7 +89,7 @@ def test_full_triangles_lose_their_costliest_edge() -> None:
         np.isin(t.ef, [0]).any(axis=1)))  # the three edges of face 0
     assert tri.sum() == 3
     cost = np.linalg.norm(t.V[t.ev[:, 0]] - t.V[t.ev[:, 1]], axis=1)
-    out = curves.break_triangles(tri, t.ev, t.ef, cost)
+    out = curves.break_triangles(tri, t.face_edges, cost)
     assert out.sum() == 2 and cost[out].max() == 1.0  # the diagonal went
 
 
@@ -101,19 +101,19 @@ def test_bridges_join_chains_ahead_through_the_band_only() -> None:
     kept[t.ev[left | right].ravel()] = True
     band = np.abs(t.V[:, 1] - 10) <= 1
     cost = np.linalg.norm(t.V[t.ev[:, 0]] - t.V[t.ev[:, 1]], axis=1)
-    out = curves.bridge_gaps(left | right, t.V, t.ev, kept, band, cost, 2.5)
+    out = curves.bridge_gaps(left | right, t.V, t.ev, kept, band, cost, 2.5, None, 0.5, 1.5)
     assert np.array_equal(out, on_row(t, 10, 2, 28))  # the straight two-edge gap
     # not through a band that does not reach across, nor beyond the cost
     assert np.array_equal(curves.bridge_gaps(left | right, t.V, t.ev, kept,
-                                             band & (t.V[:, 0] != 13), cost, 2.5),
+                                             band & (t.V[:, 0] != 13), cost, 2.5, None, 0.5, 1.5),
                           left | right)
-    assert np.array_equal(curves.bridge_gaps(left | right, t.V, t.ev, kept, band, cost, 1.5),
+    assert np.array_equal(curves.bridge_gaps(left | right, t.V, t.ev, kept, band, cost, 1.5, None, 0.5, 1.5),
                           left | right)
     # a chain end does not bridge backwards onto a curve behind it
     behind = on_row(t, 10, 2, 12) | on_column(t, 16, 5, 9)
     kept2 = np.zeros(n, dtype=bool)
     kept2[t.ev[behind].ravel()] = True
-    out = curves.bridge_gaps(behind, t.V, t.ev, kept2, np.ones(n, bool), cost, 20.0)
+    out = curves.bridge_gaps(behind, t.V, t.ev, kept2, np.ones(n, bool), cost, 20.0, None, 0.5, 1.5)
     assert not (out & ~behind & on_row(t, 10, 12, 16)).any()
 
 

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from voroskel.datasets import shapes, truth
+from voroskel.mesh.adjacency import Topology
 from voroskel.mesh.topology import edge_topology
+from voroskel.params import NoiseParams
 from voroskel.robust import noise
 
 
@@ -26,17 +28,17 @@ def test_sigma_is_the_known_gaussian_sigma(ellipsoid, level: float) -> None:
     h = mean_edge(V, edges)
     sigma = level * h
     Vn = V + np.random.default_rng(4).normal(scale=sigma, size=V.shape)
-    est = noise.estimate_noise(Vn, F, edges)
+    est = noise.estimate_noise(Topology.from_arrays(Vn, F))
     assert est.sigma == pytest.approx(sigma, rel=0.2)
 
 
 def test_sigma_is_about_zero_on_clean_meshes(ellipsoid) -> None:
-    V, F, edges = ellipsoid
-    est = noise.estimate_noise(V, F, edges)
+    V, F, _ = ellipsoid
+    est = noise.estimate_noise(Topology.from_arrays(V, F))
     assert est.sigma < 0.01 * est.h  # curvature alone: the quadric follows it
     assert est.h_c == pytest.approx(est.h, rel=1e-4)  # nothing to correct
     V, F, _ = truth.block_case()  # planar faces and creases: the 25 % skip the creases
-    est = noise.estimate_noise(V, F, edge_topology(F, len(V)).edges)
+    est = noise.estimate_noise(Topology.from_arrays(V, F))
     assert est.sigma < 1e-6 * est.h
 
 
@@ -46,7 +48,7 @@ def test_corrected_length_is_the_clean_one_under_noise(pct: float) -> None:
     edges = edge_topology(F, len(V)).edges
     diag = float(np.linalg.norm(np.ptp(V, axis=0)))
     Vn = V + np.random.default_rng(7).normal(scale=pct / 100 * diag, size=V.shape)
-    est = noise.estimate_noise(Vn, F, edges)
+    est = noise.estimate_noise(Topology.from_arrays(Vn, F))
     clean = mean_edge(V, edges)
     assert est.h == pytest.approx(mean_edge(Vn, edges))
     assert est.h > 1.08 * clean  # the noise lengthens the edges ...
@@ -62,20 +64,21 @@ def test_corrected_scale_formula() -> None:
 
 
 def test_units_scale_with_the_mesh_and_the_result_is_deterministic(ellipsoid) -> None:
-    V, F, edges = ellipsoid
+    V, F, _ = ellipsoid
     Vn = V + np.random.default_rng(1).normal(scale=0.03, size=V.shape)
-    a = noise.estimate_noise(Vn, F, edges)
-    b = noise.estimate_noise(10.0 * Vn + 5.0, F, edges)
+    a = noise.estimate_noise(Topology.from_arrays(Vn, F))
+    b = noise.estimate_noise(Topology.from_arrays(10.0 * Vn + 5.0, F))
     assert (b.sigma, b.h, b.h_c) == pytest.approx((10 * a.sigma, 10 * a.h, 10 * a.h_c), rel=1e-9)
-    assert noise.estimate_noise(Vn, F, edges) == a
+    assert noise.estimate_noise(Topology.from_arrays(Vn, F)) == a
 
 
-def test_a_subsample_of_centres_gives_the_same_sigma(ellipsoid, monkeypatch) -> None:
-    V, F, edges = ellipsoid  # 10242 vertices
+def test_a_subsample_of_centres_gives_the_same_sigma(ellipsoid) -> None:
+    V, F, _ = ellipsoid  # 10242 vertices
     Vn = V + np.random.default_rng(2).normal(scale=0.02, size=V.shape)
-    full = noise.estimate_noise(Vn, F, edges)
-    monkeypatch.setattr(noise, "MAX_CENTRES", 2000)
-    sub = noise.estimate_noise(Vn, F, edges)
+    mesh = Topology.from_arrays(Vn, F)
+    full = noise.estimate_noise(mesh, NoiseParams(max_centres=len(V)))  # every vertex
+    assert noise.estimate_noise(mesh).sigma == pytest.approx(full.sigma, rel=0.01)  # 10,000
+    sub = noise.estimate_noise(mesh, NoiseParams(max_centres=2000))
     assert sub.sigma != full.sigma  # it did subsample
     assert sub.sigma == pytest.approx(full.sigma, rel=0.03)
 
@@ -83,5 +86,5 @@ def test_a_subsample_of_centres_gives_the_same_sigma(ellipsoid, monkeypatch) -> 
 def test_degenerate_inputs() -> None:
     V = np.zeros((3, 3))
     F = np.array([[0, 1, 2]])
-    est = noise.estimate_noise(V, F, np.array([[0, 1], [1, 2], [2, 0]]))
+    est = noise.estimate_noise(Topology.from_arrays(V, F))
     assert (est.sigma, est.h, est.h_c) == (0.0, 0.0, 0.0)

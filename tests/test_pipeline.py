@@ -223,9 +223,14 @@ def test_keyword_parameters() -> None:
     b = voroskel.extract((V, F), voroskel.Params(subdivide=0, method="paper"))
     assert a.params == b.params
     np.testing.assert_array_equal(a.array(prop.E_RIDGE), b.array(prop.E_RIDGE))
-    with pytest.raises(voroskel.InputError,
-                       match=r"'subdivisions'.*not a field of voroskel\.Params"):
+    c = voroskel.extract((V, F), preset="paper", subdivide=0)
+    assert c.params == a.params
+    d = voroskel.extract((V, F), subdivide=0, sensitivity=2.0, crests_rho_min=5.0)
+    assert d.params.robust.sensitivity == 2.0 and d.params.robust.crests.rho_min == 5.0
+    with pytest.raises(voroskel.InputError, match=r"not a parameter: subdivisions"):
         voroskel.extract((V, F), subdivisions=0)
+    with pytest.raises(voroskel.InputError, match="params or preset"):
+        voroskel.extract((V, F), voroskel.Params(), preset="paper")
 
 
 def _reversed(mesh: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

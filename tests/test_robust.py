@@ -11,7 +11,9 @@ import voroskel
 from voroskel.datasets import shapes, truth
 from voroskel.datasets.metrics import Evaluator
 from voroskel.mesh import subdivision
+from voroskel.mesh.adjacency import Topology
 from voroskel.mesh.topology import edge_topology
+from voroskel.params import RobustParams
 from voroskel.robust import detect as robust
 from voroskel.robust.noise import NoiseEstimate
 
@@ -47,7 +49,9 @@ def test_merge_drops_crests_next_to_a_crease() -> None:
     crest = (np.arange(39) >= 8) & (np.arange(39) < 39)
     crests = SimpleNamespace(ridge=crest, ravine=np.zeros(39, bool))
     noise = NoiseEstimate(sigma=0.0, h=1.0, h_c=1.0)
-    ridge, ravine = robust.merge(V, E, noise, creases, crests)
+    mesh = Topology(V=V, F=np.zeros((0, 3), np.int64), ev=E, ef=np.full((39, 2), -1),
+                    face_normals=np.zeros((0, 3)))
+    ridge, ravine = robust.merge(mesh, noise, creases, crests, RobustParams())
     # the crest's part within 2 h_c of a crease vertex goes; the rest stays
     np.testing.assert_array_equal(ridge, (np.arange(39) < 10) | (np.arange(39) >= 12))
     assert not ravine.any()
@@ -129,7 +133,7 @@ def test_the_pipeline_draws_exactly_what_the_detectors_find() -> None:
 
     V, F, _ = truth.twin_case()
     r = voroskel.extract((V, F), method="robust", subdivide=0)
-    direct = robust.detect(r.vertices, r.faces, r.edges, r.edge_faces)
+    direct = robust.detect(Topology.from_arrays(r.vertices, r.faces), RobustParams())
     np.testing.assert_array_equal(r.array("e:ridge"), direct.ridge)
     np.testing.assert_array_equal(r.array("e:ravine"), direct.ravine)
     assert direct.ridge.any() and direct.ravine.any()

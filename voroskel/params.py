@@ -42,13 +42,13 @@ from voroskel.errors import InputError
 def _f(default: Any, help: str, why: str, *, kind: type | None = None,
        optional: bool = False, choices: tuple[str, ...] | None = None,
        low: float | None = None, high: float | None = None, above: float | None = None,
-       section: str = "") -> Any:
+       registry: bool = False, section: str = "") -> Any:
     """A parameter field: its meaning (``help``), the reason for its default (``why``),
     its type and its bounds (``low <= x <= high``, ``x > above``; ``optional``: None
-    allowed)."""
+    allowed; ``registry``: the choices are a registry's, which checks the value itself)."""
     meta = {"help": help, "why": why, "kind": kind or type(default), "optional": optional,
             "choices": choices, "low": low, "high": high, "above": above,
-            "section": section}
+            "registry": registry, "section": section}
     return field(default=default, metadata=meta)
 
 
@@ -272,7 +272,9 @@ class CrestParams:
     spur_rounds: int = _f(2, "Spur pruning rounds.", "As for creases.", low=0)
     gap_h: float = _f(3.0, "Gaps up to max(gap_h h, gap_rho rho) between chain ends close.",
                       "Three edges, or one fit radius (crest study).", low=0.0)
-    gap_rho: float = _f(1.0, "See gap_h.", "See gap_h.", low=0.0)
+    gap_rho: float = _f(1.0, "The gap bound in fit radii: gaps up to max(gap_h h, gap_rho "
+                        "rho) close.", "One fit radius: the crest field is smooth at that "
+                        "scale (crest study).", low=0.0)
     gap_cos: float = _f(
         0.7, "Two chain ends join when both crest directions point at the other end "
         "within this cosine (about 45 degrees).", "Crest study.", low=-1.0, high=1.0)
@@ -389,7 +391,7 @@ class Params:
         + "; ".join(f"'{b.name}': {b.summary}" for b in BACKENDS.values())
         + ". All give the same tetrahedra on general input.",
         "The same poles from every backend; the fastest saves time only.",
-        choices=BACKEND_CHOICES, section="2")
+        choices=BACKEND_CHOICES, registry=True, section="2")
     degenerate_tolerance: float = _f(
         1e-10,
         "Tetrahedra whose volume relative to the product of the three edge lengths at a "
@@ -548,7 +550,7 @@ class Params:
         """
         tree = _nest(d)
         unknown: list[str] = []
-        built = _build(cls, tree, "", unknown)
+        built = _build(cls, tree, (), unknown)
         if unknown:
             raise InputError(f"not a parameter: {', '.join(unknown)} (see voroskel extract "
                              "--help)")
@@ -667,9 +669,6 @@ FLAT: dict[str, tuple[str, ...]] = {_flat_name(p): p for p, _ in _walk(Params)}
 LEAVES: dict[str, dataclasses.Field] = {_flat_name(p): f for p, f in _walk(Params)}
 #: The pipeline's own fields by name (the sections' fields are in :data:`FLAT`).
 PARAM_FIELDS: dict[str, dataclasses.Field] = {f.name: f for f in dataclasses.fields(Params)}
-#: Nested section paths, for turning flat names into nested keys.
-_SECTIONS = {("robust",): RobustParams, ("robust", "noise"): NoiseParams,
-             ("robust", "creases"): CreaseParams, ("robust", "crests"): CrestParams}
 _GROUP_TITLES = {
     (): "paper's method and the skeleton (defaults from the paper; section in brackets)",
     ("robust",): "robust method (ours): the sensitivity knob and the merge of its detectors",
@@ -707,7 +706,7 @@ def _merge(into: dict[str, Any], changes: dict[str, Any], where: str) -> None:
             into[key] = value
 
 
-def _build(cls: type, tree: dict[str, Any], where: str, unknown: list[str]) -> Any:
+def _build(cls: type, tree: dict[str, Any], path: tuple[str, ...], unknown: list[str]) -> Any:
     fields = {f.name: f for f in dataclasses.fields(cls)}
     kwargs: dict[str, Any] = {}
     for key, value in tree.items():
@@ -715,14 +714,14 @@ def _build(cls: type, tree: dict[str, Any], where: str, unknown: list[str]) -> A
             continue
         f = fields.get(key)
         if f is None:
-            unknown.append(where + key)
+            unknown.append(".".join((*path, key)))
         elif "group" in f.metadata:
             if not isinstance(value, dict):
-                raise InputError(f"{where}{key} must be a section of parameters, got "
-                                 f"{value!r}")
-            kwargs[key] = _build(f.metadata["group"], value, f"{where}{key}.", unknown)
+                raise InputError(f"{'.'.join((*path, key))} must be a section of parameters, "
+                                 f"got {value!r}")
+            kwargs[key] = _build(f.metadata["group"], value, (*path, key), unknown)
         else:
-            kwargs[key] = _coerce(where + key, value, f.metadata)
+            kwargs[key] = _coerce(_flat_name((*path, key)), value, f.metadata)
     return None if unknown else cls(**kwargs)
 
 
@@ -754,7 +753,7 @@ def _check(name: str, value: Any, meta: dict[str, Any]) -> None:
         if not meta["optional"]:
             raise InputError(f"{name} must be given")
         return
-    if meta["choices"] is not None and value not in meta["choices"]:
+    if meta["choices"] is not None and not meta["registry"] and value not in meta["choices"]:
         raise InputError(f"{name} must be one of {', '.join(map(repr, meta['choices']))}, "
                          f"got {value!r}")
     if meta["kind"] in (int, float):

@@ -88,12 +88,11 @@ clean-up searches all chain ends at once. About 1 s for 139k vertices (one core)
 Examples
 --------
 >>> from voroskel.datasets import shapes
+>>> from voroskel.mesh.adjacency import Topology
 >>> from voroskel.robust.noise import estimate_noise
->>> from voroskel.mesh.topology import edge_topology
 >>> V, F, _ = shapes.lens(n_rings=24, n_around=96)
->>> topo = edge_topology(F, len(V))
->>> found = detect_creases(V, F, topo.edges, topo.edge_faces,
-...                        estimate_noise(V, F, topo.edges))
+>>> mesh = Topology.from_arrays(V, F)
+>>> found = detect_creases(mesh, estimate_noise(mesh))
 >>> int(found.ridge.sum()), int(found.ravine.sum())  # the rim: 96 edges, convex
 (96, 0)
 """
