@@ -9,7 +9,6 @@ against summary.json by parsing them here, independently of voroskel.
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import itertools
 import json

@@ -107,8 +107,8 @@ def test_bridges_join_chains_ahead_through_the_band_only() -> None:
     assert np.array_equal(curves.bridge_gaps(left | right, t.V, t.ev, kept,
                                              band & (t.V[:, 0] != 13), cost, 2.5, None, 0.5, 1.5),
                           left | right)
-    assert np.array_equal(curves.bridge_gaps(left | right, t.V, t.ev, kept, band, cost, 1.5, None, 0.5, 1.5),
-                          left | right)
+    short = curves.bridge_gaps(left | right, t.V, t.ev, kept, band, cost, 1.5, None, 0.5, 1.5)
+    assert np.array_equal(short, left | right)
     # a chain end does not bridge backwards onto a curve behind it
     behind = on_row(t, 10, 2, 12) | on_column(t, 16, 5, 9)
     kept2 = np.zeros(n, dtype=bool)
