@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from voroskel._native import forked, kernels
+from voroskel import _native
+from voroskel._native import forked
 from voroskel.backends import get_backend, resolve_backend
 from voroskel.errors import InputError
 from voroskel.mesh import adjacency, orientation
@@ -202,7 +203,8 @@ def compute_poles(
     poles.normals = normals
     stats = {
         "delaunay_backend": backend,
-        "compiled_kernels": kernels.AVAILABLE,
+        "compiled_kernels": _native.enabled() and all(
+            _native.built(m) for m in ("_mesh", "_poles", "_crests")),
         "tetrahedra": n_tets,
         "degenerate_tetrahedra": int((~ok).sum()),
         "non_delaunay_tetrahedra": check["non_delaunay_tetrahedra"],
