@@ -15,10 +15,11 @@ from voroskel.mesh import properties as prop
 from voroskel.pipeline import ROBUST_STAGES, STAGES
 
 
-@pytest.fixture(scope="module")
-def lens_result():
+@pytest.fixture(scope="module", params=["paper", "robust"])
+def lens_result(request):
+    """The lens by each method: the paper's sharp skeletal edges and the robust lines."""
     V, F, crease = shapes.lens()
-    return V, crease, voroskel.extract((V, F), voroskel.Params(subdivide=0))
+    return V, crease, voroskel.extract((V, F), preset=request.param, subdivide=0)
 
 
 def test_lens_crease_is_found_as_a_ridge(lens_result) -> None:
@@ -43,10 +44,13 @@ def test_lens_crease_is_found_as_a_ridge(lens_result) -> None:
     assert sum(len(p) - 1 for p in r.ridges if len(p) > 5) > 0.9 * crease_edges.sum()
 
 
-def test_ellipsoid_ridges_lie_on_its_equator() -> None:
-    # the rim of the medial disk maps to the z = 0 section: the ellipsoid's ridge
+@pytest.mark.parametrize("preset", ["paper", "robust"])
+def test_ellipsoid_ridges_lie_on_its_equator(preset: str) -> None:
+    # paper: the rim of the medial disk maps to the z = 0 section, the ellipsoid's ridge;
+    # robust: the same section as the maximum of k_max along its direction
     V, F = shapes.ellipsoid(seed=3)
-    r = voroskel.extract((V, F))
+    r = voroskel.extract((V, F), preset=preset)
+    assert r.params.method == preset
     ev = r.surface.ev_indices()
     ridge = prop.get_array(r.surface, prop.E_RIDGE)
     assert ridge.sum() > 100
@@ -124,10 +128,11 @@ def test_deterministic() -> None:
     assert [p.tolist() for p in a.ridges] == [p.tolist() for p in b.ridges]
 
 
-def test_demo_shape_ridges_on_lobe_crests_ravines_in_valleys() -> None:
+@pytest.mark.parametrize("preset", ["paper", "robust"])
+def test_demo_shape_ridges_on_lobe_crests_ravines_in_valleys(preset: str) -> None:
     # radius 1 + 0.35 cos(3 lon)(1 - z²): convex crests along the meridians lon = 0,
     # ±120°, concave valleys along lon = ±60°, 180°
-    r = voroskel.extract(shapes.demo_shape())
+    r = voroskel.extract(shapes.demo_shape(), preset=preset)
     for name, offset in ((prop.E_RIDGE, 0.0), (prop.E_RAVINE, np.pi / 3)):
         mid = r.vertices[r.edges[r.array(name)]].mean(axis=1)
         lon = np.arctan2(mid[:, 1], mid[:, 0]) - offset

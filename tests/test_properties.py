@@ -88,12 +88,13 @@ def test_inner_poles_inside_outer_outside_and_balls_empty(shape) -> None:
 
 @SETTINGS
 @given(star_shapes(), st.integers(0, 1), st.integers(0, 12),
-       st.sampled_from(["uniform", "cotangent"]), st.booleans())
+       st.sampled_from(["uniform", "cotangent"]), st.booleans(),
+       st.sampled_from(["paper", "robust"]))
 def test_never_raises_and_outputs_have_documented_shapes(shape, rounds, iters, weights,
-                                                         dist_filter) -> None:
+                                                         dist_filter, preset) -> None:
     V, F = shape
-    params = voroskel.Params(subdivide=rounds, smooth_iterations=iters, smooth_weights=weights,
-                             distance_filter=dist_filter)
+    params = voroskel.Params.preset(preset, subdivide=rounds, smooth_iterations=iters,
+                                    smooth_weights=weights, distance_filter=dist_filter)
     r = voroskel.extract((V, F), params)
     n, m, f = r.surface.n_vertices(), r.surface.n_edges(), r.surface.n_faces()
     assert n == len(V) if rounds == 0 else n > len(V)
@@ -113,3 +114,7 @@ def test_never_raises_and_outputs_have_documented_shapes(shape, rounds, iters, w
     for lines in (r.ridges, r.ravines):
         assert all(p.dtype.kind == "i" and len(p) >= 2 for p in lines)
     assert sum(len(p) - 1 for p in r.ridges) == r.array(prop.E_RIDGE).sum()
+    if preset == "paper":  # the paper's ridges and ravines are the kept skeletal edges
+        np.testing.assert_array_equal(r.array(prop.E_RIDGE), r.inner.array(prop.E_KEPT))
+        np.testing.assert_array_equal(r.array(prop.E_RAVINE), r.outer.array(prop.E_KEPT))
+    assert r.summary()["features"]["method"] == preset
