@@ -63,6 +63,7 @@ from voroskel.backends import resolve_backend
 from voroskel.baselines import DETECTORS, Detector, common
 from voroskel.datasets import truth as truths
 from voroskel.datasets.metrics import Evaluator, Truth
+from voroskel.mesh.orientation import bbox_diagonal
 from voroskel.presets import PRESETS
 
 #: Noise levels, percent of the bounding-box diagonal (per-coordinate std).
@@ -173,7 +174,7 @@ def load_shapes(data: Path | None, quick: bool = False) -> list[Shape]:
 
 def cases(shape: Shape, sigmas: tuple[float, ...], seeds: int) -> Iterator[Case]:
     """Noisy copies, the midpoint-subdivided mesh and another tessellation of a shape."""
-    diag = float(np.linalg.norm(np.ptp(shape.V, axis=0)))
+    diag = bbox_diagonal(shape.V)
     for sigma in sigmas:
         for seed in range(seeds if sigma > 0 else 1):
             rng = np.random.default_rng(1000 * seed + 7)
@@ -202,7 +203,7 @@ def voroskel_judge_positions(result: voroskel.Result, case: Case) -> tuple[np.nd
         expect = np.asarray(igl.loop(case.V, case.F, rounds)[0])
     else:
         expect = case.V
-    diag = float(np.linalg.norm(np.ptp(case.V, axis=0)))
+    diag = bbox_diagonal(case.V)
     if expect.shape == own.shape and np.abs(expect - own).max() <= 1e-9 * diag:
         if case.V_judge is case.V:
             return own, "own"

@@ -32,6 +32,7 @@ from paper_figures import common as c
 from voroskel.datasets.metrics import curve_quality
 from voroskel.datasets.truth import lens_case
 from voroskel.mesh import read_mesh_arrays
+from voroskel.mesh.orientation import bbox_diagonal
 
 IMAGE = "paper_vs_robust.png"
 #: The scans of the curve-quality table (the paper's bunny and mannequin, the Igea head).
@@ -41,7 +42,7 @@ SCANS = ("bunny_hoppe_closed.off", "igea.ply", "mannequin_hoppe_open.off")
 def cases(data: Path) -> list[tuple[str, Any, c.View]]:
     """(title, mesh, view) of each row."""
     def noisy(V: np.ndarray, F: np.ndarray, pct: float) -> tuple[np.ndarray, np.ndarray]:
-        diag = float(np.linalg.norm(np.ptp(V, axis=0)))
+        diag = bbox_diagonal(V)
         rng = np.random.default_rng(7)
         return V + rng.normal(size=V.shape) * (pct / 100 * diag), F
 

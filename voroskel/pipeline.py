@@ -195,7 +195,7 @@ def compute_poles(
             None if tet.exact else tet.neighbors)
         poles, n_fallback = classify_poles(V, normals, plus, plus_dir, minus, on_hull,
                                            tet.tets, centers, radii, usable)
-        diag = float(np.linalg.norm(orientation.extent(V)))
+        diag = orientation.bbox_diagonal(V)
     n_tets, n_missing = len(tet.tets), len(tet.missing)
     del tet, centers, radii, usable  # the per-tetrahedron arrays are done with
     if n_missing:

@@ -70,13 +70,29 @@ def ellipsoid(a: float = 3.0, b: float = 2.0, c: float = 1.0, level: int = 5,
     """
     V, F = icosphere(level)
     if seed is not None:
-        q = np.random.default_rng(seed).normal(size=(3, 3))
-        Q, R = np.linalg.qr(q)
-        Q *= np.sign(np.diag(R))
-        if np.linalg.det(Q) < 0:
-            Q[:, 0] *= -1
-        V = V @ Q.T
+        V = np.einsum("ij,kj->ik", V, random_rotation(seed))
     return V * np.array([a, b, c]), F
+
+
+def random_rotation(seed: int) -> np.ndarray:
+    """A random rotation (3, 3): the orthonormal Gram-Schmidt basis of the columns of a
+    Gaussian matrix of ``seed`` (the Q of its QR factorization with a positive
+    diagonal), its first column turned if that makes a reflection.
+
+    Written out rather than by ``np.linalg.qr``: LAPACK's rounding follows the
+    processor's BLAS kernels, and the comparison's shapes must be the same everywhere.
+    """
+    q = np.random.default_rng(seed).normal(size=(3, 3))
+    cols: list[np.ndarray] = []
+    for k in range(3):
+        v = q[:, k].copy()
+        for u in cols:
+            v = v - float(np.sum(u * v)) * u
+        cols.append(v / float(np.sqrt(np.sum(v * v))))
+    Q = np.stack(cols, axis=1)
+    if float(np.sum(np.cross(Q[:, 0], Q[:, 1]) * Q[:, 2])) < 0:
+        Q[:, 0] *= -1
+    return Q
 
 
 def ellipsoid_medial_distance(p: np.ndarray, a: float = 3.0, b: float = 2.0, c: float = 1.0
@@ -693,7 +709,7 @@ def stepped_block(h: float = 0.1, irregular: bool = False, seed: int = 0,
             # three plane waves, scaled to about unit spread (0.41: the standard
             # deviation of a mean of three random-phase sines); the offset keeps the
             # mean edge near h, since small triangles outnumber large ones
-            psi = np.sin(P @ waves.T + phases).mean(1) / 0.41
+            psi = np.sin(np.einsum("ij,kj->ik", P, waves) + phases).mean(1) / 0.41
             # near the bore a chordal limit, as CAD tessellators apply on curved faces
             rho = np.hypot(P[:, 0] - bx, P[:, 1] - by)
             return np.minimum(np.clip(h * np.exp(0.5 * psi + 0.2), 0.3 * h, 3 * h),
@@ -723,7 +739,7 @@ def stepped_block(h: float = 0.1, irregular: bool = False, seed: int = 0,
         ids, _ = M.curve(lambda t, a=a, b=b: a + t[:, None] * (b - a), W, c0[i], cW[i])
         along_y.append(ids)
         u_in, u_out = unit[i - 1], unit[i]
-        turn = float(np.degrees(np.arccos(np.clip(u_in @ u_out, -1, 1))))
+        turn = float(np.degrees(np.arccos(np.clip(np.sum(u_in * u_out), -1, 1))))
         convex = bool(u_in[0] * u_out[1] - u_in[1] * u_out[0] > 0)
         creases.append(Crease(f"{BLOCK_CORNERS[i]} (along y)", np.linspace(a, b, 65), ids,
                               convex, turn))
@@ -769,9 +785,10 @@ def stepped_block(h: float = 0.1, irregular: bool = False, seed: int = 0,
     def planar(o: np.ndarray, eu: np.ndarray, ev: np.ndarray, normal: np.ndarray,
                loops: list[np.ndarray]) -> None:
         V = np.concatenate(M.points)
-        uvl = [(np.stack([(V[ids] - o) @ eu, (V[ids] - o) @ ev], 1), ids) for ids in loops]
+        uvl = [(np.stack([np.einsum("ij,j->i", V[ids] - o, eu),
+                          np.einsum("ij,j->i", V[ids] - o, ev)], 1), ids) for ids in loops]
         M.face(uvl, lambda uv: o + uv[:, :1] * eu + uv[:, 1:] * ev,
-               flip=bool(np.cross(eu, ev) @ normal < 0))
+               flip=bool(np.sum(np.cross(eu, ev) * normal) < 0))
 
     ey = np.array([0.0, 1.0, 0.0])
     for i in range(n):

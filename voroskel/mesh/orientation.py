@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from voroskel._native import kernels
 from voroskel.mesh import topology
 
 
@@ -45,6 +44,17 @@ def extent(V: np.ndarray) -> np.ndarray:
     if len(V) == 0:
         return np.ptp(V, axis=0)
     return np.array([np.ptp(V[:, k]) for k in range(V.shape[1])], dtype=V.dtype)
+
+
+def bbox_diagonal(V: np.ndarray) -> float:
+    """Length of the bounding-box diagonal of points (n, 3).
+
+    The squares added one after another rather than by ``np.linalg.norm``, whose
+    vector norm is a BLAS dot product: its processor-specific kernels round the same
+    three numbers differently, and every noise level and tolerance is scaled by this.
+    """
+    e = extent(V)
+    return float(np.sqrt(sum(float(x) * float(x) for x in e)))
 
 
 def row_norms(a: np.ndarray) -> np.ndarray:
@@ -148,8 +158,6 @@ def orient_consistently(F: np.ndarray) -> tuple[np.ndarray, OrientationReport]:
 
 def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Area-weighted face normals (cross products, length twice the area), (m, 3)."""
-    if kernels.AVAILABLE:  # the same doubles in one pass, without temporaries
-        return kernels.face_normals(V, F)
     X, Y, Z = np.ascontiguousarray(np.asarray(V, dtype=np.float64).T)
     a, b, c = F[:, 0], F[:, 1], F[:, 2]
     ux, uy, uz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
@@ -170,13 +178,10 @@ def vertex_normals(V: np.ndarray, F: np.ndarray,
     already at hand.
     """
     fn = face_normals(V, F) if face_normals_ is None else face_normals_
-    if kernels.AVAILABLE:  # the same sums in one pass
-        n = kernels.corner_sums(F, fn, len(V))
-    else:
-        n = np.zeros((len(V), 3))
-        for k in range(3):  # the three corners, not the vertices
-            for c in range(3):
-                n[:, c] += np.bincount(F[:, k], weights=fn[:, c], minlength=len(V))
+    n = np.zeros((len(V), 3))
+    for k in range(3):  # the three corners, not the vertices
+        for c in range(3):
+            n[:, c] += np.bincount(F[:, k], weights=fn[:, c], minlength=len(V))
     length = row_norms(n)
     return n / np.where(length > 0, length, 1.0)[:, None]
 

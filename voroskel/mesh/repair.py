@@ -262,9 +262,9 @@ def merge_close_vertices(
     merged : int
         Number of vertices removed.
     """
-    from voroskel.mesh.orientation import extent
+    from voroskel.mesh.orientation import bbox_diagonal
 
-    diag = float(np.linalg.norm(extent(V)))
+    diag = bbox_diagonal(V)
     radius = tolerance * diag
     n = len(V)
     # two points that close are also that close in x, and so is every point between
