@@ -1,5 +1,8 @@
 """Voronoi covariance measure (VCM) of a point set (Mérigot, Ovsjanikov, Guibas 2011).
 
+Our own implementation, written from the paper and checked against CGAL's documented
+behaviour (``compute_vcm``); it does not call CGAL.
+
 Conventions
 -----------
 * The **Voronoi covariance** of a sample ``p`` with offset radius ``R`` is the

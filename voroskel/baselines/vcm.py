@@ -1,5 +1,6 @@
-"""Sharp edges by the Voronoi covariance measure (Mérigot, Ovsjanikov, Guibas 2011), as
-CGAL's ``compute_vcm`` and ``vcm_is_on_feature_edge`` do it, on the mesh vertices.
+"""Sharp edges by the Voronoi covariance measure (Mérigot, Ovsjanikov, Guibas 2011), on
+the mesh vertices: our own implementation (:mod:`voroskel.baselines.covariance`) of what
+CGAL's ``compute_vcm`` and ``vcm_is_on_feature_edge`` compute, not CGAL itself.
 
 Conventions
 -----------
@@ -196,6 +197,6 @@ DETECTOR = Detector(
     name="vcm", label="Voronoi covariance (VCM)", prepare=prepare,
     threshold_name="vcm_ratio", default=DEFAULT_THRESHOLD,
     sweep=(0.06, 0.08, 0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22, 0.25, 0.28, 0.32, 0.36, 0.4),
-    summary=f"VCM (CGAL's compute_vcm) with R = {DEFAULT_OFFSET_RADIUS:g} h, "
+    summary=f"VCM (ours, after CGAL's compute_vcm) with R = {DEFAULT_OFFSET_RADIUS:g} h, "
     f"r = {DEFAULT_CONVOLUTION_RADIUS:g} h; λ1/Σλ ≥ {DEFAULT_THRESHOLD:g} at both edge ends, "
     "typed by the 2-ring's height along the outward VCM normal")

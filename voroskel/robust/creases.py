@@ -18,57 +18,61 @@ Conventions
 
 Method
 ------
+Parameters are the fields of :class:`voroskel.params.CreaseParams`, named in ``code``.
+
 1. **Normal voting** (:func:`pca_votes`, :func:`crease_strength`,
-   :func:`crease_frames`): the PCA normal ``n_p`` of the
-   area-weighted vertices within :data:`PCA_RADIUS` of each vertex, then the tensor
-   ``C_p = Σ A_q n_q n_qᵀ`` over the vertices ``q`` within :data:`VOTE_RADIUS`
-   (``A_q`` the vertex area). With ``λ0 <= λ1 <= λ2`` its eigenvalues, the strength
-   is ``m₂ = (λ1 - λ0) / (λ0 + λ1 + λ2)``: about 0 on a smooth sheet (one normal), large
+   :func:`crease_frames`): the PCA normal ``n_p`` of the area-weighted vertices within
+   ``pca_radius`` of each vertex, then the tensor ``C_p = Σ A_q n_q n_qᵀ`` over the
+   vertices ``q`` within ``vote_radius`` (``A_q`` the vertex area). With
+   ``λ0 <= λ1 <= λ2`` its eigenvalues, the strength is
+   ``m₂ = (λ1 - λ0) / (λ0 + λ1 + λ2)``: about 0 on a smooth sheet (one normal), large
    where two normals meet; subtracting ``λ0`` removes most of the isotropic noise
-   floor. The eigenvector of ``λ2`` (signed by the mesh normal) is the normal, that of
-   ``λ1`` the direction *across* the crease, their cross product the direction
-   *along* it. Vertices with ``m₂ >`` :data:`T_LOW` form the **band**.
+   floor. The eigenvector of ``λ0`` runs *along* the crease; the ball's mean normal,
+   made orthogonal to it, is the normal, and their cross product the direction
+   *across*. Vertices with ``m₂ > band_strength`` form the **band**.
 2. **Wedge fit** (:func:`wedge_fits`): at every band vertex, heights ``z`` of the
-   vertices within :data:`FIT_RADIUS` over the tangent frame (``t`` across, ``s``
-   along), area-weighted least squares of the wedge ``z = c0 + c1 t + c2 |t - δ| +
-   c3 s² + c4 s + c5 s t`` for every offset ``δ`` of the scan
-   (:data:`OFFSET_RANGE`, :data:`OFFSET_STEP`), and of the quadric (``t²`` in place of
-   ``|t - δ|``); an offset counts only with points on both of its sides. The best
-   ``δ`` places the crease inside the band; ``c2 < 0`` there means convex. A vertex
-   is a **candidate** when ``|δ|`` is at most :data:`MAX_OFFSET` of its local edge
-   length (the crease passes through it) and the wedge fits better than the quadric
-   (it is a crease, not a tight bend), or, where the fit has too few points to
-   decide anything (:data:`MIN_FIT_POINTS`), always, with ``δ = 0``; fits that leave
-   no residual at all (:data:`PLANAR_RSS`) are planar and never candidates.
+   vertices within ``fit_radius`` over the tangent frame (``t`` across, ``s`` along),
+   area-weighted least squares of the wedge ``z = c0 + c1 t + c2 |t - δ| + c3 s² +
+   c4 s + c5 s t`` for every offset ``δ`` of the scan (``offset_range``,
+   ``offset_step``), and of the quadric (``t²`` in place of ``|t - δ|``); an offset
+   counts only with points on both of its sides. The best ``δ`` places the crease
+   inside the band; ``c2 < 0`` there means convex. A vertex is a **candidate** when
+   ``|δ|`` is at most ``max_offset`` of its local edge length (the crease passes
+   through it) and the wedge fits better than the quadric (it is a crease, not a
+   tight bend), or, where the fit has too few points to decide anything
+   (``min_fit_points``), always, with ``δ = 0``; fits that leave no residual at all
+   (``planar_rss``) are planar and never candidates.
 3. **Non-maximum suppression**: a candidate goes when another one within
-   :data:`NMS_RADIUS`, lying more across than along from it, is nearer its own crease
+   ``nms_radius``, lying more across than along from it, is nearer its own crease
    (smaller ``|δ|`` relative to the local edge length).
-4. **Crease edges**: mesh edges between candidates within 60 degrees
-   (:data:`ALONG_COS`) of the crease direction.
-5. **Chains** (:mod:`voroskel.robust.curves`), :data:`PASSES` times: bridge gaps of cost up
-   to :data:`GAP` through the band, break full triangles and cycles of at most
-   :data:`CYCLE_EDGES` edges, prune spurs up to :data:`SPUR`. The cost of an edge is
-   its length times ``1 +`` :data:`OFFSET_COST` ``(o0 + o1) +`` :data:`TURN_COST`
-   ``(1 - cos)``, ``o`` the end points' ``|δ|`` over their local edge length and
-   ``cos`` the edge's alignment with the crease: paths follow the crease vertices.
-   Then hysteresis (a curve must reach ``m₂ >`` :data:`T_HIGH` somewhere) and pieces
-   shorter than :data:`MIN_LENGTH` go.
-6. **Types**: ridge where the wedge slope ``c2``, averaged twice over each vertex and
-   its curve neighbours (:data:`TYPE_SMOOTHING`), is negative at the edge, ravine
+4. **Crease edges**: mesh edges between candidates within ``along_cos`` (60 degrees)
+   of the crease direction.
+5. **Chains** (:mod:`voroskel.robust.curves`), ``passes`` times: bridge gaps of cost up
+   to ``gap`` through the band, break full triangles and cycles of at most
+   ``cycle_edges`` edges, prune spurs up to ``spur``. The cost of an edge is its
+   length times ``1 + offset_cost (o0 + o1) + turn_cost (1 - cos)``, ``o`` the end
+   points' ``|δ|`` over their local edge length and ``cos`` the edge's alignment with
+   the crease: paths follow the crease vertices. Then hysteresis (a curve must reach
+   ``m₂ > seed_strength`` somewhere) and pieces shorter than ``min_length`` go.
+6. **Types**: ridge where the wedge slope ``c2``, averaged ``type_smoothing`` times
+   over each vertex and its curve neighbours, is negative at the edge, ravine
    otherwise.
 7. **Exact creases on clean meshes** (:func:`prefer_exact`, ours, after the study):
    the voting is made for noise and rounds off or breaks CAD creases near corners (the
-   clean stepped block: recall 0.73). When the noise level is far below what a
-   30-degree dihedral angle could be confused with (:func:`is_clean`,
-   :data:`EXACT_GATE`), every edge whose dihedral angle exceeds :data:`EXACT_ANGLE`
-   and :data:`EXACT_Z` standard deviations of its noise (:func:`dihedral_noise`) is a
-   crease (:func:`exact_creases`, convex = ridge), in place of the voted edges near
-   it, provided those edges form curves (:func:`curve_like`; on clean scans they are
-   scattered folds). Measured (one-to-one typed F1, clean): block 0.87 -> 0.995,
-   uneven block 0.73 -> 0.98, mechpart 0.80 -> 0.90, fandisk 0.82 -> 0.91; smooth
-   shapes unchanged.
-   Used edge by edge on noisy meshes instead of behind the gate, it lost (block at
-   0.25 %: 0.88 -> 0.67; mechpart at 0.1 %: 0.77 -> 0.68).
+   clean stepped block: recall 0.73). When the noise level is far below what an
+   ``exact_angle`` dihedral angle could be confused with (:func:`exact_gate`), every
+   edge whose dihedral angle exceeds ``exact_angle`` and ``exact_z`` standard
+   deviations of its noise (:func:`dihedral_noise`) is a crease
+   (:func:`exact_creases`, convex = ridge), in place of the voted edges near it,
+   provided those edges form curves (:func:`single_edge_share` at most
+   ``exact_max_single``; on clean scans they are scattered folds). Both gates are
+   bands, not switches (:func:`exact_fade`): across ``exact_band`` either side of a
+   gate only connected pieces of exact creases long enough (:func:`fade_length`)
+   are used, so that no rounding-level change of the noise estimate changes the
+   method. Measured (one-to-one typed F1, clean): block 0.87 -> 0.995, uneven block
+   0.73 -> 0.98, mechpart 0.80 -> 0.90, fandisk 0.82 -> 0.91; smooth shapes
+   unchanged. Used edge by edge on noisy meshes instead of behind the gate, it lost
+   (block at 0.25 %: 0.88 -> 0.67; mechpart at 0.1 %: 0.77 -> 0.68).
 
 The parameters are the robust crease study's (its PCA variant), chosen on the seed-0
 noisy cases of lens, twin, mechpart, fandisk and block and held out on the rest; one
@@ -79,11 +83,13 @@ rounding. Measured one-to-one typed F1 (crease only; lens, twin's ravine, mechpa
 fandisk, block, block_irregular; 3 seeds): 0.89 clean, 0.87 at 0.1 %, 0.84 at
 0.25 %, 0.69 at 0.5 %, 0.45 at 1 % noise (of the bounding-box diagonal).
 
-Cost: the ball queries are one KD-tree pair query per radius (3 and 2 ``h_c`` for all
-vertices, 2.5 for the band, 1 among the candidates); sums over balls are sparse
-products; eigenvalues are in closed form (:func:`eigenvalues3`); the offset scan costs
-one pass over the fit pairs for all offsets at once (:func:`fit_wedges`); the chain
-clean-up searches all chain ends at once. About 1 s for 139k vertices (one core).
+Cost: the PCA and voting balls come from one KD-tree pair query at the larger radius,
+filtered for the smaller (:func:`pairs_within`); the wedge fits query the band's balls,
+the suppression the candidates'. Sums over balls are sparse products; eigenvalues are
+in closed form and every small system is solved without LAPACK
+(:mod:`voroskel.robust.linalg`: the same rounding on every machine); the offset scan
+costs one pass over the fit pairs for all offsets at once (:func:`fit_wedges`); the
+chain clean-up searches all chain ends at once.
 
 Examples
 --------
@@ -178,7 +184,7 @@ class WedgeFits:
 
 def detect_creases(mesh: Topology, noise: NoiseEstimate,
                    params: CreaseParams | None = None) -> Creases:
-    """Sharp creases of a clean, outward-oriented mesh (see the module conventions).
+    """Sharp creases of an outward-oriented, possibly noisy mesh (see the module conventions).
 
     Parameters
     ----------
