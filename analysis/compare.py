@@ -63,6 +63,7 @@ from voroskel.backends import resolve_backend
 from voroskel.baselines import DETECTORS, Detector, common
 from voroskel.datasets import truth as truths
 from voroskel.datasets.metrics import Evaluator, Truth
+from voroskel.mesh.adjacency import Topology
 from voroskel.mesh.orientation import bbox_diagonal
 from voroskel.presets import PRESETS
 
@@ -240,9 +241,10 @@ def run_case(case: Case, tol: float = TOL) -> list[dict[str, Any]]:
         del res
     # the baselines on the input mesh; one evaluator per edge set (they share one)
     evaluators: dict[bytes, Evaluator] = {}
+    mesh = Topology.from_arrays(case.V, case.F)  # one adjacency, shared by every detector
     for det in DETECTORS.values():
         t0 = time.perf_counter()
-        prep = det.prepare(case.V, case.F)
+        prep = det.prepare(mesh)
         feat = prep.select(det.default)
         dt = time.perf_counter() - t0
         key = np.ascontiguousarray(prep.edges).tobytes()

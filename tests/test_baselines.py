@@ -8,10 +8,11 @@ import igl
 import numpy as np
 import pytest
 
-from voroskel.baselines import DETECTORS, common, crest_lines, curvature_threshold, dihedral
+from voroskel.baselines import DETECTORS, crest_lines, curvature_threshold, dihedral
 from voroskel.baselines.curvature import curvature_derivatives, principal_curvatures
 from voroskel.datasets import shapes
 from voroskel.datasets import truth as truths
+from voroskel.mesh.adjacency import Topology
 
 ABC = (3.0, 2.0, 1.0)
 
@@ -92,7 +93,7 @@ def test_ellipsoid_closed_form_principal_curvature() -> None:
 def test_derivative_of_kmax_along_its_direction_matches_the_exact_one(ellipsoid) -> None:
     a, b, c = ABC
     V, F = ellipsoid
-    curv = curvature_derivatives(V, F, principal_curvatures(V, F))
+    curv = curvature_derivatives(Topology.from_arrays(V, F), principal_curvatures(V, F))
     # exact derivative: central difference of the exact k_max along the estimated d_max
     eps = 1e-4
     d = curv.d_max
@@ -145,7 +146,7 @@ def test_crest_lines_on_twin_spheroids_ridges_at_equators_ravine_at_crease(twin)
 
 def test_ridgeness_threshold_removes_weak_lines(ellipsoid) -> None:
     V, F = ellipsoid
-    det = crest_lines.crest_candidates(V, F)
+    det = crest_lines.crest_candidates(Topology.from_arrays(V, F))
     # the z = 0 ellipse: ∫ k_max ds, k_max = sqrt(AB)/(C sqrt(v)), about 38 here
     top = det.ridge.ridgeness.max()
     assert 25 < top < 60
@@ -213,7 +214,7 @@ def test_dihedral_agrees_with_igl_sharp_edges_and_labels_the_concave_crease(twin
     V, F, crease = twin
     f = dihedral.detect(V, F, angle=20.0)
     se = np.sort(np.asarray(igl.sharp_edges(V, F, np.radians(20.0))), axis=1)
-    ours = f.edges[f.ridge | f.ravine]
+    ours = np.sort(f.edges[f.ridge | f.ravine], axis=1)
     assert {tuple(e) for e in se} == {tuple(e) for e in ours}
     on = np.zeros(len(V), bool)
     on[crease] = True
@@ -226,11 +227,14 @@ def test_dihedral_angle_and_convexity_of_a_folded_pair() -> None:
     t = np.radians(60.0)
     V = np.array([[0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, np.cos(t), -np.sin(t)]], float)
     Fconvex = np.array([[0, 1, 2], [1, 0, 3]])  # normals: +z and outward below: convex
-    e, ang, convex = dihedral.edge_dihedral(V, Fconvex)
-    k = common.mesh_edges(Fconvex).edge_index(np.array([0]), np.array([1]))[0]
+    mesh = Topology.from_arrays(V, Fconvex)
+    e, ang, convex = dihedral.edge_dihedral(mesh)
+    k = mesh.edge_between(np.array([0]), np.array([1]))[0]
     assert ang[k] == pytest.approx(180 - 60.0)
     assert convex[k]
-    e, ang, convex = dihedral.edge_dihedral(V, Fconvex[:, ::-1])  # inverted: concave
+    inverted = Topology.from_arrays(V, Fconvex[:, ::-1])  # the same pair inside out: concave
+    e, ang, convex = dihedral.edge_dihedral(inverted)
+    k = inverted.edge_between(np.array([0]), np.array([1]))[0]
     assert ang[k] == pytest.approx(120.0) and not convex[k]
     assert np.isnan(ang[np.arange(len(e)) != k]).all()  # boundary edges have none
 
@@ -238,20 +242,21 @@ def test_dihedral_angle_and_convexity_of_a_folded_pair() -> None:
 # --- common form -----------------------------------------------------------------------
 
 
-def test_mesh_edges_match_openmesh_and_index_lookup() -> None:
+def test_the_shared_topology_gives_each_side_its_edge_and_looks_edges_up() -> None:
     from voroskel.mesh import mesh_from_arrays
 
     V, F = shapes.torus(n_major=12, n_minor=8)
-    topo = common.mesh_edges(F, len(V))
-    om_edges = np.sort(mesh_from_arrays(V, F).ev_indices(), axis=1)
-    assert {tuple(e) for e in om_edges} == {tuple(e) for e in topo.edges}
-    assert (topo.edge_faces >= 0).all()  # closed
-    # every triangle side maps to an edge with those two vertices
+    topo = Topology.from_arrays(V, F)
+    np.testing.assert_array_equal(mesh_from_arrays(V, F).ev_indices(), topo.ev)  # OpenMesh's
+    assert (topo.ef >= 0).all()  # closed
+    # every triangle side maps to the edge with those two vertices
     for s, (a, b) in enumerate(((0, 1), (1, 2), (2, 0))):
-        np.testing.assert_array_equal(np.sort(F[:, [a, b]], 1), topo.edges[topo.face_edges[:, s]])
-    idx = topo.edge_index(topo.edges[:, 1], topo.edges[:, 0])
-    np.testing.assert_array_equal(idx, np.arange(len(topo.edges)))
-    assert topo.edge_index(np.array([0]), np.array([0]))[0] == -1  # not an edge
+        np.testing.assert_array_equal(np.sort(F[:, [a, b]], 1),
+                                      np.sort(topo.ev[topo.side_edges[:, s]], 1))
+    idx = topo.edge_between(topo.ev[:, 1], topo.ev[:, 0])
+    np.testing.assert_array_equal(idx, np.arange(len(topo.ev)))
+    assert topo.edge_between(np.array([0]), np.array([0]))[0] == -1  # not an edge
+    np.testing.assert_array_equal(np.sort(topo.side_edges, axis=1), topo.face_edges)
 
 
 @pytest.mark.parametrize("name", list(DETECTORS))
@@ -261,7 +266,7 @@ def test_every_detector_returns_the_common_form(ellipsoid, name: str) -> None:
     f = det.detect(V, F)
     assert f.method == name
     # the registry's masks at the default threshold are what select gives
-    ridge, ravine = det.prepare(V, F).masks(det.default)
+    ridge, ravine = det.prepare(Topology.from_arrays(V, F)).masks(det.default)
     np.testing.assert_array_equal(ridge, f.ridge)
     np.testing.assert_array_equal(ravine, f.ravine)
     assert min(det.sweep) <= det.default <= max(det.sweep)
@@ -270,5 +275,5 @@ def test_every_detector_returns_the_common_form(ellipsoid, name: str) -> None:
     # the polylines cover exactly the labelled edges
     for mask, lines in ((f.ridge, f.ridges), (f.ravine, f.ravines)):
         got = {tuple(sorted(p)) for line in lines for p in itertools.pairwise(line)}
-        assert got == {tuple(e) for e in f.edges[mask]}
+        assert got == {tuple(sorted(e)) for e in f.edges[mask]}
     assert f.timings["total"] >= 0

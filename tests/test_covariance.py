@@ -11,6 +11,7 @@ from voroskel.baselines import covariance as vcov
 from voroskel.datasets import shapes
 from voroskel.datasets import truth as truths
 from voroskel.errors import InputError
+from voroskel.mesh.adjacency import Topology
 
 
 def ball(R: float) -> np.ndarray:
@@ -275,7 +276,7 @@ def test_feature_measure_and_normals_of_known_tensors() -> None:
 
 def test_detector_finds_the_cube_edges_as_ridges() -> None:
     V, F = cube(3)
-    det = vcm.prepare(V, F)
+    det = vcm.prepare(Topology.from_arrays(V, F))
     f = det.select()
     code = np.where(np.isclose(V, 0), -1, np.where(np.isclose(V, 1), 1, 0))
     a, b = code[f.edges[:, 0]], code[f.edges[:, 1]]
@@ -293,8 +294,8 @@ def test_detector_finds_the_cube_edges_as_ridges() -> None:
 def test_detector_finds_the_lens_crease_as_a_ridge() -> None:
     V, F, crease = shapes.lens(n_rings=20, n_around=64)
     f = vcm.detect(V, F)
-    topo = common.mesh_edges(F, len(V))
-    ring = topo.edge_index(crease, np.roll(crease, -1))
+    topo = Topology.from_arrays(V, F)
+    ring = topo.edge_between(crease, np.roll(crease, -1))
     assert (ring >= 0).all()
     assert f.ridge[ring].mean() >= 0.95 and not f.ravine[ring].any()
     assert f.ravine.sum() == 0
@@ -308,9 +309,9 @@ def test_detector_finds_the_lens_crease_as_a_ridge() -> None:
 
 def test_detector_types_the_concave_crease_of_twin_spheroids_as_a_ravine() -> None:
     V, F, crease = truths.twin_spheroids(n_rings=16, n_around=48)
-    det = vcm.prepare(V, F)
+    det = vcm.prepare(Topology.from_arrays(V, F))
     ridge, ravine = det.masks()
-    ring = common.mesh_edges(F, len(V)).edge_index(crease, np.roll(crease, -1))
+    ring = Topology.from_arrays(V, F).edge_between(crease, np.roll(crease, -1))
     assert ravine[ring].mean() >= 0.95
     assert ridge.sum() == 0  # the smooth equators are no sharp features
     assert (det.height[crease] > 0).all()  # the neighbourhood rises above the tangent plane
@@ -318,7 +319,7 @@ def test_detector_types_the_concave_crease_of_twin_spheroids_as_a_ravine() -> No
 
 def test_thresholds_are_cheap_and_nested() -> None:
     V, F = cube(2)
-    det = vcm.prepare(V, F)
+    det = vcm.prepare(Topology.from_arrays(V, F))
     prev = None
     for t in vcm.DETECTOR.sweep:
         ridge, ravine = det.masks(t)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from voroskel.baselines.common import mesh_edges
 from voroskel.datasets.metrics import (
     RAVINE,
     RIDGE,
@@ -16,6 +15,7 @@ from voroskel.datasets.metrics import (
     sample_curves,
     sample_segments,
 )
+from voroskel.mesh.adjacency import Topology
 
 
 def grid(nx: int, ny: int, dx: float = 1.0, dy: float = 1.0, y0: float = 0.0,
@@ -31,7 +31,7 @@ def grid(nx: int, ny: int, dx: float = 1.0, dy: float = 1.0, y0: float = 0.0,
     a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
     F = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3),
                         np.stack([a, c, d], -1).reshape(-1, 3)])
-    return V, mesh_edges(F, len(V)).edges
+    return V, Topology.from_arrays(V, F).ev
 
 
 def horizontal(V: np.ndarray, E: np.ndarray, y: float) -> np.ndarray:

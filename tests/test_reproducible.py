@@ -4,6 +4,7 @@ parameter is changed, and under other processor kernels of the BLAS."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import os
 import subprocess
@@ -32,7 +33,7 @@ def noisy(V: np.ndarray, pct: float, seed: int) -> np.ndarray:
     return V + np.random.default_rng(seed).normal(size=V.shape) * (pct / 100 * diag)
 
 
-def both_ways(mesh: Topology, params: RobustParams):  # noqa: ANN201 - two RobustFeatures
+def both_ways(mesh: Topology, params: RobustParams):
     out = []
     for flag in (True, False):
         with _native.use_compiled(flag):
@@ -147,7 +148,7 @@ def test_more_sensitivity_draws_more_lines_and_keeps_the_others(pct: float) -> N
         lengths.append(np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1).sum())
         mids.append(V[e].mean(axis=1))
     assert lengths[0] < lengths[1] < lengths[2]  # measured: 457 < 477 < 493 h at 0.25 %
-    for fewer, more in zip(mids[:-1], mids[1:], strict=True):
+    for fewer, more in itertools.pairwise(mids):
         d, _ = cKDTree(more).query(fewer)
         assert (d <= 2 * t.h).mean() > 0.95  # what a duller setting finds stays found
 

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from voroskel.baselines import dihedral
-from voroskel.baselines.common import mesh_edges
 from voroskel.baselines.curvature import principal_curvatures
 from voroskel.datasets import shapes
 from voroskel.datasets import truth as truths
 from voroskel.datasets.metrics import RAVINE, RIDGE
 from voroskel.mesh import repair_mesh
+from voroskel.mesh.adjacency import Topology
 
 
 def volume(V: np.ndarray, F: np.ndarray) -> float:
@@ -21,7 +21,7 @@ def volume(V: np.ndarray, F: np.ndarray) -> float:
 
 
 def edge_lengths(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    e = mesh_edges(F, len(V)).edges
+    e = Topology.from_arrays(V, F).ev
     return np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1)
 
 
@@ -42,12 +42,12 @@ def peanuts():
 
 
 def check_closed_outward(V: np.ndarray, F: np.ndarray, euler: int) -> None:
-    topo = mesh_edges(F, len(V))
-    assert (topo.edge_faces >= 0).all()  # no boundary edge
+    topo = Topology.from_arrays(V, F)
+    assert (topo.ef >= 0).all()  # no boundary edge
     # every directed edge once and its reverse once: manifold and consistently oriented
     d = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    assert len(np.unique(d, axis=0)) == len(d) == 2 * len(topo.edges)
-    assert len(V) - len(topo.edges) + len(F) == euler
+    assert len(np.unique(d, axis=0)) == len(d) == 2 * len(topo.ev)
+    assert len(V) - len(topo.ev) + len(F) == euler
     assert volume(V, F) > 0
     V2, F2, rep = repair_mesh(V, F)
     assert (rep.boundary_edges, rep.nonmanifold_edges, rep.components) == (0, 0, 1)
@@ -79,10 +79,10 @@ def test_peanut_is_closed_manifold_outward_watertight(peanuts, key) -> None:
 
 def test_block_creases_lie_on_the_mesh_and_are_chains_of_its_edges(blocks) -> None:
     for V, F, creases in blocks.values():
-        topo = mesh_edges(F, len(V))
+        topo = Topology.from_arrays(V, F)
         assert len(creases) == 25
         for c in creases:
-            assert (topo.edge_index(c.vertices[:-1], c.vertices[1:]) >= 0).all(), c.name
+            assert (topo.edge_between(c.vertices[:-1], c.vertices[1:]) >= 0).all(), c.name
             # the crease's mesh vertices lie on the exact curve
             P = V[c.vertices]
             straight = len(c.points) < 100
@@ -107,10 +107,10 @@ def test_block_creases_lie_on_the_mesh_and_are_chains_of_its_edges(blocks) -> No
 
 def test_block_crease_labels_and_angles_agree_with_the_mesh_dihedrals(blocks) -> None:
     for V, F, creases in blocks.values():
-        _, ang, convex = dihedral.edge_dihedral(V, F)
-        topo = mesh_edges(F, len(V))
+        _, ang, convex = dihedral.edge_dihedral(Topology.from_arrays(V, F))
+        topo = Topology.from_arrays(V, F)
         for c in creases:
-            k = topo.edge_index(c.vertices[:-1], c.vertices[1:])
+            k = topo.edge_between(c.vertices[:-1], c.vertices[1:])
             assert (convex[k] == c.convex).all(), c.name
             tol = 1e-6 if len(c.points) < 100 else 8.0  # flat faces; chords on circles
             np.testing.assert_allclose(ang[k], c.angle, atol=tol, err_msg=c.name)
@@ -134,10 +134,10 @@ def test_irregular_block_has_uneven_triangles(blocks) -> None:
 def test_dihedral_at_30_degrees_finds_exactly_the_block_creases(blocks) -> None:
     for V, F, creases in blocks.values():
         f = dihedral.detect(V, F, angle=30.0)
-        topo = mesh_edges(F, len(V))
+        topo = Topology.from_arrays(V, F)
         want = np.zeros((2, len(f.edges)), dtype=bool)
         for c in creases:
-            want[int(not c.convex), topo.edge_index(c.vertices[:-1], c.vertices[1:])] = True
+            want[int(not c.convex), topo.edge_between(c.vertices[:-1], c.vertices[1:])] = True
         np.testing.assert_array_equal(f.ridge, want[0])
         np.testing.assert_array_equal(f.ravine, want[1])
 

@@ -18,14 +18,14 @@ All expect a consistently, outward oriented mesh, and use one default parameter 
 (``DEFAULT_*`` in each module) chosen without looking at the benchmark meshes.
 
 Each module ends with its registry record, a :class:`~voroskel.baselines.common.Detector`
-(``prepare(V, F)`` once per mesh, then ``masks(t)`` / ``select(t)`` at any threshold,
+(``prepare(mesh)`` once per mesh, then ``masks(t)`` / ``select(t)`` at any threshold,
 the default threshold, the sweep of the tuned upper bound, a label); the comparison
 (``analysis/compare.py``) and its report loop over :data:`DETECTORS`. Adding a detector
 is one module with its ``DETECTOR`` and one entry below.
 """
 
 from voroskel.baselines import crest_lines, curvature_threshold, dihedral, vcm
-from voroskel.baselines.common import Detector, Features, from_voroskel, mesh_edges
+from voroskel.baselines.common import Detector, Features, from_voroskel
 
 #: Every baseline detector by name, in report order.
 DETECTORS: dict[str, Detector] = {d.name: d for d in (
@@ -43,6 +43,5 @@ __all__ = [
     "curvature_threshold",
     "dihedral",
     "from_voroskel",
-    "mesh_edges",
     "vcm",
 ]

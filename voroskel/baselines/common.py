@@ -13,8 +13,9 @@ Conventions
   ``k_max > 0``), ravines concave ones. Every detector assumes a consistently,
   **outward** oriented mesh (what :func:`voroskel.mesh.repair_mesh` and voroskel's
   orientation produce); on an inverted mesh ridges and ravines swap.
-* Edges of a mesh built here are the unique vertex pairs ``(i, j)``, ``i < j``, in
-  lexicographic order (:func:`mesh_edges`).
+* Every detector reads the mesh as one :class:`voroskel.mesh.adjacency.Topology`, built
+  once per mesh and shared (the comparison hands the same one to all of them): its
+  edges in OpenMesh's order are the edges every mask refers to.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from voroskel.mesh import adjacency
+from voroskel.mesh.adjacency import Topology
 
 
 @dataclass
@@ -107,7 +109,8 @@ class Detector:
     label : str
         Name in reports and plots.
     prepare : callable
-        ``prepare(V, F) -> Prepared``: curvatures, angles, ... of one mesh.
+        ``prepare(mesh) -> Prepared``: curvatures, angles, ... of one mesh
+        (a :class:`voroskel.mesh.adjacency.Topology`).
     threshold_name : str
         What the threshold is (``"angle_deg"``, ``"percentile"``, ...).
     default : float
@@ -120,7 +123,7 @@ class Detector:
 
     name: str
     label: str
-    prepare: Callable[[np.ndarray, np.ndarray], Prepared]
+    prepare: Callable[[Topology], Prepared]
     threshold_name: str
     default: float
     sweep: tuple[float, ...]
@@ -130,7 +133,8 @@ class Detector:
                ) -> Features:
         """Prepare and select in one call (``threshold`` defaults to :attr:`default`)."""
         t0 = time.perf_counter()
-        out = self.prepare(V, F).select(self.default if threshold is None else threshold)
+        mesh = Topology.from_arrays(np.asarray(V, dtype=np.float64), np.asarray(F, np.int64))
+        out = self.prepare(mesh).select(self.default if threshold is None else threshold)
         out.timings["total"] = time.perf_counter() - t0
         return out
 
@@ -157,57 +161,6 @@ def from_voroskel(result: Any, seconds: float | None = None) -> Features:
                     params=result.params.to_dict(), timings=timings)
 
 
-@dataclass
-class MeshTopology:
-    """Edges of a triangle mesh and how they meet the triangles.
-
-    Attributes
-    ----------
-    edges : (m, 2) int array
-        Unique edges ``(i, j)`` with ``i < j``, lexicographically sorted.
-    face_edges : (f, 3) int array
-        Edge index of the sides ``(F[:,0],F[:,1])``, ``(F[:,1],F[:,2])``,
-        ``(F[:,2],F[:,0])`` of every triangle.
-    edge_faces : (m, 2) int array
-        The two triangles of every edge, ``-1`` where there is no second one
-        (boundary); for a non-manifold edge, two of its triangles.
-    """
-
-    edges: np.ndarray
-    face_edges: np.ndarray
-    edge_faces: np.ndarray
-    n_vertices: int
-
-    def edge_index(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Index of the edges ``(a[k], b[k])`` (either order); ``-1`` if not an edge."""
-        lo, hi = np.minimum(a, b), np.maximum(a, b)
-        keys = self.edges[:, 0] * self.n_vertices + self.edges[:, 1]
-        q = lo * self.n_vertices + hi
-        pos = np.clip(np.searchsorted(keys, q), 0, len(keys) - 1)
-        return np.where(keys[pos] == q, pos, -1)
-
-
-def mesh_edges(F: np.ndarray, n_vertices: int | None = None) -> MeshTopology:
-    """Edges of the triangles ``F`` and their incidences (see :class:`MeshTopology`)."""
-    F = np.asarray(F, dtype=np.int64)
-    n = int(F.max()) + 1 if n_vertices is None else int(n_vertices)
-    side = np.stack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]], axis=1)  # (f, 3, 2)
-    lo, hi = side.min(axis=2).ravel(), side.max(axis=2).ravel()
-    keys, inv = np.unique(lo * n + hi, return_inverse=True)
-    inv = inv.ravel()
-    edges = np.stack([keys // n, keys % n], axis=1)
-    face = np.repeat(np.arange(len(F)), 3)
-    order = np.argsort(inv, kind="stable")
-    first = np.r_[True, inv[order][1:] != inv[order][:-1]]
-    edge_faces = np.full((len(keys), 2), -1, dtype=np.int64)
-    edge_faces[inv[order][first], 0] = face[order][first]
-    # the second triangle of an edge is the next halfedge in sorted order
-    second = ~first
-    edge_faces[inv[order][second], 1] = face[order][second]
-    return MeshTopology(edges=edges, face_edges=inv.reshape(-1, 3), edge_faces=edge_faces,
-                        n_vertices=n)
-
-
 def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Unit normals (f, 3) by the right-hand rule (outward for an outward mesh)."""
     n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
@@ -217,8 +170,8 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 def average_edge_length(V: np.ndarray, F: np.ndarray) -> float:
     """Mean length of the unique edges of ``(V, F)``."""
-    e = mesh_edges(F, len(V)).edges
-    return float(np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1).mean())
+    return float(Topology.from_arrays(np.asarray(V, dtype=np.float64),
+                                      np.asarray(F, dtype=np.int64)).edge_lengths.mean())
 
 
 def ring_pairs(edges: np.ndarray, n_vertices: int, rings: int) -> tuple[np.ndarray, np.ndarray]:

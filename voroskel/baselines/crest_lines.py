@@ -39,7 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from voroskel.baselines.common import Detector, Features, MeshTopology, mesh_edges
+from voroskel.baselines.common import Detector, Features
 from voroskel.baselines.curvature import (
     DEFAULT_DERIVATIVE_RINGS,
     DEFAULT_RADIUS,
@@ -48,6 +48,7 @@ from voroskel.baselines.curvature import (
     principal_curvatures,
 )
 from voroskel.mesh import adjacency
+from voroskel.mesh.adjacency import Topology
 
 #: Ridgeness threshold (``∫|k| ds``, dimensionless). One value for every mesh and noise
 #: level; we picked it by looking at the noise-free CAD meshes of the comparison
@@ -112,7 +113,7 @@ class CrestDetector:
     """
 
     V: np.ndarray
-    topo: MeshTopology
+    topo: Topology
     curvature: Curvature
     ridge: CrestCandidates
     ravine: CrestCandidates
@@ -122,18 +123,18 @@ class CrestDetector:
     @property
     def edges(self) -> np.ndarray:
         """The mesh edges the masks refer to."""
-        return self.topo.edges
+        return self.topo.ev
 
     def masks(self, threshold: float = DEFAULT_RIDGENESS) -> tuple[np.ndarray, np.ndarray]:
         """Ridge and ravine edge masks of the lines with ridgeness at least ``threshold``."""
-        m = len(self.topo.edges)
+        m = len(self.topo.ev)
         return self.ridge.edge_mask(threshold, m), self.ravine.edge_mask(threshold, m)
 
     def select(self, threshold: float = DEFAULT_RIDGENESS) -> Features:
         """Ridges and ravines of the lines with ridgeness at least ``threshold``."""
         t0 = time.perf_counter()
         out = Features.from_masks(
-            "crest_lines", self.V, self.topo.edges, *self.masks(threshold),
+            "crest_lines", self.V, self.topo.ev, *self.masks(threshold),
             params={**self.params, "ridgeness": float(threshold)},
             timings=dict(self.timings),
             curves={"ridge": self.ridge.curves(threshold),
@@ -165,32 +166,32 @@ def detect(V: np.ndarray, F: np.ndarray, ridgeness: float = DEFAULT_RIDGENESS,
     Features
         On the input mesh, with the sub-edge lines in ``curves``.
     """
-    return crest_candidates(V, F, radius, derivative_rings).select(ridgeness)
+    mesh = Topology.from_arrays(np.asarray(V, dtype=np.float64), np.asarray(F, np.int64))
+    return crest_candidates(mesh, radius, derivative_rings).select(ridgeness)
 
 
-def crest_candidates(V: np.ndarray, F: np.ndarray, radius: int = DEFAULT_RADIUS,
+def crest_candidates(mesh: Topology, radius: int = DEFAULT_RADIUS,
                      derivative_rings: int = DEFAULT_DERIVATIVE_RINGS) -> CrestDetector:
-    """Curvatures, derivatives and every candidate line (see :class:`CrestDetector`)."""
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
+    """Curvatures, derivatives and every candidate line of ``mesh`` (see
+    :class:`CrestDetector`)."""
+    V, F = mesh.V, mesh.F
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     curv = principal_curvatures(V, F, radius)
     t1 = time.perf_counter()
     timings["curvature"] = t1 - t0
-    curv = curvature_derivatives(V, F, curv, derivative_rings)
+    curv = curvature_derivatives(mesh, curv, derivative_rings)
     t2 = time.perf_counter()
     timings["derivatives"] = t2 - t1
-    topo = mesh_edges(F, len(V))
-    ridge = _candidates(V, F, topo, curv, "ridge")
-    ravine = _candidates(V, F, topo, curv, "ravine")
+    ridge = _candidates(V, F, mesh, curv, "ridge")
+    ravine = _candidates(V, F, mesh, curv, "ravine")
     timings["lines"] = time.perf_counter() - t2
-    return CrestDetector(V=V, topo=topo, curvature=curv, ridge=ridge, ravine=ravine,
+    return CrestDetector(V=V, topo=mesh, curvature=curv, ridge=ridge, ravine=ravine,
                          params={"radius": radius, "derivative_rings": derivative_rings},
                          timings=timings)
 
 
-def _candidates(V: np.ndarray, F: np.ndarray, topo: MeshTopology, curv: Curvature,
+def _candidates(V: np.ndarray, F: np.ndarray, topo: Topology, curv: Curvature,
                 kind: str, join_snapped: bool = True) -> CrestCandidates:
     """Zero crossings, segments, lines and their ridgeness for one kind."""
     assert curv.e_max is not None and curv.e_min is not None
@@ -200,7 +201,7 @@ def _candidates(V: np.ndarray, F: np.ndarray, topo: MeshTopology, curv: Curvatur
     else:
         k, e, d = curv.k_min, curv.e_min, curv.d_min
         dominant = k < -np.abs(curv.k_max)
-    i, j = topo.edges[:, 0], topo.edges[:, 1]
+    i, j = topo.ev[:, 0], topo.ev[:, 1]
     flip = np.where((d[i] * d[j]).sum(1) < 0, -1.0, 1.0)
     ei, ej = e[i], flip * e[j]
     dbar = d[i] + flip[:, None] * d[j]
@@ -209,14 +210,14 @@ def _candidates(V: np.ndarray, F: np.ndarray, topo: MeshTopology, curv: Curvatur
         extremum = ei * along > 0 if kind == "ridge" else ei * along < 0
         crossed = (ei * ej < 0) & extremum & dominant[i] & dominant[j] \
             & np.isfinite(ei) & np.isfinite(ej)
-    m = len(topo.edges)
+    m = len(topo.ev)
     t = np.zeros(m)
     t[crossed] = ei[crossed] / (ei[crossed] - ej[crossed])
     cross_pt = V[i] + t[:, None] * (V[j] - V[i])
     cross_k = (1 - t) * k[i] + t * k[j]
     snap = np.where(t < 0.5, i, j)
 
-    fe = topo.face_edges  # (f, 3)
+    fe = topo.side_edges  # (f, 3)
     c = crossed[fe]
     n_cross = c.sum(1)
     # two crossings: one segment between them
@@ -225,7 +226,7 @@ def _candidates(V: np.ndarray, F: np.ndarray, topo: MeshTopology, curv: Curvatur
     sa = fe[two, order[:, 0]]
     sb = fe[two, order[:, 1]]
     seg2 = np.stack([sa, sb], 1)
-    snap2 = topo.edge_index(snap[sa], snap[sb])
+    snap2 = topo.edge_between(snap[sa], snap[sb])
     snap2[snap[sa] == snap[sb]] = -1
     # three crossings: each to the centroid node (index m + face)
     three = np.flatnonzero(n_cross == 3)
@@ -233,7 +234,7 @@ def _candidates(V: np.ndarray, F: np.ndarray, topo: MeshTopology, curv: Curvatur
     seg3 = np.stack([fe[three].ravel(), np.repeat(cen, 3)], 1)
     s3 = snap[fe[three]]  # (t, 3)
     s3n = np.roll(s3, -1, axis=1)
-    snap3 = topo.edge_index(s3.ravel(), s3n.ravel())
+    snap3 = topo.edge_between(s3.ravel(), s3n.ravel())
     snap3[(s3 == s3n).ravel()] = -1
     segments = np.concatenate([seg2, seg3]).astype(np.int64)
     snapped = np.concatenate([snap2, snap3]).astype(np.int64)

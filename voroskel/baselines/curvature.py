@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import igl
 import numpy as np
 
-from voroskel.baselines.common import mesh_edges, ring_pairs
+from voroskel.baselines.common import ring_pairs
+from voroskel.mesh.adjacency import Topology
 
 #: libigl's own default neighbourhood (a 5-ring of vertices for the quadric fit).
 DEFAULT_RADIUS = 5
@@ -84,7 +85,7 @@ def principal_curvatures(V: np.ndarray, F: np.ndarray,
     return Curvature(k_max=k1, k_min=k2, d_max=d1, d_min=d2, bad=bad)
 
 
-def curvature_derivatives(V: np.ndarray, F: np.ndarray, curv: Curvature,
+def curvature_derivatives(mesh: Topology, curv: Curvature,
                           rings: int = DEFAULT_DERIVATIVE_RINGS) -> Curvature:
     """Fill ``curv.e_max`` and ``curv.e_min`` by local quadratic fits (returns ``curv``).
 
@@ -97,10 +98,9 @@ def curvature_derivatives(V: np.ndarray, F: np.ndarray, curv: Curvature,
     field is curved (at the crest itself); vertices flagged ``bad`` neither give nor
     get values.
     """
-    V = np.asarray(V, dtype=np.float64)
+    V = mesh.V
     n = len(V)
-    edges = mesh_edges(F, n).edges
-    rows, cols = ring_pairs(edges, n, rings)
+    rows, cols = ring_pairs(mesh.ev, n, rings)
     use = ~curv.bad[cols] & ~curv.bad[rows]
     rows, cols = rows[use], cols[use]
     dp = V[cols] - V[rows]

@@ -19,8 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from voroskel.baselines.common import Detector, Features, mesh_edges
+from voroskel.baselines.common import Detector, Features
 from voroskel.baselines.curvature import DEFAULT_RADIUS, Curvature, principal_curvatures
+from voroskel.mesh.adjacency import Topology
 
 #: Default percentile: the top 10 % of vertices by curvature, chosen a priori.
 DEFAULT_PERCENTILE = 90.0
@@ -52,7 +53,7 @@ def detect(V: np.ndarray, F: np.ndarray, percentile: float = DEFAULT_PERCENTILE,
     F = np.asarray(F, dtype=np.int64)
     curv = curvature if curvature is not None else principal_curvatures(V, F, radius)
     t1 = time.perf_counter()
-    edges = mesh_edges(F, len(V)).edges
+    edges = Topology.from_arrays(V, F).ev
     out = select(V, edges, curv, percentile)
     out.params["radius"] = radius
     out.timings.update(curvature=t1 - t0, total=time.perf_counter() - t0)
@@ -101,15 +102,11 @@ class CurvatureThresholdDetector:
         return out
 
 
-def prepare(V: np.ndarray, F: np.ndarray, radius: int = DEFAULT_RADIUS
-            ) -> CurvatureThresholdDetector:
-    """Curvatures and edges of ``(V, F)``, for any number of percentiles."""
+def prepare(mesh: Topology, radius: int = DEFAULT_RADIUS) -> CurvatureThresholdDetector:
+    """Curvatures and edges of ``mesh``, for any number of percentiles."""
     t0 = time.perf_counter()
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
-    curv = principal_curvatures(V, F, radius)
-    return CurvatureThresholdDetector(V, mesh_edges(F, len(V)).edges, curv,
-                                      time.perf_counter() - t0)
+    curv = principal_curvatures(mesh.V, mesh.F, radius)
+    return CurvatureThresholdDetector(mesh.V, mesh.ev, curv, time.perf_counter() - t0)
 
 
 #: The registry record (:data:`voroskel.baselines.DETECTORS`).

@@ -19,36 +19,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from voroskel.baselines.common import Detector, Features, face_normals, mesh_edges
+from voroskel.baselines.common import Detector, Features, face_normals
+from voroskel.mesh.adjacency import Topology
 
 #: Default threshold, degrees: the usual auto-smooth/crease angle of modelling tools
 #: (e.g. Blender's 30 degrees), chosen before looking at any benchmark mesh.
 DEFAULT_ANGLE = 30.0
 
 
-def edge_dihedral(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def edge_dihedral(mesh: Topology) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Dihedral (turning) angle and convexity of every edge.
 
     Returns
     -------
     edges : (m, 2) int array
-        As :func:`voroskel.baselines.common.mesh_edges`.
+        ``mesh.ev``.
     angle : (m,) float array
         Degrees in ``[0, 180]``; NaN on boundary edges.
     convex : (m,) bool array
         True where the edge bends outward (False for concave, flat or boundary edges).
     """
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
-    topo = mesh_edges(F, len(V))
+    V, F = mesh.V, mesh.F
     N = face_normals(V, F)
-    f0, f1 = topo.edge_faces[:, 0], topo.edge_faces[:, 1]
+    f0, f1 = mesh.ef[:, 0], mesh.ef[:, 1]
     inner = f1 >= 0
     g1 = np.where(inner, f1, f0)
     cosang = np.clip((N[f0] * N[g1]).sum(axis=1), -1.0, 1.0)
     angle = np.where(inner, np.degrees(np.arccos(cosang)), np.nan)
     # the vertex of f1 not on the edge, against the plane of f0
-    e = topo.edges
+    e = mesh.ev
     tri = F[g1]
     far = tri[np.arange(len(e)), np.argmax((tri != e[:, :1]) & (tri != e[:, 1:]), axis=1)]
     height = ((V[far] - V[e[:, 0]]) * N[f0]).sum(axis=1)
@@ -73,8 +72,9 @@ def detect(V: np.ndarray, F: np.ndarray, angle: float = DEFAULT_ANGLE) -> Featur
         On the input mesh; ``params`` holds the threshold.
     """
     t0 = time.perf_counter()
-    edges, ang, convex = edge_dihedral(V, F)
-    out = select(np.asarray(V, dtype=np.float64), edges, ang, convex, angle)
+    mesh = Topology.from_arrays(np.asarray(V, dtype=np.float64), np.asarray(F, np.int64))
+    edges, ang, convex = edge_dihedral(mesh)
+    out = select(mesh.V, edges, ang, convex, angle)
     out.timings["total"] = time.perf_counter() - t0
     return out
 
@@ -113,10 +113,10 @@ class DihedralDetector:
         return select(self.V, self.edges, self.angle_deg, self.convex, angle)
 
 
-def prepare(V: np.ndarray, F: np.ndarray) -> DihedralDetector:
-    """Dihedral angles of ``(V, F)``, for any number of thresholds."""
-    edges, ang, convex = edge_dihedral(V, F)
-    return DihedralDetector(np.asarray(V, dtype=np.float64), edges, ang, convex)
+def prepare(mesh: Topology) -> DihedralDetector:
+    """Dihedral angles of ``mesh``, for any number of thresholds."""
+    edges, ang, convex = edge_dihedral(mesh)
+    return DihedralDetector(mesh.V, edges, ang, convex)
 
 
 #: The registry record (:data:`voroskel.baselines.DETECTORS`).

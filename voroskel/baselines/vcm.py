@@ -10,7 +10,7 @@ Conventions
   of the mesh (:mod:`voroskel.baselines.covariance`; the mesh connectivity plays no part here).
 * A vertex is a **feature vertex** when ``λ1 / (λ0 + λ1 + λ2) >= threshold``
   (eigenvalues increasing; CGAL's test, inclusive), and a **feature edge** is a mesh
-  edge (:func:`voroskel.baselines.common.mesh_edges`) whose two ends are feature
+  edge (of the shared :class:`voroskel.mesh.adjacency.Topology`) whose two ends are feature
   vertices.
 * **Ridge or ravine** (CGAL does not say): the VCM normal of a vertex (eigenvector of
   ``λ2``) is turned to agree with its area-weighted mesh normal (outward on an outward
@@ -51,7 +51,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from voroskel.baselines import covariance as vcov
-from voroskel.baselines.common import Detector, Features, mesh_edges, ring_pairs
+from voroskel.baselines.common import Detector, Features, ring_pairs
+from voroskel.mesh.adjacency import Topology
 
 #: Offset radius ``R`` in mean edge lengths (CGAL's example: 0.2 on fandisk, 1.85 h).
 DEFAULT_OFFSET_RADIUS = 2.0
@@ -115,15 +116,14 @@ class VCMDetector:
         return out
 
 
-def prepare(V: np.ndarray, F: np.ndarray, offset_radius: float = DEFAULT_OFFSET_RADIUS,
+def prepare(mesh: Topology, offset_radius: float = DEFAULT_OFFSET_RADIUS,
             convolution_radius: float = DEFAULT_CONVOLUTION_RADIUS,
             spacing: float = DEFAULT_SPACING) -> VCMDetector:
-    """VCM, feature measure, normals and heights of the vertices of ``(V, F)``.
+    """VCM, feature measure, normals and heights of the vertices of ``mesh``.
 
     Parameters
     ----------
-    V : (n, 3) float array
-    F : (f, 3) int array
+    mesh : Topology
         Outward-oriented triangles.
     offset_radius, convolution_radius, spacing : float
         ``R``, ``r`` and the quadrature step, in mean edge lengths.
@@ -132,12 +132,10 @@ def prepare(V: np.ndarray, F: np.ndarray, offset_radius: float = DEFAULT_OFFSET_
     -------
     VCMDetector
     """
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
+    V, F, edges = mesh.V, mesh.F, mesh.ev
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    edges = mesh_edges(F, len(V)).edges
-    h = float(np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1).mean())
+    h = float(mesh.edge_lengths.mean())
     R, r = offset_radius * h, convolution_radius * h
     cov, empty = vcov.voronoi_covariance(V, R, spacing * h, return_empty=True)
     t1 = time.perf_counter()
@@ -189,7 +187,8 @@ def detect(V: np.ndarray, F: np.ndarray, threshold: float = DEFAULT_THRESHOLD,
         On the input mesh; ``params`` holds the radii (relative and absolute), the
         threshold and the number of empty quadrature cells.
     """
-    return prepare(V, F, offset_radius, convolution_radius, spacing).select(threshold)
+    mesh = Topology.from_arrays(np.asarray(V, dtype=np.float64), np.asarray(F, np.int64))
+    return prepare(mesh, offset_radius, convolution_radius, spacing).select(threshold)
 
 
 #: The registry record (:data:`voroskel.baselines.DETECTORS`).

@@ -130,6 +130,7 @@ from voroskel.baselines.dihedral import edge_dihedral
 from voroskel.datasets import shapes
 from voroskel.datasets.metrics import RAVINE, RIDGE, Truth
 from voroskel.mesh import read_mesh_arrays
+from voroskel.mesh.adjacency import Topology
 
 #: Dihedral angle (degrees) above which a fandisk edge is a crease of the truth.
 FANDISK_CREASE_DEG = 15.0
@@ -227,12 +228,11 @@ def twin_case(n_rings: int = 32, n_around: int = 96) -> tuple[np.ndarray, np.nda
 def _labelled_edges(V: np.ndarray, F: np.ndarray, edges: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray]:
     """RIDGE/RAVINE label of given edges by convexity on ``(V, F)``."""
-    e_all, _, convex = edge_dihedral(V, F)
-    n = len(V)
-    key = e_all[:, 0] * n + e_all[:, 1]
+    mesh = Topology.from_arrays(V, F)
+    _, _, convex = edge_dihedral(mesh)
     lo, hi = np.minimum(edges[:, 0], edges[:, 1]), np.maximum(edges[:, 0], edges[:, 1])
-    pos = np.searchsorted(key, lo * n + hi)
-    if not np.array_equal(key[np.clip(pos, 0, len(key) - 1)], lo * n + hi):
+    pos = mesh.edge_between(lo, hi)
+    if (pos < 0).any():
         raise ValueError("some truth edges are not edges of the mesh")
     return np.stack([lo, hi], 1), np.where(convex[pos], RIDGE, RAVINE)
 
@@ -252,7 +252,7 @@ def mechpart_case(data: Path) -> tuple[np.ndarray, np.ndarray, Truth]:
 def fandisk_case(data: Path) -> tuple[np.ndarray, np.ndarray, Truth]:
     """fandisk.obj with its creases (dihedral angle > 15 degrees), split by convexity."""
     V, F = read_mesh_arrays(Path(data) / "fandisk.obj")
-    e, ang, convex = edge_dihedral(V, F)
+    e, ang, convex = edge_dihedral(Topology.from_arrays(V, F))
     sharp = np.nan_to_num(ang) > FANDISK_CREASE_DEG
     labels = np.where(convex[sharp], RIDGE, RAVINE)
     truth = Truth.from_edges("fandisk", V, e[sharp], labels, average_edge_length(V, F),

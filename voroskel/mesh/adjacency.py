@@ -144,6 +144,14 @@ class Topology:
         return np.where((key[pos] == q) & (a != b), order[pos], -1)
 
     @cached_property
+    def side_edges(self) -> np.ndarray:
+        """(f, 3) rows of the edges of the sides ``(F0, F1)``, ``(F1, F2)``, ``(F2, F0)``
+        of every face, in that order."""
+        F = self.F
+        return np.stack([self.edge_between(F[:, a], F[:, b])
+                         for a, b in ((0, 1), (1, 2), (2, 0))], axis=1)
+
+    @cached_property
     def ring(self) -> sp.csr_matrix:
         """(n, n) CSR matrix of ones joining each vertex to itself and its neighbours."""
         return ring_matrix(self.ev, len(self.V))
