@@ -181,15 +181,14 @@ def test_sensitivity_moves_every_strength_threshold_at_once() -> None:
     assert s.sensitivity == 1.0
     assert s.creases.band_strength == r.creases.band_strength / 2
     assert s.creases.seed_strength == r.creases.seed_strength / 2
-    assert s.creases.exact_angle == r.creases.exact_angle / 2
+    assert s.creases.exact_angle == r.creases.exact_angle  # not a strength: see the doc
     assert s.crests.weak_strength == r.crests.weak_strength / 2
     assert s.crests.strong_strength == r.crests.strong_strength / 2
     # and nothing else
     for sec in ("noise", "creases", "crests"):
         a, b = getattr(r, sec), getattr(s, sec)
         moved = {f.name for f in dataclasses.fields(a) if getattr(a, f.name) != getattr(b, f.name)}
-        assert moved <= {"band_strength", "seed_strength", "exact_angle", "weak_strength",
-                         "strong_strength"}
+        assert moved <= {"band_strength", "seed_strength", "weak_strength", "strong_strength"}
 
 
 def test_presets() -> None:

@@ -187,8 +187,8 @@ class CreaseParams:
         "Nearly collinear points span no plane (a vertex of an uneven mesh with one to "
         "three neighbours in its ball).", low=0.0)
     exact_angle: float = _f(
-        30.0, "Smallest dihedral angle (degrees) of an exact crease edge (before "
-        "sensitivity).", "The usual CAD feature angle.", above=0.0, high=180.0)
+        30.0, "Smallest dihedral angle (degrees) of an exact crease edge.",
+        "The usual CAD feature angle.", above=0.0, high=180.0)
     exact_z: float = _f(
         6.0, "An exact crease edge's dihedral angle exceeds this many standard deviations "
         "of the angle noise alone would give it.",
@@ -297,9 +297,11 @@ class RobustParams:
     """The robust ridges and ravines (:mod:`voroskel.robust`): one knob and the stages.
 
     ``sensitivity`` moves every strength threshold at once: creases' band and seed
-    (m2), crests' weak and strong strengths and the exact crease angle are divided by
-    it, so 2 draws more and fainter lines, 0.5 fewer and surer ones; 1 is the
-    calibrated default (:meth:`scaled`).
+    (m2) and crests' weak and strong strengths are divided by it, so 2 draws more and
+    fainter lines, 0.5 fewer and surer ones; 1 is the calibrated default
+    (:meth:`scaled`). The exact creases of clean meshes keep their angle: scaled too,
+    a smaller angle let the facets of curved CAD faces in and broke the creases' curve
+    test (measured: the clean block's lines fell from 507 to 406 edge lengths at 2).
     """
 
     sensitivity: float = _f(
@@ -334,8 +336,7 @@ class RobustParams:
         return dataclasses.replace(
             self, sensitivity=1.0,
             creases=dataclasses.replace(cr, band_strength=cr.band_strength / s,
-                                        seed_strength=cr.seed_strength / s,
-                                        exact_angle=min(cr.exact_angle / s, 180.0)),
+                                        seed_strength=cr.seed_strength / s),
             crests=dataclasses.replace(ct, weak_strength=ct.weak_strength / s,
                                        strong_strength=ct.strong_strength / s))
 
@@ -529,7 +530,6 @@ class Params:
             d["robust"]["thresholds_used"] = {
                 "creases_band_strength": s.creases.band_strength,
                 "creases_seed_strength": s.creases.seed_strength,
-                "creases_exact_angle": s.creases.exact_angle,
                 "crests_weak_strength": s.crests.weak_strength,
                 "crests_strong_strength": s.crests.strong_strength}
         return d
