@@ -134,35 +134,65 @@ cdef void tilt(const double *fr, const double *c, double *m) noexcept nogil:
         m[a] /= s
 
 
-cdef inline void basis(double u, double v, double *phi) noexcept nogil:
-    phi[0] = 1.0; phi[1] = u; phi[2] = v
-    phi[3] = 0.5 * u * u; phi[4] = u * v; phi[5] = 0.5 * v * v
+cdef void moments(int K, const double *w, const double *u, const double *v,
+                  double *S) noexcept nogil:
+    """The 15 weighted moments sum w u^p v^q, p + q <= 4, of the quadric basis
+    phi = [1, u, v, u^2/2, uv, v^2/2] (every entry of sum w phi phi^T is one of them):
+    S = [00, 10, 01, 20, 11, 02, 30, 21, 12, 03, 40, 31, 22, 13, 04]."""
+    cdef int k, a
+    cdef double wk, wu, wv, wuu, wvv, uv
+    for a in range(15):
+        S[a] = 0.0
+    for k in range(K):
+        wk = w[k]
+        if wk == 0.0:
+            continue
+        wu = wk * u[k]
+        wv = wk * v[k]
+        wuu = wu * u[k]
+        wvv = wv * v[k]
+        uv = u[k] * v[k]
+        S[0] += wk; S[1] += wu; S[2] += wv
+        S[3] += wuu; S[4] += wu * v[k]; S[5] += wvv
+        S[6] += wuu * u[k]; S[7] += wuu * v[k]; S[8] += wvv * u[k]; S[9] += wvv * v[k]
+        S[10] += wuu * u[k] * u[k]; S[11] += wuu * uv; S[12] += wuu * v[k] * v[k]
+        S[13] += wvv * uv; S[14] += wvv * v[k] * v[k]
 
 
-cdef void fit(int K, const double *w, const double *u, const double *v, const double *y,
-              double ridge, double *c) noexcept nogil:
-    """Weighted least-squares quadric y(u, v): the normal equations by a Cholesky with the
-    relative Tikhonov term (robust.linalg.solve_spd, crests._solve)."""
-    cdef double M[36]
-    cdef double b[6]
-    cdef double phi[6]
-    cdef double L[36]
-    cdef double inv[6]
-    cdef double z[6]
-    cdef int k, a, bb, i
-    cdef double s, reg = 0.0
-    for a in range(36):
-        M[a] = 0.0
+cdef void rhs(int K, const double *w, const double *u, const double *v, const double *y,
+              double *b) noexcept nogil:
+    """sum w y phi."""
+    cdef int k, a
+    cdef double wy
     for a in range(6):
         b[a] = 0.0
     for k in range(K):
-        if w[k] == 0.0:
+        wy = w[k] * y[k]
+        if wy == 0.0:
             continue
-        basis(u[k], v[k], phi)
-        for a in range(6):
-            b[a] += phi[a] * w[k] * y[k]
-            for bb in range(a + 1):
-                M[6 * a + bb] += phi[a] * w[k] * phi[bb]
+        b[0] += wy; b[1] += wy * u[k]; b[2] += wy * v[k]
+        b[3] += wy * u[k] * u[k]; b[4] += wy * u[k] * v[k]; b[5] += wy * v[k] * v[k]
+    b[3] *= 0.5
+    b[5] *= 0.5
+
+
+cdef void solve(const double *S, const double *b, double ridge, double *c) noexcept nogil:
+    """The normal equations sum w phi phi^T c = b from the moments S, by a Cholesky with
+    the relative Tikhonov term (robust.linalg.solve_spd, crests._solve)."""
+    cdef double M[36]
+    cdef double L[36]
+    cdef double inv[6]
+    cdef double z[6]
+    cdef int a, bb, i
+    cdef double s, reg = 0.0
+    # the lower triangle of sum w phi phi^T, row by row
+    M[0] = S[0]
+    M[6] = S[1]; M[7] = S[3]
+    M[12] = S[2]; M[13] = S[4]; M[14] = S[5]
+    M[18] = 0.5 * S[3]; M[19] = 0.5 * S[6]; M[20] = 0.5 * S[7]; M[21] = 0.25 * S[10]
+    M[24] = S[4]; M[25] = S[7]; M[26] = S[8]; M[27] = 0.5 * S[11]; M[28] = S[12]
+    M[30] = 0.5 * S[5]; M[31] = 0.5 * S[8]; M[32] = 0.5 * S[9]; M[33] = 0.25 * S[12]
+    M[34] = 0.5 * S[13]; M[35] = 0.25 * S[14]
     for a in range(6):
         reg += M[7 * a]
     reg = ridge * reg + 1e-300
@@ -188,11 +218,18 @@ cdef void fit(int K, const double *w, const double *u, const double *v, const do
         c[a] = s * inv[a]
 
 
+cdef void fit(int K, const double *w, const double *u, const double *v, const double *y,
+              double ridge, double *c) noexcept nogil:
+    """Weighted least-squares quadric y(u, v) (crests._solve of the _Design sums)."""
+    cdef double S[15]
+    cdef double b[6]
+    moments(K, w, u, v, S)
+    rhs(K, w, u, v, y, b)
+    solve(S, b, ridge, c)
+
+
 cdef inline double value(const double *c, double u, double v) noexcept nogil:
-    cdef double phi[6]
-    basis(u, v, phi)
-    return (phi[0] * c[0] + phi[1] * c[1] + phi[2] * c[2] + phi[3] * c[3]
-            + phi[4] * c[4] + phi[5] * c[5])
+    return c[0] + c[1] * u + c[2] * v + 0.5 * c[3] * u * u + c[4] * u * v + 0.5 * c[5] * v * v
 
 
 cdef void project(int K, const double *fr, const double *D, double *u, double *v,
@@ -349,6 +386,8 @@ def fit_kfields(const double[:, ::1] P, const double[:, ::1] foot, const double[
     cdef double *y = buf + 4 * most
     cdef double c[6]
     cdef double X[3]
+    cdef double S[15]
+    cdef double b[6]
     cdef double dd, q, wsum, rms, res
     try:
         with nogil:
@@ -371,11 +410,13 @@ def fit_kfields(const double[:, ::1] P, const double[:, ::1] foot, const double[
                     v[k] = d2[i, 0] * X[0] + d2[i, 1] * X[1] + d2[i, 2] * X[2]
                 if wsum < 1e-30:
                     wsum = 1e-30
+                moments(K, wd, u, v, S)  # the plain fit's system, the same for both fields
                 for field in range(2):
                     for k in range(K):
                         j = indices[start + k]
                         y[k] = k1[j] if field == 0 else k2[j]
-                    fit(K, wd, u, v, y, ridge, c)
+                    rhs(K, wd, u, v, y, b)
+                    solve(S, b, ridge, c)
                     for it in range(rounds):
                         rms = 0.0
                         for k in range(K):

@@ -354,9 +354,13 @@ def pairs_within(X: np.ndarray, pairs: np.ndarray, radius: float) -> np.ndarray:
     -------
     (k, 2) int array
     """
-    d = X[pairs[:, 0]] - X[pairs[:, 1]]
-    return pairs[(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2]
-                 <= radius * radius]
+    a, b = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
+    d2 = np.zeros(len(pairs))
+    for c in range(3):  # column by column: gathers from one contiguous column are faster
+        col = np.ascontiguousarray(X[:, c])
+        d = col[a] - col[b]
+        d2 += d * d
+    return pairs[d2 <= radius * radius]
 
 
 def pca_votes(X: np.ndarray, F: np.ndarray, area: np.ndarray, vn: np.ndarray,
