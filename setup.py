@@ -15,6 +15,10 @@ try:
 except ImportError:  # the build needs Cython (pyproject.toml); a plain sdist use has none
     cythonize = None
 
+#: Optimize, but keep IEEE rounding (no -ffast-math, no fused multiply-add): the kernels
+#: agree with their numpy counterparts to rounding on every machine. sqrt without errno
+#: only drops a branch, not a bit of any result.
+COMPILE_ARGS = ["-O3", "-ffp-contract=off", "-fno-math-errno"]
 #: Checks left out of the compiled loops: every index is checked by the Python caller.
 DIRECTIVES = {"language_level": 3, "boundscheck": False, "wraparound": False,
               "cdivision": True, "initializedcheck": False}
@@ -26,7 +30,7 @@ def native_extensions() -> list[Extension]:
     if cythonize is None or not sources:
         return []
     exts = [Extension(f"voroskel._native.{p.stem}", [p.as_posix()], optional=True,
-                      extra_compile_args=["-O3"]) for p in sources]
+                      extra_compile_args=COMPILE_ARGS) for p in sources]
     built = cythonize(exts, compiler_directives=DIRECTIVES, quiet=True)
     for ext in built:
         ext.optional = True

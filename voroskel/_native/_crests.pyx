@@ -435,3 +435,35 @@ def fit_kfields(const double[:, ::1] P, const double[:, ::1] foot, const double[
                         k2ss[i] = c[5]
     finally:
         free(buf)
+
+
+def ball_rows(const int32_t[:, ::1] pairs, Py_ssize_t n, int64_t[::1] indptr,
+              int32_t[::1] indices) -> None:
+    """CSR rows of every point's ball from its pairs, the point itself included, in place
+    (crests._ball's sparse-matrix pass): row ``i`` lists the partners of the pairs
+    ``(i, j)``, then of the pairs ``(j, i)``, in pair order, then ``i``. ``indptr`` has
+    ``n + 1`` entries, ``indices`` ``2 len(pairs) + n``."""
+    cdef Py_ssize_t k, i, m = pairs.shape[0]
+    cdef int64_t *fill = <int64_t *> malloc(max(n, 1) * sizeof(int64_t))
+    if fill == NULL:
+        raise MemoryError()
+    try:
+        with nogil:
+            for i in range(n + 1):
+                indptr[i] = 0
+            for k in range(m):
+                indptr[pairs[k, 0] + 1] += 1
+                indptr[pairs[k, 1] + 1] += 1
+            for i in range(n):
+                indptr[i + 1] += indptr[i] + 1  # + 1: the point itself
+                fill[i] = indptr[i]
+            for k in range(m):
+                indices[fill[pairs[k, 0]]] = pairs[k, 1]
+                fill[pairs[k, 0]] += 1
+            for k in range(m):
+                indices[fill[pairs[k, 1]]] = pairs[k, 0]
+                fill[pairs[k, 1]] += 1
+            for i in range(n):
+                indices[fill[i]] = <int32_t>i
+    finally:
+        free(fill)

@@ -278,6 +278,12 @@ def _ball(tree: cKDTree, n: int, radius: float) -> tuple[np.ndarray, np.ndarray]
     """CSR rows (``indptr`` int64, ``indices`` int32) of every vertex's ball, itself
     included (the order within a row is that of the pairs)."""
     p = tree.query_pairs(radius, output_type="ndarray").astype(np.int32)
+    native = _native.compiled("_crests")
+    if native is not None:  # the same rows in one counting pass, without the COO arrays
+        indptr = np.empty(n + 1, dtype=np.int64)
+        indices = np.empty(2 * len(p) + n, dtype=np.int32)
+        native.ball_rows(p, n, indptr, indices)
+        return indptr, indices
     own = np.arange(n, dtype=np.int32)
     a = sp.coo_matrix((np.ones(2 * len(p) + n, dtype=np.int8),
                        (np.concatenate([p[:, 0], p[:, 1], own]),
