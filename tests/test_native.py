@@ -21,7 +21,7 @@ from voroskel._native import delaunay_worker
 from voroskel.datasets import shapes
 from voroskel.errors import DegenerateInputError
 from voroskel.mesh import adjacency, topology
-from voroskel.skeleton import poles, smoothing, voronoi
+from voroskel.skeleton import poles, voronoi
 
 ROOT = Path(__file__).resolve().parent.parent
 RTOL = 1e-9
@@ -117,7 +117,7 @@ def test_components_are_scipys(seed: int) -> None:
     np.testing.assert_array_equal(*empty)
 
 
-# ---- chains, smoothing --------------------------------------------------------------
+# ---- chains -----------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -136,23 +136,7 @@ def test_polylines_are_the_graph_search_chains(seed: int, with_points: bool) -> 
     assert _both(adjacency.polylines, ev, np.zeros(len(ev), dtype=bool), len(V)) == ([], [])
 
 
-@pytest.mark.parametrize("step", [0.5, 1.0, 0.3])
-@pytest.mark.parametrize("iterations", [1, 6])
-def test_uniform_smoothing_is_the_sparse_products(step: float, iterations: int) -> None:
-    V, F = shapes.torus(n_major=60, n_minor=24)
-    top = topology.edge_topology(F, len(V))
-    rng = np.random.default_rng(7)
-    X = V + 5.0 + rng.normal(scale=0.05, size=V.shape)  # off the origin: rtol is fair
-    X[rng.random(len(V)) < 0.05] = np.nan  # undefined poles
-    valid = np.isfinite(X[F]).all(axis=(1, 2)) & (rng.random(len(F)) > 0.1)
-    got, want = _both(smoothing.laplacian_smooth, X, F, valid, iterations, step, "uniform",
-                      top.edges, top.edge_faces)
-    np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
-    np.testing.assert_allclose(got, want, rtol=RTOL)
-    assert not np.allclose(got[np.isfinite(got)], X[np.isfinite(X)], rtol=1e-6)
-
-
-# ---- circumcenters, poles -----------------------------------------------------------
+# ---- poles -----------------------------------------------------------------------
 
 
 def _tetrahedra(seed: int, n: int = 3000) -> tuple[np.ndarray, ...]:
@@ -160,21 +144,6 @@ def _tetrahedra(seed: int, n: int = 3000) -> tuple[np.ndarray, ...]:
     P = rng.normal(size=(n, 3)) + 3.0
     tet = voronoi.delaunay(P, "qhull")
     return P, tet.tets, tet.neighbors
-
-
-def test_circumcenters_are_the_numpy_ones() -> None:
-    P, tets, _ = _tetrahedra(0)
-    # degenerate ones: a flat tetrahedron and one with a repeated corner
-    P = np.vstack([P, [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]])
-    n = len(P)
-    tets = np.vstack([tets, [[n - 4, n - 3, n - 2, n - 1], [0, 0, 1, 2]]]).astype(np.int32)
-    (c, r, ok), (c0, r0, ok0) = _both(voronoi.circumcenters, P, tets, 1e-10, 512)
-    np.testing.assert_array_equal(ok, ok0)
-    assert not ok[-2:].any() and ok.mean() > 0.99
-    np.testing.assert_allclose(c, c0, rtol=RTOL)  # NaN where NaN
-    np.testing.assert_allclose(r, r0, rtol=RTOL)
-    empty = _both(voronoi.circumcenters, P, np.zeros((0, 4), dtype=np.int32))
-    assert all(len(a) == 0 for a in (*empty[0], *empty[1]))
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -227,17 +196,42 @@ def test_the_local_delaunay_check_of_a_neighbour_that_does_not_name_it_back() ->
     assert none[0].dtype == bool and len(none[0]) == len(none[1]) == 0
 
 
-def test_the_touching_tetrahedra_are_the_flagged_corners() -> None:
-    mod = _native.compiled("_poles")
-    rng = np.random.default_rng(5)
-    tets = rng.integers(0, 500, (4000, 4)).astype(np.int32)
-    flags = rng.random(500) < 0.01
-    want = np.unique(np.flatnonzero(flags[tets.ravel()]) // 4)
-    assert len(want) > 10
-    np.testing.assert_array_equal(mod.touching(tets, flags.view(np.int8)), want)
-    assert len(mod.touching(tets, np.zeros(500, dtype=np.int8))) == 0
-    with pytest.raises(ValueError, match="range"):
-        mod.touching(tets, flags[:100].view(np.int8))  # corners past the last flag
+_PIPELINE = """
+import sys
+import numpy as np
+import voroskel
+from voroskel.datasets import shapes
+out = {}
+for name, mesh in (("ellipsoid", shapes.ellipsoid(seed=3)), ("block", shapes.demo_shape())):
+    r = voroskel.extract(mesh, voroskel.Params(method="paper", backend="qhull"))
+    for k in ("v:pole_inner", "v:pole_outer", "v:normal", "e:ridge", "e:ravine"):
+        out[f"{name} {k}"] = r.array(k)
+    for side in ("inner", "outer"):
+        for k in ("e:cos_phi", "e:kept", "v:distance"):
+            out[f"{name} {side} {k}"] = getattr(r, side).array(k)
+    out[f"{name} ridges"] = np.concatenate([*r.ridges, *r.ravines])
+np.savez(sys.argv[1], **out)
+"""
+
+
+@pytest.mark.slow
+def test_the_pipeline_gives_the_same_without_the_kernels(tmp_path: Path) -> None:
+    # the paper's method: every stage of it that has a kernel is one of these (the
+    # robust detectors' kernels have their own tests); Qhull, so the empty-ball check runs
+    def run(flag: str) -> dict[str, np.ndarray]:
+        env = {**os.environ, "VOROSKEL_KERNELS": flag}
+        path = tmp_path / f"{flag}.npz"
+        subprocess.run([sys.executable, "-c", _PIPELINE, str(path)], cwd=ROOT, env=env,
+                       timeout=600, check=True)
+        return dict(np.load(path))
+
+    got, want = run("1"), run("0")
+    assert got.keys() == want.keys()
+    for key, a in got.items():
+        if a.dtype.kind == "f":  # an absolute floor for coordinates that cancel to zero
+            np.testing.assert_allclose(a, want[key], rtol=RTOL, atol=1e-12, err_msg=key)
+        else:  # the feature lines and masks: the same
+            np.testing.assert_array_equal(a, want[key], err_msg=key)
 
 
 # ---- the Delaunay worker process ------------------------------------------------------

@@ -1,5 +1,5 @@
-"""Compiled kernels of the mesh stages: halfedge twins, fans, edges, components, chains
-and the uniform smoothing flow.
+"""Compiled kernels of the mesh stages: halfedge twins, fans, edges, components and the
+chains of the polylines.
 
 Each is the counterpart of numpy code at its call site (named in its docstring), which
 stays the reference: integer outputs are the same, floating ones agree to rounding.
@@ -7,7 +7,6 @@ Arguments are C-contiguous arrays of the stated types; indices are checked here.
 """
 
 from libc.stdint cimport int32_t, int64_t
-from libc.stdlib cimport free, malloc
 
 import numpy as np
 
@@ -300,70 +299,3 @@ def chain_walk(Py_ssize_t n, const int64_t[:, ::1] edges, const char[::1] is_end
     if status < 0:
         raise ValueError("chain_walk: a node index out of range")
     return None if status else (seq_arr[:pos], off_arr[:chains + 1])
-
-
-def uniform_smooth(const int64_t[:, ::1] edges, double step, Py_ssize_t iterations,
-                   double[:, ::1] Y):
-    """``iterations`` explicit steps of the uniform Laplacian flow on ``Y`` (n, 3), in place.
-
-    Counterpart of the sparse products of :func:`voroskel.skeleton.smoothing.laplacian_smooth`:
-    ``y_i <- (1 - step) y_i + step * mean of its neighbours`` along ``edges`` (k, 2),
-    each pair once; a vertex without neighbours stays. Returns ``Y``.
-    """
-    cdef Py_ssize_t n = Y.shape[0], k = edges.shape[0], e, v, i, it
-    cdef int64_t[::1] start = np.zeros(n + 1, dtype=np.int64)
-    cdef int64_t[::1] nb = np.empty(2 * k, dtype=np.int64)
-    if n == 0:
-        return np.asarray(Y)
-    cdef double[:, ::1] Z = np.empty((n, 3))
-    cdef double *src = &Y[0, 0]
-    cdef double *dst = &Z[0, 0]
-    cdef double *tmp
-    cdef double scale, keep, s0, s1, s2
-    cdef int64_t a, b, j
-    cdef int status = 0
-    with nogil:
-        for e in range(k):  # neighbour rows (CSR) by a counting sort
-            a, b = edges[e, 0], edges[e, 1]
-            if a < 0 or a >= n or b < 0 or b >= n:
-                status = -1
-                break
-            start[a + 1] += 1
-            start[b + 1] += 1
-        if status == 0:
-            for v in range(n):
-                start[v + 1] += start[v]
-            for e in range(k):
-                a, b = edges[e, 0], edges[e, 1]
-                nb[start[a]] = b
-                start[a] += 1
-                nb[start[b]] = a
-                start[b] += 1
-            for v in range(n, 0, -1):
-                start[v] = start[v - 1]
-            start[0] = 0
-        for it in range(iterations if status == 0 else 0):
-            for v in range(n):
-                a, b = start[v], start[v + 1]
-                scale = step / (b - a) if b > a else 0.0
-                keep = 1.0 - step if b > a else 1.0
-                s0 = keep * src[3 * v]
-                s1 = keep * src[3 * v + 1]
-                s2 = keep * src[3 * v + 2]
-                for i in range(a, b):
-                    j = 3 * nb[i]
-                    s0 += scale * src[j]
-                    s1 += scale * src[j + 1]
-                    s2 += scale * src[j + 2]
-                dst[3 * v] = s0
-                dst[3 * v + 1] = s1
-                dst[3 * v + 2] = s2
-            tmp = src
-            src = dst
-            dst = tmp
-        if src != &Y[0, 0]:  # an odd number of steps ends in Z
-            for i in range(3 * n):
-                dst[i] = src[i]
-    if status:
-        raise ValueError("uniform_smooth: a vertex index out of range")
-    return np.asarray(Y)

@@ -1,82 +1,16 @@
-"""Compiled kernels of the Voronoi stages: circumcenters and the choice of the poles.
+"""Compiled kernels of the pole stage: the farthest Voronoi vertices and the empty-ball
+check.
 
-Each is the counterpart of numpy code in :mod:`voroskel.skeleton.voronoi` or
-:mod:`voroskel.skeleton.poles` (named in its docstring), which stays the reference:
-integer outputs are the same up to the documented ties of rounding, floating ones
-agree to rounding. Arguments are C-contiguous arrays of the stated types; indices are
-checked here. The GIL is released, so calls on disjoint parts may run in threads.
+Each is the counterpart of numpy code in :mod:`voroskel.skeleton.poles` (named in its
+docstring), which stays the reference: the outputs are the same up to the documented
+rounding case. Arguments are C-contiguous arrays of the stated types; indices are
+checked here. The GIL is released.
 """
 
-from libc.math cimport INFINITY, NAN, fabs, isfinite, sqrt
+from libc.math cimport INFINITY, isfinite, sqrt
 from libc.stdint cimport int32_t, int64_t
 
 import numpy as np
-
-
-cdef inline void _sort4(int32_t *q) noexcept nogil:
-    # a five-comparison sorting network, as voronoi._sorted_corners
-    cdef int32_t x
-    if q[1] < q[0]:
-        x = q[0]; q[0] = q[1]; q[1] = x
-    if q[3] < q[2]:
-        x = q[2]; q[2] = q[3]; q[3] = x
-    if q[2] < q[0]:
-        x = q[0]; q[0] = q[2]; q[2] = x
-    if q[3] < q[1]:
-        x = q[1]; q[1] = q[3]; q[3] = x
-    if q[2] < q[1]:
-        x = q[1]; q[1] = q[2]; q[2] = x
-
-
-def circumcenters(const double[:, ::1] points, const int32_t[:, ::1] tets,
-                  double degenerate_tolerance, double[:, ::1] centers,
-                  double[::1] radii, char[::1] ok):
-    """Fill ``centers`` (m, 3), ``radii`` (m,) and ``ok`` (m,) for ``tets`` (m, 4).
-
-    Counterpart of :func:`voroskel.skeleton.voronoi.circumcenters` (see its Notes): the
-    corners sorted, the edges ``b, c, d`` from the first; a tetrahedron with
-    ``|det| <= degenerate_tolerance * |b| |c| |d|`` gets a NaN centre and radius.
-    ``ok`` is a bool array seen as bytes.
-    """
-    cdef Py_ssize_t n = points.shape[0], m = tets.shape[0], t
-    if centers.shape[0] != m or radii.shape[0] != m or ok.shape[0] != m:
-        raise ValueError("circumcenters: outputs of another length than tets")
-    cdef int32_t q[4]
-    cdef const double *A
-    cdef const double *B
-    cdef const double *C
-    cdef const double *D
-    cdef double bx, by, bz, cx, cy, cz, dx, dy, dz, u1, u2, u3, v1, v2, v3, w1, w2, w3
-    cdef double det, bb, cc, dd, inv, ox, oy, oz
-    cdef int status = 0
-    with nogil:
-        for t in range(m):
-            q[0], q[1], q[2], q[3] = tets[t, 0], tets[t, 1], tets[t, 2], tets[t, 3]
-            _sort4(q)
-            if q[0] < 0 or q[3] >= n:
-                status = -1
-                break
-            A, B = &points[q[0], 0], &points[q[1], 0]
-            C, D = &points[q[2], 0], &points[q[3], 0]
-            bx, by, bz = B[0] - A[0], B[1] - A[1], B[2] - A[2]
-            cx, cy, cz = C[0] - A[0], C[1] - A[1], C[2] - A[2]
-            dx, dy, dz = D[0] - A[0], D[1] - A[1], D[2] - A[2]
-            u1, u2, u3 = cy * dz - cz * dy, cz * dx - cx * dz, cx * dy - cy * dx
-            v1, v2, v3 = dy * bz - dz * by, dz * bx - dx * bz, dx * by - dy * bx
-            w1, w2, w3 = by * cz - bz * cy, bz * cx - bx * cz, bx * cy - by * cx
-            det = bx * u1 + by * u2 + bz * u3
-            bb = bx * bx + by * by + bz * bz
-            cc = cx * cx + cy * cy + cz * cz
-            dd = dx * dx + dy * dy + dz * dz
-            ok[t] = fabs(det) > degenerate_tolerance * sqrt(bb * cc * dd)
-            inv = 0.5 / det if ok[t] else NAN
-            ox = (bb * u1 + cc * v1 + dd * w1) * inv
-            oy = (bb * u2 + cc * v2 + dd * w2) * inv
-            oz = (bb * u3 + cc * v3 + dd * w3) * inv
-            centers[t, 0], centers[t, 1], centers[t, 2] = A[0] + ox, A[1] + oy, A[2] + oz
-            radii[t] = sqrt(ox * ox + oy * oy + oz * oz)
-    if status:
-        raise ValueError("circumcenters: a vertex index out of range")
 
 
 def farthest(Py_ssize_t n, const int32_t[:, ::1] tets, const double[::1] radii,
@@ -135,36 +69,6 @@ def farthest(Py_ssize_t n, const int32_t[:, ::1] tets, const double[::1] radii,
     if status:
         raise ValueError("farthest: a vertex index out of range")
     return best_arr
-
-
-def touching(const int32_t[:, ::1] tets, const char[::1] flags):
-    """Indices, ascending, of the tetrahedra with a corner whose flag is set, int64.
-
-    Counterpart of ``np.unique(np.flatnonzero(flags[tets.ravel()]) // 4)`` in
-    :func:`voroskel.skeleton.poles.classify_poles`; ``flags`` a bool array seen as bytes.
-    """
-    cdef Py_ssize_t m = tets.shape[0], n = flags.shape[0], t, count = 0
-    out_arr = np.empty(m, dtype=np.int64)
-    cdef int64_t[::1] out = out_arr
-    cdef int32_t w
-    cdef int k, hit, status = 0
-    with nogil:
-        for t in range(m):
-            hit = 0
-            for k in range(4):
-                w = tets[t, k]
-                if w < 0 or w >= n:
-                    status = -1
-                    break
-                hit = hit | (flags[w] != 0)
-            if status:
-                break
-            if hit:
-                out[count] = t
-                count += 1
-    if status:
-        raise ValueError("touching: a vertex index out of range")
-    return out_arr[:count].copy()
 
 
 def locally_delaunay(const double[:, ::1] points, const int32_t[:, ::1] tets,

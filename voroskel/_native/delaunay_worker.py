@@ -91,9 +91,10 @@ def start(backend: str = "tetgen") -> Job:
     OSError
         If the system refuses the process (run the Delaunay in process then).
     """
-    fds = [os.memfd_create("voroskel-points"), os.memfd_create("voroskel-result")]
+    fds: list[int] = []
     log = tempfile.TemporaryFile()  # the worker's stderr: read only if it fails
     try:
+        fds += [os.memfd_create("voroskel-points"), os.memfd_create("voroskel-result")]
         proc = subprocess.Popen(
             [sys.executable, "-m", "voroskel._native.delaunay_worker", str(fds[0]),
              str(fds[1]), str(os.getpid()), backend],
@@ -167,8 +168,11 @@ class Job:
     def _death(self, status: int) -> Exception:
         what = f"the Delaunay worker process (pid {self.pid})"
         if status < 0:
-            sig = signal.Signals(-status)
-            how = f"was killed by signal {-status} ({sig.name})"
+            try:
+                name = f" ({signal.Signals(-status).name})"
+            except ValueError:  # a signal Python has no name for
+                name = ""
+            how = f"was killed by signal {-status}{name}"
         else:
             how = f"exited with status {status}"
         message = f"{what} {how} before giving its result"

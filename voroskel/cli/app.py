@@ -95,9 +95,6 @@ def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``voroskel`` command; returns the exit status."""
-    from voroskel._native.allocator import reuse_freed_memory
-
-    reuse_freed_memory()  # before any thread: the skeletons run in two
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

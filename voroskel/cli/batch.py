@@ -238,13 +238,10 @@ def _finished_row(outdir: Path, label: str, since: float) -> dict[str, Any] | No
 
 
 def _ignore_sigint() -> None:
-    """Initialise a worker: Ctrl-C is the parent's; freed memory is reused, as in the CLI."""
+    """Initialise a worker: Ctrl-C is the parent's."""
     import signal
 
-    from voroskel._native.allocator import reuse_freed_memory
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    reuse_freed_memory()
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:

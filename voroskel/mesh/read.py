@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 
-from voroskel._native import kernels
 from voroskel.errors import MeshReadError
 from voroskel.mesh.cstreams import silenced_c_output
 
@@ -96,18 +95,9 @@ def _read(p: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _rows(block: bytes, usecols: Any = None, dtype: Any = np.float64) -> np.ndarray:
-    """Whitespace-separated rows of numbers as a 2D array (numpy's C parser).
-
-    The compiled parser (:func:`voroskel._native.kernels.text_rows`) reads the usual block to
-    the same numbers; whatever it is not sure of, numpy reads.
-    """
+    """Whitespace-separated rows of numbers as a 2D array (numpy's C parser)."""
     import io
 
-    if kernels.AVAILABLE and (usecols is None or tuple(usecols) == tuple(range(len(usecols)))):
-        fast = kernels.text_rows(block, len(usecols) if usecols is not None else 0,
-                                 np.dtype(dtype) == np.int64)
-        if fast is not None:
-            return fast
     out = np.loadtxt(io.BytesIO(block), dtype=dtype, usecols=usecols, comments="#", ndmin=2)
     return out
 

@@ -307,14 +307,11 @@ def classify_poles(
         assert centers is not None and radii is not None and usable is not None
         # only the cells of the few fallback vertices matter
         # the corners of fallback vertices are few: find them in the flat corner list
-        mod = _native.compiled("_poles")
-        if mod is not None:
-            near = mod.touching(*_c32(tets), fallback.view(np.int8))
-        else:
-            near = np.unique(np.flatnonzero(fallback[tets.ravel()]) // 4)
+        near = np.unique(np.flatnonzero(fallback[tets.ravel()]) // 4)
         sub, c_sub = tets[near], centers[near]
         r = np.where(usable[near] & np.isfinite(radii[near]), radii[near], -np.inf)
         n = len(points)
+        mod = _native.compiled("_poles")
         if mod is not None:
             args = (n, *_c32(sub), r)
             t_in = mod.farthest(*args, -1, *_c64(c_sub, points, normals))

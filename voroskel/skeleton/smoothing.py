@@ -20,7 +20,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from voroskel import _native
 from voroskel.errors import InputError
 
 if TYPE_CHECKING:  # scipy loads only where the sparse operator is built
@@ -112,18 +111,12 @@ def laplacian_smooth(
     if weights == "uniform" and edges is not None and edge_faces is not None:
         near = (edge_faces >= 0) & valid_faces[np.maximum(edge_faces, 0)]
         used = edges[near[:, 0] | near[:, 1]]
-    mod = _native.compiled("_mesh")
-    if used is not None and mod is not None:  # the same sums, no sparse operator
-        Y = mod.uniform_smooth(np.ascontiguousarray(used, dtype=np.int64), step, iterations,
-                               np.ascontiguousarray(Y))
-    else:
-        Fv = np.asarray(F, dtype=np.int64)[valid_faces]
-        M = _step_operator(_uniform_weights(Fv, n, used), step) if weights == "uniform" \
-            else None
-        for _ in range(iterations):
-            if weights == "cotangent":
-                M = _step_operator(_cotangent_weights(Y, Fv), step)
-            Y = M @ Y
+    Fv = np.asarray(F, dtype=np.int64)[valid_faces]
+    M = _step_operator(_uniform_weights(Fv, n, used), step) if weights == "uniform" else None
+    for _ in range(iterations):
+        if weights == "cotangent":
+            M = _step_operator(_cotangent_weights(Y, Fv), step)
+        Y = M @ Y
     Y[~finite] = np.nan
     return Y
 

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from voroskel import _native
 from voroskel._native import delaunay_worker
 from voroskel.backends import get_backend
 from voroskel.errors import DegenerateInputError
@@ -322,21 +321,6 @@ def circumcenters(
         radii[sl] = np.sqrt(ox * ox + oy * oy + oz * oz)
         ok[sl] = good
 
-    mod = _native.compiled("_poles")
-    if mod is not None:  # the same sums from compiled code, in a part per core
-        tets32 = np.ascontiguousarray(tets, dtype=np.int32)
-        P = np.ascontiguousarray(points, dtype=np.float64)
-        parts = np.linspace(0, m, min(os.cpu_count() or 1, max(1, m // chunk)) + 1).astype(int)
-        ok8 = ok.view(np.int8)
-
-        def one_part(i: int) -> None:
-            sl = slice(parts[i], parts[i + 1])
-            mod.circumcenters(P, tets32[sl], degenerate_tolerance, centers[sl], radii[sl],
-                              ok8[sl])
-
-        with ThreadPoolExecutor(len(parts) - 1) as pool:
-            list(pool.map(one_part, range(len(parts) - 1)))
-        return centers, radii, ok
     starts = range(0, m, chunk)
     workers = min(len(starts), os.cpu_count() or 1)
     if workers > 1:  # numpy releases the GIL in these array operations
