@@ -234,6 +234,31 @@ def test_the_pipeline_gives_the_same_without_the_kernels(tmp_path: Path) -> None
             np.testing.assert_array_equal(a, want[key], err_msg=key)
 
 
+@pytest.mark.data
+@pytest.mark.parametrize("name", ["mannequin_hoppe_open.off", "bunny_hoppe_closed.off"])
+def test_the_kernels_on_real_meshes(data_dir: Path, name: str) -> None:
+    # an open mesh (boundary fans) and a closed one, through every kept kernel
+    from voroskel.mesh import read_mesh_arrays, repair_mesh
+
+    V, F = read_mesh_arrays(data_dir / name)
+    V, F = repair_mesh(V, F)[:2]
+    got, want = _both(topology.check_clean, F, len(V))
+    assert got is not None and want is not None
+    for field in ("edges", "edge_faces", "twin"):
+        np.testing.assert_array_equal(getattr(got, field), getattr(want, field))
+    np.testing.assert_array_equal(*_both(topology.face_components, got.edge_faces, len(F)))
+    mask = np.random.default_rng(1).random(len(got.edges)) < 0.2
+    for p, q in zip(*_both(adjacency.polylines, got.edges, mask, len(V), V), strict=True):
+        np.testing.assert_array_equal(p, q)
+    tet = voronoi.delaunay(V, "qhull")
+    c, r, ok = voronoi.circumcenters(V, tet.tets)
+    hn, on_hull = voronoi.hull_vertex_normals(V, tet.hull_facets)
+    a, b = _both(poles.voronoi_poles, V, tet.tets, c, r, ok, hn, on_hull, tet.neighbors)
+    assert a[4] == b[4]
+    for x, y in zip(a[:4], b[:4], strict=True):
+        np.testing.assert_allclose(x, y, rtol=RTOL)
+
+
 # ---- the Delaunay worker process ------------------------------------------------------
 
 needs_worker = pytest.mark.skipif(not delaunay_worker.available(),
