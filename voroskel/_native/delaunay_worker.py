@@ -13,6 +13,9 @@ with its arrays out of band and the caller's arrays are views of the mapped file
 copy, no pickled array). The worker can be started before the points exist
 (:func:`start`, then :meth:`Job.submit`), so that its start-up (Python, numpy and the
 backend's imports, a few tenths of a second) overlaps the caller's reading of the mesh.
+At the bunny after one Loop round (139k points) the points go in 1.3 ms and the 15 MB
+of tetrahedra come back in about 10 ms; the robust method's whole run took 9-19 %
+longer (median of 10-16 runs in turns, four series) with the Delaunay in process.
 
 An exception raised in the worker is raised again in the caller; a worker killed by
 ``SIGKILL`` (what the out-of-memory killer sends) gives a :class:`MemoryError`, any other
