@@ -37,11 +37,4 @@ def native_extensions() -> list[Extension]:
     return built
 
 
-setup(ext_modules=[
-    # the C kernels of 0.1, until their Cython successors are in
-    Extension("voroskel._native._kernels",
-              ["voroskel/_native/_kernels.c", "voroskel/_native/_crestfit.c"],
-              extra_compile_args=["-O3", "-ffp-contract=off"],
-              depends=["voroskel/_native/_crestfit.h"], optional=True),
-    *native_extensions(),
-])
+setup(ext_modules=native_extensions())

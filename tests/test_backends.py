@@ -140,8 +140,8 @@ def test_a_missing_backend_package_is_said_before_reading(
 
 @pytest.mark.parametrize("name", available_backends())
 def test_a_backend_lists_every_module_it_imports_when_it_runs(name: str) -> None:
-    # a forked child imports them before the fork (voronoi.delaunay_in_child): one it
-    # imported itself could wait forever on an import another thread had under way
+    # the Delaunay worker imports them as it starts, before the points come: one the
+    # function imported itself would make the worker's start-up not overlap the caller
     script = (
         "import sys, numpy as np\n"
         "from voroskel.backends import BACKENDS\n"

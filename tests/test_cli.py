@@ -25,7 +25,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 import voroskel
-from voroskel._native import forked
+from voroskel._native import delaunay_worker
 from voroskel.cli import app as cli
 from voroskel.datasets.shapes import icosphere, torus
 from voroskel.output import OUTPUT_FILES
@@ -612,20 +612,21 @@ def test_internal_error_one_line_exit_1(tmp_path: Path, torus_off: Path,
         cli.main(["extract", str(torus_off), "-o", str(out), "--debug", *FAST])
 
 
-@pytest.mark.skipif(not forked.available(), reason="needs fork (Linux)")
+@pytest.mark.skipif(not delaunay_worker.available(), reason="the worker needs Linux")
 def test_a_delaunay_killed_for_memory_is_said_in_one_line(
         tmp_path: Path, torus_off: Path, monkeypatch: pytest.MonkeyPatch,
         capfd: pytest.CaptureFixture[str]) -> None:
-    """The robust method's Delaunay child killed as the out-of-memory killer does."""
+    """The robust method's Delaunay worker killed as the out-of-memory killer does."""
     import signal
 
-    import voroskel.skeleton.voronoi
+    start = delaunay_worker.start
 
-    def killed(points: np.ndarray) -> None:  # runs in the child
-        os.kill(os.getpid(), signal.SIGKILL)
+    def killed(backend: str) -> delaunay_worker.Job:
+        job = start(backend)
+        os.kill(job.pid, signal.SIGKILL)
+        return job
 
-    for name in ("delaunay_tetgen", "delaunay_qhull"):
-        monkeypatch.setattr(voroskel.skeleton.voronoi, name, killed)
+    monkeypatch.setattr(delaunay_worker, "start", killed)
     out = tmp_path / "out"
     code, _, err = run(capfd, "extract", str(torus_off), "-o", str(out), "--method",
                        "robust", *FAST)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import voroskel
-from voroskel._native import forked
+from voroskel._native import delaunay_worker
 from voroskel.datasets import shapes
 from voroskel.mesh import mesh_from_arrays
 from voroskel.mesh import properties as prop
@@ -243,7 +243,7 @@ def _reversed(mesh: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarr
     return V, F[:, ::-1].copy()
 
 
-@pytest.mark.skipif(not forked.available(), reason="needs fork (Linux)")
+@pytest.mark.skipif(not delaunay_worker.available(), reason="the worker needs Linux")
 @pytest.mark.parametrize("case, flipped, beside", [
     ("outward", 0, True),  # the detectors' early run beside the Delaunay is kept
     ("inward", 1, False),  # the orientation flips their mesh: they run again
@@ -256,14 +256,14 @@ def test_robust_detectors_beside_the_delaunay_change_nothing(
     params = voroskel.Params(method="robust", subdivide=None if "subdivided" in case else 0)
     seen: list[str] = []
     early = voroskel.extract(mesh, params, progress=lambda s, t, m: seen.append(s))
-    monkeypatch.setattr(forked, "available", lambda: False)
+    monkeypatch.setattr(delaunay_worker, "available", lambda: False)
     plain = voroskel.extract(mesh, params)
     assert (early.stats["subdivision_rounds"] > 0) == ("subdivided" in case)
     assert early.report.flipped_components == plain.report.flipped_components == flipped
     assert early.stats["robust"]["detected_beside_delaunay"] is beside
     assert plain.stats["robust"]["detected_beside_delaunay"] is False
-    assert early.stats["delaunay_child_process"]["peak_extra_bytes"] > 0
-    assert "delaunay_child_process" not in plain.stats
+    assert early.stats["delaunay_worker"]["peak_extra_bytes"] > 0
+    assert "delaunay_worker" not in plain.stats
     for name in (prop.V_POLE_INNER, prop.V_POLE_OUTER, prop.V_NORMAL, prop.E_RIDGE,
                  prop.E_RAVINE):
         np.testing.assert_array_equal(early.array(name), plain.array(name), err_msg=name)
@@ -276,40 +276,39 @@ def test_robust_detectors_beside_the_delaunay_change_nothing(
         assert seen.index("noise") < seen.index("circumcenters")
 
 
-@pytest.mark.skipif(not forked.available(), reason="needs fork (Linux)")
-def test_a_delaunay_error_in_the_child_is_the_same_error(monkeypatch: pytest.MonkeyPatch
+@pytest.mark.skipif(not delaunay_worker.available(), reason="the worker needs Linux")
+def test_a_delaunay_error_in_the_worker_is_the_same_error(monkeypatch: pytest.MonkeyPatch
                                                          ) -> None:
     # a closed mesh squashed flat: it repairs, but its points span no volume
     V, F = shapes.icosphere(3)
     V = V * [1.0, 1.0, 0.0]
     errors = []
-    for fork in (True, False):
-        monkeypatch.setattr(forked, "available", lambda fork=fork: fork)
+    for beside in (True, False):
+        monkeypatch.setattr(delaunay_worker, "available", lambda beside=beside: beside)
         with pytest.raises(voroskel.InputError) as info:
             voroskel.extract((V, F), voroskel.Params(method="robust", subdivide=0))
         errors.append((type(info.value), str(info.value)))
     assert errors[0] == errors[1]
-    # the Delaunay step's own error, raised in the child and again in the parent
+    # the Delaunay step's own error, raised in the worker and again in the caller
     assert "coplanar" in errors[0][1] and errors[0][0] is voroskel.DegenerateInputError
 
 
-@pytest.mark.skipif(not forked.available(), reason="needs fork (Linux)")
-def test_a_refused_fork_runs_the_delaunay_in_process(monkeypatch: pytest.MonkeyPatch
-                                                     ) -> None:
+@pytest.mark.skipif(not delaunay_worker.available(), reason="the worker needs Linux")
+def test_a_refused_worker_runs_the_delaunay_in_process(monkeypatch: pytest.MonkeyPatch
+                                                       ) -> None:
     import errno
-    import os
 
     V, F, _ = shapes.stepped_block(h=0.1)
     params = voroskel.Params(method="robust", subdivide=0)
     want = voroskel.extract((V, F), params)
 
-    def refused() -> int:
+    def refused(backend: str) -> None:
         raise OSError(errno.EAGAIN, "Resource temporarily unavailable")
 
-    monkeypatch.setattr(os, "fork", refused)
+    monkeypatch.setattr(delaunay_worker, "start", refused)
     got = voroskel.extract((V, F), params)
-    assert "delaunay_child_process" in want.stats
-    assert "delaunay_child_process" not in got.stats
+    assert "delaunay_worker" in want.stats
+    assert "delaunay_worker" not in got.stats
     assert got.stats["robust"]["detected_beside_delaunay"] is False
     for name in (prop.V_POLE_INNER, prop.E_RIDGE, prop.E_RAVINE):
         np.testing.assert_array_equal(got.array(name), want.array(name))

@@ -2,22 +2,24 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 import openmesh as om
 import pytest
 
-from voroskel._native import kernels
+from voroskel import _native
 from voroskel.datasets import shapes
 from voroskel.mesh import topology
 
 
 @pytest.fixture(autouse=True, params=["compiled", "numpy"])
-def path(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+def path(request: pytest.FixtureRequest) -> Iterator[str]:
     """Every test runs on the compiled kernels and on the numpy code they stand in for."""
-    if request.param == "compiled" and not kernels.AVAILABLE:
-        pytest.skip("voroskel._kernels is not built")
-    monkeypatch.setattr(kernels, "AVAILABLE", request.param == "compiled")
-    return request.param
+    if request.param == "compiled" and not _native.built("_mesh"):
+        pytest.skip("voroskel._native._mesh is not built")
+    with _native.use_compiled(request.param == "compiled"):
+        yield request.param
 
 
 def openmesh_edges(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:

@@ -38,10 +38,9 @@ class Backend:
     summary : str
         One sentence for the help text and the docs.
     imports : tuple of str
-        The modules the function imports when it runs (its geometry library):
-        imported before it runs in a forked child
-        (:func:`voroskel.skeleton.voronoi.delaunay_in_child`),
-        where an import another thread had under way at the fork would never finish.
+        The modules the function imports when it runs (its geometry library): the
+        Delaunay worker (:mod:`voroskel._native.delaunay_worker`) imports them as it
+        starts, while the caller is still reading the mesh.
     """
 
     name: str

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from voroskel import _native
-from voroskel._native import forked
+from voroskel._native import delaunay_worker
 from voroskel.backends import get_backend, resolve_backend
 from voroskel.errors import InputError
 from voroskel.mesh import adjacency, orientation
@@ -481,15 +481,16 @@ def extract(
 def _delaunay_beside(points: np.ndarray, params: Params, timer: _Timer,
                      start_threads: Callable[[], Any]
                      ) -> tuple[Any, Any, dict[str, Any]] | None:
-    """The Delaunay of ``points`` in a child process, with ``start_threads()`` called
-    once the child is forked (threads must not exist at the fork).
+    """The Delaunay of ``points`` in a worker process
+    (:mod:`voroskel._native.delaunay_worker`), with ``start_threads()`` called while it
+    runs; it must be called from the thread that waits for the result.
 
     Returns
     -------
-    (tet, started, child) or None
-        The Tetrahedralization, what ``start_threads`` returned, and the child's
-        seconds and peak memory of its own (for the summary); None, with nothing
-        started, if the system refused the fork (no memory or process left for it).
+    (tet, started, worker) or None
+        The Tetrahedralization, what ``start_threads`` returned, and the worker's
+        seconds and peak memory (for the summary); None, with nothing started, if the
+        system refused to start the worker (no memory or process left for it).
     """
     backend = resolve_backend(params.backend)
     try:
@@ -510,7 +511,7 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
     top, report, stats = prepare_surface(mesh_or_path, params, timer)
     robust = params.method == "robust"
     # The robust detectors need no Delaunay, only the outward orientation, which flips
-    # the input's components in few cases: with the Delaunay in a child process
+    # the input's components in few cases: with the Delaunay in a worker process
     # (TetGen holds the interpreter lock) they run beside it on the input as oriented,
     # and only if the orientation then turns any of their mesh are they run again. The
     # two skeletons are independent too and numpy/scipy release the GIL in their array
@@ -523,12 +524,12 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
     with ThreadPoolExecutor(3) as pool:
         try:
             early = tet = beside = None
-            if robust and forked.available():
+            if robust and delaunay_worker.available():
                 guess = detector_mesh(top, None)
                 beside = _delaunay_beside(top.V, params, timer, lambda: pool.submit(
                     _detect, guess, params, robust_timer, stop))
             if beside is not None:
-                tet, early, stats["delaunay_child_process"] = beside
+                tet, early, stats["delaunay_worker"] = beside
             top, poles, pstats = compute_poles(top, params, report, timer, tet=tet)
             stats.update(pstats)
             del tet

@@ -65,12 +65,12 @@ def machine() -> dict:
 
     info["voroskel"] = voroskel.__version__
     info["commit"] = git_commit()
-    from voroskel._native import kernels
+    from voroskel import _native
 
-    # the compiled kernels (voroskel/_native/_kernels.c) and the allocator setting the command
-    # line makes: both change the seconds below, neither the outputs
-    info["compiled kernels"] = "yes" if kernels.AVAILABLE else "no (numpy path)"
-    info["freed memory reused (voroskel._native.allocator)"] = "yes, in every timed process"
+    # the compiled kernels (voroskel/_native/*.pyx) change the seconds below, not the outputs
+    built = [m for m in ("_mesh", "_poles", "_crests") if _native.built(m)]
+    info["compiled kernels"] = (", ".join(built) if built and _native.enabled()
+                                else "no (numpy path)")
     for pkg in ("numpy", "scipy", "openmesh", "libigl", "tetgenpy"):
         try:
             info[pkg] = metadata.version(pkg)

@@ -88,11 +88,11 @@ def run_file(path: Path, backend: str, method: str, out: Path) -> dict:
            "--backend", backend, "--preset", method]
     wall, peak = timed_process(cmd)
     s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
-    # the robust method's Delaunay runs in a child process: ru_maxrss is the larger of
-    # the two processes' peaks, and the child's own memory comes on top (an upper bound)
-    child = s["mesh"].get("delaunay_child_process")
-    if child:
-        peak += child["peak_extra_bytes"] / 2**20
+    # the robust method's Delaunay runs in a worker process: ru_maxrss is the larger of
+    # the two processes' peaks, and the worker's own memory comes on top (an upper bound)
+    worker = s["mesh"].get("delaunay_worker")
+    if worker:
+        peak += worker["peak_extra_bytes"] / 2**20
     t = dict(s["timings_s"])
     return {"format": path.suffix.lstrip("."), "backend": backend, "method": method,
             "vertices": s["mesh"]["vertices"], "wall_s": wall, "peak_mb": peak,

@@ -73,9 +73,6 @@ def run(mesh: str, rounds: int, backend: str, profile: str | None = None) -> dic
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry of the worker."""
-    from voroskel._native.allocator import reuse_freed_memory
-
-    reuse_freed_memory()  # as the voroskel command does
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("mesh")
     ap.add_argument("rounds", type=int)
