@@ -134,6 +134,29 @@ cdef void tilt(const double *fr, const double *c, double *m) noexcept nogil:
         m[a] /= s
 
 
+cdef inline void accumulate(double wk, double u, double v, double y, double *S,
+                            double *b) noexcept nogil:
+    """Add one point to the moments S (see :func:`moments`) and the sums b = w y phi
+    (b[3], b[5] still without their factor 1/2)."""
+    cdef double wu = wk * u, wv = wk * v, wy = wk * y
+    cdef double wuu = wu * u, wvv = wv * v, uv = u * v
+    S[0] += wk; S[1] += wu; S[2] += wv
+    S[3] += wuu; S[4] += wu * v; S[5] += wvv
+    S[6] += wuu * u; S[7] += wuu * v; S[8] += wvv * u; S[9] += wvv * v
+    S[10] += wuu * u * u; S[11] += wuu * uv; S[12] += wuu * v * v
+    S[13] += wvv * uv; S[14] += wvv * v * v
+    b[0] += wy; b[1] += wy * u; b[2] += wy * v
+    b[3] += wy * u * u; b[4] += wy * uv; b[5] += wy * v * v
+
+
+cdef inline void clear(double *S, double *b) noexcept nogil:
+    cdef int a
+    for a in range(15):
+        S[a] = 0.0
+    for a in range(6):
+        b[a] = 0.0
+
+
 cdef void moments(int K, const double *w, const double *u, const double *v,
                   double *S) noexcept nogil:
     """The 15 weighted moments sum w u^p v^q, p + q <= 4, of the quadric basis
@@ -275,29 +298,36 @@ def fit_quadrics(const double[:, ::1] P, const double[:, ::1] N, const int64_t[:
                  int min_points, double ridge, double[::1] k1, double[::1] k2,
                  double[:, ::1] d1, double[:, ::1] d2, double[:, ::1] foot,
                  unsigned char[::1] keep) -> None:
-    """Robust quadric fits at the centres ``rows`` (crests._Fitter.quadric), in place."""
+    """Robust quadric fits at the centres ``rows`` (crests._Fitter.quadric), in place.
+
+    The numpy code's steps in as few passes over each ball as their order allows: the
+    offsets, weights and PCA sums together, the sheet test, then each fit's
+    residuals, frame and sums together.
+    """
     cdef Py_ssize_t r, i, j, start, k
     cdef int K, a, it, most = 0, agreeing, kept
     for r in range(rows.shape[0]):
         i = rows[r]
         if indptr[i + 1] - indptr[i] > most:
             most = <int>(indptr[i + 1] - indptr[i])
-    cdef double *buf = <double *> malloc(max(most, 1) * 9 * sizeof(double))
+    cdef double *buf = <double *> malloc(max(most, 1) * 8 * sizeof(double))
     if buf == NULL:
         raise MemoryError()
     cdef double *D = buf
     cdef double *w0 = buf + 3 * most
-    cdef double *w = buf + 4 * most
-    cdef double *u = buf + 5 * most
-    cdef double *v = buf + 6 * most
-    cdef double *z = buf + 7 * most
-    cdef double *agree = buf + 8 * most
+    cdef double *u = buf + 4 * most
+    cdef double *v = buf + 5 * most
+    cdef double *z = buf + 6 * most
+    cdef double *agree = buf + 7 * most
     cdef double ref[3]
     cdef double nrm[3]
     cdef double fr[9]
+    cdef double nf[9]
     cdef double c[6]
     cdef double t[3]
-    cdef double d2sum, wsum, wagree
+    cdef double S[15]
+    cdef double b[6]
+    cdef double d2sum, wsum, wagree, wk, uk, vk, zk
     try:
         with nogil:
             for r in range(rows.shape[0]):
@@ -318,10 +348,11 @@ def fit_quadrics(const double[:, ::1] P, const double[:, ::1] N, const int64_t[:
                 wagree = 0.0
                 for k in range(K):
                     j = indices[start + k]
-                    agree[k] = 1.0 if N[j, 0] * nrm[0] + N[j, 1] * nrm[1] + N[j, 2] * nrm[2] > 0 else 0.0
+                    agree[k] = 1.0 if (N[j, 0] * nrm[0] + N[j, 1] * nrm[1]
+                                       + N[j, 2] * nrm[2]) > 0 else 0.0
                     wsum += w0[k]
                     wagree += w0[k] * agree[k]
-                if 2.0 * wagree < wsum:
+                if 2.0 * wagree < wsum:  # most of the weight disagrees: the majority rules
                     for a in range(3):
                         nrm[a] = -nrm[a]
                         ref[a] = -ref[a]
@@ -334,25 +365,49 @@ def fit_quadrics(const double[:, ::1] P, const double[:, ::1] N, const int64_t[:
                         agreeing = 0
                 if not agreeing:
                     pca_normal(K, w0, D, ref, nrm)
+                # the plain fit in the PCA frame
                 make_frame(nrm, fr)
-                project(K, fr, D, u, v, z)
-                fit(K, w0, u, v, z, ridge, c)
+                clear(S, b)
                 for k in range(K):
-                    w[k] = w0[k]
+                    u[k] = dot(fr, D + 3 * k)
+                    v[k] = dot(fr + 3, D + 3 * k)
+                    z[k] = dot(fr + 6, D + 3 * k)
+                    if w0[k] != 0.0:
+                        accumulate(w0[k], u[k], v[k], z[k], S, b)
+                b[3] *= 0.5
+                b[5] *= 0.5
+                solve(S, b, ridge, c)
+                # Tukey rounds: each point's weight from the last fit's residual, the
+                # first round in the frame of that fit's normal
+                kept = 0
                 for it in range(rounds):
-                    for k in range(K):
-                        w[k] = w0[k] * tukey(z[k] - value(c, u[k], v[k]), cut)
                     if it == 0:
                         tilt(fr, c, t)
-                        make_frame(t, fr)
-                        project(K, fr, D, u, v, z)
-                    fit(K, w, u, v, z, ridge, c)
+                        make_frame(t, nf)
+                    clear(S, b)
+                    kept = 0
+                    for k in range(K):
+                        wk = w0[k] * tukey(z[k] - value(c, u[k], v[k]), cut)
+                        if it == 0:
+                            u[k] = dot(nf, D + 3 * k)
+                            v[k] = dot(nf + 3, D + 3 * k)
+                            z[k] = dot(nf + 6, D + 3 * k)
+                        keep[start + k] = wk > 0.0
+                        if wk != 0.0:
+                            kept += 1
+                            accumulate(wk, u[k], v[k], z[k], S, b)
+                    if it == 0:
+                        for a in range(9):
+                            fr[a] = nf[a]
+                    b[3] *= 0.5
+                    b[5] *= 0.5
+                    solve(S, b, ridge, c)
+                if rounds == 0:
+                    for k in range(K):
+                        keep[start + k] = w0[k] > 0.0
+                        if w0[k] > 0.0:
+                            kept += 1
                 principal(c, fr, &k1[i], &k2[i], &d1[i, 0], &d2[i, 0])
-                kept = 0
-                for k in range(K):
-                    if w[k] > 0.0:
-                        kept += 1
-                        keep[start + k] = 1
                 if kept < min_points:  # too few points for the six terms: no curvature
                     k1[i] = 0.0
                     k2[i] = 0.0
