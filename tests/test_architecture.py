@@ -206,19 +206,6 @@ def test_a_registered_backend_is_used_by_name(monkeypatch: pytest.MonkeyPatch) -
     np.testing.assert_array_equal(a.tets, b.tets)
 
 
-def test_comparison_methods_come_from_the_detector_registry() -> None:
-    from analysis import compare
-    from voroskel.baselines import DETECTORS
-
-    assert compare.METHODS == ("voroskel_paper", "voroskel_robust", *DETECTORS)
-    rec = compare.method_records(Params())
-    assert list(rec) == list(compare.METHODS)
-    for name, det in DETECTORS.items():
-        assert rec[name]["label"] == det.label and rec[name]["sweep"] == list(det.sweep)
-    # voroskel's prose is read from Params, not typed in
-    assert "≥ 1,234 vertices" in compare.voroskel_summary(Params(min_vertices=1234))
-
-
 # --- the result ------------------------------------------------------------------------
 
 
@@ -330,3 +317,13 @@ def test_smoothing_weights_are_the_params_choices() -> None:
     from voroskel.skeleton import smoothing
 
     assert PARAM_FIELDS["smooth_weights"].metadata["choices"] == smoothing.WEIGHTS
+
+
+def test_library_tests_do_not_import_the_analysis_scripts() -> None:
+    # the shapes and truths both need live in voroskel.datasets; only the tests of the
+    # analysis scripts themselves import analysis/
+    of_analysis = {"test_bench.py", "test_comparison.py", "test_paper_vs_robust.py"}
+    for path in sorted((ROOT / "tests").glob("test_*.py")):
+        if path.name not in of_analysis:
+            assert not any(m == "analysis" or m.startswith("analysis.")
+                           for m in _imports(path)), path.name

@@ -195,3 +195,16 @@ def test_quick_report_tables_match_the_csv(quick) -> None:
     assert cells[-1] == (", ".join(labels[m]["label"] for m in near) or "none")
     assert "upper bound" in md and "## Curve quality" in md
     assert re.search(r"\| lens \| .*\(\d", md)  # time table has vertex counts
+
+
+def test_comparison_methods_come_from_the_detector_registry() -> None:
+    from voroskel.baselines import DETECTORS
+    from voroskel.params import Params
+
+    assert compare.METHODS == ("voroskel_paper", "voroskel_robust", *DETECTORS)
+    rec = compare.method_records(Params())
+    assert list(rec) == list(compare.METHODS)
+    for name, det in DETECTORS.items():
+        assert rec[name]["label"] == det.label and rec[name]["sweep"] == list(det.sweep)
+    # voroskel's prose is read from Params, not typed in
+    assert "≥ 1,234 vertices" in compare.voroskel_summary(Params(min_vertices=1234))
