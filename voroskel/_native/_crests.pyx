@@ -255,15 +255,6 @@ cdef inline double value(const double *c, double u, double v) noexcept nogil:
     return c[0] + c[1] * u + c[2] * v + 0.5 * c[3] * u * u + c[4] * u * v + 0.5 * c[5] * v * v
 
 
-cdef void project(int K, const double *fr, const double *D, double *u, double *v,
-                  double *z) noexcept nogil:
-    cdef int k
-    for k in range(K):
-        u[k] = dot(fr, D + 3 * k)
-        v[k] = dot(fr + 3, D + 3 * k)
-        z[k] = dot(fr + 6, D + 3 * k)
-
-
 cdef void principal(const double *c, const double *fr, double *k1, double *k2,
                     double *d1, double *d2) noexcept nogil:
     """Principal curvatures and directions of the height quadric c (crests.principal)."""
@@ -293,6 +284,17 @@ cdef void principal(const double *c, const double *fr, double *k1, double *k2,
     k2[0] = p - rad
 
 
+cdef int largest_ball(const int64_t[::1] indptr, const int64_t[::1] rows) noexcept:
+    """The most points a ball of the centres ``rows`` holds (the scratch buffers' size)."""
+    cdef Py_ssize_t r, i
+    cdef int64_t most = 0
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        if indptr[i + 1] - indptr[i] > most:
+            most = indptr[i + 1] - indptr[i]
+    return <int>most
+
+
 def fit_quadrics(const double[:, ::1] P, const double[:, ::1] N, const int64_t[::1] indptr,
                  const int32_t[::1] indices, const int64_t[::1] rows, double cut, int rounds,
                  int min_points, double ridge, double[::1] k1, double[::1] k2,
@@ -305,11 +307,8 @@ def fit_quadrics(const double[:, ::1] P, const double[:, ::1] N, const int64_t[:
     residuals, frame and sums together.
     """
     cdef Py_ssize_t r, i, j, start, k
-    cdef int K, a, it, most = 0, agreeing, kept
-    for r in range(rows.shape[0]):
-        i = rows[r]
-        if indptr[i + 1] - indptr[i] > most:
-            most = <int>(indptr[i + 1] - indptr[i])
+    cdef int K, a, it, most, agreeing, kept
+    most = largest_ball(indptr, rows)
     cdef double *buf = <double *> malloc(max(most, 1) * 8 * sizeof(double))
     if buf == NULL:
         raise MemoryError()
@@ -426,11 +425,8 @@ def fit_kfields(const double[:, ::1] P, const double[:, ::1] foot, const double[
     """Robust quadratic fits of the k1 and k2 fields at the centres ``rows`` over the foot
     points in the (d1, d2) frame (crests._Fitter.kfield), in place."""
     cdef Py_ssize_t r, i, j, start, k
-    cdef int K, a, it, field, most = 0
-    for r in range(rows.shape[0]):
-        i = rows[r]
-        if indptr[i + 1] - indptr[i] > most:
-            most = <int>(indptr[i + 1] - indptr[i])
+    cdef int K, a, it, field, most
+    most = largest_ball(indptr, rows)
     cdef double *buf = <double *> malloc(max(most, 1) * 5 * sizeof(double))
     if buf == NULL:
         raise MemoryError()
