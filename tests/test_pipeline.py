@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -313,3 +315,43 @@ def test_a_refused_worker_runs_the_delaunay_in_process(monkeypatch: pytest.Monke
     for name in (prop.V_POLE_INNER, prop.E_RIDGE, prop.E_RAVINE):
         np.testing.assert_array_equal(got.array(name), want.array(name))
     assert got.timings["delaunay"] > 0
+
+
+def _worker_children() -> list[int]:
+    """Pids of this process's living Delaunay workers."""
+    me, found = os.getpid(), []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                cmd = f.read()
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == me and b"delaunay_worker" in cmd:
+            found.append(int(entry))
+    return found
+
+
+@pytest.mark.skipif(not delaunay_worker.available(), reason="the worker needs Linux")
+def test_the_worker_started_before_reading_ends_with_a_bad_file(tmp_path: Path) -> None:
+    # the robust method starts its Delaunay worker before it reads the mesh: a file
+    # that cannot be read must not leave it behind
+    started: list[delaunay_worker.Job] = []
+    real = delaunay_worker.start
+
+    def spy(backend: str) -> delaunay_worker.Job:
+        started.append(real(backend))
+        return started[-1]
+
+    bad = tmp_path / "bad.off"
+    bad.write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n")  # cut short
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(delaunay_worker, "start", spy)
+        with pytest.raises(voroskel.InputError):
+            voroskel.extract(bad, voroskel.Params(method="robust"))
+    assert len(started) == 1  # it was started ...
+    assert started[0].proc.poll() is not None  # ... and has ended
+    assert started[0].pid not in _worker_children()

@@ -8,6 +8,7 @@ stages that share data, for users who want to stop or change something midway.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import enum
 import itertools
@@ -478,26 +479,33 @@ def extract(
         raise
 
 
-def _delaunay_beside(points: np.ndarray, params: Params, timer: _Timer,
-                     start_threads: Callable[[], Any]
-                     ) -> tuple[Any, Any, dict[str, Any]] | None:
-    """The Delaunay of ``points`` in a worker process
-    (:mod:`voroskel._native.delaunay_worker`), with ``start_threads()`` called while it
-    runs; it must be called from the thread that waits for the result.
+def _start_worker(params: Params) -> delaunay_worker.Job | None:
+    """A Delaunay worker (:mod:`voroskel._native.delaunay_worker`) for the robust method,
+    started before the mesh is read so that its start-up (Python, numpy, the backend's
+    imports) overlaps the reading; None where it cannot run or the system refuses it."""
+    if params.method != "robust" or not delaunay_worker.available():
+        return None
+    try:
+        return voronoi.start_delaunay_worker(params.backend)
+    except OSError:
+        return None
+
+
+def _delaunay_beside(job: delaunay_worker.Job, points: np.ndarray, params: Params,
+                     timer: _Timer, start_threads: Callable[[], Any]
+                     ) -> tuple[Any, Any, dict[str, Any]]:
+    """The Delaunay of ``points`` in the started worker ``job``, with ``start_threads()``
+    called while it runs; it must be called from the thread that waits for the result.
 
     Returns
     -------
-    (tet, started, worker) or None
+    (tet, started, worker)
         The Tetrahedralization, what ``start_threads`` returned, and the worker's
-        seconds and peak memory (for the summary); None, with nothing started, if the
-        system refused to start the worker (no memory or process left for it).
+        seconds and peak memory (for the summary).
     """
     backend = resolve_backend(params.backend)
-    try:
-        job = voronoi.delaunay_in_child(points, backend)
-    except OSError:
-        return None
-    with job, timer.stage(Stage.DELAUNAY, _delaunay_message(len(points), backend)):
+    with timer.stage(Stage.DELAUNAY, _delaunay_message(len(points), backend)):
+        job.submit(points)
         started = start_threads()
         tet, info = job.result()
     return tet, started, {"seconds": info.seconds,
@@ -508,6 +516,14 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
              ) -> Result:
     """:func:`extract` once the parameters and the backend are known to be usable."""
     timer = _Timer(progress)
+    job = _start_worker(params)
+    with job or contextlib.nullcontext():  # a worker nobody waits for is ended
+        return _extract_with(job, mesh_or_path, params, timer, progress)
+
+
+def _extract_with(job: delaunay_worker.Job | None, mesh_or_path: Any, params: Params,
+                  timer: _Timer, progress: ProgressCallback | None) -> Result:
+    """:func:`_extract` with the Delaunay worker ``job`` (if any) started."""
     top, report, stats = prepare_surface(mesh_or_path, params, timer)
     robust = params.method == "robust"
     # The robust detectors need no Delaunay, only the outward orientation, which flips
@@ -524,9 +540,9 @@ def _extract(mesh_or_path: Any, params: Params, progress: ProgressCallback | Non
     with ThreadPoolExecutor(3) as pool:
         try:
             early = tet = beside = None
-            if robust and delaunay_worker.available():
+            if job is not None:
                 guess = detector_mesh(top, None)
-                beside = _delaunay_beside(top.V, params, timer, lambda: pool.submit(
+                beside = _delaunay_beside(job, top.V, params, timer, lambda: pool.submit(
                     _detect, guess, params, robust_timer, stop))
             if beside is not None:
                 tet, early, stats["delaunay_worker"] = beside
