@@ -32,7 +32,7 @@ from voroskel.output import OUTPUT_FILES
 from voroskel.params import LEAVES, Params
 
 REPO = Path(__file__).resolve().parents[1]
-FAST = ["--subdivide", "0", "-q"]
+FAST = ["--subdivide", "0"]  # no -q: the tests read the result lines
 
 
 # --------------------------------------------------------------------------------------
@@ -655,7 +655,7 @@ def test_extract_icosphere_and_stdout(tmp_path: Path, capfd: pytest.CaptureFixtu
     out = tmp_path / "out"
     code, stdout, err = run(capfd, "extract", str(mesh), "-o", str(out), *FAST)
     assert code == 0
-    assert all(ln.startswith("voroskel: warning: ") for ln in err.splitlines())  # -q
+    assert all(ln.startswith("voroskel: warning: ") for ln in err.splitlines())
     assert stdout.startswith("642 vertices (0 Loop rounds)")
     from voroskel.backends import resolve_backend
 
@@ -785,3 +785,41 @@ def test_batch_bar_counts_files() -> None:
     bar.close()
     text = term.getvalue()
     assert "3/3" in text and "m3.off: ok" in text and "1 failed" in text
+
+
+def test_quiet_prints_errors_only(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    # a mesh that needs a repair (so there is a warning to hold back) and a sparse one
+    V, F = icosphere(2)
+    F = F.copy()
+    F[:7] = F[:7, ::-1]  # seven triangles against their neighbours: flipped back
+    mesh = write_off(tmp_path / "flipped.off", V, F)
+    code, stdout, err = run(capfd, "extract", str(mesh), "-o", str(tmp_path / "a"),
+                            "--subdivide", "0")
+    assert code == 0 and "flipped 7 triangles" in err and "vertices" in stdout
+    code, stdout, err = run(capfd, "extract", str(mesh), "-o", str(tmp_path / "b"),
+                            "--subdivide", "0", "-q")
+    assert (code, stdout, err) == (0, "", "")
+    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert any("flipped 7 triangles" in w for w in summary["warnings"])
+    # an error still says itself
+    code, stdout, err = run(capfd, "extract", str(tmp_path / "missing.off"), "-o",
+                            str(tmp_path / "c"), "-q")
+    assert code == 2 and stdout == "" and err.startswith("voroskel: error: ")
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_counts_in_messages_take_their_number(tmp_path: Path,
+                                              capfd: pytest.CaptureFixture[str]) -> None:
+    from voroskel.errors import counted
+    from voroskel.result import feature_counts
+
+    assert counted(1, "edge") == "1 edge" and counted(0, "edge") == "0 edges"
+    assert counted(1234, "vertex", "vertices") == "1,234 vertices"
+    f = {"ridge_edges": 1, "ridge_polylines": 1, "ravine_edges": 12, "ravine_polylines": 3}
+    assert feature_counts(f) == "1 ridge edge in 1 polyline, 12 ravine edges in 3 polylines"
+    # a coarse mesh subdivided once: "1 Loop round", not "1 Loop rounds"
+    mesh = write_off(tmp_path / "ico.off", *icosphere(2))
+    code, stdout, _ = run(capfd, "extract", str(mesh), "-o", str(tmp_path / "o"),
+                          "--subdivide", "1")
+    assert code == 0
+    assert stdout.startswith("642 vertices (1 Loop round), "), stdout

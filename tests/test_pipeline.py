@@ -355,3 +355,14 @@ def test_the_worker_started_before_reading_ends_with_a_bad_file(tmp_path: Path) 
     assert len(started) == 1  # it was started ...
     assert started[0].proc.poll() is not None  # ... and has ended
     assert started[0].pid not in _worker_children()
+
+
+def test_each_robust_stage_is_reported_once() -> None:
+    # the merge of creases and crests was timed as a second "crests" stage
+    V, F, _ = shapes.stepped_block(h=0.1)
+    seen: list[str] = []
+    voroskel.extract((V, F), subdivide=0, progress=lambda s, t, m: seen.append(s)
+                     if t is None else None)
+    for name in ROBUST_STAGES:
+        assert seen.count(name) == 1, (name, seen)
+    assert "merge" in ROBUST_STAGES

@@ -24,7 +24,7 @@ from voroskel.mesh import properties as prop
 from voroskel.mesh.properties import SIDES
 from voroskel.output import OUTPUT_FILES, compact_skeleton, read_outputs, surface_export
 
-FAST = ["--subdivide", "0", "-q"]
+FAST = ["--subdivide", "0"]  # no -q: the tests read the warnings
 
 
 def write_off(path: Path, V: np.ndarray, F: list | np.ndarray) -> Path:

@@ -25,3 +25,10 @@ class DegenerateInputError(InputError):
 
 class OutputError(VoroskelError, OSError):
     """An output cannot be written (exists without --force, or would overwrite an input)."""
+
+
+def counted(n: int, noun: str, plural: str | None = None) -> str:
+    """``n`` and ``noun`` in the number it takes, for messages: ``counted(1, "edge")`` is
+    "1 edge", ``counted(2, "edge")`` "2 edges", ``counted(3, "vertex", "vertices")``
+    "3 vertices"; thousands are separated (``1,024 edges``)."""
+    return f"{n:,} {noun if n == 1 else (plural or noun + 's')}"

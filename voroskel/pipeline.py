@@ -25,7 +25,7 @@ import numpy as np
 from voroskel import _native
 from voroskel._native import delaunay_worker
 from voroskel.backends import get_backend, resolve_backend
-from voroskel.errors import InputError
+from voroskel.errors import InputError, counted
 from voroskel.mesh import adjacency, orientation
 from voroskel.mesh import properties as prop
 from voroskel.mesh.adapters import as_arrays
@@ -61,16 +61,18 @@ class Stage(str, enum.Enum):
     SMOOTHING = "smoothing"
     SHARPNESS = "sharpness"  # normals, cos phi, thresholds and hysteresis
     DISTANCE_FILTER = "distance filter"
-    NOISE = "noise"  # the robust method only, from here to CRESTS
+    NOISE = "noise"  # the robust method only, from here to MERGE
     CREASES = "creases"
     CRESTS = "crests"
+    MERGE = "merge"  # creases over crests, one curve set
     FEATURES = "features"
 
 
 #: Stage names in run order, from :class:`Stage` (the code can time no other name).
 STAGES = tuple(s.value for s in Stage)
 #: The stages only the robust method runs.
-ROBUST_STAGES = (Stage.NOISE.value, Stage.CREASES.value, Stage.CRESTS.value)
+ROBUST_STAGES = (Stage.NOISE.value, Stage.CREASES.value, Stage.CRESTS.value,
+                 Stage.MERGE.value)
 
 
 class _Timer:
@@ -118,7 +120,7 @@ def prepare_surface(
     }
     rounds = (params.subdivide if params.subdivide is not None
               else rounds_for_counts(len(V), len(edges.edges), len(F), params.min_vertices))
-    with timer.stage(Stage.SUBDIVIDE, f"{rounds} Loop rounds"):
+    with timer.stage(Stage.SUBDIVIDE, counted(rounds, "Loop round")):
         if not rounds:
             surface = Topology.from_arrays(V, F, edges)
         elif params.method == "robust":
@@ -200,7 +202,7 @@ def compute_poles(
     n_tets, n_missing = len(tet.tets), len(tet.missing)
     del tet, centers, radii, usable  # the per-tetrahedron arrays are done with
     if n_missing:
-        report.warnings.append(f"{n_missing} points are not in the tetrahedralization")
+        report.warnings.append(f"{counted(n_missing, 'point')} not in the tetrahedralization")
     poles.normals = normals
     stats = {
         "delaunay_backend": backend,
@@ -263,7 +265,7 @@ def process_skeleton(
     V, F, ev = top.V, top.F, top.ev
     with timer.stage(Stage.SKELETON, side):
         valid_f = valid_faces(valid, F)
-    with timer.stage(Stage.SMOOTHING, f"{side}, {params.smooth_iterations} iterations"):
+    with timer.stage(Stage.SMOOTHING, f"{side}, {counted(params.smooth_iterations, 'iteration')}"):
         X = smoothing.laplacian_smooth(pos, F, valid_f, params.smooth_iterations,
                                        params.smooth_step, params.smooth_weights,
                                        ev, top.ef)
@@ -329,9 +331,9 @@ def extract_features(
 def sparse_input_warning(n_input: int, rounds: int) -> str:
     """The warning of a robust run on an input sparse enough to need ``rounds`` rounds."""
     return (f"the robust detectors ran on the input's {n_input:,} vertices (the surface "
-            f"needed {rounds} Loop rounds): detail a few input edges wide is below their "
-            "scale; --preset paper works on the subdivided surface and may show more on "
-            "a clean, coarse mesh")
+            f"needed {counted(rounds, 'Loop round')}): detail a few input edges wide is "
+            "below their scale; --preset paper works on the subdivided surface and may show "
+            "more on a clean, coarse mesh")
 
 
 def robust_features(surface: Topology, normals: np.ndarray, params: Params,

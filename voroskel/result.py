@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from voroskel._version import __version__
-from voroskel.errors import InputError
+from voroskel.errors import InputError, counted
 from voroskel.mesh import properties as prop
 from voroskel.mesh.repair import MeshReport
 from voroskel.params import Params
@@ -85,9 +85,9 @@ class SkeletonResult:
 
     def __repr__(self) -> str:
         c = self.counts
-        return (f"SkeletonResult({self.side}: {c.get('valid_vertices', 0):,} poles, "
-                f"{c.get('valid_faces', 0):,} triangles, {c.get('kept_edges', 0):,} kept "
-                "edges)")
+        return (f"SkeletonResult({self.side}: {counted(c.get('valid_vertices', 0), 'pole')}, "
+                f"{counted(c.get('valid_faces', 0), 'triangle')}, "
+                f"{counted(c.get('kept_edges', 0), 'kept edge')})")
 
 
 @dataclass(repr=False)
@@ -220,7 +220,14 @@ class Result:
 
     def __repr__(self) -> str:
         f = self.summary()["features"]
-        return (f"Result({len(self.vertices):,} vertices, {len(self.faces):,} triangles; "
-                f"{f['ridge_edges']:,} ridge edges in {f['ridge_polylines']:,} polylines, "
-                f"{f['ravine_edges']:,} ravine edges in {f['ravine_polylines']:,} polylines; "
+        return (f"Result({counted(len(self.vertices), 'vertex', 'vertices')}, "
+                f"{counted(len(self.faces), 'triangle')}; {feature_counts(f)}; "
                 f"inner={self.inner!r}, outer={self.outer!r})")
+
+
+def feature_counts(features: dict[str, Any]) -> str:
+    """"12 ridge edges in 3 polylines, 1 ravine edge in 1 polyline" from the
+    ``features`` section of a summary."""
+    return ", ".join(
+        f"{counted(features[f'{kind}_edges'], f'{kind} edge')} in "
+        f"{counted(features[f'{kind}_polylines'], 'polyline')}" for kind in ("ridge", "ravine"))

@@ -17,7 +17,7 @@ from typing import Any
 
 from voroskel._version import __version__
 from voroskel.cli.options import add_common_options
-from voroskel.errors import VoroskelError
+from voroskel.errors import VoroskelError, counted
 from voroskel.params import Params
 
 EXIT_INPUT = 2
@@ -78,13 +78,16 @@ def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
         if progress is not None:
             progress.close()
     paths = write_outputs(result, out, force=args.force, inputs=inputs)
+    if args.quiet:  # errors only
+        return 0
+    from voroskel.result import feature_counts
+
     for w in result.warnings:
         print(f"voroskel: warning: {w}", file=sys.stderr)
     s = result.summary()
     f = s["features"]
-    print(f"{s['mesh']['vertices']:,} vertices ({s['mesh']['subdivision_rounds']} Loop rounds), "
-          f"{f['ridge_edges']} ridge edges in {f['ridge_polylines']} polylines, "
-          f"{f['ravine_edges']} ravine edges in {f['ravine_polylines']} polylines "
+    print(f"{counted(s['mesh']['vertices'], 'vertex', 'vertices')} "
+          f"({counted(s['mesh']['subdivision_rounds'], 'Loop round')}), {feature_counts(f)} "
           f"({f['method']} method, {s['mesh']['delaunay_backend']}), "
           f"{time.perf_counter() - t0:.1f} s")
     print(f"outputs written to {out.resolve()}/:")

@@ -18,7 +18,9 @@ def add_common_options(parser: argparse.ArgumentParser) -> None:
     """Add ``--force``, ``--quiet``, ``--debug`` and every ``Params`` option to ``parser``."""
     parser.add_argument("-f", "--force", action="store_true",
                         help="replace outputs that already exist")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="print errors only (no progress, warnings or result lines; "
+                        "the warnings stay in summary.json)")
     parser.add_argument("--debug", action="store_true",
                         help="show the traceback of unexpected errors")
     Params.add_arguments(parser)

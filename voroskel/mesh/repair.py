@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from voroskel.errors import InputError
+from voroskel.errors import InputError, counted
 from voroskel.mesh.adapters import check_arrays, mesh_from_arrays
 from voroskel.mesh.cstreams import silenced_c_output
 from voroskel.mesh.read import read_mesh_arrays
@@ -189,7 +189,8 @@ def _drop_duplicate_faces(V: np.ndarray, F: np.ndarray, report: MeshReport) -> n
     keep[order[1:][same]] = False  # every later copy of a key
     report.removed_duplicate_faces = int((~keep).sum())
     report.warnings.append(
-        f"removed {report.removed_duplicate_faces} triangles that repeat another's vertices")
+        f"removed {counted(report.removed_duplicate_faces, 'triangle')} that repeat another's "
+        "vertices")
     return F[keep]
 
 
@@ -209,7 +210,8 @@ def _drop_unreferenced(V: np.ndarray, F: np.ndarray, report: MeshReport
     gone = int((~used).sum())
     report.removed_unreferenced_vertices += gone
     if report.removed_unreferenced_vertices == gone:
-        report.warnings.append(f"removed {gone} vertices that no triangle uses")
+        report.warnings.append(
+            f"removed {counted(gone, 'vertex', 'vertices')} that no triangle uses")
     remap = np.cumsum(used) - 1
     return V[used], remap[F]
 
@@ -225,22 +227,23 @@ def _orient_and_make_representable(V: np.ndarray, F: np.ndarray, report: MeshRep
     report.nonmanifold_edges = orient.nonmanifold_edges
     if orient.flipped_faces:
         report.warnings.append(
-            f"flipped {orient.flipped_faces} triangles to orient their components consistently"
+            f"flipped {counted(orient.flipped_faces, 'triangle')} to orient their components "
+            "consistently"
         )
     if orient.nonorientable_components:
         report.warnings.append(
-            f"{orient.nonorientable_components} components are not orientable; their "
-            "normals are unreliable"
+            f"{counted(orient.nonorientable_components, 'component')} not orientable "
+            "(their normals are unreliable)"
         )
     if orient.nonmanifold_edges:
-        report.warnings.append(f"{orient.nonmanifold_edges} edges are shared by more than two "
-                               "triangles (non-manifold)")
+        report.warnings.append(f"{counted(orient.nonmanifold_edges, 'edge')} shared by more "
+                               "than two triangles (non-manifold)")
     F, dropped = _halfedge_representable(V, F)
     if dropped:
         report.removed_nonmanifold_faces = dropped
         report.warnings.append(
-            f"removed {dropped} triangles at non-manifold edges or vertices (a half-edge "
-            "mesh cannot hold them)"
+            f"removed {counted(dropped, 'triangle')} at non-manifold edges or vertices (a "
+            "half-edge mesh cannot hold them)"
         )
         V, F = _drop_unreferenced(V, F, report)
     return V, F

@@ -112,8 +112,8 @@ def detect(mesh: Topology, params: RobustParams | None = None, stage: Any = None
         Default: ``RobustParams()``.
     stage : callable, optional
         ``stage(name)`` returns a context manager timing that part (the pipeline's
-        timer); names ``"noise"``, ``"creases"``, ``"crests"``. The creases and the
-        crests are found in two threads at once, so their times overlap.
+        timer); names ``"noise"``, ``"creases"``, ``"crests"``, ``"merge"``. The creases
+        and the crests are found in two threads at once, so their times overlap.
 
     Returns
     -------
@@ -144,7 +144,7 @@ def detect(mesh: Topology, params: RobustParams | None = None, stage: Any = None
             voted = detect_creases(mesh, noise, p.creases)
             cr, fade = prefer_exact(voted, mesh, noise, p.creases)
         ct = crest_job.result()
-    with timed("crests"):
+    with timed("merge"):
         ridge, ravine = merge(mesh, noise, cr, ct, p)
     info = {
         "noise_sigma": float(noise.sigma), "noise_sigma_over_h": float(noise.sigma / noise.h),

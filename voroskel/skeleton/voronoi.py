@@ -33,7 +33,7 @@ import numpy as np
 
 from voroskel._native import delaunay_worker
 from voroskel.backends import get_backend
-from voroskel.errors import DegenerateInputError
+from voroskel.errors import DegenerateInputError, counted
 from voroskel.mesh.cstreams import silenced_c_output
 from voroskel.mesh.orientation import row_norms
 
@@ -74,7 +74,8 @@ def _check_points(points: np.ndarray) -> np.ndarray:
         raise DegenerateInputError(f"points must have shape (n, 3), got {points.shape}")
     if len(points) < 5:
         raise DegenerateInputError(
-            f"{len(points)} points are too few for a 3D Delaunay tetrahedralization (need 5)"
+            f"{counted(len(points), 'point')} {'is' if len(points) == 1 else 'are'} too few "
+            "for a 3D Delaunay tetrahedralization (need 5)"
         )
     centred = points - points.mean(axis=0)
     # The smallest singular value measures the thickness of the point set.
