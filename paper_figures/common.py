@@ -244,8 +244,14 @@ def params_label(p: voroskel.Params) -> str:
 
 def params_record(p: voroskel.Params, result: voroskel.Result | None = None
                   ) -> dict[str, Any]:
-    """Every parameter of a run as a flat JSON-able dict (percentiles as resolved)."""
+    """Every parameter of a run as a flat JSON-able dict (percentiles as resolved).
+
+    The robust method's section (``Params.robust``) is left out of a run of the
+    paper's method, which never reads it.
+    """
     rec = p.to_dict()
+    if p.method == "paper":
+        del rec["robust"]  # 84 numbers that change nothing in these figures
     rec["strong_percentile"] = rec.pop("strong_percentile_used")
     rec["weak_percentile"] = rec.pop("weak_percentile_used")
     if p.subdivide is None:

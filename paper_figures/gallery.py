@@ -43,8 +43,12 @@ def load_records(folder: Path) -> list[dict[str, Any]]:
     return [json.loads(p.read_text(encoding="utf-8")) for p in sorted(folder.glob("fig*.json"))]
 
 
+#: The command the gallery page names as the way to regenerate it.
+COMMAND = ".venv/bin/python -m paper_figures --data DIR"
+
+
 def write_gallery(records: Sequence[dict[str, Any]], path: Path, images: Path,
-                  command: str = ".venv/bin/python -m paper_figures --data DIR") -> Path:
+                  command: str = COMMAND) -> Path:
     """Write the gallery page ``path`` with the images of folder ``images`` embedded.
 
     Parameters
@@ -60,6 +64,16 @@ def write_gallery(records: Sequence[dict[str, Any]], path: Path, images: Path,
         The command shown as the way to regenerate the page.
     """
     rel = Path(os.path.relpath(images, path.parent)).as_posix()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(gallery_text(records, rel, command), encoding="utf-8")
+    return path
+
+
+def gallery_text(records: Sequence[dict[str, Any]], rel: str, command: str = COMMAND) -> str:
+    """The Markdown of the gallery page, its images linked under the relative folder ``rel``.
+
+    What :func:`write_gallery` writes; a test compares it with the committed page.
+    """
     entries: list[tuple[int, str]] = []
     index = []
     for rec in records:
@@ -110,10 +124,7 @@ def write_gallery(records: Sequence[dict[str, Any]], path: Path, images: Path,
         *[line for _, line in index],
         "",
     ]
-    text = "\n".join(head) + "\n" + "\n".join(e for _, e in entries)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text, encoding="utf-8")
-    return path
+    return "\n".join(head) + "\n" + "\n".join(e for _, e in entries)
 
 
 def _anchor(title: str) -> str:

@@ -197,3 +197,50 @@ def test_number_formatting() -> None:
     assert fmt(0.0096684) == "0.009668"
     assert fmt(12345.6) == "12,346"
     assert fmt(None) == "-" and fmt(True) == "yes"
+
+
+# --- the committed outputs are what the command writes ------------------------------------
+
+COMMITTED = Path(__file__).resolve().parents[1] / "paper_figures" / "images"
+
+
+def test_committed_record_of_a_generated_figure_is_what_the_writer_writes(
+        tmp_path: Path) -> None:
+    # Fig. 5 is made from a generated ellipsoid, the same one the data run uses: the
+    # writer's JSON must be the committed file byte for byte (a parameter added to
+    # Params without regenerating the figures fails here)
+    from paper_figures.common import _ellipsoid_source
+
+    ctx = Context(out=tmp_path, sources={"ellipsoid": _ellipsoid_source(3)}, progress=quiet)
+    run(ctx, ["fig05_ellipsoid_poles"], None)
+    assert (tmp_path / "fig05.json").read_text(encoding="utf-8") == \
+        (COMMITTED / "fig05.json").read_text(encoding="utf-8")
+
+
+def test_committed_record_of_a_data_figure_is_what_the_writer_writes(
+        data_dir: Path, tmp_path: Path) -> None:
+    # Fig. 12 on the real mannequin, as `python -m paper_figures --data DIR` makes it
+    ctx = Context.from_data(data_dir, tmp_path, progress=quiet)
+    run(ctx, ["fig12_histogram"], None)
+    assert (tmp_path / "fig12.json").read_text(encoding="utf-8") == \
+        (COMMITTED / "fig12.json").read_text(encoding="utf-8")
+
+
+def test_committed_gallery_is_the_page_of_the_committed_records() -> None:
+    from paper_figures.gallery import gallery_text, load_records
+
+    page = (COMMITTED.parent / "README.md").read_text(encoding="utf-8")
+    assert gallery_text(load_records(COMMITTED), "images") == page
+
+
+def test_paper_figures_record_no_robust_parameters(made: tuple[Path, dict]) -> None:
+    # the paper's method never reads Params.robust: its 84 numbers are not the figures'
+    _, recs = made
+    runs = []
+    for rec in recs.values():
+        params = rec["params"]
+        nested = [v for v in params.values() if isinstance(v, dict)]
+        runs += [(rec["id"], p) for p in [params, *nested] if "subdivide" in p]
+    assert len(runs) >= 16  # every figure of a pipeline run (fig04 is 2D: none)
+    for fig, p in runs:
+        assert p["method"] == "paper" and "robust" not in p, fig
