@@ -111,10 +111,17 @@ def test_api_progress_and_rerun(folder: Path, tmp_path: Path) -> None:
     assert {t for _, t, _ in seen} == {5}
     assert seen[-1][2] == 2
     assert [r["status"] for r in rows] == [MESHES[r["file"]] for r in rows]
-    # a second run without force refuses the existing outputs, mesh by mesh
-    again = batch.run_batch(folder, tmp_path, PARAMS, jobs=1)
-    assert all(r["status"] == "failed" for r in again)
-    assert "--force" in next(r for r in again if r["file"] == "torus.off")["error"]
+    # a second run keeps the finished meshes (their counts from their summaries) and
+    # tries the failed ones again; progress counts only what it computes
+    seen.clear()
+    again = batch.run_batch(folder, tmp_path, PARAMS, jobs=1,
+                            progress=lambda d, t, f, s, row: seen.append((d, t, f)))
+    assert [r["status"] for r in again] == [
+        "skipped" if MESHES[r["file"]] == "ok" else "failed" for r in again]
+    assert {t for _, t, _ in seen} == {2}
+    counts = ("vertices", "ridge_edges", "ravine_edges", "seconds")
+    assert [[r[k] for k in counts] for r in rows if r["status"] == "ok"] == [
+        [float(r[k]) for k in counts] for r in again if r["status"] == "skipped"]
     forced = batch.run_batch(folder, tmp_path, PARAMS, jobs=1, force=True)
     assert [r["status"] for r in forced] == [r["status"] for r in rows]
 
@@ -170,7 +177,7 @@ def test_folders_holding_results_are_skipped_and_said(tmp_path: Path,
     assert main(["batch", str(src), "-o", str(tmp_path / "out"), "-q", "-j", "1",
                  "--subdivide", "0"]) == 0
     err = capfd.readouterr().err
-    assert f"skipped {src / 'done'}" in err and "voroskel result" in err
+    assert f"voroskel result in {src / 'done'}" in err and "not meshes" in err
     rows = batch.read_summary(tmp_path / "out" / batch.SUMMARY_NAME)
     assert [r["file"] for r in rows] == ["torus.off"]
 

@@ -2,10 +2,20 @@
 
 Every ``.obj``, ``.off``, ``.ply`` and ``.stl`` file (suffix in any case) under the
 folder, *recursively*, is one task; hidden files and folders (name starting with
-``.``) and anything inside the output folder are skipped. Each task runs
-:func:`voroskel.extract` and :func:`voroskel.write_outputs` into
+``.``), anything inside the output folder and the outputs of an earlier voroskel result
+(the files its ``summary.json`` lists under ``outputs``: ``surface.ply``, the skeletons,
+the polylines) are skipped, while the meshes beside such a result are processed. Each
+task runs :func:`voroskel.extract` and :func:`voroskel.write_outputs` into
 ``OUTDIR/<relative path without suffix>/`` (when two files differ only by suffix,
 e.g. ``a.obj`` and ``a.off``, their folders keep the suffix: ``a_obj/``, ``a_off/``).
+
+A rerun does only what is left: a mesh whose output folder already holds a finished
+result (every output its ``summary.json`` lists is there) of the same parameters, the
+same voroskel version and the same input file (the recorded path, not changed since) is
+``skipped``, not recomputed; a folder holding anything else (another parameter set, an
+unfinished result, another input) is refused at once, before any computing, with the
+reason. ``--force`` recomputes and replaces everything. After a Ctrl-C, a rerun computes
+only the meshes that had not finished.
 
 The tasks run in worker processes of this machine
 (:class:`concurrent.futures.ProcessPoolExecutor`, one per CPU by default) or, with a
@@ -14,12 +24,16 @@ need voroskel installed). A failing mesh never stops the batch: its row of
 ``OUTDIR/batch_summary.csv`` says ``failed`` with a one-line error.
 
 ``batch_summary.csv`` columns: ``file`` (path relative to the folder), ``status``
-(``ok`` / ``failed``), ``error``, ``vertices`` (after subdivision),
+(``ok`` / ``skipped`` / ``failed``), ``error``, ``vertices`` (after subdivision),
 ``subdivision_rounds``, ``ridge_edges``, ``ravine_edges``, ``seconds`` (wall time of
-the task, reading to writing). Rows are in file order.
+the task, reading to writing; for a skipped mesh, that of the run that made its result
+when the earlier summary has it), ``warnings`` (how many warnings the run gave: repairs
+of the mesh such as flipped or removed triangles, ...) and ``first_warning``. Rows are
+in file order; the rows of an earlier run are kept for the files this run did not
+produce a row for.
 
-Exit status of the command: 0 when every mesh succeeded, 1 when some failed, 2 when
-the folder is missing or holds no mesh.
+Exit status of the command: 0 when every mesh succeeded or was skipped, 1 when some
+failed, 2 when the folder is missing or holds no mesh.
 """
 
 from __future__ import annotations
@@ -27,15 +41,17 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import json
 import os
 import shutil
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any
 
+from voroskel._version import __version__
 from voroskel.cli.options import add_common_options
 from voroskel.errors import InputError, VoroskelError
 from voroskel.mesh.read import SUPPORTED_SUFFIXES
@@ -44,23 +60,49 @@ from voroskel.params import Params
 
 SUMMARY_NAME = "batch_summary.csv"
 COLUMNS = ("file", "status", "error", "vertices", "subdivision_rounds", "ridge_edges",
-           "ravine_edges", "seconds")
+           "ravine_edges", "seconds", "warnings", "first_warning")
 
 #: ``progress(done, total, failed, elapsed_seconds, row)``, called after each mesh.
 BatchProgress = Callable[[int, int, int, float, dict[str, Any]], None]
 
 
+def _read_summary_json(folder: Path) -> dict[str, Any] | None:
+    """The ``summary.json`` of ``folder`` if voroskel wrote it, else None."""
+    try:
+        s = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return s if isinstance(s, dict) and "voroskel_version" in s else None
+
+
+def _listed_outputs(summary: dict[str, Any]) -> list[str] | None:
+    """The file names a summary lists under ``outputs``, or None if it lists none."""
+    outputs = summary.get("outputs")
+    if not isinstance(outputs, dict) or not outputs:
+        return None
+    # the names only: the recorded paths are those of the run (a relative output
+    # folder, a folder moved since)
+    return [Path(v).name for v in outputs.values() if isinstance(v, str)]
+
+
+def result_files(folder: str | os.PathLike[str]) -> frozenset[str] | None:
+    """The names of the files of the voroskel result in ``folder``, or None if none.
+
+    Those its ``summary.json`` lists under ``outputs``
+    (:data:`voroskel.output.OUTPUT_FILES` for a summary without that list), and
+    ``summary.json`` itself.
+    """
+    from voroskel.output import OUTPUT_FILES
+
+    summary = _read_summary_json(Path(folder))
+    if summary is None:
+        return None
+    return frozenset((_listed_outputs(summary) or list(OUTPUT_FILES)) + ["summary.json"])
+
+
 def is_result_folder(folder: Path) -> bool:
     """True when ``folder`` holds a ``summary.json`` written by voroskel."""
-    import json
-
-    summary = folder / "summary.json"
-    if not summary.is_file():
-        return False
-    try:
-        return "voroskel_version" in json.loads(summary.read_text())
-    except (OSError, ValueError, TypeError):
-        return False
+    return result_files(folder) is not None
 
 
 def find_meshes(folder: str | os.PathLike[str],
@@ -68,9 +110,9 @@ def find_meshes(folder: str | os.PathLike[str],
                 skipped: list[Path] | None = None) -> list[Path]:
     """Every mesh file under ``folder``, recursively, sorted.
 
-    Folders holding a voroskel result (:func:`is_result_folder`: the ``surface.ply``,
-    skeletons and polylines of an earlier ``extract``) are not meshes to process and
-    are skipped with everything below them.
+    The files of a voroskel result (:func:`result_files`: the ``surface.ply``,
+    skeletons and polylines of an earlier ``extract``) are outputs, not meshes to
+    process, and are left out; other meshes in the same folder or below it are kept.
 
     Parameters
     ----------
@@ -78,7 +120,7 @@ def find_meshes(folder: str | os.PathLike[str],
     exclude : path-like, optional
         A folder whose contents are skipped (the output folder).
     skipped : list, optional
-        Receives the result folders that were skipped.
+        Receives the folders holding a result whose files were left out.
 
     Returns
     -------
@@ -95,7 +137,7 @@ def find_meshes(folder: str | os.PathLike[str],
     skip = Path(exclude).resolve() if exclude is not None else None
     found = []
     results: set[Path] = set()
-    known: dict[Path, bool] = {}  # folder -> holds a result (each summary read once)
+    known: dict[Path, frozenset[str] | None] = {}  # folder -> its result's files
     for p in sorted(root.rglob("*")):
         rel = p.relative_to(root)
         if any(part.startswith(".") for part in rel.parts):
@@ -104,13 +146,11 @@ def find_meshes(folder: str | os.PathLike[str],
             continue
         if skip is not None and p.resolve().is_relative_to(skip):
             continue
-        held = [d for d in (p.parent, *p.parent.parents) if d.is_relative_to(root)]
-        for d in held:
-            if d not in known:
-                known[d] = is_result_folder(d)
-        result = next((d for d in held if known[d]), None)
-        if result is not None:
-            results.add(result)
+        if p.parent not in known:  # each summary read once
+            known[p.parent] = result_files(p.parent)
+        own = known[p.parent]
+        if own is not None and p.name in own:
+            results.add(p.parent)
             continue
         found.append(p)
     if skipped is not None:
@@ -138,6 +178,25 @@ def _one_line(exc: BaseException) -> str:
     if isinstance(exc, VoroskelError):
         return msg or type(exc).__name__
     return f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
+
+
+def _row_from_summary(summary: dict[str, Any], label: str, status: str) -> dict[str, Any]:
+    """A row of :data:`COLUMNS` from a result's summary (``seconds`` left unknown).
+
+    Raises
+    ------
+    KeyError, TypeError
+        If the summary lacks the counts.
+    """
+    row: dict[str, Any] = dict.fromkeys(COLUMNS)
+    warnings = summary.get("warnings") or []
+    row.update(file=label, status=status, error="", vertices=summary["mesh"]["vertices"],
+               subdivision_rounds=summary["mesh"]["subdivision_rounds"],
+               ridge_edges=summary["features"]["ridge_edges"],
+               ravine_edges=summary["features"]["ravine_edges"],
+               warnings=len(warnings),
+               first_warning=" ".join(str(warnings[0]).split()) if warnings else "")
+    return row
 
 
 def process_mesh(path: str, outdir: str, params: Params, force: bool = False,
@@ -173,17 +232,109 @@ def process_mesh(path: str, outdir: str, params: Params, force: bool = False,
     try:
         result = extract(path, params)
         write_outputs(result, outdir, force=force, inputs=(path,))
-        s = result.summary()
-        row.update(status="ok", vertices=s["mesh"]["vertices"],
-                   subdivision_rounds=s["mesh"]["subdivision_rounds"],
-                   ridge_edges=s["features"]["ridge_edges"],
-                   ravine_edges=s["features"]["ravine_edges"])
+        row = _row_from_summary(result.summary(), label or path, "ok")
     except MemoryError:
         row["error"] = "out of memory"
     except Exception as exc:
         row["error"] = _one_line(exc)
     row["seconds"] = round(time.perf_counter() - t0, 3)
     return row
+
+
+#: What an output folder holds for a mesh (:func:`result_state`).
+EMPTY, FINISHED, OTHER = "empty", "finished", "other"
+
+
+def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
+                 params: Params) -> tuple[str, str, dict[str, Any] | None]:
+    """What the output folder of ``mesh`` holds, for a rerun.
+
+    Parameters
+    ----------
+    outdir : path-like
+        The mesh's output folder.
+    mesh : path-like
+        The input file.
+    params : Params
+        The parameters of this run.
+
+    Returns
+    -------
+    state : str
+        :data:`EMPTY` (no output file), :data:`FINISHED` (a finished result of the
+        same parameters, voroskel version and input: nothing to do) or :data:`OTHER`
+        (outputs that are not that: replacing them needs ``force``).
+    reason : str
+        For :data:`OTHER`, what the folder holds, as a phrase.
+    summary : dict or None
+        For :data:`FINISHED`, the result's summary.
+    """
+    from voroskel.output import OUTPUT_FILES
+
+    out, src = Path(outdir), Path(mesh)
+    present = [n for n in OUTPUT_FILES if (out / n).exists()]
+    if not present:
+        return EMPTY, "", None
+    summary = _read_summary_json(out)
+    if summary is None:
+        return OTHER, f"already holds {', '.join(present)} without a voroskel summary.json", None
+    listed = _listed_outputs(summary)
+    if listed is None:
+        return OTHER, "holds a voroskel result whose summary.json lists no outputs", None
+    missing = [n for n in listed if not (out / n).exists()]
+    if missing:
+        return OTHER, f"holds an unfinished result (no {', '.join(missing)})", None
+    made_by = summary.get("voroskel_version")
+    if made_by != __version__:
+        return OTHER, f"holds a result of voroskel {made_by} (this is {__version__})", None
+    try:
+        theirs = Params.from_dict(summary["params"])
+    except (KeyError, TypeError, AttributeError, InputError):
+        return OTHER, "holds a result whose parameters cannot be read", None
+    if theirs != params:
+        a, b = theirs.to_flat(), params.to_flat()
+        diff = [f"{k} {a[k]!r} there, {b[k]!r} now" for k in a if a[k] != b[k]]
+        more = f" and {len(diff) - 3} more" if len(diff) > 3 else ""
+        return OTHER, f"holds a result of other parameters ({'; '.join(diff[:3])}{more})", None
+    reason = _other_input(summary.get("input"), src, (out / "summary.json").stat().st_mtime)
+    if reason:
+        return OTHER, reason, None
+    return FINISHED, "", summary
+
+
+def _other_input(recorded: Any, mesh: Path, made: float) -> str:
+    """Why the result whose summary records ``recorded`` as its input, written at
+    ``made`` (seconds), is not that of ``mesh`` as it is now; ``''`` if it is.
+
+    ``recorded`` is the path the run was given (a string), or a mapping with that
+    ``path`` and, when recorded, the file's ``size`` and ``sha256``. A recorded path
+    that does not exist from here (relative to another working folder, a folder moved
+    since) must at least name a file of the same name.
+    """
+    info = recorded if isinstance(recorded, dict) else {"path": recorded}
+    path = info.get("path")
+    if not isinstance(path, str) or not path:
+        return "holds a result whose summary.json does not name its input"
+    rec = Path(path)
+    try:
+        same = os.path.samefile(rec, mesh) if rec.exists() else rec.name == mesh.name
+    except OSError:
+        same = False
+    if not same:
+        return f"holds the result of another input ({path})"
+    st = mesh.stat()
+    changed = st.st_mtime > made
+    if isinstance(info.get("size"), int) and info["size"] != st.st_size:
+        changed = True
+    if isinstance(info.get("sha256"), str) and not changed:
+        import hashlib
+
+        digest = hashlib.sha256()
+        with open(mesh, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                digest.update(block)
+        changed = digest.hexdigest() != info["sha256"]
+    return f"holds the result of an earlier {mesh.name} (the file changed since)" if changed else ""
 
 
 def _failed(label: str, exc: BaseException) -> dict[str, Any]:
@@ -220,20 +371,12 @@ def _run_local(tasks: list[tuple[str, str, str]], params: Params, force: bool,
 def _finished_row(outdir: Path, label: str, since: float) -> dict[str, Any] | None:
     """The row of a mesh whose outputs this batch completed (``summary.json`` written
     after ``since``, wall-clock seconds), or None; its seconds are unknown."""
-    import json
-
     summary = outdir / "summary.json"
     try:
         if summary.stat().st_mtime < since:
             return None
-        s = json.loads(summary.read_text(encoding="utf-8"))
-        row: dict[str, Any] = dict.fromkeys(COLUMNS)
-        row.update(file=label, status="ok", error="", vertices=s["mesh"]["vertices"],
-                   subdivision_rounds=s["mesh"]["subdivision_rounds"],
-                   ridge_edges=s["features"]["ridge_edges"],
-                   ravine_edges=s["features"]["ravine_edges"])
-        return row
-    except (OSError, ValueError, KeyError, TypeError):
+        return _row_from_summary(json.loads(summary.read_text(encoding="utf-8")), label, "ok")
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
 
 
@@ -300,8 +443,43 @@ def write_summary(rows: Sequence[dict[str, Any]], path: str | os.PathLike[str]) 
 
 def read_summary(path: str | os.PathLike[str]) -> list[dict[str, str]]:
     """The rows of a ``batch_summary.csv`` (values as strings)."""
-    with open(path, newline="") as fh:
+    with open(path, newline="", encoding="utf-8") as fh:
         return list(csv.DictReader(fh))
+
+
+def _earlier_rows(path: Path) -> dict[str, dict[str, Any]]:
+    """The rows of an earlier ``batch_summary.csv`` by file; none if unreadable."""
+    try:
+        rows = read_summary(path)
+    except (OSError, csv.Error, UnicodeDecodeError):
+        return {}
+    return {r["file"]: r for r in rows if r.get("file")}
+
+
+def _file_order(label: str) -> tuple[str, ...]:
+    """Sort key of a ``file`` column: the order of :func:`find_meshes`."""
+    return PurePosixPath(label).parts
+
+
+def _merged(rows: Sequence[dict[str, Any] | None], tasks: Sequence[tuple[str, str, str]],
+            earlier: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """This run's rows, and the earlier rows of the files it has none for, in file order."""
+    mine = {t[2]: r for t, r in zip(tasks, rows, strict=True) if r is not None}
+    kept = {k: r for k, r in earlier.items() if k not in mine}
+    return [r for _, r in sorted({**kept, **mine}.items(), key=lambda kv: _file_order(kv[0]))]
+
+
+def _skipped_row(summary: dict[str, Any], label: str,
+                 earlier: dict[str, Any] | None) -> dict[str, Any]:
+    """The row of a mesh whose finished result is kept; the earlier run's seconds."""
+    try:
+        row = _row_from_summary(summary, label, "skipped")
+    except (KeyError, TypeError, AttributeError):  # a summary without the counts
+        row = dict.fromkeys(COLUMNS)
+        row.update(file=label, status="skipped", error="")
+    if earlier and earlier.get("status") in ("ok", "skipped") and earlier.get("seconds"):
+        row["seconds"] = earlier["seconds"]
+    return row
 
 
 def run_batch(
@@ -316,9 +494,12 @@ def run_batch(
 ) -> list[dict[str, Any]]:
     """Run the method on every mesh of ``folder`` and write ``batch_summary.csv``.
 
-    On Ctrl-C the queued meshes are cancelled and the running ones stopped at once;
-    the finished ones keep their outputs and their rows in ``batch_summary.csv``, and
-    the ``KeyboardInterrupt`` goes on to the caller.
+    A mesh whose output folder holds a finished result of the same parameters, version
+    and input (:func:`result_state`) is skipped; one whose folder holds other outputs
+    fails at once without being computed, unless ``force``. On Ctrl-C the queued
+    meshes are cancelled and the running ones stopped at once; the finished ones keep
+    their outputs and their rows in ``batch_summary.csv`` (so that a rerun does the
+    rest), and the ``KeyboardInterrupt`` goes on to the caller.
 
     Parameters
     ----------
@@ -334,16 +515,18 @@ def run_batch(
     scheduler : str or distributed.Client, optional
         Address of a Dask scheduler (or a connected client): run the tasks there.
     progress : callable, optional
-        :data:`BatchProgress`, called after each mesh.
+        :data:`BatchProgress`, called after each mesh computed (skipped and refused
+        meshes are not counted in its totals).
     force : bool
-        Replace existing outputs (without it a mesh whose folder holds outputs fails).
+        Recompute every mesh and replace existing outputs.
     warn : callable, optional
-        Gets one line for every folder skipped because it holds a voroskel result.
+        Gets one line for every folder whose result's files were left out as inputs.
 
     Returns
     -------
     list of dict
-        One row per mesh in file order (see :data:`COLUMNS`).
+        One row per mesh of this run in file order (see :data:`COLUMNS`); the summary
+        file also keeps the earlier rows of files this run has no row for.
 
     Raises
     ------
@@ -356,7 +539,8 @@ def run_batch(
     files = find_meshes(root, exclude=out, skipped=skipped)
     for d in skipped:
         if warn:
-            warn(f"skipped {d}: it holds a voroskel result, not meshes to process")
+            warn(f"skipped the files of the voroskel result in {d} (those its summary.json "
+                 "lists as outputs): they are not meshes to process")
     if not files:
         raise InputError(f"{root}: no mesh files ({', '.join(SUPPORTED_SUFFIXES)}) found")
     if jobs is not None and jobs < 1:
@@ -365,41 +549,58 @@ def run_batch(
     dirs = output_dirs(files, root, out)
     tasks = [(str(f), str(d), f.relative_to(root).as_posix())
              for f, d in zip(files, dirs, strict=True)]
-    if scheduler is not None:
-        stream = _run_dask(tasks, params, force, scheduler)
-    else:
-        n = min(jobs or os.cpu_count() or 1, len(tasks))
-        stream = _run_local(tasks, params, force, n)
+    earlier = _earlier_rows(out / SUMMARY_NAME)
     rows: list[dict[str, Any] | None] = [None] * len(tasks)
-    started = time.time()
-    t0 = time.perf_counter()
-    done = failed = 0
-    try:
-        for i, row in stream:
-            rows[i] = row
-            done += 1
-            failed += row["status"] != "ok"
-            if progress:
-                progress(done, len(tasks), failed, time.perf_counter() - t0, row)
-    except KeyboardInterrupt:
-        # what finished keeps its outputs and its rows; the rest was never written. A
-        # mesh whose outputs were in place before its worker's answer came back gets
-        # its row from its own summary.
-        for i, (_, d, label) in enumerate(tasks):
-            if rows[i] is None:
-                rows[i] = _finished_row(Path(d), label, started)
-        write_summary([r for r in rows if r is not None], out / SUMMARY_NAME)
-        for d in dirs:
-            for stage in Path(d).glob(".voroskel-*"):
-                shutil.rmtree(stage, ignore_errors=True)
-        raise
-    final = [r for r in rows if r is not None]
-    write_summary(final, out / SUMMARY_NAME)
-    return final
+    todo: list[int] = []
+    for i, (f, d, label) in enumerate(tasks):
+        state, reason, summary = (EMPTY, "", None) if force else result_state(d, f, params)
+        if state == FINISHED and summary is not None:
+            rows[i] = _skipped_row(summary, label, earlier.get(label))
+        elif state == OTHER:  # refused now rather than after computing it
+            rows[i] = dict.fromkeys(COLUMNS)
+            rows[i].update(file=label, status="failed",
+                           error=f"{d}: {reason}; use --force to replace it")
+        else:
+            todo.append(i)
+    if todo:
+        run = [tasks[i] for i in todo]
+        if scheduler is not None:
+            stream = _run_dask(run, params, force, scheduler)
+        else:
+            stream = _run_local(run, params, force, min(jobs or os.cpu_count() or 1, len(run)))
+        started = time.time()
+        t0 = time.perf_counter()
+        done = failed = 0
+        try:
+            for j, row in stream:
+                rows[todo[j]] = row
+                done += 1
+                failed += row["status"] != "ok"
+                if progress:
+                    progress(done, len(todo), failed, time.perf_counter() - t0, row)
+        except KeyboardInterrupt:
+            # an interrupt outside the stream (in progress) leaves it open: stop its
+            # workers before looking at what they wrote
+            close = getattr(stream, "close", None)
+            if close is not None:
+                close()
+            # what finished keeps its outputs and its rows; the rest was never written. A
+            # mesh whose outputs were in place before its worker's answer came back gets
+            # its row from its own summary.
+            for i in todo:
+                if rows[i] is None:
+                    rows[i] = _finished_row(Path(tasks[i][1]), tasks[i][2], started)
+            write_summary(_merged(rows, tasks, earlier), out / SUMMARY_NAME)
+            for i in todo:
+                for stage in Path(tasks[i][1]).glob(".voroskel-*"):
+                    shutil.rmtree(stage, ignore_errors=True)
+            raise
+    write_summary(_merged(rows, tasks, earlier), out / SUMMARY_NAME)
+    return [r for r in rows if r is not None]
 
 
 def run_batch_command(args: argparse.Namespace) -> int:
-    """``voroskel batch``: returns 0 if every mesh succeeded, 1 if some failed."""
+    """``voroskel batch``: returns 0 if every mesh succeeded or was skipped, else 1."""
     from voroskel.cli import progress as display
 
     params = Params.from_namespace(args)
@@ -411,12 +612,19 @@ def run_batch_command(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    bad = [r for r in rows if r["status"] != "ok"]
-    for r in bad:
-        print(f"voroskel: failed: {r['file']}: {r['error']}", file=sys.stderr)
-    print(f"{len(rows)} meshes: {len(rows) - len(bad)} ok, {len(bad)} failed; "
-          f"summary in {Path(args.output) / SUMMARY_NAME}")
-    return 1 if bad else 0
+    count = {s: sum(r["status"] == s for r in rows) for s in ("ok", "skipped", "failed")}
+    for r in rows:
+        if r["status"] == "failed":
+            print(f"voroskel: failed: {r['file']}: {r['error']}", file=sys.stderr)
+    warned = sum(1 for r in rows if r.get("warnings") not in (None, "", 0, "0"))
+    line = f"{len(rows)} meshes: {count['ok']} ok"
+    if count["skipped"]:
+        line += f", {count['skipped']} skipped (finished by an earlier run)"
+    line += f", {count['failed']} failed"
+    if warned:
+        line += f"; {warned} with warnings (see the warnings column)"
+    print(f"{line}; summary in {Path(args.output) / SUMMARY_NAME}")
+    return 1 if count["failed"] else 0
 
 
 def register(sub: Any) -> None:
@@ -427,7 +635,10 @@ def register(sub: Any) -> None:
         "(recursively; hidden files skipped) in parallel worker processes, writing each "
         "mesh's outputs to OUTDIR/<relative path without suffix>/ and one row per mesh "
         f"to OUTDIR/{SUMMARY_NAME}. A failing mesh is reported and the batch goes on. "
-        "Exit status: 0 all ok, 1 some failed, 2 DIR missing or without meshes.",
+        "A rerun skips the meshes whose folder holds a finished result of the same "
+        "parameters and input (after a Ctrl-C it does only what is left); --force "
+        "recomputes them. Exit status: 0 all ok or skipped, 1 some failed, 2 DIR missing "
+        "or without meshes.",
     )
     p.add_argument("folder", metavar="DIR", help="folder of meshes (searched recursively)")
     p.add_argument("-o", "--output", metavar="OUTDIR", required=True,
