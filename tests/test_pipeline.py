@@ -366,3 +366,35 @@ def test_each_robust_stage_is_reported_once() -> None:
     for name in ROBUST_STAGES:
         assert seen.count(name) == 1, (name, seen)
     assert "merge" in ROBUST_STAGES
+
+
+def test_a_subdivision_that_cannot_fit_is_refused_before_any_work(
+        tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    from voroskel.cli import app
+    from voroskel.pipeline import check_memory, memory_available, memory_estimate
+
+    # the estimate follows the measured bytes per vertex of each backend and method
+    p = voroskel.Params(backend="qhull")
+    assert memory_estimate(2_000_000, p) > memory_estimate(1_000_000, p)
+    assert (memory_estimate(10**6, p) > memory_estimate(10**6, p.replace(method="paper")))
+    # 12 GB needed where 8 are left: refused, naming both
+    with pytest.raises(voroskel.InputError, match=r"would make 4,000,000 vertices, needing "
+                       r"about \d+\.\d GB of memory \(qhull, robust method\) where 8\.0 GB"):
+        check_memory(4_000_000, 3, p.replace(subdivide=3), available=8 * 2**30)
+    check_memory(1000, 1, p, available=8 * 2**30)  # what fits passes
+    avail = memory_available()
+    assert avail is None or 0 < avail < 2**50
+    # the command line: the bunny's sample subdivided eight times, refused at once
+    V, F = shapes.icosphere(3)
+    mesh = tmp_path / "ico.off"
+    mesh.write_text(f"OFF\n{len(V)} {len(F)} 0\n"
+                    + "".join(f"{x:.17g} {y:.17g} {z:.17g}\n" for x, y, z in V)
+                    + "".join(f"3 {a} {b} {c}\n" for a, b, c in F))
+    out = tmp_path / "out"
+    for extra in (["--subdivide", "8"], ["--min-vertices", "2000000000"]):
+        code = app.main(["extract", str(mesh), "-o", str(out), *extra])
+        err = capfd.readouterr().err
+        assert code == 2, err
+        assert len(err.strip().splitlines()) == 1 and "8 Loop rounds" in err
+        assert "41,943,042 vertices" in err and "GB is available" in err  # 10 4^11 + 2
+        assert not out.exists()

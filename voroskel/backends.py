@@ -9,6 +9,7 @@ Adding a backend is one module with its function and one entry here.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import importlib.util
 from collections.abc import Callable
@@ -41,6 +42,11 @@ class Backend:
         The modules the function imports when it runs (its geometry library): the
         Delaunay worker (:mod:`voroskel._native.delaunay_worker`) imports them as it
         starts, while the caller is still reading the mesh.
+    bytes_per_vertex : dict
+        Peak resident bytes per surface vertex of a whole run with this backend, by
+        method (``"paper"``, ``"robust"``: the Delaunay worker's own peak included),
+        measured; with :data:`BASE_BYTES` it estimates what a run will need before it
+        starts (:func:`voroskel.pipeline.check_memory`).
     """
 
     name: str
@@ -50,6 +56,7 @@ class Backend:
     exact: bool
     summary: str
     imports: tuple[str, ...] = ()
+    bytes_per_vertex: dict[str, int] = dataclasses.field(default_factory=dict)
 
     def available(self) -> bool:
         """True when the package it needs is installed."""
@@ -74,14 +81,23 @@ BACKENDS: dict[str, Backend] = {b.name: b for b in (
     Backend("qhull", "voroskel.skeleton.voronoi:delaunay_qhull", None, "part of scipy", exact=False,
             summary="scipy.spatial.Delaunay (Qhull), always installed; it merges nearly "
             "degenerate facets, so every chosen pole is re-checked to be locally Delaunay",
-            imports=("scipy.spatial",)),
+            imports=("scipy.spatial",),
+            # the bunny after two Loop rounds (557,042 vertices): 1.57 GB (paper), 1.50 GB
+            # and 1.53 GB in the Delaunay worker (robust)
+            bytes_per_vertex={"paper": 2_820, "robust": 5_440}),
     Backend("tetgen", "voroskel.skeleton.voronoi:delaunay_tetgen", "tetgenpy",
             "pip install '.[fast]' in the voroskel checkout", exact=True,
             summary="TetGen's exact predicates through tetgenpy (AGPL-3.0); the same "
             "tetrahedra as Qhull on general input, 3-7x faster on the Delaunay step",
-            imports=("tetgenpy",)),
+            imports=("tetgenpy",),
+            # the same: 0.85 GB (paper), 0.97 GB and 0.58 GB in the worker (robust)
+            bytes_per_vertex={"paper": 1_520, "robust": 2_790}),
 )}
 
+
+#: Resident bytes of a run before its arrays (Python, numpy, scipy, the backend): what
+#: a run on a tiny mesh peaks at, measured (0.1-0.15 GB), rounded up.
+BASE_BYTES = 200 * 2**20
 
 #: The name that picks the fastest exact backend installed, and the order it tries.
 AUTO = "auto"

@@ -346,7 +346,8 @@ class RobustParams:
 
 @dataclass(frozen=True)
 class Params:
-    """Parameters of the whole pipeline: the paper's defaults, and the robust section.
+    """Parameters of the whole pipeline: the method (robust by default), the input, the
+    paper's skeleton and sharp edges, and the robust method's section.
 
     Percentiles are given in percent (``3.0`` means 3 %). ``None`` for a percentile
     means "the paper's choice for the current smoothing setting" and is resolved by
@@ -670,7 +671,9 @@ LEAVES: dict[str, dataclasses.Field] = {_flat_name(p): f for p, f in _walk(Param
 #: The pipeline's own fields by name (the sections' fields are in :data:`FLAT`).
 PARAM_FIELDS: dict[str, dataclasses.Field] = {f.name: f for f in dataclasses.fields(Params)}
 _GROUP_TITLES = {
-    (): "paper's method and the skeleton (defaults from the paper; section in brackets)",
+    (): "the method, the input and the skeleton (both methods compute the paper's "
+        "skeletons; the paper's section in brackets; the sharp-edge percentiles and the "
+        "distance filter serve --method paper)",
     ("robust",): "robust method (ours): the sensitivity knob and the merge of its detectors",
     ("robust", "noise"): "robust method, noise level (voroskel.robust.noise)",
     ("robust", "creases"): "robust method, sharp creases (voroskel.robust.creases; "

@@ -24,14 +24,19 @@ import numpy as np
 
 from voroskel import _native
 from voroskel._native import delaunay_worker
-from voroskel.backends import get_backend, resolve_backend
+from voroskel.backends import BASE_BYTES, get_backend, resolve_backend
 from voroskel.errors import InputError, counted
 from voroskel.mesh import adjacency, orientation
 from voroskel.mesh import properties as prop
 from voroskel.mesh.adapters import as_arrays
 from voroskel.mesh.adjacency import Topology
 from voroskel.mesh.repair import MeshReport, repair_mesh
-from voroskel.mesh.subdivision import loop_levels, loop_subdivide_arrays, rounds_for_counts
+from voroskel.mesh.subdivision import (
+    loop_levels,
+    loop_subdivide_arrays,
+    rounds_for_counts,
+    subdivided_counts,
+)
 from voroskel.params import Params
 from voroskel.result import Result, SkeletonResult, read_only
 from voroskel.skeleton import features, sharpness, smoothing, voronoi
@@ -120,6 +125,9 @@ def prepare_surface(
     }
     rounds = (params.subdivide if params.subdivide is not None
               else rounds_for_counts(len(V), len(edges.edges), len(F), params.min_vertices))
+    if rounds:  # refuse, before any work, a subdivision the machine cannot hold
+        check_memory(subdivided_counts(len(V), len(edges.edges), len(F), rounds), rounds,
+                     params)
     with timer.stage(Stage.SUBDIVIDE, counted(rounds, "Loop round")):
         if not rounds:
             surface = Topology.from_arrays(V, F, edges)
@@ -137,6 +145,75 @@ def prepare_surface(
     stats.update(subdivision_rounds=rounds, vertices=len(V), faces=len(F),
                  edges=len(surface.ev))
     return surface, report, stats
+
+
+def memory_available() -> int | None:
+    """Bytes this process can still get: the system's available memory (``MemAvailable``,
+    which counts reclaimable caches), or what the control group's limit leaves, whichever
+    is less; None where neither can be read (not Linux)."""
+    found = []
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    found.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    try:  # cgroup v2: a container's own limit
+        with open("/sys/fs/cgroup/memory.max") as f:
+            limit = f.read().strip()
+        with open("/sys/fs/cgroup/memory.current") as f:
+            used = int(f.read().strip())
+        if limit != "max":
+            found.append(max(int(limit) - used, 0))
+    except (OSError, ValueError):
+        pass
+    return min(found) if found else None
+
+
+def memory_estimate(n_vertices: int, params: Params) -> int:
+    """Peak bytes a run on a surface of ``n_vertices`` will need, from the backend's
+    measured bytes per vertex (:attr:`voroskel.backends.Backend.bytes_per_vertex`)."""
+    backend = get_backend(params.backend)
+    per_vertex = backend.bytes_per_vertex.get(params.method, 0)
+    return BASE_BYTES + per_vertex * n_vertices
+
+
+def check_memory(n_vertices: int, rounds: int, params: Params,
+                 available: int | None = None) -> None:
+    """Refuse a subdivision whose run cannot fit in memory.
+
+    Parameters
+    ----------
+    n_vertices : int
+        Vertices after the ``rounds`` Loop rounds.
+    rounds : int
+    params : Params
+    available : int, optional
+        Bytes available (default: :func:`memory_available`; nothing is checked where
+        that is unknown).
+
+    Raises
+    ------
+    InputError
+        If the estimate (:func:`memory_estimate`) exceeds what is available: one line
+        with both and how to ask for less.
+    """
+    available = memory_available() if available is None else available
+    need = memory_estimate(n_vertices, params)
+    if available is None or need <= available:
+        return
+    asked = (f"--subdivide {params.subdivide}" if params.subdivide is not None
+             else f"--min-vertices {params.min_vertices:,}")
+    raise InputError(
+        f"{counted(rounds, 'Loop round')} ({asked}) would make {n_vertices:,} vertices, "
+        f"needing about {_gib(need)} of memory ({resolve_backend(params.backend)}, "
+        f"{params.method} method) where {_gib(available)} is available: ask for fewer "
+        "rounds (--subdivide) or vertices (--min-vertices)")
+
+
+def _gib(n: int) -> str:
+    return f"{n / 2**30:,.1f} GB"
 
 
 def compute_poles(
