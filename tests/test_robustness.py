@@ -461,3 +461,29 @@ def test_every_refusal_of_a_file_names_it(tmp_path: Path, name: str, make: Calla
 def test_one_bad_vertex_is_said_in_the_singular(tmp_path: Path) -> None:
     with pytest.raises(InputError, match=r"1 vertex has NaN"):
         voroskel.extract(_nan(tmp_path), voroskel.Params(subdivide=0))
+
+
+def test_an_open_mesh_says_so_in_one_line(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture) -> None:
+    from voroskel.mesh.repair import repair_mesh
+
+    V, F = shapes.icosphere(3)
+    # two holes on opposite sides: the face nearest each pole removed
+    c = V[F].mean(axis=1)
+    gone = [int(np.argmax(c[:, 2])), int(np.argmin(c[:, 2]))]
+    Fo = np.delete(F, gone, axis=0)
+    _, _, report = repair_mesh(V, Fo)
+    assert (report.boundary_edges, report.boundary_loops) == (6, 2)
+    assert report.warnings[-1].startswith("open mesh: 6 boundary edges in 2 loops; ")
+    # one hole of two neighbouring triangles: one loop of four edges
+    shared = np.flatnonzero((np.isin(F, F[gone[0]]).sum(axis=1) == 2))[0]
+    _, _, one = repair_mesh(V, np.delete(F, [gone[0], shared], axis=0))
+    assert (one.boundary_edges, one.boundary_loops) == (4, 1)
+    assert "4 boundary edges in 1 loop;" in one.warnings[-1]
+    # a closed mesh says nothing of it
+    _, _, closed = repair_mesh(V, F)
+    assert closed.boundary_loops == 0 and not closed.warnings
+    path = write_off(tmp_path / "holes.off", V, Fo)
+    assert main(["extract", str(path), "-o", str(tmp_path / "o"), *FAST]) == 0
+    err = capsys.readouterr().err
+    assert "voroskel: warning: open mesh: 6 boundary edges in 2 loops" in err

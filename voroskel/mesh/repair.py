@@ -17,7 +17,7 @@ from voroskel.errors import InputError, counted
 from voroskel.mesh.adapters import check_arrays, mesh_from_arrays
 from voroskel.mesh.cstreams import silenced_c_output
 from voroskel.mesh.read import read_mesh_arrays
-from voroskel.mesh.topology import EdgeTopology, check_clean, face_components
+from voroskel.mesh.topology import EdgeTopology, check_clean, connected_labels, face_components
 from voroskel.params import Params
 
 if TYPE_CHECKING:
@@ -37,6 +37,7 @@ class MeshReport:
     removed_nonmanifold_faces: int = 0
     components: int = 0
     boundary_edges: int = 0
+    boundary_loops: int = 0
     nonmanifold_edges: int = 0
     flipped_faces: int = 0
     flipped_components: int = 0
@@ -121,10 +122,29 @@ def repair_mesh(V: np.ndarray, F: np.ndarray, return_topology: bool = False,
         topo = check_clean(F, len(V), fans=False)
         assert topo is not None, "OpenMesh holds only consistent, edge-manifold meshes"
     report.boundary_edges = topo.boundary_edges
+    if topo.boundary_edges:
+        report.boundary_loops = _boundary_loops(topo, len(V))
+        report.warnings.append(open_mesh_warning(report.boundary_edges,
+                                                 report.boundary_loops))
     comp = face_components(topo.edge_faces, len(F))
     topo = dataclasses.replace(topo, components=comp)
     report.components = int(comp.max()) + 1
     return (V, F, report, topo) if return_topology else (V, F, report)
+
+
+def _boundary_loops(topo: EdgeTopology, n: int) -> int:
+    """How many loops the boundary edges form (loops sharing a vertex count as one)."""
+    rim = topo.edges[topo.edge_faces[:, 1] < 0]
+    labels = connected_labels(rim, n)
+    return len(np.unique(labels[rim[:, 0]]))
+
+
+def open_mesh_warning(edges: int, loops: int) -> str:
+    """The one line that says a mesh is open and what that does to the method."""
+    return (f"open mesh: {counted(edges, 'boundary edge')} in {counted(loops, 'loop')}; "
+            "a Voronoi cell reaches through a hole, so near the boundary inside and "
+            "outside are not told apart: poles there (the outer skeleton's most) and the "
+            "lines along the rims are unreliable")
 
 
 def _drop_degenerate_faces(V: np.ndarray, F: np.ndarray, report: MeshReport) -> np.ndarray:
