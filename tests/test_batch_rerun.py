@@ -130,9 +130,17 @@ def test_an_interrupted_batch_resumes_with_what_is_left(tmp_path: Path) -> None:
     for k, name in enumerate(names):
         igl.write_triangle_mesh(str(src / name), *torus(n_major=36 + 2 * k, n_minor=14))
     out = tmp_path / "out"
+    out.mkdir()
     params = voroskel.Params(subdivide=0)
+    # rows of an earlier run whose outputs are gone: they must not survive
+    batch.write_summary([{"file": n, "status": "ok"} for n in names], out / batch.SUMMARY_NAME)
 
     def stop(done: int, total: int, failed: int, s: float, row: dict) -> None:
+        # the others as a worker stopped while moving its files in leaves them
+        for n in names:
+            if n != row["file"]:
+                (out / Path(n).stem).mkdir(exist_ok=True)
+                (out / Path(n).stem / "surface.ply").write_text("half\n")
         raise KeyboardInterrupt  # Ctrl-C as the first mesh is in
 
     with pytest.raises(KeyboardInterrupt):
@@ -140,6 +148,10 @@ def test_an_interrupted_batch_resumes_with_what_is_left(tmp_path: Path) -> None:
     kept = _rows(out)
     assert 1 <= len(kept) < len(names)
     assert {r["status"] for r in kept.values()} == {"ok"}
+    for n in names:  # a finished result, or no outputs at all
+        assert (n in kept) == (out / Path(n).stem / "summary.json").is_file()
+        if n not in kept:
+            assert not (out / Path(n).stem / "surface.ply").exists()
     files = _mtimes(out)
     computed: list[str] = []
     rows = batch.run_batch(src, out, params, jobs=1,

@@ -39,6 +39,7 @@ failed, 2 when the folder is missing or holds no mesh.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import io
 import json
@@ -380,6 +381,18 @@ def _finished_row(outdir: Path, label: str, since: float) -> dict[str, Any] | No
         return None
 
 
+def _remove_unfinished(outdir: Path) -> None:
+    """Remove the output files of an unfinished result (no ``summary.json``) that this
+    run wrote into ``outdir``, a folder that held no outputs when it started."""
+    from voroskel.output import OUTPUT_FILES
+
+    if (outdir / "summary.json").exists():
+        return
+    for name in OUTPUT_FILES:
+        with contextlib.suppress(OSError):
+            (outdir / name).unlink()
+
+
 def _ignore_sigint() -> None:
     """Initialise a worker: Ctrl-C is the parent's."""
     import signal
@@ -462,10 +475,13 @@ def _file_order(label: str) -> tuple[str, ...]:
 
 
 def _merged(rows: Sequence[dict[str, Any] | None], tasks: Sequence[tuple[str, str, str]],
-            earlier: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
-    """This run's rows, and the earlier rows of the files it has none for, in file order."""
+            earlier: dict[str, dict[str, Any]], drop: Iterable[str] = ()
+            ) -> list[dict[str, Any]]:
+    """This run's rows, and the earlier rows of the files it has none for (except
+    those of ``drop``), in file order."""
     mine = {t[2]: r for t, r in zip(tasks, rows, strict=True) if r is not None}
-    kept = {k: r for k, r in earlier.items() if k not in mine}
+    gone = set(drop)
+    kept = {k: r for k, r in earlier.items() if k not in mine and k not in gone}
     return [r for _, r in sorted({**kept, **mine}.items(), key=lambda kv: _file_order(kv[0]))]
 
 
@@ -590,7 +606,15 @@ def run_batch(
             for i in todo:
                 if rows[i] is None:
                     rows[i] = _finished_row(Path(tasks[i][1]), tasks[i][2], started)
-            write_summary(_merged(rows, tasks, earlier), out / SUMMARY_NAME)
+            # a mesh started in a folder without outputs and not finished has no row
+            # (an earlier one would describe outputs that are not there) and no outputs:
+            # a worker stopped while moving its files into place leaves some without
+            # summary.json, which a rerun would refuse
+            unfinished = [i for i in todo if rows[i] is None and not force]
+            for i in unfinished:
+                _remove_unfinished(Path(tasks[i][1]))
+            write_summary(_merged(rows, tasks, earlier, [tasks[i][2] for i in unfinished]),
+                          out / SUMMARY_NAME)
             for i in todo:
                 for stage in Path(tasks[i][1]).glob(".voroskel-*"):
                     shutil.rmtree(stage, ignore_errors=True)
