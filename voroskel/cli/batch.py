@@ -11,8 +11,9 @@ e.g. ``a.obj`` and ``a.off``, their folders keep the suffix: ``a_obj/``, ``a_off
 
 A rerun does only what is left: a mesh whose output folder already holds a finished
 result (every output its ``summary.json`` lists is there) of the same parameters, the
-same voroskel version and the same input file (the recorded path, not changed since) is
-``skipped``, not recomputed; a folder holding anything else (another parameter set, an
+same voroskel version and the same input file (the recorded path, the file not
+modified since; a recorded size or SHA-256 is compared too) is ``skipped``, not
+recomputed; a folder holding anything else (another parameter set, an
 unfinished result, another input) is refused at once, before any computing, with the
 reason. ``--force`` recomputes and replaces everything. After a Ctrl-C, a rerun computes
 only the meshes that had not finished.
