@@ -1,10 +1,13 @@
 """Compare voroskel's ridges and ravines with curvature-extrema and threshold detectors.
 
-Run ``python -m analysis.compare --data DIR --out analysis/results`` (``--data``
-defaults to ``$VOROSKEL_DATA``; without a data folder only the analytic shapes run).
-``--quick`` runs a small version on one built-in shape (what the test suite does).
-It writes ``comparison.md`` (tables and plots), ``results.csv`` and ``results.json``
-(one row per shape, condition, noise level, seed and method) and the PNG plots.
+Run ``python -m analysis.compare --data DIR`` (``--data`` defaults to ``$VOROSKEL_DATA``;
+without a data folder only the analytic shapes run); the full run writes to
+``analysis/results``. ``--quick`` runs a small version on one built-in shape (what the
+test suite does) into a new temporary folder, or into ``--out DIR``. A run that is not
+the full protocol (``--quick``, no data, other noise levels, seeds or tolerance) does
+not replace a full report without ``--force``. It writes ``comparison.md`` (tables and
+plots), ``results.csv`` and ``results.json`` (one row per shape, condition, noise
+level, seed and method) and the PNG plots.
 
 Protocol
 --------
@@ -31,11 +34,12 @@ Protocol
   curve-quality measures of every detection (polylines, median length, single-edge
   and branching shares).
 * **Fairness**: every method runs with one parameter set for all shapes and noise
-  levels: voroskel with its defaults (the paper's, Loop subdivision to 10,000
-  vertices included), each baseline of :data:`voroskel.baselines.DETECTORS` with its
-  record's default threshold. For each baseline the best F1 (matched and length-based,
-  each maximised on its own) over the sweep of its record, chosen on the truth of each
-  case, is reported too, as an upper bound that no real use can reach.
+  levels: voroskel once per preset, each with that preset's fixed parameters (its
+  default, the robust method, and ``--preset paper``, the paper's recipe with Loop
+  subdivision to 10,000 vertices), each baseline of :data:`voroskel.baselines.DETECTORS`
+  with its record's default threshold. For each baseline the best F1 (matched and
+  length-based, each maximised on its own) over the sweep of its record, chosen on the
+  truth of each case, is reported too, as an upper bound that no real use can reach.
 * **Time**: wall-clock seconds of each method on each mesh (same machine, one core
   busy per method, other jobs possibly running).
 """
@@ -48,6 +52,7 @@ import argparse
 import json
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -328,39 +333,98 @@ def run(out: Path, data: Path | None, quick: bool = False,
     return results
 
 
+#: Where the full run writes (the committed report), relative to the working folder.
+DEFAULT_OUT = Path("analysis/results")
+
+
+def is_full_protocol(config: dict[str, Any]) -> bool:
+    """Whether a run's ``config`` (as in ``results.json``) is the whole comparison.
+
+    The whole comparison is every shape (a data folder given), :data:`SIGMAS`,
+    :data:`SEEDS` and :data:`TOL`; ``--quick`` or any other choice is a partial run.
+    """
+    return (not config.get("quick", False) and config.get("data") is not None
+            and [float(x) for x in config.get("sigmas_pct", ())] == list(SIGMAS)
+            and config.get("seeds") == SEEDS and config.get("tol_h") == TOL)
+
+
+def holds_full_report(folder: Path) -> bool:
+    """Whether ``folder`` holds the report of a full run (by its ``results.json``)."""
+    path = folder / "results.json"
+    if not path.is_file():
+        return False
+    try:
+        return is_full_protocol(json.loads(path.read_text(encoding="utf-8"))["config"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return True  # a results.json we cannot read is still someone's result: keep it
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command line: ``python -m analysis.compare [--data DIR] [--out DIR] [--quick]``."""
     p = argparse.ArgumentParser(prog="python -m analysis.compare", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--data", default=os.environ.get("VOROSKEL_DATA"),
-                   help="folder of the real meshes (default: $VOROSKEL_DATA); without "
-                        "it only the analytic shapes run")
-    p.add_argument("--out", default="analysis/results", help="output folder")
+    env = os.environ.get("VOROSKEL_DATA")
+    p.add_argument("--data", default=env,
+                   help="folder of the real meshes (default: $VOROSKEL_DATA, "
+                        f"{'now ' + env if env else 'not set'}); without it only the "
+                        "analytic shapes run")
+    p.add_argument("--out", type=Path, default=None,
+                   help=f"output folder (default: {DEFAULT_OUT}; with --quick a new "
+                        "temporary folder, printed)")
     p.add_argument("--quick", action="store_true",
-                   help="small run on one built-in shape (no data needed)")
+                   help="small run on one built-in shape, no data needed (default: off)")
     p.add_argument("--seeds", type=int, default=None,
-                   help=f"seeds per noise level (default {SEEDS}; {QUICK_SEEDS} with --quick)")
+                   help=f"seeds per noise level (default: {SEEDS}; {QUICK_SEEDS} with --quick)")
     p.add_argument("--sigmas", type=float, nargs="+", default=None,
-                   help="noise levels in percent of the bounding-box diagonal (default "
-                        f"{' '.join(map(str, SIGMAS))})")
+                   help="noise levels in percent of the bounding-box diagonal (default: "
+                        f"{' '.join(map(str, SIGMAS))}; {' '.join(map(str, QUICK_SIGMAS))} "
+                        "with --quick)")
     p.add_argument("--tol", type=float, default=TOL,
-                   help="matching tolerance in average edge lengths")
+                   help=f"matching tolerance in average edge lengths (default: {TOL:g})")
     p.add_argument("--rewrite", action="store_true",
-                   help="only rewrite the report and plots from OUT/results.json")
+                   help="only rewrite the report and plots from OUT/results.json "
+                        "(default: off)")
+    p.add_argument("--force", action="store_true",
+                   help="let a partial run (--quick, no data, other --sigmas, --seeds or "
+                        "--tol) replace the full report in OUT (default: off)")
     a = p.parse_args(argv)
     if a.rewrite:
         from analysis import report
 
-        results = json.loads((Path(a.out) / "results.json").read_text())
-        report.write_all(results, Path(a.out))
-        print(f"rewrote {Path(a.out) / 'comparison.md'}")
+        out = a.out or DEFAULT_OUT
+        try:
+            results = json.loads((out / "results.json").read_text())
+        except (OSError, ValueError) as exc:
+            print(f"analysis.compare: error: cannot read {out / 'results.json'}: {exc}",
+                  file=sys.stderr)
+            return 2
+        report.write_all(results, out)
+        print(f"rewrote {out / 'comparison.md'}")
         return 0
     data = Path(a.data) if a.data and not a.quick else None
     if data is not None and not data.is_dir():
         print(f"analysis.compare: error: data folder {data} does not exist", file=sys.stderr)
         return 2
-    run(Path(a.out), data, a.quick, tuple(a.sigmas) if a.sigmas else None, a.seeds, a.tol,
-        log=lambda s: print(s, flush=True))
+    sigmas = tuple(a.sigmas) if a.sigmas else None
+    full = is_full_protocol({"quick": a.quick, "data": data,
+                             "sigmas_pct": sigmas or SIGMAS,
+                             "seeds": SEEDS if a.seeds is None else a.seeds,
+                             "tol_h": a.tol})
+    if a.out is not None:
+        out = a.out
+    elif a.quick:  # a small run never lands on the committed report by default
+        out = Path(tempfile.mkdtemp(prefix="voroskel-compare-quick-"))
+        print(f"--quick without --out: writing to {out}", flush=True)
+    else:
+        out = DEFAULT_OUT
+    if not full and not a.force and holds_full_report(out):
+        why = ("--quick" if a.quick else "no data folder (analytic shapes only)"
+               if data is None else "other --sigmas, --seeds or --tol")
+        print(f"analysis.compare: error: {out} holds the full report; a partial run "
+              f"({why}) does not replace it: give another --out, or --force",
+              file=sys.stderr)
+        return 2
+    run(out, data, a.quick, sigmas, a.seeds, a.tol, log=lambda s: print(s, flush=True))
     return 0
 
 

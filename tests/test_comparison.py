@@ -4,9 +4,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import hashlib
+import io
 import json
 import re
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -132,11 +137,35 @@ def test_sampling_weights_sum_to_the_length() -> None:
 # --- the small comparison run --------------------------------------------------------
 
 
+COMMITTED = Path(compare.__file__).resolve().parent / "results"
+
+
+def digest(folder: Path) -> dict[str, str]:
+    """SHA-256 of every file of a folder, by name."""
+    return {f.name: hashlib.sha256(f.read_bytes()).hexdigest()
+            for f in sorted(folder.iterdir()) if f.is_file()}
+
+
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
-    out = tmp_path_factory.mktemp("comparison")
-    results = compare.run(out, None, quick=True, log=lambda s: None)
-    return out, results
+    """``python -m analysis.compare --quick`` as a user types it: no --out."""
+    base = tmp_path_factory.mktemp("tmp")
+    before = digest(COMMITTED)
+    mp = pytest.MonkeyPatch()
+    mp.setattr(tempfile, "tempdir", str(base))  # where mkdtemp makes its folders
+    printed = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(printed):
+            assert compare.main(["--quick"]) == 0
+    finally:
+        mp.undo()
+    made = [d for d in base.iterdir() if d.is_dir()]
+    assert len(made) == 1 and made[0].name.startswith("voroskel-compare-quick-")
+    out = made[0]
+    # the folder is named to the user, and the committed full report is left alone
+    assert printed.getvalue().splitlines()[0] == f"--quick without --out: writing to {out}"
+    assert digest(COMMITTED) == before
+    return out, json.loads((out / "results.json").read_text())
 
 
 def test_quick_run_writes_consistent_outputs(quick) -> None:
@@ -208,3 +237,65 @@ def test_comparison_methods_come_from_the_detector_registry() -> None:
         assert rec[name]["label"] == det.label and rec[name]["sweep"] == list(det.sweep)
     # voroskel's prose is read from Params, not typed in
     assert "≥ 1,234 vertices" in compare.voroskel_summary(Params(min_vertices=1234))
+
+
+# --- the command line: where it writes, what it refuses, what --help says ------------
+
+
+def full_config() -> dict:
+    """The ``config`` of a full run, as ``results.json`` records it."""
+    return {"command": "python -m analysis.compare", "data": "meshes",
+            "sigmas_pct": list(compare.SIGMAS), "seeds": compare.SEEDS,
+            "tol_h": compare.TOL, "quick": False}
+
+
+def test_a_partial_run_does_not_replace_a_full_report(tmp_path: Path, capsys,
+                                                      monkeypatch) -> None:
+    folder = tmp_path / "report"
+    folder.mkdir()
+    (folder / "results.json").write_text(json.dumps({"config": full_config(), "rows": []}))
+    before = digest(folder)
+    monkeypatch.delenv("VOROSKEL_DATA", raising=False)
+    for argv, why in ((["--quick"], "--quick"),
+                      ([], "no data folder"),
+                      (["--data", str(tmp_path), "--seeds", "1"], "other --sigmas")):
+        assert compare.main([*argv, "--out", str(folder)]) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and why in err, err
+        assert f"{folder} holds the full report" in err and "--force" in err
+        assert digest(folder) == before  # nothing written
+    # the committed report is refused the same way
+    if compare.holds_full_report(COMMITTED):
+        assert compare.main(["--quick", "--out", str(COMMITTED)]) == 2
+        assert "holds the full report" in capsys.readouterr().err
+
+
+def test_which_reports_count_as_full(tmp_path: Path, quick) -> None:
+    out, _ = quick
+    assert not compare.holds_full_report(out)  # a quick run's report may be rewritten
+    assert not compare.holds_full_report(tmp_path)  # nothing there
+    assert compare.is_full_protocol(full_config())
+    for change in ({"quick": True}, {"data": None}, {"seeds": 1}, {"tol_h": 3.0},
+                   {"sigmas_pct": [0.0, 0.5]}):
+        assert not compare.is_full_protocol({**full_config(), **change}), change
+    (tmp_path / "results.json").write_text("{not json")
+    assert compare.holds_full_report(tmp_path)  # unreadable: kept, not overwritten
+
+
+def test_help_shows_every_default_and_the_robust_default(capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        compare.main(["--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    assert text.startswith("usage: python -m analysis.compare")
+    options = re.split(r"\n  (?=--)", text.split("\noptions:\n", 1)[1])[1:]
+    names = [o.split()[0] for o in options]
+    assert {"--data", "--out", "--quick", "--seeds", "--sigmas", "--tol", "--rewrite",
+            "--force"} <= set(names)
+    for o in options:
+        assert "(default: " in " ".join(o.split()), o
+    flat = " ".join(text.split())
+    assert "default: analysis/results; with --quick a new temporary folder" in flat
+    # voroskel's default is the robust method; the paper's recipe is a preset
+    assert "with its defaults (the paper's" not in flat
+    assert "its default, the robust method, and ``--preset paper``, the paper's recipe" in flat
