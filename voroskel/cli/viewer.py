@@ -6,7 +6,12 @@ and ``voroskel view OUTDIR`` reads a folder written by ``voroskel extract``. The
 toggle the inner and outer skeletal meshes and the two pole clouds, and two sliders set
 the strong and weak percentiles of the hysteresis thresholds, recomputing the features
 on the spot from the stored cos phi values (the distance filter keeps its T_dist).
-``--screenshot FILE`` renders the same scene off screen to a PNG and exits.
+``--screenshot FILE`` renders the same scene off screen to an image and exits (an
+existing image needs ``--force``); ``--views N`` puts N views turning about the up axis
+in one image. The camera faces the model's front (:func:`front_direction`), a legend
+names the line colours, and the background (``--background``) is a blue as far from
+the white ridges as from the black ravines. Without a display (Linux without X or
+Wayland) the window is refused in one line that points to ``--screenshot``.
 
 pyvista is an optional dependency (``pip install '.[viewer]' in the voroskel checkout``).
 """
@@ -15,6 +20,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -22,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from voroskel.cli.options import add_common_options
-from voroskel.errors import InputError
+from voroskel.errors import InputError, OutputError
 from voroskel.mesh import properties as prop
 from voroskel.mesh.properties import SIDES
 from voroskel.params import PARAM_FIELDS, Params
@@ -32,6 +39,9 @@ if TYPE_CHECKING:  # the command line registers `view` without loading the pipel
 
 RIDGE_COLOR = "white"
 RAVINE_COLOR = "black"
+#: A steel blue of relative luminance 0.18, where the contrast ratio with white and
+#: with black is the same (4.6:1): both line colours stay visible at the silhouettes.
+BACKGROUND_COLOR = "#5a7898"
 SURFACE_COLOR = "#b8ab99"
 INNER_COLOR = "#6fa8dc"
 OUTER_COLOR = "#e69138"
@@ -219,12 +229,60 @@ def _toggle(actors: dict[str, Any], key: str, on: bool) -> None:
     actors["surface"].GetProperty().SetOpacity(0.35 if inside else 1.0)
 
 
-def _interactive(data: ViewData, title: str) -> None:
+#: The legend's width and height as fractions of the view, its smallest size in pixels
+#: (the labels stay readable in small images) and its distance from the view's edges.
+LEGEND_SIZE = (0.2, 0.09)
+LEGEND_MIN_PIXELS = (120, 48)
+LEGEND_MARGIN = 0.02
+
+
+def legend_box(size: tuple[int, int]) -> tuple[float, float, float, float]:
+    """The legend's lower left corner, width and height, as fractions of a view of
+    ``size`` (width, height) pixels, in its upper right corner."""
+    w = min(0.45, max(LEGEND_SIZE[0], LEGEND_MIN_PIXELS[0] / size[0]))
+    h = min(0.3, max(LEGEND_SIZE[1], LEGEND_MIN_PIXELS[1] / size[1]))
+    return 1.0 - LEGEND_MARGIN - w, 1.0 - LEGEND_MARGIN - h, w, h
+
+
+def add_legend(plotter: Any, size: tuple[int, int], background: Any = BACKGROUND_COLOR
+               ) -> Any:
+    """A small legend of the line colours in the upper right corner of the renderer,
+    for a view of ``size`` pixels.
+
+    The labels are drawn in the lines' own colours, on the scene's background.
+    """
+    x, y, w, h = legend_box(size)
+    legend = plotter.add_legend([("ridges", RIDGE_COLOR), ("ravines", RAVINE_COLOR)],
+                                bcolor=background, border=True, size=(w, h),
+                                face="line", name="legend")
+    # placed by hand: pyvista's "upper right" runs the box past the edge of the view
+    legend.SetPosition(x, y)
+    legend.SetPosition2(w, h)
+    return legend
+
+
+def has_display() -> bool:
+    """Whether a window can be opened: on Linux, an X (``DISPLAY``) or Wayland
+    (``WAYLAND_DISPLAY``) session must be set; other systems always have their own."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _interactive(data: ViewData, title: str, background: Any = BACKGROUND_COLOR,
+                 legend: bool = True, camera: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> None:
     import pyvista as pv
 
     pl = pv.Plotter(title=title)
+    pl.set_background(background)
     actors = build_scene(data, pl)
-    pl.reset_camera(bounds=actors["bounds"])
+    if legend:
+        add_legend(pl, tuple(pl.window_size), background)
+    if camera is not None:
+        frame_camera(pl, data.V, camera[0], camera[1], tuple(pl.window_size))
+    else:
+        pl.reset_camera(bounds=actors["bounds"])
     toggles = ["inner skeleton", "outer skeleton", "inner skeleton poles",
                "outer skeleton poles"]
     for i, key in enumerate(toggles):
@@ -257,10 +315,16 @@ def _interactive(data: ViewData, title: str) -> None:
     pl.show()
 
 
-#: Named views: ``front`` looks at the model along its forward axis, ``side`` from its
-#: right, ``top`` from above, ``iso`` from the front, right and above at once.
+#: Named views: ``front`` looks at the model's front (see :func:`front_direction`),
+#: ``side`` from its right, ``top`` from above, ``iso`` from the front, right and above.
 CAMERAS = ("front", "side", "top", "iso")
 UP_AXES = ("auto", "x", "y", "z")
+#: Most sub-views ``--views`` puts in one image.
+MAX_VIEWS = 16
+#: The mirror test of :func:`front_direction`: the least-variance axis is taken for a
+#: left-right axis when reflecting across it leaves the vertices at most this fraction
+#: of the distance that reflecting across the other horizontal axis leaves them.
+MIRROR_RATIO = 0.4
 
 
 def up_axis(V: np.ndarray, up: str = "auto") -> int:
@@ -273,13 +337,100 @@ def up_axis(V: np.ndarray, up: str = "auto") -> int:
     return 1 if ext[1] >= ext[2] else 2
 
 
+def _conventional_front(u: int) -> np.ndarray:
+    """The stored convention: toward +z for a Y-up model, toward -y for a Z-up one."""
+    return np.eye(3)[2] if u == 1 else (-np.eye(3)[1] if u == 2 else np.eye(3)[1])
+
+
+def _mirror_error(V: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> float:
+    """Median distance from the vertices reflected across the plane through ``centre``
+    normal to ``axis`` to the nearest vertex (0 for a mirror-symmetric mesh)."""
+    from scipy.spatial import cKDTree
+
+    # a fixed subsample: the median needs no more, and large scans stay fast
+    W = V[np.linspace(0, len(V) - 1, min(len(V), 20000)).astype(np.int64)]
+    R = W - 2.0 * np.outer((W - centre) @ axis, axis)
+    return float(np.median(cKDTree(V).query(R)[0]))
+
+
+def front_direction(V: np.ndarray, F: np.ndarray, up_index: int,
+                    normals: np.ndarray | None = None) -> np.ndarray:
+    """The model's front: a horizontal unit vector from the model toward the viewer.
+
+    The viewing axis is the horizontal principal axis of least variance of the surface
+    (its exact area-weighted second moment), which shows the largest projected area:
+    a flat or thin shape is seen face on. A mirror-symmetric figure (a head, a body, an
+    animal) is an exception: when reflecting across the least-variance axis maps the
+    vertices nearly onto themselves (:data:`MIRROR_RATIO`) and reflecting across the
+    other does not, that axis runs left to right and the other one is the view axis.
+
+    The sign: on a closed surface the projected areas of the two sides are equal, so
+    they cannot choose; the camera goes to the side toward which more surface area
+    faces (faces, hands and other detail fold more surface toward the side they are
+    on, and an open scan faces its scanner). A tie, as on a symmetric box, keeps the
+    stored convention (+z for a Y-up model, -y for a Z-up one).
+
+    Parameters
+    ----------
+    V, F : arrays
+        The surface.
+    up_index : int
+        The vertical axis (0, 1, 2).
+    normals : (n, 3) array, optional
+        Outward vertex normals; the faces' winding is flipped if it disagrees with them.
+    """
+    conv = _conventional_front(up_index)
+    F = np.asarray(F, dtype=np.int64)
+    if len(F) == 0:
+        return conv
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    cross = np.cross(b - a, c - a)
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    total = float(area.sum())
+    if not total > 0:
+        return conv
+    s = a + b + c
+    centre = (area[:, None] * s).sum(axis=0) / (3.0 * total)
+    # the exact second moment of each triangle: A/12 (s s^T + a a^T + b b^T + c c^T)
+    moment = (np.einsum("i,ij,ik->jk", area, s, s)
+              + sum(np.einsum("i,ij,ik->jk", area, p, p) for p in (a, b, c))) / 12.0
+    cov = moment / total - np.outer(centre, centre)
+    plane = np.eye(3)[[i for i in range(3) if i != up_index]]  # (2, 3): horizontal basis
+    w, U = np.linalg.eigh(plane @ cov @ plane.T)
+    least, most = U[:, 0] @ plane, U[:, 1] @ plane
+    axis = least
+    if w[1] > 0:
+        # a shape symmetric across both (a box, an ellipsoid) keeps the least variance
+        across_most = _mirror_error(V, centre, most)
+        tiny = 1e-6 * float(np.linalg.norm(np.ptp(V, axis=0)))
+        if across_most > tiny and _mirror_error(V, centre, least) < (
+                MIRROR_RATIO * across_most):
+            axis = most
+    n = cross
+    if normals is not None and np.isfinite(normals).all():
+        vn = normals[F].sum(axis=1)
+        if float(np.einsum("ij,ij->", n, vn)) < 0:
+            n = -n
+    facing = n @ axis
+    toward, away = float(area[facing > 0].sum()), float(area[facing < 0].sum())
+    if abs(toward - away) > 1e-3 * total:
+        return axis if toward > away else -axis
+    d = float(axis @ conv)
+    if abs(d) < 1e-9:  # the axis is across the convention: its positive direction
+        d = float(axis[np.argmax(np.abs(axis))])
+    return axis if d > 0 else -axis
+
+
 def camera_direction(V: np.ndarray, camera: str = "iso", up: str = "auto",
-                     azimuth: float | None = None, elevation: float | None = None
+                     azimuth: float | None = None, elevation: float | None = None,
+                     F: np.ndarray | None = None, normals: np.ndarray | None = None
                      ) -> tuple[np.ndarray, np.ndarray]:
     """Unit direction from the model toward the camera, and the up vector.
 
     With ``azimuth`` / ``elevation`` (degrees, about the up axis from the front view),
-    they replace the named ``camera``.
+    they replace the named ``camera``. With the faces ``F`` the front is the model's
+    own (:func:`front_direction`); without, the stored convention (+z for a Y-up model,
+    -y for a Z-up one).
 
     Raises
     ------
@@ -292,8 +443,7 @@ def camera_direction(V: np.ndarray, camera: str = "iso", up: str = "auto",
         raise InputError(f"up must be one of {', '.join(UP_AXES)}, got {up!r}")
     u = up_axis(V, up)
     upv = np.eye(3)[u]
-    # front: toward +z for a Y-up model, toward -y for a Z-up one; right: +x
-    front = np.eye(3)[2] if u == 1 else (-np.eye(3)[1] if u == 2 else np.eye(3)[1])
+    front = _conventional_front(u) if F is None else front_direction(V, F, u, normals)
     right = np.cross(upv, front)
     az, el = {"front": (0.0, 0.0), "side": (90.0, 0.0), "top": (0.0, 89.0),
               "iso": (45.0, 30.0)}[camera]
@@ -304,64 +454,151 @@ def camera_direction(V: np.ndarray, camera: str = "iso", up: str = "auto",
     return d / np.linalg.norm(d), upv
 
 
+def frame_camera(plotter: Any, V: np.ndarray, direction: np.ndarray, upv: np.ndarray,
+                 size: tuple[int, int]) -> None:
+    """Point the active renderer's camera along ``-direction`` with a parallel
+    projection framed on the surface's own extent in the image plane (not on far poles,
+    nor on a bounding sphere that leaves wide margins)."""
+    right = np.cross(direction, upv)
+    right /= np.linalg.norm(right)
+    cam_up = np.cross(right, direction)
+    x, y = V @ right, V @ cam_up
+    centre = (right * (x.max() + x.min()) / 2 + cam_up * (y.max() + y.min()) / 2
+              + direction * float((V @ direction).mean()))
+    radius = float(np.linalg.norm(np.ptp(V, axis=0)))
+    plotter.camera.focal_point = centre
+    plotter.camera.position = centre + direction * radius * 3
+    plotter.camera.up = cam_up
+    plotter.camera.parallel_projection = True
+    aspect = size[0] / size[1]
+    plotter.camera.parallel_scale = 0.53 * max(np.ptp(y), np.ptp(x) / aspect)
+    plotter.renderer.ResetCameraClippingRange()
+
+
+def grid_shape(n: int) -> tuple[int, int]:
+    """Rows and columns of the ``--views`` grid: as square as it gets, wider than tall."""
+    cols = int(np.ceil(np.sqrt(n)))
+    return int(np.ceil(n / cols)), cols
+
+
+#: What :meth:`PIL.Image.Image.save` writes, by suffix.
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+
 def screenshot(data: ViewData, path: str | Path, size: tuple[int, int] = (900, 900),
                show_inner: bool = False, show_outer: bool = False,
                show_poles: bool = False, camera: str = "iso", up: str = "auto",
                azimuth: float | None = None, elevation: float | None = None,
-               line_width: float | None = None) -> Path:
-    """Render the viewer's scene off screen to a PNG, the surface filling the frame.
+               line_width: float | None = None, views: int = 1,
+               background: Any = BACKGROUND_COLOR, legend: bool = True) -> Path:
+    """Render the viewer's scene off screen to an image, the surface filling the frame.
+
+    The file is written whole or not at all (a temporary file renamed into place).
 
     Parameters
     ----------
     data : ViewData
     path : path-like
+        The image, its format from the suffix (:data:`IMAGE_SUFFIXES`).
     size : (width, height)
+        Of each view.
     show_inner, show_outer, show_poles : bool
     camera, up, azimuth, elevation
-        See :func:`camera_direction`.
+        The first view, see :func:`camera_direction`.
     line_width : float, optional
         Feature lines in pixels (default: scaled with the image, at least 3).
+    views : int
+        Views in a grid (:func:`grid_shape`), turning about the up axis by 360/views
+        degrees each from the first.
+    background : colour
+        Any colour pyvista takes (name, hex string, RGB).
+    legend : bool
+        Draw the line colours' legend (in the first view).
     """
     import pyvista as pv
+    from PIL import Image
 
     from voroskel.mesh.cstreams import silenced_c_output
+    from voroskel.mesh.write import atomic_write
 
-    direction, upv = camera_direction(data.V, camera, up, azimuth, elevation)
+    out = Path(path)
+    if out.suffix.lower() not in IMAGE_SUFFIXES:
+        raise InputError(f"{out}: the image must end in one of {', '.join(IMAGE_SUFFIXES)}")
+    if not 1 <= views <= MAX_VIEWS:
+        raise InputError(f"views must be between 1 and {MAX_VIEWS}, got {views}")
+    camera_direction(data.V, camera, up, azimuth, elevation)  # refuses a bad camera, up
+    base_az = {"front": 0.0, "side": 90.0, "top": 0.0, "iso": 45.0}[camera]
+    base_az = base_az if azimuth is None else azimuth
     width = line_width if line_width is not None else max(3.0, min(size) / 250)
+    rows, cols = grid_shape(views)
     with silenced_c_output():  # VTK's warnings (no X server, ...) are not for the user
-        pl = pv.Plotter(off_screen=True, window_size=list(size))
-        actors = build_scene(data, pl, show_inner, show_outer, show_poles, width)
-        # a parallel projection framed on the surface's own extent in the image plane
-        # (not on far poles, nor on a bounding sphere that leaves wide margins)
-        right = np.cross(direction, upv)
-        right /= np.linalg.norm(right)
-        cam_up = np.cross(right, direction)
-        x, y = data.V @ right, data.V @ cam_up
-        centre = (right * (x.max() + x.min()) / 2 + cam_up * (y.max() + y.min()) / 2
-                  + direction * float((data.V @ direction).mean()))
-        radius = float(np.linalg.norm(np.ptp(data.V, axis=0)))
-        pl.camera.focal_point = centre
-        pl.camera.position = centre + direction * radius * 3
-        pl.camera.up = cam_up
-        pl.enable_parallel_projection()
-        aspect = size[0] / size[1]
-        pl.camera.parallel_scale = 0.53 * max(np.ptp(y), np.ptp(x) / aspect)
-        pl.reset_camera_clipping_range()
-        del actors
-        out = Path(path)
-        pl.screenshot(str(out))
-        pl.close()
+        pl = pv.Plotter(off_screen=True, shape=(rows, cols),
+                        window_size=[size[0] * cols, size[1] * rows], border=False)
+        try:
+            pl.set_background(background)
+            for k in range(views):
+                pl.subplot(k // cols, k % cols)
+                az = base_az + 360.0 * k / views
+                direction, upv = camera_direction(data.V, camera, up, az, elevation,
+                                                  data.F, data.normals)
+                build_scene(data, pl, show_inner, show_outer, show_poles, width)
+                if legend and k == 0:
+                    add_legend(pl, size, background)
+                if views > 1:
+                    pl.add_text(f"azimuth {az % 360:g}", position="lower_left",
+                                font_size=8, color=RIDGE_COLOR)
+                frame_camera(pl, data.V, direction, upv, size)
+            img = pl.screenshot(return_img=True)
+        finally:
+            pl.close()
+    fmt = Image.registered_extensions()[out.suffix.lower()]
+    with atomic_write(out) as fh:
+        Image.fromarray(np.asarray(img)).save(fh, format=fmt)
     return out
+
+
+def _check_screenshot_target(out: Path, target: Path, force: bool) -> None:
+    """Refuse an image path that is the input, a folder, in no folder, or (without
+    ``force``) an existing file: before the pipeline runs."""
+    if out.suffix.lower() not in IMAGE_SUFFIXES:
+        raise InputError(f"--screenshot {out}: the image must end in one of "
+                         f"{', '.join(IMAGE_SUFFIXES)}")
+    if out.is_dir():
+        raise OutputError(f"--screenshot {out}: is a folder")
+    if not out.parent.is_dir():
+        raise OutputError(f"--screenshot {out}: the folder {out.parent} does not exist")
+    if out.exists():
+        if target.exists() and os.path.samefile(out, target):
+            raise OutputError(f"--screenshot {out}: refusing to overwrite the input file")
+        if not force:
+            raise OutputError(f"--screenshot {out}: already exists; use --force to "
+                              "replace it")
 
 
 def run_view_command(args: argparse.Namespace) -> int:
     """Body of ``voroskel view``."""
     try:
-        import pyvista  # noqa: F401
+        import pyvista
     except ImportError:
         raise InputError("the viewer needs pyvista: pip install '.[viewer]' in the "
                          "voroskel checkout") from None
     target = Path(args.target)
+    # the refusals first: none of them should wait for the pipeline
+    if args.screenshot:
+        _check_screenshot_target(Path(args.screenshot), target, args.force)
+    else:
+        if not has_display():
+            raise InputError("no display to open a window on (DISPLAY and WAYLAND_DISPLAY "
+                             "are unset); render to an image with --screenshot FILE.png")
+        if args.views != 1:
+            raise InputError("--views needs --screenshot (the window shows one view)")
+    if not 1 <= args.views <= MAX_VIEWS:
+        raise InputError(f"--views must be between 1 and {MAX_VIEWS}, got {args.views}")
+    try:
+        background = pyvista.Color(args.background)
+    except ValueError:
+        raise InputError(f"--background {args.background!r}: not a colour (a name such "
+                         "as 'white' or a hex code such as '#5a7898')") from None
     if target.is_dir():
         data = from_outdir(target)
         given = [k for k in PARAM_FIELDS if hasattr(args, k)] + \
@@ -390,10 +627,14 @@ def run_view_command(args: argparse.Namespace) -> int:
         out = screenshot(data, args.screenshot, size=(args.size[0], args.size[1]),
                          show_inner=args.inner, show_outer=args.outer, show_poles=args.poles,
                          camera=args.camera, up=args.up, azimuth=args.azimuth,
-                         elevation=args.elevation, line_width=args.line_width)
+                         elevation=args.elevation, line_width=args.line_width,
+                         views=args.views, background=background,
+                         legend=not args.no_legend)
         print(f"screenshot written to {out}")
         return 0
-    _interactive(data, f"voroskel: {target.name}")
+    cam = camera_direction(data.V, args.camera, args.up, args.azimuth, args.elevation,
+                           data.F, data.normals)
+    _interactive(data, f"voroskel: {target.name}", background, not args.no_legend, cam)
     return 0
 
 
@@ -403,27 +644,37 @@ def register(sub: Any) -> None:
         "view", help="show a mesh's or a result folder's ridges, ravines and skeletons",
         description="Open an interactive window (pyvista) with the surface, its ridges "
         "(white) and ravines (black), toggles for the skeletal meshes and pole clouds and "
-        "sliders for the hysteresis percentiles; or render the same view to a PNG.",
+        "sliders for the hysteresis percentiles; or render the same view to an image.",
     )
     p.add_argument("target", metavar="MESH_OR_OUTDIR",
                    help="a mesh file (the pipeline runs on it) or a folder written by extract")
     p.add_argument("--screenshot", metavar="FILE", default=None,
-                   help="render off screen to this PNG instead of opening a window")
+                   help="render off screen to this image (.png, .jpg, ...) instead of "
+                   "opening a window; an existing file needs --force")
     p.add_argument("--inner", action="store_true", help="show the inner skeletal mesh")
     p.add_argument("--outer", action="store_true", help="show the outer skeletal mesh")
     p.add_argument("--poles", action="store_true", help="show the pole clouds")
     p.add_argument("--camera", choices=CAMERAS, default="iso",
-                   help="screenshot view (default: iso)")
+                   help="view, from the model's front: the side of its largest projected "
+                   "area, or the face of a mirror-symmetric figure (default: iso)")
     p.add_argument("--up", choices=UP_AXES, default="auto",
                    help="the model's vertical axis (default: y when the model is at least "
                    "as tall in y as in z, as scans are stored, else z)")
     p.add_argument("--azimuth", type=float, default=None, metavar="DEG",
-                   help="screenshot camera angle about the up axis, from the front")
+                   help="camera angle about the up axis, from the front (180: the back)")
     p.add_argument("--elevation", type=float, default=None, metavar="DEG",
-                   help="screenshot camera angle above the horizon")
+                   help="camera angle above the horizon")
+    p.add_argument("--views", type=int, default=1, metavar="N",
+                   help=f"screenshot: N views in one image (at most {MAX_VIEWS}), turning "
+                   "about the up axis by 360/N degrees from the first")
     p.add_argument("--size", type=int, nargs=2, default=(900, 900), metavar=("W", "H"),
-                   help="screenshot size in pixels (default: 900 900)")
+                   help="screenshot size of each view in pixels (default: 900 900)")
     p.add_argument("--line-width", type=float, default=None, metavar="PX",
                    help="feature line width in pixels (default: scaled with --size, >= 3)")
+    p.add_argument("--background", default=BACKGROUND_COLOR, metavar="COLOUR",
+                   help=f"background colour, a name or hex code (default: {BACKGROUND_COLOR},"
+                   " a blue as far from the white ridges as from the black ravines)")
+    p.add_argument("--no-legend", action="store_true",
+                   help="leave out the legend of the line colours")
     add_common_options(p)
     p.set_defaults(func=run_view_command)
