@@ -1,14 +1,16 @@
 """Time every stage of voroskel and its peak memory over a size series; write a report.
 
-    python -m analysis.bench --data ../shared/data/meshes --out analysis/results
-    python -m analysis.bench --smoke --out /tmp/bench      # a small built-in shape
+    python -m analysis.bench --data ../shared/data/meshes   # writes analysis/results
+    python -m analysis.bench --smoke        # a small built-in shape, to a temporary folder
 
 The series is the closed Stanford bunny (34,817 vertices) and the Igea head (134,345)
 with 0, 1 and 2 Loop rounds, for every Delaunay backend installed. Each case runs in a
 process of its own (:mod:`analysis.bench.worker`) so its peak resident memory is its
 own. The report (``benchmark.md``), the raw numbers (``benchmark.json``), a log-log plot
 of time against vertex count per stage (``benchmark.png``) and the profile of the
-139k-vertex case go to the output folder.
+139k-vertex case go to the output folder. A run that is not the whole series
+(``--smoke``, fewer rounds or backends, ``--no-whole``) does not replace a full report
+without ``--force``.
 """
 
 from __future__ import annotations
@@ -225,26 +227,75 @@ def smoke_mesh(tmp: Path) -> Path:
     return p
 
 
+#: Where the full run writes (the committed report), relative to the working folder.
+DEFAULT_OUT = Path("analysis/results")
+#: Largest Loop round count of the full series.
+MAX_ROUNDS = max(max(rounds) for _, rounds in SERIES)
+
+
+def holds_full_report(folder: Path) -> bool:
+    """Whether ``folder`` holds the report of a full benchmark (by ``benchmark.json``).
+
+    A report says so in its ``run`` record; one written before that record existed is
+    full when it timed a mesh other than the smoke run's blob.
+    """
+    path = folder / "benchmark.json"
+    if not path.is_file():
+        return False
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if "run" in data:
+            return bool(data["run"]["full"])
+        return any(c["mesh"] != "blob.off" for c in data["cases"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return True  # a benchmark.json we cannot read is still someone's result: keep it
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the series, write the report."""
-    ap = argparse.ArgumentParser(description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m analysis.bench", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--data", default=os.environ.get("VOROSKEL_DATA"),
-                    help="folder of the real meshes (default: $VOROSKEL_DATA)")
-    ap.add_argument("--out", default="analysis/results", help="report folder")
+    env = os.environ.get("VOROSKEL_DATA")
+    ap.add_argument("--data", default=env,
+                    help="folder of the real meshes (default: $VOROSKEL_DATA, "
+                         f"{'now ' + env if env else 'not set'})")
+    ap.add_argument("--out", type=Path, default=None,
+                    help=f"report folder (default: {DEFAULT_OUT}; with --smoke a new "
+                         "temporary folder, printed)")
     ap.add_argument("--backends", nargs="*", default=None,
-                    help=f"backends to run (default: all installed: {available_backends()})")
-    ap.add_argument("--max-rounds", type=int, default=2, help="largest Loop round count")
+                    help="backends to run (default: all installed: "
+                         f"{' '.join(available_backends())})")
+    ap.add_argument("--max-rounds", type=int, default=MAX_ROUNDS,
+                    help=f"largest Loop round count (default: {MAX_ROUNDS})")
     ap.add_argument("--smoke", action="store_true",
-                    help="a quick run on a small built-in shape (no data needed)")
+                    help="a quick run on a small built-in shape, no data needed "
+                         "(default: off)")
     ap.add_argument("--no-whole", action="store_true",
-                    help="skip the whole-process runs from files")
+                    help="skip the whole-process runs from files (default: off)")
     ap.add_argument("--repeats", type=int, default=4,
-                    help="whole-process runs per case (the fastest is kept; these VMs "
-                         "vary by a quarter between runs)")
+                    help="whole-process runs per case, the fastest kept (these VMs vary by "
+                         "a quarter between runs) (default: 4)")
+    ap.add_argument("--force", action="store_true",
+                    help="let a partial run (--smoke, fewer rounds or backends, --no-whole) "
+                         "replace the full report in OUT (default: off)")
     a = ap.parse_args(argv)
     backends = a.backends or available_backends()
-    out = Path(a.out)
+    if not a.smoke and not a.data:
+        ap.error("give --data DIR or set VOROSKEL_DATA (or use --smoke)")
+    full = (not a.smoke and a.max_rounds >= MAX_ROUNDS and not a.no_whole
+            and set(backends) >= set(available_backends()))
+    if a.out is not None:
+        out = a.out
+    elif a.smoke:  # a small run never lands on the committed report by default
+        out = Path(tempfile.mkdtemp(prefix="voroskel-bench-smoke-"))
+        print(f"--smoke without --out: writing to {out}", file=sys.stderr, flush=True)
+    else:
+        out = DEFAULT_OUT
+    if not full and not a.force and holds_full_report(out):
+        why = "--smoke" if a.smoke else "fewer rounds or backends, or --no-whole"
+        print(f"analysis.bench: error: {out} holds the full report; a partial run ({why}) "
+              "does not replace it: give another --out, or --force", file=sys.stderr)
+        return 2
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
     profiles: dict[str, str] = {}
@@ -254,8 +305,6 @@ def main(argv: list[str] | None = None) -> int:
         if a.smoke:
             series = [(smoke_mesh(tmp), (0, 1, 2))]
         else:
-            if not a.data:
-                ap.error("give --data DIR or set VOROSKEL_DATA (or use --smoke)")
             series = [(Path(a.data) / m, rs) for m, rs in SERIES]
         t_all = time.perf_counter()
         for mesh, rounds in series:
@@ -292,7 +341,9 @@ def main(argv: list[str] | None = None) -> int:
                        and r["mesh"] == first.name)
             deterministic[b] = again["output_sha256"] == ref["output_sha256"]
     info = machine()
-    (out / "benchmark.json").write_text(json.dumps({"machine": info, "cases": rows,
+    run = {"full": full, "smoke": a.smoke, "max_rounds": a.max_rounds, "backends": backends,
+           "whole": not a.no_whole}
+    (out / "benchmark.json").write_text(json.dumps({"machine": info, "run": run, "cases": rows,
                                                     "deterministic": deterministic,
                                                     "whole_process": whole}, indent=1))
     plot(rows, out / "benchmark.png")
