@@ -342,15 +342,17 @@ def _conventional_front(u: int) -> np.ndarray:
     return np.eye(3)[2] if u == 1 else (-np.eye(3)[1] if u == 2 else np.eye(3)[1])
 
 
-def _mirror_error(V: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> float:
-    """Median distance from the vertices reflected across the plane through ``centre``
-    normal to ``axis`` to the nearest vertex (0 for a mirror-symmetric mesh)."""
+def _mirror_errors(V: np.ndarray, centre: np.ndarray, axes: list[np.ndarray]
+                   ) -> list[float]:
+    """Per axis, the median distance from the vertices reflected across the plane
+    through ``centre`` normal to it to the nearest vertex (0 for a mirror image)."""
     from scipy.spatial import cKDTree
 
+    tree = cKDTree(V)
     # a fixed subsample: the median needs no more, and large scans stay fast
     W = V[np.linspace(0, len(V) - 1, min(len(V), 20000)).astype(np.int64)]
-    R = W - 2.0 * np.outer((W - centre) @ axis, axis)
-    return float(np.median(cKDTree(V).query(R)[0]))
+    return [float(np.median(tree.query(W - 2.0 * np.outer((W - centre) @ a, a))[0]))
+            for a in axes]
 
 
 def front_direction(V: np.ndarray, F: np.ndarray, up_index: int,
@@ -392,8 +394,7 @@ def front_direction(V: np.ndarray, F: np.ndarray, up_index: int,
     s = a + b + c
     centre = (area[:, None] * s).sum(axis=0) / (3.0 * total)
     # the exact second moment of each triangle: A/12 (s s^T + a a^T + b b^T + c c^T)
-    moment = (np.einsum("i,ij,ik->jk", area, s, s)
-              + sum(np.einsum("i,ij,ik->jk", area, p, p) for p in (a, b, c))) / 12.0
+    moment = sum((area[:, None] * p).T @ p for p in (s, a, b, c)) / 12.0
     cov = moment / total - np.outer(centre, centre)
     plane = np.eye(3)[[i for i in range(3) if i != up_index]]  # (2, 3): horizontal basis
     w, U = np.linalg.eigh(plane @ cov @ plane.T)
@@ -401,10 +402,9 @@ def front_direction(V: np.ndarray, F: np.ndarray, up_index: int,
     axis = least
     if w[1] > 0:
         # a shape symmetric across both (a box, an ellipsoid) keeps the least variance
-        across_most = _mirror_error(V, centre, most)
+        across_least, across_most = _mirror_errors(V, centre, [least, most])
         tiny = 1e-6 * float(np.linalg.norm(np.ptp(V, axis=0)))
-        if across_most > tiny and _mirror_error(V, centre, least) < (
-                MIRROR_RATIO * across_most):
+        if across_most > tiny and across_least < MIRROR_RATIO * across_most:
             axis = most
     n = cross
     if normals is not None and np.isfinite(normals).all():
