@@ -398,3 +398,32 @@ def test_a_subdivision_that_cannot_fit_is_refused_before_any_work(
         assert len(err.strip().splitlines()) == 1 and "8 Loop rounds" in err
         assert "41,943,042 vertices" in err and "GB is available" in err  # 10 4^11 + 2
         assert not out.exists()
+
+
+def test_a_result_with_almost_no_lines_says_so() -> None:
+    from voroskel.pipeline import few_lines_warning, sharp_edge_count
+
+    # a cube of 12 triangles: its 12 edges meet at 90 degrees, the 6 diagonals at 0
+    V = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
+    F = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                  [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    from voroskel.mesh.topology import edge_topology
+
+    assert sharp_edge_count(V, F, edge_topology(F, 8).edge_faces) == 12
+    # 10,000 vertices: lines grow as the square root, fewer than 50 edges are few
+    assert few_lines_warning(10_000, 50, "robust", 0, 30_000) is None
+    robust = few_lines_warning(10_000, 6, "robust", 0, 30_000)
+    assert robust.startswith("almost no lines for a mesh of this size: 6 feature edges "
+                             "on 10,000 vertices") and "--sensitivity" in robust
+    cad = few_lines_warning(10_000, 6, "paper", 600, 30_000)  # 2 % of the edges sharp
+    assert "600 sharp edges" in cad and "--method robust" in cad
+    smooth = few_lines_warning(10_000, 6, "paper", 30, 30_000)
+    assert "sharp edges" not in smooth and "--method robust" in smooth
+    # a sphere has no ridges: the robust default says so, in the result and its summary
+    r = voroskel.extract(shapes.icosphere(4))
+    assert not r.array(prop.E_RIDGE).any() and not r.array(prop.E_RAVINE).any()
+    assert any(w.startswith("almost no lines") for w in r.warnings)
+    assert r.summary()["mesh"]["sharp_input_edges"] == 0
+    # a shape with lines does not
+    V, F, _ = shapes.stepped_block(h=0.1)
+    assert not any("almost no lines" in w for w in voroskel.extract((V, F)).warnings)

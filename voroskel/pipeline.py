@@ -122,6 +122,8 @@ def prepare_surface(
         else type(mesh_or_path).__name__,
         "repaired_vertices": len(V),
         "repaired_faces": len(F),
+        "input_edges": len(edges.edges),
+        "sharp_input_edges": sharp_edge_count(V, F, edges.edge_faces),
     }
     rounds = (params.subdivide if params.subdivide is not None
               else rounds_for_counts(len(V), len(edges.edges), len(F), params.min_vertices))
@@ -145,6 +147,60 @@ def prepare_surface(
     stats.update(subdivision_rounds=rounds, vertices=len(V), faces=len(F),
                  edges=len(surface.ev))
     return surface, report, stats
+
+
+#: Dihedral angle (degrees) over which an input edge counts as sharp for the advice of
+#: :func:`few_lines_warning`: well above the 5-15 degrees between the triangles of a
+#: smooth scan, well below a machined part's 90.
+SHARP_DIHEDRAL_DEG = 30.0
+#: A result has "almost no lines" below this many feature edges per square root of its
+#: vertex count (lines grow as the square root of a surface's vertices): measured
+#: 1.5-22 on the bundled shapes and the real meshes, both methods (0.06 for the paper's
+#: recipe on a CAD part where it found 6 edges).
+FEW_LINES_PER_SQRT_VERTEX = 0.5
+#: Share of sharp input edges from which a mesh counts as CAD-like (creases, not
+#: scan noise): 1 % of the edges, a few crease curves on a part of 10k edges.
+CAD_SHARP_SHARE = 0.01
+
+
+def sharp_edge_count(V: np.ndarray, F: np.ndarray, edge_faces: np.ndarray) -> int:
+    """Interior edges whose two triangles meet at more than :data:`SHARP_DIHEDRAL_DEG`."""
+    inner = edge_faces[(edge_faces >= 0).all(axis=1)]
+    if not len(inner):
+        return 0
+    n = orientation.face_normals(V, F)
+    n /= np.maximum(orientation.row_norms(n), 1e-300)[:, None]
+    cos = np.einsum("ij,ij->i", n[inner[:, 0]], n[inner[:, 1]])
+    return int((cos < np.cos(np.radians(SHARP_DIHEDRAL_DEG))).sum())
+
+
+def few_lines_warning(n_vertices: int, line_edges: int, method: str,
+                      sharp_input_edges: int, input_edges: int) -> str | None:
+    """One line when a result has almost no lines for its size, else None.
+
+    Parameters
+    ----------
+    n_vertices : int
+        Of the surface the lines lie on.
+    line_edges : int
+        Ridge and ravine edges together.
+    method : str
+    sharp_input_edges, input_edges : int
+        Sharp edges of the input (:func:`sharp_edge_count`) and all its edges: with the
+        paper's recipe on a CAD-like input the advice names the robust default.
+    """
+    if n_vertices == 0 or line_edges >= FEW_LINES_PER_SQRT_VERTEX * np.sqrt(n_vertices):
+        return None
+    line = (f"almost no lines for a mesh of this size: {counted(line_edges, 'feature edge')} "
+            f"on {counted(n_vertices, 'vertex', 'vertices')}")
+    if method == "paper" and sharp_input_edges >= CAD_SHARP_SHARE * max(input_edges, 1):
+        return (f"{line}; the input has {counted(sharp_input_edges, 'sharp edge')} (over "
+                f"{SHARP_DIHEDRAL_DEG:g} degrees): the paper's recipe misses the creases of "
+                "CAD-like parts, the robust default (--method robust) finds them")
+    if method == "paper":
+        return f"{line}; the robust default (--method robust) may find more"
+    return (f"{line}: the surface may have no ridges or ravines at the detectors' scale; "
+            "--sensitivity 2 draws weaker ones")
 
 
 def memory_available() -> int | None:
@@ -660,6 +716,10 @@ def _extract_with(job: delaunay_worker.Job | None, mesh_or_path: Any, params: Pa
     else:
         with timer.stage(Stage.FEATURES):
             ridge, ravine, ridges, ravines = extract_features(top.ev, len(top.V), inner, outer)
+    few = few_lines_warning(len(top.V), int(ridge.sum() + ravine.sum()), params.method,
+                            stats["sharp_input_edges"], stats["input_edges"])
+    if few:
+        report.warnings.append(few)
     arrays = {**pole_arrays(poles), prop.E_RIDGE: ridge, prop.E_RAVINE: ravine}
     for polyline in (*ridges, *ravines):
         read_only(polyline)
