@@ -275,3 +275,18 @@ def test_views_put_a_grid_of_turning_views_in_one_image(
                  "--views", "0"]) == 2
     assert "--views" in one_error_line(capfd)
     assert not (tmp_path / "z.png").exists()
+
+
+@pytest.mark.parametrize(("name", "front"), [
+    # looked up in renders from the four sides: the face is toward -z (Y-up), -y (Z-up)
+    ("max-planck_5k.obj", (0.0, 0.0, -1.0)),
+    ("mannequin_11k.off", (0.0, -1.0, 0.0)),
+])
+def test_real_heads_are_seen_face_on(data_dir: Path, name: str,
+                                     front: tuple[float, float, float]) -> None:
+    from voroskel.mesh import read_mesh_arrays
+
+    V, F = read_mesh_arrays(data_dir / name)
+    V = np.asarray(V, dtype=np.float64)
+    d = viewer.front_direction(V, np.asarray(F), viewer.up_axis(V))
+    assert d @ front > 0.99
