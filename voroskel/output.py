@@ -37,6 +37,7 @@ keys (property names such as ``e:cos_phi`` for properties, plus ``V``, ``F``,
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import tempfile
@@ -50,8 +51,9 @@ from voroskel.errors import InputError, OutputError
 from voroskel.mesh import properties as prop
 from voroskel.mesh.properties import SIDES
 from voroskel.mesh.read import read_ply_elements
+from voroskel.mesh.repair import MeshReport
 from voroskel.mesh.write import read_polylines_obj, write_json, write_ply, write_polylines_obj
-from voroskel.result import Result
+from voroskel.result import Result, SkeletonResult, StoredResult, read_only
 
 OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",
                 "ridges.obj", "ravines.obj", "ridges.ply", "ravines.ply", "summary.json")
@@ -260,15 +262,19 @@ def _write_files(result: Result, stage: Path, out: Path) -> dict[str, Path]:
     return paths
 
 
-def read_outputs(outdir: str | os.PathLike[str]) -> dict[str, Any]:
+def read_outputs(outdir: str | os.PathLike[str]) -> StoredResult:
     """Read back a folder written by :func:`write_outputs`.
 
     Returns
     -------
-    dict
-        ``surface``: the keys of :func:`surface_export`; ``inner`` / ``outer``: the keys
-        of :func:`compact_skeleton` except ``f:normal`` (not written); ``ridges`` /
-        ``ravines``: polylines as surface vertex indices; ``summary``: the JSON summary.
+    StoredResult
+        Read-only, with the accessors of :class:`voroskel.result.Result`
+        (``vertices``, ``faces``, ``edges``, ``array(name)``, ``skeleton(side)``,
+        ``ridges``, ``ravines``, ``params``, ``warnings``, ``summary()``, ``mesh``), and
+        the keys of the dict earlier versions returned: ``surface`` (the keys of
+        :func:`surface_export`), ``inner`` / ``outer`` (the keys of
+        :func:`compact_skeleton` except ``f:normal``, not written), ``ridges`` /
+        ``ravines`` (polylines as surface vertex indices), ``summary`` (the JSON).
 
     Raises
     ------
@@ -276,10 +282,95 @@ def read_outputs(outdir: str | os.PathLike[str]) -> dict[str, Any]:
         If the folder does not hold a complete voroskel result.
     """
     try:
-        return _read_outputs(Path(outdir))
-    except (OSError, KeyError, ValueError, IndexError) as exc:
+        files = _read_outputs(Path(outdir))
+        return _stored_result(files, str(outdir))
+    except (OSError, KeyError, ValueError, IndexError, TypeError) as exc:
         raise InputError(f"{outdir}: not a complete folder written by voroskel extract "
                          f"({type(exc).__name__}: {exc})") from None
+
+
+def _stored_result(files: dict[str, Any], folder: str) -> StoredResult:
+    """The :class:`StoredResult` of what :func:`_read_outputs` read."""
+    from voroskel.mesh.topology import edge_topology
+    from voroskel.params import Params
+
+    summary = files.pop("summary")
+    s = files["surface"]
+    V, F, edges = s["V"], s["F"], s["edges"]
+    n, nf, ne = len(V), len(F), len(edges)
+    edge_faces = edge_topology(F, n).edge_faces if nf else np.zeros((0, 2), np.int64)
+    # faces and edges of the skeletons back to the surface's indices, by their vertices
+    face_key = _keys(np.sort(F, axis=1), n)
+    edge_key = _keys(np.sort(edges, axis=1), n)
+    sides = {}
+    for side in SIDES:
+        k = files[side]
+        sv = k["surface_vertex"]
+        points = np.full((n, 3), np.nan)
+        points[sv] = k["V"]
+        valid = np.zeros(n, dtype=bool)
+        valid[sv] = True
+        distance = np.full(n, np.nan)
+        distance[sv] = k[prop.V_DISTANCE]
+        valid_f = np.zeros(nf, dtype=bool)
+        valid_f[_find(face_key, _keys(np.sort(sv[k["F"]], axis=1), n))] = True
+        at = _find(edge_key, _keys(np.sort(sv[k["edges"]], axis=1), n))
+        arrays = {prop.V_VALID: valid, prop.V_DISTANCE: distance, prop.F_VALID: valid_f}
+        for name in SKELETON_EDGE_PROPERTIES:
+            full = (np.full(ne, np.nan) if name == prop.E_COS_PHI
+                    else np.zeros(ne, dtype=bool))
+            full[at] = k[name]
+            arrays[name] = full
+        info = summary.get(side, {})
+        sides[side] = SkeletonResult(
+            side=side, points=read_only(points), faces=F,
+            thresholds={a: (np.nan if b is None else b)
+                        for a, b in info.get("thresholds", {}).items()},
+            counts=dict(info.get("counts", {})),
+            arrays={a: read_only(b) for a, b in arrays.items()})
+    mesh = dict(summary.get("mesh", {}))
+    names = {f.name for f in dataclasses.fields(MeshReport)}
+    report = MeshReport(**{a: b for a, b in mesh.items() if a in names})
+    report.warnings = list(summary.get("warnings", []))
+    stats = {a: b for a, b in mesh.items() if a not in names}
+    stats["input"] = summary.get("input")
+    for arr in (V, F, edges, edge_faces):
+        read_only(arr)
+    return StoredResult(
+        vertices=V, faces=F, edges=edges, edge_faces=edge_faces,
+        inner=sides["inner"], outer=sides["outer"],
+        ridges=[read_only(p) for p in files["ridges"]],
+        ravines=[read_only(p) for p in files["ravines"]],
+        params=Params.from_dict(summary.get("params", {})), report=report, stats=stats,
+        timings=dict(summary.get("timings_s", {})),
+        arrays={a: read_only(np.array(s[a])) for a in
+                (prop.V_NORMAL, prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER, prop.E_RIDGE,
+                 prop.E_RAVINE)},
+        folder=folder, stored=summary, files=files)
+
+
+def _keys(pairs: np.ndarray, n: int) -> np.ndarray:
+    """One integer per sorted row of vertex indices (rows of 2 or 3, ``n`` vertices)."""
+    key = np.zeros(len(pairs), dtype=np.int64)
+    for c in range(pairs.shape[1]):
+        key = key * n + pairs[:, c]
+    return key
+
+
+def _find(keys: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """Index in ``keys`` (unique) of every ``wanted`` key.
+
+    Raises
+    ------
+    ValueError
+        If one is missing (the files do not belong together).
+    """
+    order = np.argsort(keys, kind="stable")
+    pos = np.searchsorted(keys[order], wanted)
+    pos = np.minimum(pos, max(len(keys) - 1, 0))
+    if len(wanted) and (not len(keys) or (keys[order][pos] != wanted).any()):
+        raise ValueError("a skeleton's triangles or edges are not the surface's")
+    return order[pos]
 
 
 def _read_outputs(out: Path) -> dict[str, Any]:

@@ -231,3 +231,65 @@ def feature_counts(features: dict[str, Any]) -> str:
     return ", ".join(
         f"{counted(features[f'{kind}_edges'], f'{kind} edge')} in "
         f"{counted(features[f'{kind}_polylines'], 'polyline')}" for kind in ("ridge", "ravine"))
+
+
+@dataclass(repr=False)
+class StoredResult(Result):
+    """A result read back from the folder ``voroskel extract`` wrote
+    (:func:`voroskel.output.read_outputs`): read-only, with the accessors of
+    :class:`Result`.
+
+    Differences from a computed result: :meth:`summary` is the stored ``summary.json``
+    as written (the run's own timings and counts); :meth:`array` knows the arrays the
+    files hold (on the surface ``v:normal``, ``v:radius_inner``, ``v:radius_outer``,
+    ``e:ridge``, ``e:ravine``; on each skeleton the smoothed poles, ``v:valid``,
+    ``v:distance``, ``f:valid`` and the ``e:`` properties of its sharp edges), and says
+    so for any other; the skeletons' points are the stored (smoothed) poles.
+
+    For code written against earlier versions, where ``read_outputs`` returned a
+    dict, the same keys still work: ``res["surface"]``, ``res["inner"]``,
+    ``res["outer"]``, ``res["ridges"]``, ``res["ravines"]``, ``res["summary"]``.
+    """
+
+    folder: str = ""
+    stored: dict[str, Any] = field(default_factory=dict)
+    files: dict[str, Any] = field(default_factory=dict)
+
+    def array(self, name: str) -> np.ndarray:
+        """A stored per-element array of the surface by property name (read-only).
+
+        Raises
+        ------
+        InputError
+            If the result folder does not hold it (naming those it holds).
+        """
+        if name not in self.arrays:
+            raise InputError(f"{self.folder}: a result folder holds no {name!r} for the "
+                             f"surface (it holds {', '.join(sorted(self.arrays))})")
+        return self.arrays[name]
+
+    @property
+    def warnings(self) -> list[str]:
+        """The warnings the run recorded."""
+        return list(self.stored.get("warnings", []))
+
+    def summary(self) -> dict[str, Any]:
+        """The stored ``summary.json`` (a copy)."""
+        import copy
+
+        return copy.deepcopy(self.stored)
+
+    def __getitem__(self, key: str) -> Any:
+        if key == "summary":
+            return self.summary()
+        return self.files[key]
+
+    def __contains__(self, key: object) -> bool:
+        return key == "summary" or key in self.files
+
+    def keys(self) -> list[str]:
+        """The keys of the dict that ``read_outputs`` returned before 0.2.1."""
+        return [*self.files, "summary"]
+
+    def __repr__(self) -> str:
+        return f"StoredResult({self.folder}: {feature_counts(self.stored['features'])})"
