@@ -272,12 +272,68 @@ def usage_page(readme: Path = ROOT / "README.md") -> str:
 
 NOTEBOOK = ROOT / "notebooks" / "pipeline_walkthrough.ipynb"
 NOTEBOOK_OUT = DOCS / "walkthrough"
+#: The line the probe cell prints: what the notebook loaded, as JSON.
+SHAPE_MARK = "walkthrough-shape:"
+#: A cell run after the notebook's own, in its kernel: the mesh its cells loaded
+#: (``name``, ``path``, ``V0``, ``F0``, set by its loading cell), so the page can say
+#: which it was. A notebook without those names fails the build here, loudly.
+PROBE = f"""import json as _json, os as _os
+print({SHAPE_MARK!r}, _json.dumps({{
+    "name": str(name), "vertices": int(len(V0)), "triangles": int(len(F0)),
+    "file": str(path) if path is not None and path.is_file() else None,
+    "data": _os.environ.get("VOROSKEL_DATA")}}))"""
+
+
+def shape_note(shape: dict[str, Any]) -> tuple[str, str]:
+    """The page title's tail and the sentence naming the mesh the notebook ran on.
+
+    ``shape`` is what the probe cell printed: ``name``, ``vertices``, ``triangles``,
+    ``file`` (the file it read, None for a built-in shape) and ``data`` (the
+    ``VOROSKEL_DATA`` the kernel saw, or None).
+    """
+    name = shape["name"]
+    size = f"{shape['vertices']:,} vertices, {shape['triangles']:,} triangles"
+    if shape.get("file"):
+        return (f"on `{name}`",
+                f"It ran on `{name}`, read from the data folder `$VOROSKEL_DATA` ({size}).")
+    why = ("`$VOROSKEL_DATA` was not set" if not shape.get("data") else
+           f"`$VOROSKEL_DATA` ({shape['data']}) holds no mesh it reads")
+    return (f"on `{name}`",
+            f"It ran on `{name}`, a built-in shape ({size}), not on the mesh the text "
+            f"describes: {why}. The numbers and figures below are that shape's; build "
+            "with `VOROSKEL_DATA=DIR` (the folder of the test meshes) for those.")
+
+
+def _run_notebook(nb: Any) -> dict[str, Any]:
+    """Execute ``nb`` in place with the probe cell; the probe's record (the cell removed)."""
+    import nbclient
+    import nbformat
+
+    nb.cells.append(nbformat.v4.new_code_cell(PROBE))
+    from voroskel.mesh.cstreams import silenced_c_output
+
+    try:  # the kernel's own log lines are not the build's (errors raise anyway)
+        with silenced_c_output():
+            nbclient.NotebookClient(nb, timeout=900, kernel_name="python3",
+                                    resources={"metadata": {"path": str(ROOT)}}).execute()
+    finally:
+        probe = nb.cells.pop()
+    for o in probe.get("outputs", []):
+        for line in o.get("text", "").splitlines():
+            if line.startswith(SHAPE_MARK):
+                return json.loads(line[len(SHAPE_MARK):])
+    raise RuntimeError(f"the walkthrough notebook printed no {SHAPE_MARK} line")
 
 
 def walkthrough_page(notebook: Path = NOTEBOOK) -> str | None:
-    """The notebook run top to bottom, as a page with its outputs (None: no nbclient)."""
+    """The notebook run top to bottom, as a page with its outputs (None: no nbclient).
+
+    The page's title and first line name the mesh the notebook actually loaded (read
+    from its kernel after the run): the built-in demo shape when ``VOROSKEL_DATA`` is
+    not set, whatever the notebook's own title says.
+    """
     try:
-        import nbclient
+        import nbclient  # noqa: F401  (only whether it is installed)
         import nbformat
     except ImportError:
         return None
@@ -288,22 +344,26 @@ def walkthrough_page(notebook: Path = NOTEBOOK) -> str | None:
     env_path = os.environ.get("PYTHONPATH", "")
     os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env_path]))
     os.environ.setdefault("MPLBACKEND", "module://matplotlib_inline.backend_inline")
-    from voroskel.mesh.cstreams import silenced_c_output
-
-    try:  # the kernel's own log lines are not the build's (errors raise anyway)
-        with silenced_c_output():
-            nbclient.NotebookClient(nb, timeout=900, kernel_name="python3",
-                                    resources={"metadata": {"path": str(ROOT)}}).execute()
+    try:
+        shape = _run_notebook(nb)
     finally:
         os.environ["PYTHONPATH"] = env_path
     NOTEBOOK_OUT.mkdir(exist_ok=True)
-    out = ["# Walkthrough: the pipeline stage by stage", "",
-           f"`{notebook.relative_to(ROOT).as_posix()}`, executed when this site was built.",
-           ""]
+    title, ran_on = shape_note(shape)
+    try:
+        where = notebook.resolve().relative_to(ROOT).as_posix()
+    except ValueError:  # a notebook outside the repository
+        where = notebook.name
+    out = [f"# Walkthrough: the pipeline stage by stage, {title}", "",
+           f"`{where}`, executed when this site was built. {ran_on}", ""]
     k = 0
-    for cell in nb.cells:
+    for i, cell in enumerate(nb.cells):
         if cell.cell_type == "markdown":
-            out += [re.sub(r"^(#+) ", r"#\1 ", cell.source, flags=re.M), ""]
+            text = cell.source
+            if i == 0:  # the notebook's own title: the page's names the mesh it ran on
+                text = re.sub(r"\A# [^\n]*\n*", "", text)
+            # its sections (##) are the page's; any other top heading goes under the title
+            out += [re.sub(r"^# ", "## ", text, flags=re.M), ""]
             continue
         out += ["```python", cell.source, "```", ""]
         for o in cell.get("outputs", []):

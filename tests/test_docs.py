@@ -151,3 +151,64 @@ def test_walkthrough_is_rendered_with_its_outputs(site: Path) -> None:
     assert len(images) >= 4
     text = _text(site, "walkthrough")
     assert "ridges:" in text and "ravines:" in text  # the printed results are there
+
+
+def test_walkthrough_page_names_the_mesh_it_ran_on(site: Path) -> None:
+    pytest.importorskip("nbclient")
+    import os
+
+    text = _text(site, "walkthrough")
+    assert "walkthrough-shape:" not in text  # the probe cell is not on the page
+    if os.environ.get("VOROSKEL_DATA"):
+        assert "stage by stage, on mannequin_hoppe_open.off" in text
+        assert "It ran on mannequin_hoppe_open.off, read from the data folder" in text
+    else:
+        assert "stage by stage, on demo_shape" in text and "was not set" in text
+
+
+def _tiny_notebook(folder: Path, load: str) -> Path:
+    """A two-cell notebook whose loading cell sets ``name``, ``path``, ``V0``, ``F0``."""
+    import nbformat
+
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_markdown_cell("# Its own title, on the mannequin head\n\nText."),
+                nbformat.v4.new_code_cell(load)]
+    path = folder / "tiny.ipynb"
+    nbformat.write(nb, path)
+    return path
+
+
+def test_walkthrough_page_says_which_shape_it_loaded(tmp_path: Path, monkeypatch) -> None:
+    pytest.importorskip("nbclient")
+    sys.path.insert(0, str(DOCS))
+    try:
+        import build_pages
+    finally:
+        sys.path.remove(str(DOCS))
+    from voroskel.datasets.shapes import demo_shape
+
+    # a file from the data folder: the page names that file, whatever its name
+    V, F = demo_shape(1)
+    mesh = tmp_path / "little_blob.off"
+    mesh.write_text(f"OFF\n{len(V)} {len(F)} 0\n"
+                    + "".join(f"{x!r} {y!r} {z!r}\n" for x, y, z in V.tolist())
+                    + "".join(f"3 {a} {b} {c}\n" for a, b, c in F.tolist()))
+    monkeypatch.setenv("VOROSKEL_DATA", str(tmp_path))
+    nb = _tiny_notebook(tmp_path, (
+        "import os\nfrom pathlib import Path\nfrom voroskel import mesh as vio\n"
+        "path = Path(os.environ['VOROSKEL_DATA']) / 'little_blob.off'\n"
+        "V0, F0 = vio.read_mesh_arrays(path)\nname = path.name\nprint(name)"))
+    page = build_pages.walkthrough_page(nb)
+    assert page.startswith("# Walkthrough: the pipeline stage by stage, on `little_blob.off`\n")
+    assert (f"It ran on `little_blob.off`, read from the data folder `$VOROSKEL_DATA` "
+            f"({len(V):,} vertices, {len(F):,} triangles).") in page
+    assert "Its own title" not in page and "Text." in page  # the page's title replaces it
+    assert build_pages.SHAPE_MARK not in page
+    # no data folder: the built-in shape, and the page says so and why
+    monkeypatch.delenv("VOROSKEL_DATA")
+    nb = _tiny_notebook(tmp_path, (
+        "from voroskel.datasets import shapes\npath = None\n"
+        "V0, F0 = shapes.demo_shape(level=1)\nname = 'demo_shape'"))
+    page = build_pages.walkthrough_page(nb)
+    assert page.startswith("# Walkthrough: the pipeline stage by stage, on `demo_shape`\n")
+    assert "a built-in shape" in page and "`$VOROSKEL_DATA` was not set" in page
