@@ -84,9 +84,13 @@ def test_a_partial_run_does_not_replace_a_full_report(tmp_path: Path, capsys) ->
     (folder / "benchmark.json").write_text(json.dumps(
         {"cases": [{"mesh": "igea.ply"}, {"mesh": "bunny_hoppe_closed.off"}]}))
     before = digest(folder)
+    data = tmp_path / "meshes"  # the refusal comes before any mesh is read
+    data.mkdir()
+    for name, _ in bench.SERIES:
+        (data / name).touch()
     for argv, why in ((["--smoke"], "--smoke"),
-                      (["--data", str(tmp_path), "--max-rounds", "1"], "fewer rounds"),
-                      (["--data", str(tmp_path), "--no-whole"], "--no-whole")):
+                      (["--data", str(data), "--max-rounds", "1"], "fewer rounds"),
+                      (["--data", str(data), "--no-whole"], "--no-whole")):
         assert bench.main([*argv, "--out", str(folder)]) == 2
         err = capsys.readouterr().err
         assert len(err.strip().splitlines()) == 1 and why in err, err
@@ -126,3 +130,16 @@ def test_help_names_the_command_and_every_default(capsys) -> None:
         assert "(default: " in " ".join(o.split()), o
     assert "default: analysis/results; with --smoke a new temporary folder" in \
         " ".join(text.split())
+
+
+def test_a_missing_data_folder_is_one_line(tmp_path: Path, capsys, monkeypatch) -> None:
+    monkeypatch.delenv("VOROSKEL_DATA", raising=False)
+    out = tmp_path / "out"
+    assert bench.main(["--out", str(out)]) == 2
+    assert capsys.readouterr().err == ("analysis.bench: error: give --data DIR or set "
+                                       "VOROSKEL_DATA (or use --smoke)\n")
+    assert bench.main(["--data", str(tmp_path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"analysis.bench: error: data folder {tmp_path} has no "
+                   "bunny_hoppe_closed.off, igea.ply\n")
+    assert not out.exists()  # nothing written

@@ -280,8 +280,14 @@ def main(argv: list[str] | None = None) -> int:
                          "replace the full report in OUT (default: off)")
     a = ap.parse_args(argv)
     backends = a.backends or available_backends()
-    if not a.smoke and not a.data:
-        ap.error("give --data DIR or set VOROSKEL_DATA (or use --smoke)")
+    if not a.smoke:
+        missing = ([] if not a.data else
+                   [m for m, _ in SERIES if not (Path(a.data) / m).is_file()])
+        if not a.data or missing:
+            print("analysis.bench: error: " + (
+                "give --data DIR or set VOROSKEL_DATA (or use --smoke)" if not a.data
+                else f"data folder {a.data} has no {', '.join(missing)}"), file=sys.stderr)
+            return 2
     full = (not a.smoke and a.max_rounds >= MAX_ROUNDS and not a.no_whole
             and set(backends) >= set(available_backends()))
     if a.out is not None:
