@@ -64,7 +64,7 @@ def test_read_back_is_read_only_and_says_what_it_lacks(written: tuple[Result, Pa
     with pytest.raises(ValueError):
         back.skeleton("inner").points[0, 0] = 1.0
     with pytest.raises(voroskel.InputError, match=r"holds no 'v:pole_inner' .*\(it holds "
-                       r"e:ravine, e:ridge, v:normal"):
+                       r"e:ravine, e:ridge, v:feature_strength, v:normal"):
         back.array(prop.V_POLE_INNER)
     # the summary is a copy: changing it changes nothing stored
     s = back.summary()

@@ -82,12 +82,16 @@ def surface_export(result: Result) -> dict[str, np.ndarray]:
     -------
     dict
         ``V``, ``F``, ``edges`` (OpenMesh order), ``v:normal``, ``v:radius_inner``,
-        ``v:radius_outer`` (NaN where undefined), ``e:ridge``, ``e:ravine``.
+        ``v:radius_outer`` (NaN where undefined), ``e:ridge``, ``e:ravine``, and for the
+        robust method ``v:feature_strength``.
     """
     keys = (prop.V_NORMAL, prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER, prop.E_RIDGE,
             prop.E_RAVINE)
-    return {"V": result.vertices, "F": result.faces, "edges": result.edges,
-            **{k: result.array(k) for k in keys}}
+    out = {"V": result.vertices, "F": result.faces, "edges": result.edges,
+           **{k: result.array(k) for k in keys}}
+    if prop.V_FEATURE_STRENGTH in result.arrays:
+        out[prop.V_FEATURE_STRENGTH] = result.array(prop.V_FEATURE_STRENGTH)
+    return out
 
 
 def compact_skeleton(result: Result, side: str) -> dict[str, np.ndarray]:
@@ -230,7 +234,10 @@ def _write_files(result: Result, stage: Path, out: Path) -> dict[str, Path]:
         write_ply(paths["surface"], surf["V"], surf["F"],
                   vertex_data={"nx": normals[:, 0], "ny": normals[:, 1], "nz": normals[:, 2],
                                **{_ply_name(k): np.nan_to_num(surf[k], nan=-1.0)
-                                  for k in (prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER)}},
+                                  for k in (prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER)},
+                               **({_ply_name(prop.V_FEATURE_STRENGTH):
+                                   surf[prop.V_FEATURE_STRENGTH]}
+                                  if prop.V_FEATURE_STRENGTH in surf else {})},
                   edges=surf["edges"], edge_element="mesh_edge",
                   edge_data={_ply_name(k): surf[k] for k in (prop.E_RIDGE, prop.E_RAVINE)},
                   comments=[*comments, "radius -1: pole undefined"])
@@ -345,7 +352,7 @@ def _stored_result(files: dict[str, Any], folder: str) -> StoredResult:
         timings=dict(summary.get("timings_s", {})),
         arrays={a: read_only(np.array(s[a])) for a in
                 (prop.V_NORMAL, prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER, prop.E_RIDGE,
-                 prop.E_RAVINE)},
+                 prop.E_RAVINE, prop.V_FEATURE_STRENGTH) if a in s},
         folder=folder, stored=summary, files=files)
 
 
@@ -393,6 +400,9 @@ def _read_outputs(out: Path) -> dict[str, Any]:
            for k in (prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER)},
         **{k: e[_ply_name(k)].astype(bool) for k in (prop.E_RIDGE, prop.E_RAVINE)},
     }}
+    if _ply_name(prop.V_FEATURE_STRENGTH) in v:  # robust results
+        res["surface"][prop.V_FEATURE_STRENGTH] = np.asarray(
+            v[_ply_name(prop.V_FEATURE_STRENGTH)], dtype=np.float64)
     for side in SIDES:
         el = read_ply_elements(out / f"{side}_skeleton.ply")
         v, e = el["vertex"], el["skeletal_edge"]

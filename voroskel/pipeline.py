@@ -471,7 +471,7 @@ def sparse_input_warning(n_input: int, rounds: int) -> str:
 
 def robust_features(surface: Topology, normals: np.ndarray, params: Params,
                     timer: _Timer | None = None
-                    ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
     """Ridges and ravines of the robust method (:mod:`voroskel.robust`) on ``surface``.
 
     The detectors run on the repaired input mesh (``surface.coarser[0]`` when the
@@ -482,6 +482,8 @@ def robust_features(surface: Topology, normals: np.ndarray, params: Params,
     -------
     ridge, ravine : (m,) bool arrays
         Per surface edge.
+    strength : (n,) float array
+        ``v:feature_strength`` per surface vertex.
     info : dict
         The noise level and the detectors' counts, for the summary.
     """
@@ -526,17 +528,19 @@ def _detect(base: Topology, params: Params, timer: _Timer,
 
 
 def carry_features(found: Any, base: Topology, surface: Topology
-                   ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
     """The robust detectors' edges on ``base`` carried through every Loop round to the
-    edges of ``surface`` (a marked edge becomes its halves)."""
-    from voroskel.mesh.subdivision import refine_edge_mask
+    edges of ``surface`` (a marked edge becomes its halves), and their per-vertex
+    strength (a new vertex takes the mean of its edge's ends)."""
+    from voroskel.mesh.subdivision import refine_edge_mask, refine_vertex_values
 
-    ridge, ravine = found.ridge, found.ravine
+    ridge, ravine, strength = found.ridge, found.ravine, found.strength
     for coarse, fine in itertools.pairwise([base, *surface.coarser[1:], surface]
                                            if surface.coarser else [base]):
         ridge = refine_edge_mask(coarse.ev, len(coarse.V), fine.ev, ridge)
         ravine = refine_edge_mask(coarse.ev, len(coarse.V), fine.ev, ravine)
-    return ridge, ravine, found.info
+        strength = refine_vertex_values(len(coarse.V), fine.ev, strength)
+    return ridge, ravine, strength, found.info
 
 
 def extract(
@@ -697,7 +701,8 @@ def _extract_with(job: delaunay_worker.Job | None, mesh_or_path: Any, params: Pa
             inner = process_skeleton(top, poles, "inner", params, timer)
             outer = fut.result()
             if found is not None:
-                ridge, ravine, stats["robust"] = carry_features(found.result(), base, top)
+                ridge, ravine, strength, stats["robust"] = carry_features(
+                    found.result(), base, top)
                 stats["robust"]["detected_beside_delaunay"] = found is early
         except BaseException:  # leaving the pool waits for its threads: end them soon
             stop.set()
@@ -721,6 +726,8 @@ def _extract_with(job: delaunay_worker.Job | None, mesh_or_path: Any, params: Pa
     if few:
         report.warnings.append(few)
     arrays = {**pole_arrays(poles), prop.E_RIDGE: ridge, prop.E_RAVINE: ravine}
+    if params.method == "robust":
+        arrays[prop.V_FEATURE_STRENGTH] = strength
     for polyline in (*ridges, *ravines):
         read_only(polyline)
     return Result(vertices=read_only(top.V), faces=read_only(top.F), edges=read_only(top.ev),

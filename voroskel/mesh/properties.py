@@ -22,6 +22,9 @@ name                          shape   unit    meaning
 ``v:radius_outer``            (n,)    length  distance vertex to outer pole; NaN where
                                               undefined
 ``v:on_hull``                 (n,)    bool    vertex on the convex hull (unbounded cell)
+``v:feature_strength``        (n,)    --      robust method: how strongly the vertex is on
+                                              a crease or crest, 1 where a line would be
+                                              seeded (robust.detect.feature_strength)
 ``e:ridge``                   (m,)    bool    edge under a kept inner sharp skeletal edge
 ``e:ravine``                  (m,)    bool    edge under a kept outer sharp skeletal edge
 ============================  ======  ======  ==========================================
@@ -81,6 +84,7 @@ V_POLE_OUTER_VALID = "v:pole_outer_valid"
 V_RADIUS_INNER = "v:radius_inner"
 V_RADIUS_OUTER = "v:radius_outer"
 V_ON_HULL = "v:on_hull"
+V_FEATURE_STRENGTH = "v:feature_strength"
 E_RIDGE = "e:ridge"
 E_RAVINE = "e:ravine"
 # skeletal meshes

@@ -78,6 +78,40 @@ def loop_levels(V: np.ndarray, F: np.ndarray, rounds: int
     return out
 
 
+def refine_vertex_values(n_coarse: int, fine_edges: np.ndarray, values: np.ndarray
+                         ) -> np.ndarray:
+    """Per-vertex values after one Loop round: the old vertices keep theirs, each new
+    (edge) vertex takes the mean of its edge's two ends, its only old neighbours.
+
+    Parameters
+    ----------
+    n_coarse : int
+    fine_edges : (k, 2) int array
+        The edges of the subdivided mesh.
+    values : (n_coarse,) float array
+
+    Returns
+    -------
+    (n_fine,) float array
+    """
+    new, parents = _edge_vertex_parents(n_coarse, fine_edges)
+    out = np.empty(int(fine_edges.max()) + 1 if len(fine_edges) else n_coarse)
+    out[:n_coarse] = values
+    out[new] = 0.5 * (values[parents[:, 0]] + values[parents[:, 1]])
+    return out
+
+
+def _edge_vertex_parents(n_coarse: int, fine_edges: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """The new vertices of a Loop round, ascending, and the two old vertices each joins."""
+    a, b = fine_edges[:, 0], fine_edges[:, 1]
+    half = (a < n_coarse) != (b < n_coarse)  # one old vertex, one new one
+    old = np.where(a < n_coarse, a, b)[half]
+    new = np.where(a < n_coarse, b, a)[half]
+    order = np.argsort(new, kind="stable")
+    return new[order][::2], old[order].reshape(-1, 2)
+
+
 def refine_edge_mask(coarse_edges: np.ndarray, n_coarse: int, fine_edges: np.ndarray,
                      mask: np.ndarray) -> np.ndarray:
     """The fine edges that halve the marked coarse edges, after one Loop round.
@@ -101,17 +135,15 @@ def refine_edge_mask(coarse_edges: np.ndarray, n_coarse: int, fine_edges: np.nda
     """
     a, b = fine_edges[:, 0], fine_edges[:, 1]
     half = (a < n_coarse) != (b < n_coarse)  # one old vertex, one new one
-    old = np.where(a < n_coarse, a, b)[half]
     new = np.where(a < n_coarse, b, a)[half]
-    order = np.argsort(new, kind="stable")
-    parents = old[order].reshape(-1, 2)  # every new vertex has two old neighbours
+    new_sorted, parents = _edge_vertex_parents(n_coarse, fine_edges)
     lo, hi = parents.min(axis=1), parents.max(axis=1)
     ck = np.minimum(coarse_edges[:, 0], coarse_edges[:, 1]) * n_coarse + \
         np.maximum(coarse_edges[:, 0], coarse_edges[:, 1])
     co = np.argsort(ck)
     parent_edge = co[np.searchsorted(ck[co], lo * n_coarse + hi)]
     marked_new = np.zeros(int(fine_edges.max()) + 1, dtype=bool)
-    marked_new[new[order][::2]] = mask[parent_edge]
+    marked_new[new_sorted] = mask[parent_edge]
     out = np.zeros(len(fine_edges), dtype=bool)
     out[np.flatnonzero(half)] = marked_new[new]
     return out

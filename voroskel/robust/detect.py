@@ -56,6 +56,9 @@ class RobustFeatures:
     noise : NoiseEstimate
     crease_ridge, crease_ravine, crest_ridge, crest_ravine : (m,) bool arrays
         The two detectors' own curves (before the merge).
+    strength : (n,) float array
+        Per vertex, how strongly it is on a crease or a crest, in units of the strength
+        that seeds a line (:func:`feature_strength`).
     info : dict
         JSON-able numbers for the summary.
     """
@@ -68,6 +71,34 @@ class RobustFeatures:
     crest_ridge: np.ndarray
     crest_ravine: np.ndarray
     info: dict[str, Any]
+    strength: np.ndarray | None = None
+
+
+def feature_strength(edges: np.ndarray, crease_m2: np.ndarray, crest_anisotropy: np.ndarray,
+                     crest_edges: np.ndarray, params: RobustParams) -> np.ndarray:
+    """Per vertex, how strongly it lies on a crease or a crest, in units of the strength
+    a line's seed needs (1 there; the thresholds as scaled by the sensitivity).
+
+    The crease measure m2 is a field that peaks on creases, so it counts everywhere; the
+    crest anisotropy ``(k1 - k2) / sigma_k`` is high on any elongated surface (the whole
+    of an ellipsoid), so it counts only on the vertices of crest lines.
+
+    Parameters
+    ----------
+    edges : (m, 2) int array
+    crease_m2 : (n,) float array
+        :attr:`voroskel.robust.creases.Creases.strength`.
+    crest_anisotropy : (n,) float array
+        :attr:`voroskel.robust.crests.Crests.strength`.
+    crest_edges : (m,) bool array
+        The crest lines (ridges and ravines) kept after the merge.
+    params : RobustParams
+        After :meth:`~voroskel.params.RobustParams.scaled`.
+    """
+    crest = np.zeros(len(crease_m2))
+    on = np.unique(edges[crest_edges].ravel())
+    crest[on] = crest_anisotropy[on] / params.crests.strong_strength
+    return np.maximum(crease_m2 / params.creases.seed_strength, crest)
 
 
 def merge(mesh: Topology, noise: NoiseEstimate, creases: Any, crests: Any,
@@ -158,7 +189,10 @@ def detect(mesh: Topology, params: RobustParams | None = None, stage: Any = None
     }
     return RobustFeatures(ridge=ridge, ravine=ravine, noise=noise, crease_ridge=cr.ridge,
                           crease_ravine=cr.ravine, crest_ridge=ct.ridge,
-                          crest_ravine=ct.ravine, info=info)
+                          crest_ravine=ct.ravine, info=info,
+                          strength=feature_strength(
+                              mesh.ev, voted.strength, ct.strength,
+                              (ct.ridge | ct.ravine) & (ridge | ravine), p))
 
 
 def align_orientation(Vc: np.ndarray, Fc: np.ndarray, components: np.ndarray,
