@@ -823,3 +823,20 @@ def test_counts_in_messages_take_their_number(tmp_path: Path,
                           "--subdivide", "1")
     assert code == 0
     assert stdout.startswith("642 vertices (1 Loop round), "), stdout
+
+
+def test_an_output_folder_holding_meshes_is_said(tmp_path: Path,
+                                                 capfd: pytest.CaptureFixture[str]) -> None:
+    scans = tmp_path / "scans"
+    scans.mkdir()
+    eight = write_off(scans / "eight.off", *icosphere(2))
+    write_off(scans / "other.off", *icosphere(1))
+    code, _, err = run(capfd, "extract", str(eight), "-o", str(scans), *FAST)
+    assert code == 0
+    warned = [ln for ln in err.splitlines() if "mesh file" in ln]
+    assert len(warned) == 1 and "holds 2 mesh files (eight.off, other.off)" in warned[0]
+    # a folder of outputs only says nothing; -q says nothing at all
+    code, _, err = run(capfd, "extract", str(eight), "-o", str(tmp_path / "o"), *FAST)
+    assert code == 0 and "mesh file" not in err
+    code, _, err = run(capfd, "extract", str(eight), "-o", str(scans), *FAST, "-q", "-f")
+    assert code == 0 and err == ""

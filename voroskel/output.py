@@ -167,6 +167,18 @@ def check_output_dir(
     return out
 
 
+def meshes_beside(outdir: str | os.PathLike[str]) -> list[Path]:
+    """The mesh files (by suffix, :data:`voroskel.mesh.read.SUPPORTED_SUFFIXES`) that an
+    output folder already holds, other than voroskel's own outputs, sorted."""
+    from voroskel.mesh.read import SUPPORTED_SUFFIXES
+
+    out = Path(outdir)
+    if not out.is_dir():
+        return []
+    return sorted(p for p in out.iterdir() if p.is_file() and p.name not in OUTPUT_FILES
+                  and p.suffix.lower() in SUPPORTED_SUFFIXES)
+
+
 def write_outputs(
     result: Result, outdir: str | os.PathLike[str], force: bool = False,
     inputs: tuple[Any, ...] = (),

@@ -62,12 +62,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
-    from voroskel.output import check_output_dir, write_outputs
+    from voroskel.output import check_output_dir, meshes_beside, write_outputs
     from voroskel.pipeline import extract
 
     params = Params.from_namespace(args)
     inputs = (mesh,) if isinstance(mesh, (str, Path)) else ()
     check_output_dir(out, args.force, inputs)  # fail before the long stages
+    beside = [] if args.quiet else meshes_beside(out)
+    if beside:  # a folder of inputs is an easy place to write by mistake
+        names = ", ".join(p.name for p in beside[:3]) + (", ..." if len(beside) > 3 else "")
+        print(f"voroskel: warning: {out} holds "
+              f"{counted(len(beside), 'mesh file')} ({names}): the outputs go beside "
+              "them (voroskel batch on that folder still reads them and leaves this "
+              "result's own files out)", file=sys.stderr)
     from voroskel.cli import progress as display
 
     progress = display.stages(sys.stderr, args.quiet)
