@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+import voroskel
 from voroskel import _native
 from voroskel.cli import main
 from voroskel.datasets import shapes
@@ -60,7 +61,8 @@ def test_extract_repeats_a_run_from_its_own_summary(tmp_path: Path) -> None:
     assert main(["extract", str(mesh), "-o", str(first), "-q", "--subdivide", "0",
                  "--sensitivity", "1.3", "--crests-rho-min", "4.5", "--creases-gap", "3"]) == 0
     summary = json.loads((first / "summary.json").read_text())
-    assert summary["voroskel_version"] == "0.2.0"
+    assert summary["voroskel_version"] == voroskel.__version__
+    assert tuple(int(x) for x in voroskel.__version__.split(".")[:2]) >= (0, 2)
     assert summary["params"]["robust"]["crests"]["rho_min"] == 4.5
     # every parameter is recorded, by section
     assert Params.from_dict(summary["params"]).to_flat() == \

@@ -288,7 +288,7 @@ class StoredResult(Result):
         return key == "summary" or key in self.files
 
     def keys(self) -> list[str]:
-        """The keys of the dict that ``read_outputs`` returned before 0.2.1."""
+        """The keys of the dict that ``read_outputs`` returned before 0.3.0."""
         return [*self.files, "summary"]
 
     def __repr__(self) -> str:
