@@ -840,3 +840,19 @@ def test_an_output_folder_holding_meshes_is_said(tmp_path: Path,
     assert code == 0 and "mesh file" not in err
     code, _, err = run(capfd, "extract", str(eight), "-o", str(scans), *FAST, "-q", "-f")
     assert code == 0 and err == ""
+
+
+def test_help_and_docstrings_say_the_default_is_robust(capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    with pytest.raises(SystemExit):
+        cli.main(["extract", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    # the pipeline's own group no longer presents itself as the paper's method
+    assert "paper's method and the skeleton" not in text
+    assert "defaults from the paper" not in text
+    assert "--method {robust,paper}" in text and "(default: robust;" in text
+    import voroskel
+
+    first = voroskel.extract.__doc__.strip().splitlines()[0]
+    assert "paper" not in first.lower()
+    assert "robust" in voroskel.extract.__doc__ and "the default" in voroskel.extract.__doc__
