@@ -3,7 +3,7 @@
 Every mesh file here is written by the test itself into ``tmp_path``. The expected
 values come from the hand-made geometry (a pentagonal "tower": a prism with a
 pyramid roof, whose faces are pentagons, quads and triangles), never from the code
-under test.
+under test. The scene formats (glTF, 3MF) are tested in test_read_scene_formats.py.
 """
 
 from __future__ import annotations
@@ -343,7 +343,7 @@ def test_empty_file(tmp_path: Path, suffix: str) -> None:
     assert_read_error(path, "empty")
 
 
-@pytest.mark.parametrize("name", ["tower.txt", "tower", "tower.off.bak", "tower.gltf"])
+@pytest.mark.parametrize("name", ["tower.txt", "tower", "tower.off.bak", "tower.dae"])
 def test_wrong_suffix(tmp_path: Path, name: str) -> None:
     """Valid OFF content under an unsupported name is refused by its suffix."""
     V0, polys = tower()

@@ -1,15 +1,20 @@
 """Reading triangle mesh files as they are stored: ``(V, F)`` arrays.
 
-OBJ, OFF and STL go through libigl; PLY through a small reader of ours (libigl's
-aborts the process on some valid PLY files). Polygons are fan-triangulated and nothing
-is merged or repaired here (:mod:`voroskel.mesh.repair` does that): OpenMesh would tear
-apart neighbours with clashing windings.
+OBJ, OFF and STL go through our fast readers, with libigl for the files they do not
+handle; PLY through a reader of ours (libigl's aborts the process on some valid PLY
+files). The scene formats glTF (``.gltf``, ``.glb``) and 3MF go through trimesh, an
+optional dependency (``pip install '.[scenes]'``): every triangle mesh of the scene
+with its scene-graph transform applied, points and lines left out. Polygons are
+fan-triangulated and nothing is merged or repaired here (:mod:`voroskel.mesh.repair`
+does that): OpenMesh would tear apart neighbours with clashing windings.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import re
+import urllib.parse
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +23,15 @@ import numpy as np
 from voroskel.errors import MeshReadError
 from voroskel.mesh.cstreams import silenced_c_output
 
-SUPPORTED_SUFFIXES = (".obj", ".off", ".ply", ".stl")
+#: Single-mesh formats, read without optional dependencies.
+MESH_SUFFIXES = (".obj", ".off", ".ply", ".stl")
+#: Scene formats, read through trimesh (the ``scenes`` extra).
+SCENE_SUFFIXES = (".gltf", ".glb", ".3mf")
+#: Every suffix :func:`read_mesh_arrays` reads (in any case); the command line finds
+#: meshes in folders by it.
+SUPPORTED_SUFFIXES = MESH_SUFFIXES + SCENE_SUFFIXES
+
+SCENES_INSTALL = "pip install '.[scenes]' in the voroskel checkout"
 
 
 def read_mesh_arrays(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -27,19 +40,25 @@ def read_mesh_arrays(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarr
     Parameters
     ----------
     path : path-like
-        An ``.obj``, ``.off``, ``.ply`` or ``.stl`` file.
+        An ``.obj``, ``.off``, ``.ply`` or ``.stl`` file, or a ``.gltf``, ``.glb`` or
+        ``.3mf`` scene (these need trimesh, and 3MF also lxml and networkx: the
+        ``scenes`` extra). A scene's triangle meshes are placed by their scene-graph
+        transforms and concatenated in the scene's node order; a mesh placed by a
+        mirroring transform has its triangles reversed, so they keep facing the same
+        side. Point clouds and lines are left out.
 
     Returns
     -------
     V : (n, 3) float64 array
     F : (m, 3) int64 array
-        No vertex is merged and nothing is repaired (see :func:`repair_mesh`).
+        No vertex is merged and nothing is repaired (see :func:`repair_mesh`): the
+        meshes of a scene share no vertex.
 
     Raises
     ------
     MeshReadError
-        If the file is missing, of an unsupported kind, unreadable, or holds no
-        triangle.
+        If the file is missing, of an unsupported kind, unreadable, holds no triangle,
+        or is a scene while trimesh (or, for 3MF, lxml or networkx) is not installed.
     """
     p = Path(path)
     if not p.exists():
@@ -53,12 +72,15 @@ def read_mesh_arrays(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarr
         )
     if p.stat().st_size == 0:
         raise MeshReadError(f"{p}: the file is empty")
-    try:
-        V, F = _read(p)
-    except (RuntimeError, ValueError, KeyError, IndexError):
-        raise MeshReadError(
-            f"{p}: cannot be read: not a valid {p.suffix[1:].upper()} triangle mesh file"
-        ) from None
+    if p.suffix.lower() in SCENE_SUFFIXES:
+        V, F = _read_scene(p)
+    else:
+        try:
+            V, F = _read(p)
+        except (RuntimeError, ValueError, KeyError, IndexError):
+            raise MeshReadError(
+                f"{p}: cannot be read: not a valid {p.suffix[1:].upper()} triangle mesh file"
+            ) from None
     V = np.asarray(V, dtype=np.float64).reshape(-1, 3)
     F = _fan_triangulate(np.asarray(F, dtype=np.int64))
     if len(V) == 0 or len(F) == 0:
@@ -92,6 +114,77 @@ def _read(p: Path) -> tuple[np.ndarray, np.ndarray]:
 
         with silenced_c_output():
             return igl.read_triangle_mesh(str(p))
+
+
+def _read_scene(p: Path) -> tuple[np.ndarray, np.ndarray]:
+    """``(V, F)`` of a glTF or 3MF scene through trimesh: its triangle meshes, placed.
+
+    Each scene-graph node that holds a triangle mesh contributes that mesh's vertices
+    under the node's world transform (a mesh instanced by two nodes comes twice), in
+    the scene's node order; a transform of negative determinant (a mirror) reverses
+    the triangles, as glTF prescribes, so that they keep facing outward. Nothing is
+    merged (trimesh's processing is off). Raises MeshReadError (one line) if trimesh
+    or a 3MF dependency is missing, or the file cannot be read.
+    """
+    kind = p.suffix[1:].upper()
+    try:
+        import trimesh  # imported here: optional, and slow to import
+    except ImportError:
+        raise MeshReadError(f"{p}: reading {kind} files needs trimesh: {SCENES_INSTALL}") from None
+    if kind == "3MF":
+        try:  # trimesh's 3MF reader needs both; without them it fails with a bare wrapper
+            import lxml.etree  # noqa: F401
+            import networkx  # noqa: F401
+        except ImportError as exc:
+            raise MeshReadError(
+                f"{p}: reading 3MF files needs lxml and networkx ({exc.name} is not "
+                f"installed): {SCENES_INSTALL}") from None
+    elif kind == "GLTF":
+        _check_gltf_buffers(p)
+    load = getattr(trimesh, "load_scene", None)  # trimesh >= 4.6; before: load(force=)
+    try:
+        scene = (load(str(p), process=False) if load is not None
+                 else trimesh.load(str(p), force="scene", process=False))
+        placed = [scene.graph[node] for node in scene.graph.nodes_geometry]
+    except Exception as exc:  # a bad file fails inside trimesh in many ways
+        missing = (f" (a file it refers to, {Path(exc.filename).name}, is missing)"
+                   if isinstance(exc, FileNotFoundError) and exc.filename else "")
+        raise MeshReadError(f"{p}: cannot be read: not a valid {kind} file{missing}") from None
+    Vs = [np.zeros((0, 3), dtype=np.float64)]
+    Fs = [np.zeros((0, 3), dtype=np.int64)]
+    n = 0
+    for matrix, name in placed:
+        g = scene.geometry.get(name)
+        # points and lines (PointCloud, Path3D) are no surface: left out
+        if not isinstance(g, trimesh.Trimesh) or len(g.faces) == 0:
+            continue
+        M = np.asarray(matrix, dtype=np.float64)
+        V = np.asarray(g.vertices, dtype=np.float64).reshape(-1, 3) @ M[:3, :3].T + M[:3, 3]
+        F = np.asarray(g.faces, dtype=np.int64).reshape(-1, 3)
+        if np.linalg.det(M[:3, :3]) < 0:
+            F = F[:, ::-1]
+        Vs.append(V)
+        Fs.append(F + n)
+        n += len(V)
+    return np.concatenate(Vs), np.concatenate(Fs)
+
+
+def _check_gltf_buffers(p: Path) -> None:
+    """Refuse a ``.gltf`` that is not JSON or whose external buffer files are missing.
+
+    trimesh reports both as a missing file of a made-up name; this names the real one.
+    """
+    try:
+        doc = json.loads(p.read_bytes())
+        uris = [b.get("uri") for b in doc.get("buffers", [])]
+    except (ValueError, AttributeError, TypeError):
+        raise MeshReadError(f"{p}: cannot be read: not a valid GLTF file") from None
+    for uri in uris:
+        if not isinstance(uri, str) or uri.startswith("data:"):
+            continue
+        if not (p.parent / urllib.parse.unquote(uri)).is_file():
+            raise MeshReadError(
+                f"{p}: cannot be read: the buffer file it refers to, {uri}, is missing")
 
 
 def _rows(block: bytes, usecols: Any = None, dtype: Any = np.float64) -> np.ndarray:
