@@ -101,6 +101,15 @@ def test_two_placed_boxes(tmp_path: Path, suffix: str) -> None:
     assert area(V, F) == pytest.approx(2 * 2 * (1 * 2 + 2 * 3 + 1 * 3))
 
 
+def test_trimesh_before_load_scene(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Early trimesh 4 releases have no ``load_scene``: ``load(force="scene")`` reads the same."""
+    path = export(two_boxes(), tmp_path / "scene.glb")
+    monkeypatch.delattr(trimesh, "load_scene")
+    V, F = read_mesh_arrays(path)
+    turned = corners(EXTENTS) @ TURN_AND_MOVE[:3, :3].T + TURN_AND_MOVE[:3, 3]
+    assert F.shape == (24, 3) and rows(V) == rows(np.concatenate([corners(EXTENTS), turned]))
+
+
 @pytest.mark.parametrize("suffix", SCENE_FORMATS)
 def test_mirrored_box_keeps_facing_outward(tmp_path: Path, suffix: str) -> None:
     """A mirroring transform reverses the triangles (else the box would face inward)."""

@@ -141,7 +141,7 @@ def _read_scene(p: Path) -> tuple[np.ndarray, np.ndarray]:
                 f"installed): {SCENES_INSTALL}") from None
     elif kind == "GLTF":
         _check_gltf_buffers(p)
-    load = getattr(trimesh, "load_scene", None)  # trimesh >= 4.6; before: load(force=)
+    load = getattr(trimesh, "load_scene", None)  # absent from early trimesh 4 releases
     try:
         scene = (load(str(p), process=False) if load is not None
                  else trimesh.load(str(p), force="scene", process=False))
