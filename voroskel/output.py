@@ -21,13 +21,42 @@ file                       content
 ``summary.json``           counts, every threshold used, warnings, timings per stage
 =========================  ==============================================================
 
+With ``vtp=True`` (``--vtp``) the same result is also written as VTK XML PolyData
+for ParaView and ``pyvista.read`` (:data:`VTP_FILES`; binary, one file per object
+so that each is its own source in ParaView's pipeline, to show, colour and tube on
+its own):
+
+=========================  ==============================================================
+``surface.vtp``            the surface triangles; point data ``Normals`` (marked as the
+                           normals), ``radius_inner``, ``radius_outer`` (**NaN** where the
+                           pole is undefined: ParaView's NaN colour, outside the colour
+                           range; ``surface.ply`` has -1 there), ``feature_strength``
+                           (robust method)
+``ridges.vtp``             the ridge polylines as polyline cells over the vertices they
+                           use (shared at junctions); point data ``surface_vertex``
+                           (index into the surface); cell data ``polyline_id`` (index
+                           in ``result.ridges``) and ``kind`` (1: ridge)
+``ravines.vtp``            the same for the ravines (``kind`` 2)
+``inner_skeleton.vtp``     the triangles of ``inner_skeleton.ply`` and its kept sharp
+                           edges as line cells; point data ``distance`` and
+                           ``surface_vertex``; cell data ``kept_edge`` (1 on the lines,
+                           0 on the triangles: VTK numbers the lines first)
+``outer_skeleton.vtp``     the same for the outer skeleton
+=========================  ==============================================================
+
+The feature lines are not repeated in ``surface.vtp``: opened with the ridge and
+ravine files they would be drawn twice, and a cell array telling them apart would
+need a value on every triangle too.
+
 The edge elements are not named ``edge``: trimesh refuses an ``edge`` element with
 extra properties, while every reader skips an element it does not know (trimesh keeps
 it in ``mesh.metadata["_ply_raw"]``).
 
 Every file is written under a temporary name and renamed when complete. Nothing is
-written before all checks pass: an existing output is replaced only with
-``force=True``, and an output path that is an input file is refused.
+written before all checks pass: an existing output (a VTP file included, with or
+without ``vtp``) is replaced only with ``force=True``, and an output path that is an
+input file is refused. A forced run without ``vtp`` removes the VTP files of the
+result it replaces (they would describe another result).
 
 :func:`read_outputs` reads a folder back into the arrays of :func:`compact_skeleton`
 and :func:`surface_export`: the in-memory result and a folder on disk give the same
@@ -52,19 +81,32 @@ from voroskel.mesh import properties as prop
 from voroskel.mesh.properties import SIDES
 from voroskel.mesh.read import read_ply_elements
 from voroskel.mesh.repair import MeshReport
+from voroskel.mesh.vtk_xml import edge_cells, polyline_cells, triangle_cells, write_vtp
 from voroskel.mesh.write import read_polylines_obj, write_json, write_ply, write_polylines_obj
 from voroskel.result import Result, SkeletonResult, StoredResult, read_only
 
 OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",
                 "ridges.obj", "ravines.obj", "ridges.ply", "ravines.ply", "summary.json")
+#: The VTK XML PolyData files written besides with ``vtp=True`` (``--vtp``).
+VTP_FILES = ("surface.vtp", "inner_skeleton.vtp", "outer_skeleton.vtp", "ridges.vtp",
+             "ravines.vtp")
 #: Threads writing the output files at once.
 WRITERS = 2
 
 
 def _role(name: str) -> str:
-    """The key of an output file in ``summary.json``'s ``outputs`` (``ridges_ply``, ...)."""
+    """The key of an output file in ``summary.json``'s ``outputs`` (``ridges_ply``,
+    ``surface_vtp``, ...)."""
     stem, suffix = name.split(".")
+    if suffix == "vtp":
+        return f"{stem}_vtp"
     return f"{stem}_ply" if stem in ("ridges", "ravines") and suffix == "ply" else stem
+
+
+def output_files(vtp: bool = False) -> tuple[str, ...]:
+    """The files one result writes, ``summary.json`` last (written and moved into
+    place last: a folder holding it holds the whole result)."""
+    return (*OUTPUT_FILES[:-1], *(VTP_FILES if vtp else ()), OUTPUT_FILES[-1])
 #: Edge properties of a skeletal mesh, in the order of the ``skeletal_edge`` element.
 SKELETON_EDGE_PROPERTIES = (prop.E_COS_PHI, prop.E_STRONG, prop.E_WEAK, prop.E_HYSTERESIS,
                             prop.E_KEPT)
@@ -138,6 +180,8 @@ def check_output_dir(
     OutputError
         If ``outdir`` or a folder above it is a file, it cannot be created or written
         to, its outputs exist and ``force`` is False, or an output is an input file.
+        The VTP files count as outputs whether this run writes them or not (a forced
+        run without them removes them).
     """
     out = Path(outdir)
     if out.exists() and not out.is_dir():
@@ -153,7 +197,7 @@ def check_output_dir(
     except OSError as exc:
         raise OutputError(f"{out}: cannot be created: no folder can be made in {above} "
                           f"({exc.strerror or exc})") from None
-    targets = [out / name for name in OUTPUT_FILES]
+    targets = [out / name for name in output_files(vtp=True)]
     for inp in inputs:
         if isinstance(inp, (str, os.PathLike)) and Path(inp).exists():
             for t in targets:
@@ -175,13 +219,14 @@ def meshes_beside(outdir: str | os.PathLike[str]) -> list[Path]:
     out = Path(outdir)
     if not out.is_dir():
         return []
-    return sorted(p for p in out.iterdir() if p.is_file() and p.name not in OUTPUT_FILES
+    own = output_files(vtp=True)
+    return sorted(p for p in out.iterdir() if p.is_file() and p.name not in own
                   and p.suffix.lower() in SUPPORTED_SUFFIXES)
 
 
 def write_outputs(
     result: Result, outdir: str | os.PathLike[str], force: bool = False,
-    inputs: tuple[Any, ...] = (),
+    inputs: tuple[Any, ...] = (), vtp: bool = False,
 ) -> dict[str, Path]:
     """Write the surface, both skeletal meshes, the polylines and the summary.
 
@@ -194,11 +239,15 @@ def write_outputs(
         Replace existing outputs.
     inputs : tuple
         Input paths that must never be overwritten.
+    vtp : bool
+        Also write :data:`VTP_FILES`, VTK XML PolyData for ParaView (see the module
+        docstring).
 
     Returns
     -------
     dict
-        File role (``surface``, ``inner_skeleton``, ...) to path.
+        File role (``surface``, ``inner_skeleton``, ``surface_vtp``, ...) to path, as
+        ``summary.json`` lists them under ``outputs``.
 
     Raises
     ------
@@ -218,9 +267,14 @@ def write_outputs(
     try:
         stage = Path(tempfile.mkdtemp(prefix=".voroskel-", dir=out))
         try:
-            staged = _write_files(result, stage, out)
+            staged = _write_files(result, stage, out, vtp)
             for p in staged.values():
-                os.replace(p, out / p.name)
+                if p.name == OUTPUT_FILES[-1] and not vtp:
+                    # VTP files of the result being replaced (force) would outlive it
+                    for name in VTP_FILES:
+                        if (out / name).exists():
+                            os.unlink(out / name)
+                os.replace(p, out / p.name)  # summary.json last
         finally:
             shutil.rmtree(stage, ignore_errors=True)
     except OSError as exc:  # a full disk, a folder made read-only meanwhile, ...
@@ -229,14 +283,15 @@ def write_outputs(
     return {k: out / p.name for k, p in staged.items()}
 
 
-def _write_files(result: Result, stage: Path, out: Path) -> dict[str, Path]:
+def _write_files(result: Result, stage: Path, out: Path, vtp: bool = False
+                 ) -> dict[str, Path]:
     """Write every output file into ``stage``; the summary names their places in ``out``.
 
     The files are independent, and numpy and file writes release the GIL: they are
     written by :data:`WRITERS` threads, the largest first (a fresh page-cache page is
     as costly to fault in as a fresh array page, and the faults of two threads overlap).
     """
-    paths = {_role(name): stage / name for name in OUTPUT_FILES}
+    paths = {_role(name): stage / name for name in output_files(vtp)}
     surf = surface_export(result)
     summary = result.summary()
     comments = [f"voroskel {summary['voroskel_version']}"]
@@ -273,12 +328,45 @@ def _write_files(result: Result, stage: Path, out: Path) -> dict[str, Path]:
                       comments=[*comments, f"{kind}: feature edges"])
 
     jobs = [lambda: skeleton("inner"), lambda: skeleton("outer"), surface, feature_lines]
+    if vtp:
+        jobs += [lambda: _write_vtp_files(result, surf, paths, comments[0])]
     with ThreadPoolExecutor(WRITERS) as pool:
         for done in [pool.submit(job) for job in jobs]:
             done.result()  # the first error, after every writer has stopped
     summary["outputs"] = {k: str(out / v.name) for k, v in paths.items()}
     write_json(paths["summary"], summary)
     return paths
+
+
+def _write_vtp_files(result: Result, surf: dict[str, np.ndarray], paths: dict[str, Path],
+                     comment: str) -> None:
+    """Write :data:`VTP_FILES` to their ``paths`` (see the module docstring)."""
+    point_data = {"Normals": surf[prop.V_NORMAL],
+                  # NaN kept: ParaView leaves it out of the colour range
+                  **{_ply_name(k): surf[k] for k in (prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER,
+                                                     prop.V_FEATURE_STRENGTH) if k in surf}}
+    write_vtp(paths["surface_vtp"], surf["V"], polys=triangle_cells(surf["F"]),
+              point_data=point_data, normals="Normals", comment=f"{comment} surface")
+    for code, kind in enumerate(("ridges", "ravines"), start=1):
+        lines = getattr(result, kind)
+        conn, ends = polyline_cells(lines)
+        # the vertices the polylines use, once each: chains meeting at a junction share it
+        used, local = np.unique(conn, return_inverse=True)
+        write_vtp(paths[f"{kind}_vtp"], surf["V"][used], lines=(local, ends),
+                  point_data={"surface_vertex": used},
+                  cell_data={"polyline_id": np.arange(len(lines), dtype=np.int64),
+                             "kind": np.full(len(lines), code, dtype=np.uint8)},
+                  comment=f"{comment} {kind}: kind {code}")
+    for side in SIDES:
+        a = compact_skeleton(result, side)
+        kept = a["edges"][a[prop.E_KEPT]]
+        write_vtp(paths[f"{side}_skeleton_vtp"], a["V"], polys=triangle_cells(a["F"]),
+                  lines=edge_cells(kept),
+                  point_data={"distance": a[prop.V_DISTANCE],
+                              "surface_vertex": a["surface_vertex"]},
+                  cell_data={"kept_edge": np.repeat(np.array([1, 0], dtype=np.uint8),
+                                                    [len(kept), len(a["F"])])},
+                  comment=f"{comment} {side} skeletal mesh; lines: kept sharp edges")
 
 
 def read_outputs(outdir: str | os.PathLike[str]) -> StoredResult:

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from voroskel._version import __version__
-from voroskel.cli.options import add_common_options
+from voroskel.cli.options import add_common_options, add_output_options
 from voroskel.errors import VoroskelError, counted
 from voroskel.params import Params
 
@@ -46,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("mesh", metavar="MESH", help="triangle mesh (.obj, .off, .ply, .stl)")
     ex.add_argument("-o", "--output", metavar="OUTDIR", required=True,
                     help="output folder (created if missing)")
+    add_output_options(ex)
     add_common_options(ex)
 
     demo = sub.add_parser(
@@ -55,6 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("-o", "--output", metavar="OUTDIR", default=None,
                       help="output folder (default: ./voroskel-demo)")
+    add_output_options(demo)
     add_common_options(demo)
     for name in SUBCOMMAND_MODULES:
         importlib.import_module(name).register(sub)
@@ -84,7 +86,8 @@ def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
     finally:
         if progress is not None:
             progress.close()
-    paths = write_outputs(result, out, force=args.force, inputs=inputs)
+    paths = write_outputs(result, out, force=args.force, inputs=inputs,
+                          vtp=getattr(args, "vtp", False))
     if args.quiet:  # errors only
         return 0
     from voroskel.result import feature_counts

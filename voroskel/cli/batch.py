@@ -8,12 +8,15 @@ the polylines) are skipped, while the meshes beside such a result are processed.
 task runs :func:`voroskel.extract` and :func:`voroskel.write_outputs` into
 ``OUTDIR/<relative path without suffix>/`` (when two files differ only by suffix,
 e.g. ``a.obj`` and ``a.off``, their folders keep the suffix: ``a_obj/``, ``a_off/``).
+With ``--vtp`` each result also holds its VTK XML PolyData files
+(:data:`voroskel.output.VTP_FILES`).
 
 A rerun does only what is left: a mesh whose output folder already holds a finished
 result (every output its ``summary.json`` lists is there) of the same parameters, the
 same voroskel version and the same input file (the recorded path, the file not
 modified since; a recorded size or SHA-256 is compared too) is ``skipped``, not
-recomputed; a folder holding anything else (another parameter set, an
+recomputed (with ``--vtp``, only a result holding its VTP files: one without them is
+refused, to be replaced with ``--force``); a folder holding anything else (another parameter set, an
 unfinished result, another input) is refused at once, before any computing, with the
 reason. ``--force`` recomputes and replaces everything. After a Ctrl-C, a rerun computes
 only the meshes that had not finished.
@@ -54,7 +57,7 @@ from pathlib import Path, PurePosixPath
 from typing import Any
 
 from voroskel._version import __version__
-from voroskel.cli.options import add_common_options
+from voroskel.cli.options import add_common_options, add_output_options
 from voroskel.errors import InputError, VoroskelError
 from voroskel.mesh.read import SUPPORTED_SUFFIXES
 from voroskel.mesh.write import atomic_write
@@ -202,7 +205,7 @@ def _row_from_summary(summary: dict[str, Any], label: str, status: str) -> dict[
 
 
 def process_mesh(path: str, outdir: str, params: Params, force: bool = False,
-                 label: str | None = None) -> dict[str, Any]:
+                 label: str | None = None, vtp: bool = False) -> dict[str, Any]:
     """Extract one mesh and write its outputs; never raises for a bad mesh.
 
     The task function of the worker processes and of Dask (importable at module level).
@@ -218,6 +221,8 @@ def process_mesh(path: str, outdir: str, params: Params, force: bool = False,
         Replace existing outputs.
     label : str, optional
         The ``file`` column (default: ``path``).
+    vtp : bool
+        Also write the VTP files (:func:`voroskel.output.write_outputs`).
 
     Returns
     -------
@@ -233,7 +238,7 @@ def process_mesh(path: str, outdir: str, params: Params, force: bool = False,
     row.update(file=label or path, status="failed", error="")
     try:
         result = extract(path, params)
-        write_outputs(result, outdir, force=force, inputs=(path,))
+        write_outputs(result, outdir, force=force, inputs=(path,), vtp=vtp)
         row = _row_from_summary(result.summary(), label or path, "ok")
     except MemoryError:
         row["error"] = "out of memory"
@@ -248,7 +253,8 @@ EMPTY, FINISHED, OTHER = "empty", "finished", "other"
 
 
 def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
-                 params: Params) -> tuple[str, str, dict[str, Any] | None]:
+                 params: Params, vtp: bool = False
+                 ) -> tuple[str, str, dict[str, Any] | None]:
     """What the output folder of ``mesh`` holds, for a rerun.
 
     Parameters
@@ -259,6 +265,9 @@ def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
         The input file.
     params : Params
         The parameters of this run.
+    vtp : bool
+        This run writes the VTP files: a result without them is not finished for it
+        (one with them is finished for a run without).
 
     Returns
     -------
@@ -271,10 +280,10 @@ def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
     summary : dict or None
         For :data:`FINISHED`, the result's summary.
     """
-    from voroskel.output import OUTPUT_FILES
+    from voroskel.output import VTP_FILES, output_files
 
     out, src = Path(outdir), Path(mesh)
-    present = [n for n in OUTPUT_FILES if (out / n).exists()]
+    present = [n for n in output_files(vtp=True) if (out / n).exists()]
     if not present:
         return EMPTY, "", None
     summary = _read_summary_json(out)
@@ -286,6 +295,8 @@ def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
     missing = [n for n in listed if not (out / n).exists()]
     if missing:
         return OTHER, f"holds an unfinished result (no {', '.join(missing)})", None
+    if vtp and not set(VTP_FILES) <= set(listed):
+        return OTHER, "holds a result written without --vtp (no VTP files)", None
     made_by = summary.get("voroskel_version")
     if made_by != __version__:
         return OTHER, f"holds a result of voroskel {made_by} (this is {__version__})", None
@@ -346,7 +357,7 @@ def _failed(label: str, exc: BaseException) -> dict[str, Any]:
 
 
 def _run_local(tasks: list[tuple[str, str, str]], params: Params, force: bool,
-               jobs: int) -> Iterable[tuple[int, dict[str, Any]]]:
+               jobs: int, vtp: bool = False) -> Iterable[tuple[int, dict[str, Any]]]:
     import multiprocessing
     from concurrent.futures import as_completed
 
@@ -355,7 +366,7 @@ def _run_local(tasks: list[tuple[str, str, str]], params: Params, force: bool,
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_ignore_sigint)
     try:
-        futures = {pool.submit(process_mesh, p, o, params, force, lab): i
+        futures = {pool.submit(process_mesh, p, o, params, force, lab, vtp): i
                    for i, (p, o, lab) in enumerate(tasks)}
         for fut in as_completed(futures):
             i = futures[fut]
@@ -385,11 +396,11 @@ def _finished_row(outdir: Path, label: str, since: float) -> dict[str, Any] | No
 def _remove_unfinished(outdir: Path) -> None:
     """Remove the output files of an unfinished result (no ``summary.json``) that this
     run wrote into ``outdir``, a folder that held no outputs when it started."""
-    from voroskel.output import OUTPUT_FILES
+    from voroskel.output import output_files
 
     if (outdir / "summary.json").exists():
         return
-    for name in OUTPUT_FILES:
+    for name in output_files(vtp=True):
         with contextlib.suppress(OSError):
             (outdir / name).unlink()
 
@@ -417,7 +428,7 @@ def _stop(pool: ProcessPoolExecutor) -> None:
 
 
 def _run_dask(tasks: list[tuple[str, str, str]], params: Params, force: bool,
-              scheduler: Any) -> Iterable[tuple[int, dict[str, Any]]]:
+              scheduler: Any, vtp: bool = False) -> Iterable[tuple[int, dict[str, Any]]]:
     try:
         import distributed
     except ImportError:
@@ -430,7 +441,7 @@ def _run_dask(tasks: list[tuple[str, str, str]], params: Params, force: bool,
         raise InputError(f"cannot connect to the Dask scheduler {scheduler}: "
                          f"{_one_line(exc)}") from None
     try:
-        futures = [client.submit(process_mesh, p, o, params, force, lab, pure=False)
+        futures = [client.submit(process_mesh, p, o, params, force, lab, vtp, pure=False)
                    for p, o, lab in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in distributed.as_completed(futures):
@@ -508,6 +519,7 @@ def run_batch(
     progress: BatchProgress | None = None,
     force: bool = False,
     warn: Callable[[str], None] | None = None,
+    vtp: bool = False,
 ) -> list[dict[str, Any]]:
     """Run the method on every mesh of ``folder`` and write ``batch_summary.csv``.
 
@@ -538,6 +550,8 @@ def run_batch(
         Recompute every mesh and replace existing outputs.
     warn : callable, optional
         Gets one line for every folder whose result's files were left out as inputs.
+    vtp : bool
+        Also write each mesh's VTP files (:data:`voroskel.output.VTP_FILES`).
 
     Returns
     -------
@@ -570,7 +584,7 @@ def run_batch(
     rows: list[dict[str, Any] | None] = [None] * len(tasks)
     todo: list[int] = []
     for i, (f, d, label) in enumerate(tasks):
-        state, reason, summary = (EMPTY, "", None) if force else result_state(d, f, params)
+        state, reason, summary = (EMPTY, "", None) if force else result_state(d, f, params, vtp)
         if state == FINISHED and summary is not None:
             rows[i] = _skipped_row(summary, label, earlier.get(label))
         elif state == OTHER:  # refused now rather than after computing it
@@ -582,9 +596,10 @@ def run_batch(
     if todo:
         run = [tasks[i] for i in todo]
         if scheduler is not None:
-            stream = _run_dask(run, params, force, scheduler)
+            stream = _run_dask(run, params, force, scheduler, vtp)
         else:
-            stream = _run_local(run, params, force, min(jobs or os.cpu_count() or 1, len(run)))
+            stream = _run_local(run, params, force, min(jobs or os.cpu_count() or 1, len(run)),
+                                vtp)
         started = time.time()
         t0 = time.perf_counter()
         done = failed = 0
@@ -633,7 +648,8 @@ def run_batch_command(args: argparse.Namespace) -> int:
     try:
         rows = run_batch(args.folder, args.output, params, jobs=args.jobs,
                          scheduler=args.scheduler, progress=bar, force=args.force,
-                         warn=lambda m: print(f"voroskel: {m}", file=sys.stderr))
+                         warn=lambda m: print(f"voroskel: {m}", file=sys.stderr),
+                         vtp=args.vtp)
     finally:
         if bar is not None:
             bar.close()
@@ -673,5 +689,6 @@ def register(sub: Any) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on the Dask distributed cluster of this scheduler "
                    "(e.g. tcp://host:8786) instead of local processes")
+    add_output_options(p)
     add_common_options(p)
     p.set_defaults(func=run_batch_command)
