@@ -263,3 +263,31 @@ def test_writer_refuses_bad_cells_and_arrays(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="non-finite"):
         write_vtp(path, np.full((1, 3), np.nan))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_vtp_leaves_no_output(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A VTP file that cannot be written (a full disk) fails the whole result: nothing
+    is moved into place, no staging folder is left."""
+    from voroskel import output
+    from voroskel.errors import OutputError
+
+    real = output.write_vtp
+
+    def full_disk(path: Path, *a: Any, **k: Any) -> None:
+        if Path(path).name == "ravines.vtp":
+            raise OSError(28, "No space left on device")
+        real(path, *a, **k)
+
+    monkeypatch.setattr(output, "write_vtp", full_disk)
+    r = voroskel.extract(shapes.icosphere(2), subdivide=0)
+    with pytest.raises(OutputError, match="No space left"):
+        write_outputs(r, tmp_path / "out", vtp=True)
+    assert list((tmp_path / "out").iterdir()) == []
+
+
+def test_demo_vtp(tmp_path: Path) -> None:
+    """``demo --vtp`` writes them too."""
+    out = tmp_path / "demo"
+    assert main(["demo", "-o", str(out), "--vtp", "-q", *FAST]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted([*OUTPUT_FILES, *VTP_FILES])
+    assert read(out / "ridges.vtp").n_lines > 0
