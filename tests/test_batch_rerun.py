@@ -257,3 +257,30 @@ def test_warnings_are_a_column_and_counted(tmp_path: Path,
     again = _rows(out)["flipped.off"]
     assert again["status"] == "skipped"
     assert (again["warnings"], again["first_warning"]) == (bad["warnings"], bad["first_warning"])
+
+
+def test_quiet_batch_prints_errors_only(tmp_path: Path,
+                                        capfd: pytest.CaptureFixture[str]) -> None:
+    from voroskel.cli import main
+    from voroskel.datasets import shapes
+    from voroskel.mesh.write import write_ply
+
+    src = tmp_path / "in"
+    src.mkdir()
+    write_ply(src / "one.ply", *shapes.icosphere(2))
+    (src / "bad.off").write_text("OFF\n3 1 0\n")  # cut short
+    out = tmp_path / "out"
+    assert main(["batch", str(src), "-o", str(out), "-q", "--subdivide", "0"]) == 1
+    o, e = capfd.readouterr()
+    assert o == ""  # no totals line
+    assert e.strip().splitlines() == [ln for ln in e.strip().splitlines()
+                                      if ln.startswith("voroskel: failed: ")]
+    assert "bad.off" in e
+    # without -q: the totals, its numbers in the right form
+    assert main(["batch", str(src), "-o", str(tmp_path / "o2"), "--subdivide", "0"]) == 1
+    assert "2 meshes: 1 ok, 1 failed" in capfd.readouterr().out
+    one = tmp_path / "single"
+    one.mkdir()
+    write_ply(one / "one.ply", *shapes.icosphere(2))
+    assert main(["batch", str(one), "-o", str(tmp_path / "o3"), "--subdivide", "0"]) == 0
+    assert "1 mesh: 1 ok, 0 failed" in capfd.readouterr().out

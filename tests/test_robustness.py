@@ -476,7 +476,7 @@ def test_an_open_mesh_says_so_in_one_line(tmp_path: Path,
     assert (report.boundary_edges, report.boundary_loops) == (6, 2)
     assert report.warnings[-1].startswith("open mesh: 6 boundary edges in 2 loops; ")
     # one hole of two neighbouring triangles: one loop of four edges
-    shared = np.flatnonzero((np.isin(F, F[gone[0]]).sum(axis=1) == 2))[0]
+    shared = np.flatnonzero(np.isin(F, F[gone[0]]).sum(axis=1) == 2)[0]
     _, _, one = repair_mesh(V, np.delete(F, [gone[0], shared], axis=0))
     assert (one.boundary_edges, one.boundary_loops) == (4, 1)
     assert "4 boundary edges in 1 loop;" in one.warnings[-1]

@@ -43,7 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
         "meshes, the surface with ridge/ravine edge labels, the polylines and a JSON summary "
         "to OUTDIR.",
     )
-    ex.add_argument("mesh", metavar="MESH", help="triangle mesh (.obj, .off, .ply, .stl)")
+    ex.add_argument("mesh", metavar="MESH",
+                    help="triangle mesh (.obj, .off, .ply, .stl; .gltf, .glb, .3mf with the "
+                    "'scenes' extra)")
     ex.add_argument("-o", "--output", metavar="OUTDIR", required=True,
                     help="output folder (created if missing)")
     add_output_options(ex)

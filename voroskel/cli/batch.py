@@ -1,7 +1,8 @@
 """``voroskel batch``: the whole method on every mesh of a folder, in parallel.
 
-Every ``.obj``, ``.off``, ``.ply`` and ``.stl`` file (suffix in any case) under the
-folder, *recursively*, is one task; hidden files and folders (name starting with
+Every ``.obj``, ``.off``, ``.ply`` and ``.stl`` file (and ``.gltf``, ``.glb``, ``.3mf``
+scenes, read with trimesh: :data:`voroskel.mesh.read.SUPPORTED_SUFFIXES`; suffix in any
+case) under the folder, *recursively*, is one task; hidden files and folders (name starting with
 ``.``), anything inside the output folder and the outputs of an earlier voroskel result
 (the files its ``summary.json`` lists under ``outputs``: ``surface.ply``, the skeletons,
 the polylines) are skipped, while the meshes beside such a result are processed. Each
@@ -58,7 +59,7 @@ from typing import Any
 
 from voroskel._version import __version__
 from voroskel.cli.options import add_common_options, add_output_options
-from voroskel.errors import InputError, VoroskelError
+from voroskel.errors import InputError, VoroskelError, counted
 from voroskel.mesh.read import SUPPORTED_SUFFIXES
 from voroskel.mesh.write import atomic_write
 from voroskel.params import Params
@@ -657,8 +658,10 @@ def run_batch_command(args: argparse.Namespace) -> int:
     for r in rows:
         if r["status"] == "failed":
             print(f"voroskel: failed: {r['file']}: {r['error']}", file=sys.stderr)
+    if args.quiet:  # errors only: the failures above, the rest is in the summary
+        return 1 if count["failed"] else 0
     warned = sum(1 for r in rows if r.get("warnings") not in (None, "", 0, "0"))
-    line = f"{len(rows)} meshes: {count['ok']} ok"
+    line = f"{counted(len(rows), 'mesh', 'meshes')}: {count['ok']} ok"
     if count["skipped"]:
         line += f", {count['skipped']} skipped (finished by an earlier run)"
     line += f", {count['failed']} failed"
@@ -672,7 +675,8 @@ def register(sub: Any) -> None:
     """Add the ``batch`` command to the subparsers of ``voroskel``."""
     p = sub.add_parser(
         "batch", help="run the method on every mesh of a folder, in parallel",
-        description="Run the whole method on every .obj/.off/.ply/.stl file under DIR "
+        description="Run the whole method on every .obj/.off/.ply/.stl (and, with the "
+        "'scenes' extra, .gltf/.glb/.3mf) file under DIR "
         "(recursively; hidden files skipped) in parallel worker processes, writing each "
         "mesh's outputs to OUTDIR/<relative path without suffix>/ and one row per mesh "
         f"to OUTDIR/{SUMMARY_NAME}. A failing mesh is reported and the batch goes on. "
