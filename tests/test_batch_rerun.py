@@ -15,7 +15,7 @@ import voroskel
 from voroskel.cli import batch, main
 from voroskel.datasets.shapes import icosphere, torus
 
-FAST = ["--subdivide", "0", "-q"]
+FAST = ["--subdivide", "0"]  # no -q: some tests read the totals line
 
 
 def _torus() -> tuple[np.ndarray, np.ndarray]:
