@@ -76,9 +76,10 @@ def _imports(path: Path) -> set[str]:
 #: The package's layers, lowest first: a module imports from its own layer and the ones
 #: below, never above. The foundation (parameters, presets, the backend registry,
 #: errors, version) loads no geometry library; the paper's skeleton and the robust
-#: detectors both stand on the mesh layer and not on each other.
-LAYERS = ("foundation", "_native", "mesh", "skeleton|robust", "baselines", "datasets", "top",
-          "cli")
+#: detectors both stand on the mesh layer and not on each other; point clouds (points)
+#: reuse the skeleton's Delaunay and poles.
+LAYERS = ("foundation", "_native", "mesh", "skeleton|robust", "points", "baselines", "datasets",
+          "top", "cli")
 FOUNDATION = {"_version", "errors", "backends", "params", "presets"}
 
 
@@ -87,7 +88,8 @@ def _layer(module: str) -> str | None:
     if parts[0] != "voroskel":
         return None
     if len(parts) == 1 or parts[1] not in {*FOUNDATION, "_native", "mesh", "skeleton",
-                                            "robust", "baselines", "datasets", "cli"}:
+                                            "robust", "points", "baselines", "datasets",
+                                            "cli"}:
         return "top"
     return "foundation" if parts[1] in FOUNDATION else parts[1]
 
