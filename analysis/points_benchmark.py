@@ -331,12 +331,27 @@ def report_markdown(results: dict[str, Any]) -> str:
                          f"{r['models']} | {_f(r['seconds_median'], '.2f')} | "
                          f"{_f(r['seconds_total'], '.1f')} |")
         lines.append("")
+        lines += _per_model_table(results, s)
     lines += ["## Our detectors", ""]
     for name, d in cfg["detectors"].items():
         lines += [f"* **{d['label']}** (`{name}`): {d['summary']}."]
         lines += [f"  * `{k}` = {d['params'][k]!r}: {why}" for k, why in d["why"].items()]
     lines.append("")
     return "\n".join(lines)
+
+
+def _per_model_table(results: dict[str, Any], set_: str) -> list[str]:
+    """MCC of every model (columns) and method (rows) of one set."""
+    rows = [r for r in results["rows"] if r["set"] == set_]
+    models = results["config"]["models"][set_]
+    mcc_of = {(r["method"], r["model"]): r["mcc"] for r in rows}
+    lines = [f"MCC per model ({set_}):", "",
+             "| method | " + " | ".join(models) + " |",
+             "|---|" + "---|" * len(models)]
+    for r in (r for r in results["medians"] if r["set"] == set_):
+        cells = [_f(mcc_of.get((r["method"], m))) for m in models]
+        lines.append(f"| {r['label']} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
 
 
 def write_report(results: dict[str, Any], out: Path) -> None:

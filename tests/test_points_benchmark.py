@@ -265,6 +265,7 @@ def test_the_harness_writes_its_tables(tmp_path: Path, monkeypatch: pytest.Monke
     assert med[("clean", "ecnet")]["mcc"] == pytest.approx(want)
     md = (out / "points_benchmark.md").read_text()
     assert "## clean" in md and "## noise4" in md and "upper bound" in md
+    assert "| PCEDNet | 1.000 | \u2013 |" in md  # per model: 0002 has no PCEDNet labels
     assert "| PCEDNet | published | 1.000 | 1.000 | 1.000 | 1 |" in md
     stored = json.loads((out / "points_benchmark.json").read_text())
     assert stored["medians"] == json.loads(json.dumps(res["medians"]))

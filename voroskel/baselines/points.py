@@ -23,6 +23,9 @@ Conventions
   (each point's distance to its nearest other point, coincident copies ignored), so
   every default is scale-free; on an even sampling ``h`` is the sampling step, the
   role the mean edge length plays for the mesh detectors.
+* On grid-regular samples (CAD) the ``k``-th nearest neighbour is often a tie, which
+  the KD-tree breaks by rounding: the surface variation of such a point may change when
+  the cloud is moved or scaled (tested invariant on jittered samples only).
 * Defaults were chosen a priori (reasons in each parameter's ``why``), not on the
   benchmark's models; the record's ``sweep`` serves the per-model tuned upper bound of a
   comparison, which no real use can reach.
@@ -87,7 +90,7 @@ class SurfaceVariationParams:
     k: int = field(default=16, metadata={
         "why": "the point and its 15 nearest neighbours: a ball of about 2.1 spacings on "
                "an even (hexagonal) sampling, the offset radius 2 h of the VCM baselines, "
-               "and the usual 10-30 of Pauly et al."})
+               "within the 10-30 neighbours commonly used for PCA normals"})
     crease_angle_deg: float = field(default=30.0, metadata={
         "why": "a point is sharp when its neighbourhood bends at least as much as a ball "
                "centred on a 30 degree crease (the dihedral baseline's angle; CGAL's VCM "
