@@ -14,7 +14,12 @@ on the mesh it worked on), the form :func:`from_voroskel` gives voroskel's resul
   Ovsjanikov, Guibas 2011; CGAL's ``vcm_is_on_feature_edge``) says two directions of
   normals meet, typed by a local height.
 
-All expect a consistently, outward oriented mesh, and use one default parameter set
+Point clouds have their own registry, :data:`POINT_DETECTORS`
+(:mod:`voroskel.baselines.points`: PCA surface variation and the Voronoi covariance
+measure of the points, per-point labels from positions only), which
+``analysis/points_benchmark.py`` scores on the PCEDNet ABC benchmark.
+
+All mesh detectors expect a consistently, outward oriented mesh, and use one default parameter set
 (``DEFAULT_*`` in each module) chosen without looking at the benchmark meshes.
 
 Each module ends with its registry record, a :class:`~voroskel.baselines.common.Detector`
@@ -24,8 +29,9 @@ the default threshold, the sweep of the tuned upper bound, a label); the compari
 is one module with its ``DETECTOR`` and one entry below.
 """
 
-from voroskel.baselines import crest_lines, curvature_threshold, dihedral, vcm
+from voroskel.baselines import crest_lines, curvature_threshold, dihedral, points, vcm
 from voroskel.baselines.common import Detector, Features, from_voroskel
+from voroskel.baselines.points import POINT_DETECTORS
 
 #: Every baseline detector by name, in report order.
 DETECTORS: dict[str, Detector] = {d.name: d for d in (
@@ -37,11 +43,13 @@ DETECTORS: dict[str, Detector] = {d.name: d for d in (
 
 __all__ = [
     "DETECTORS",
+    "POINT_DETECTORS",
     "Detector",
     "Features",
     "crest_lines",
     "curvature_threshold",
     "dihedral",
     "from_voroskel",
+    "points",
     "vcm",
 ]
