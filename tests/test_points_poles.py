@@ -12,6 +12,7 @@ from scipy.spatial import ConvexHull, Voronoi
 
 from voroskel import backends
 from voroskel.datasets.shapes import ellipsoid_medial_distance
+from voroskel.errors import InputError
 from voroskel.mesh.read import read_ply_elements
 from voroskel.points import (
     PointCloudError,
@@ -22,6 +23,7 @@ from voroskel.points import (
     write_pole_cloud,
     write_pole_clouds,
 )
+from voroskel.points.orient import _agreement
 
 BACKENDS = backends.available_backends()
 
@@ -69,6 +71,30 @@ def ellipsoid(n: int, a: float = 3.0, b: float = 2.0, c: float = 1.0, seed: int 
     P = q * [a, b, c]
     N = P / [a * a, b * b, c * c]
     return P, N / np.linalg.norm(N, axis=1)[:, None]
+
+
+def l_prism(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """An L-shaped prism (the unit squares at (0,0), (1,0), (0,1), height 1): two of its
+    faces are concave, off the hull, reached only across right-angled creases."""
+    rng = np.random.default_rng(seed)
+    sides = [((0, 0), (2, 0), (0, -1)), ((2, 0), (2, 1), (1, 0)), ((2, 1), (1, 1), (0, 1)),
+             ((1, 1), (1, 2), (1, 0)), ((1, 2), (0, 2), (0, 1)), ((0, 2), (0, 0), (-1, 0))]
+    areas = np.array([2, 1, 1, 1, 1, 2, 3, 3], dtype=float)
+    face = rng.choice(8, n, p=areas / areas.sum())
+    P, N = np.zeros((n, 3)), np.zeros((n, 3))
+    for f, (a, b, normal) in enumerate(sides):
+        m = face == f
+        t = rng.uniform(size=m.sum())[:, None]
+        P[m, :2] = np.array(a) + t * (np.array(b) - np.array(a))
+        P[m, 2] = rng.uniform(size=m.sum())
+        N[m, :2] = normal
+    for f, z in ((6, 0.0), (7, 1.0)):
+        m = np.flatnonzero(face == f)
+        q = rng.uniform(0, 2, (4 * len(m), 2))
+        P[m, :2] = q[~((q[:, 0] > 1) & (q[:, 1] > 1))][: len(m)]
+        P[m, 2] = z
+        N[m, 2] = 1.0 if z else -1.0
+    return P, N
 
 
 def _dots(normals: np.ndarray, truth: np.ndarray) -> np.ndarray:
@@ -190,6 +216,42 @@ def test_ellipsoid_inner_poles_on_the_exact_medial_axis() -> None:
     assert np.median(np.abs(p.radius_inner - np.linalg.norm(p.inner - P, axis=1))) < 1e-12
 
 
+def test_a_creased_non_convex_solid_is_oriented_across_its_creases() -> None:
+    P, N = l_prism(5000)
+    op = orient_poles(point_poles(P))
+    d = _dots(op.normals, N[op.index])
+    assert (d > 0).all(), f"{(d <= 0).sum()} normals point inward"
+    assert op.stats["flipped"] > 100  # the concave faces' p+ lie inside the solid
+    assert np.median(d) > 0.999
+    X = op.poles.inner
+    inside = ((0 < X[:, 0]) & (X[:, 0] < 2) & (0 < X[:, 1]) & (X[:, 1] < 2)
+              & ~((X[:, 0] > 1) & (X[:, 1] > 1)) & (0 < X[:, 2]) & (X[:, 2] < 1))
+    # poles are not guaranteed at sharp features: a few by the concave crease leave the
+    # solid (143 measured)
+    assert inside.mean() > 0.95
+
+
+def test_the_edge_rule_reads_a_right_angled_crease() -> None:
+    # a point on the top face (outward +z) and one on the side face (outward +x) of a
+    # box, across their common edge: the plain dot is 0, the projected one 1/2
+    pts = np.array([[-0.1, 0.0, 0.0], [0.0, 0.0, -0.1]])
+    n = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    i, j = np.array([0]), np.array([1])
+    assert _agreement(pts, n, i, j, "hoppe") == pytest.approx(0.0)
+    assert _agreement(pts, n, i, j, "edge") == pytest.approx(0.5)
+    flipped = n * [[1.0], [-1.0]]
+    assert _agreement(pts, flipped, i, j, "edge") == pytest.approx(-0.5)
+    # a concave crease (the outward normals face each other) is consistent too
+    assert _agreement(pts, -n, i, j, "edge") == pytest.approx(0.5)
+    # the facing sheets of a thin plate: the plain dot trusts the wrong sign, fully
+    plate = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -0.05]])
+    nz = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]])
+    assert _agreement(plate, nz, i, j, "hoppe") == pytest.approx(-1.0)
+    assert _agreement(plate, nz, i, j, "edge") == pytest.approx(0.0)
+    with pytest.raises(InputError, match="orientation rule must be one of edge, hoppe"):
+        _agreement(pts, n, i, j, "nope")
+
+
 def test_the_signs_come_from_the_hull_through_the_tree() -> None:
     # exact torus normals with random signs, right only on the hull: the tree restores all
     R, r = 2.0, 1.3
@@ -220,8 +282,11 @@ def test_neighbours_are_a_parameter() -> None:
     P, N = torus(2000, r=1.3, seed=10)
     pp = point_poles(P)
     for k in (6, 16):
-        op = orient_poles(pp, PointParams(neighbors=k))
-        assert (_dots(op.normals, N) > 0).all()
+        for rule in ("edge", "hoppe"):
+            op = orient_poles(pp, PointParams(neighbors=k, orientation_rule=rule))
+            assert (_dots(op.normals, N) > 0).all()
+    op = orient_poles(pp, PointParams(plane_weight=1.0))
+    assert (_dots(op.normals, N) > 0).all()
 
 
 # --- writing ------------------------------------------------------------------------------

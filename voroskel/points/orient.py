@@ -4,12 +4,16 @@ The pole vector ``p+ - x`` gives the normal's line but not its sign. On the conv
 hull the sign is known: ``p+`` is at infinity along the outward hull normal. From
 there the sign is propagated as Hoppe, DeRose, Duchamp, McDonald and Stuetzle (1992)
 do: over the k-nearest-neighbour graph, along a minimum spanning tree with edge
-weights ``1 - |n_i . n_j|``, so it crosses where neighbouring lines agree best and
-flips where they point opposite ways. All hull points hang from one virtual root (the
-cheapest edges, so the tree keeps them), which propagates from every seed at once. A
-component of the neighbour graph with no hull point (a shell inside another) is seeded
-at its point of largest x, where the outward normal of a closed surface has
-``n_x > 0``.
+weights ``1 - |a_ij|``, so it crosses where neighbouring lines agree most surely, and
+flips where ``a_ij < 0``. Hoppe's agreement ``a_ij`` is ``n_i . n_j``; by default we
+take the dot of the two lines projected normal to their edge (:func:`_agreement`),
+which reads right-angled creases, where Hoppe's is 0 and its sign arbitrary (on the
+nine development models of the ABC benchmark it halved the wrongly oriented points
+of the clean clouds). All hull points hang from one virtual root (the cheapest edges,
+so the tree keeps them), which propagates from every seed at once. A component of the
+neighbour graph with no hull point (a shell inside another) is seeded at its point of
+largest x, where the outward normal of a closed surface has ``n_x > 0`` (wrong for the
+wall of a cavity, whose outward side faces in).
 
 With the outward normals the inner pole is the pole on the side opposite the normal,
 the outer the other; the outer pole of a hull point is at infinity (undefined).
@@ -23,14 +27,14 @@ from pathlib import Path
 
 import numpy as np
 
-from voroskel.errors import counted
+from voroskel.errors import InputError, counted
 from voroskel.points.poles import PointParams, PointPoles, write_pole_cloud
 from voroskel.skeleton.poles import Poles, classify_poles
 
 #: MST weight of the edges from the virtual root to the seeds: below every other
 #: weight (those are at least :data:`_FLOOR`), so the tree keeps them all.
 _ROOT_WEIGHT = 1e-12
-#: Added to ``1 - |n_i . n_j|``: scipy's sparse graphs drop zero weights as no edge.
+#: Added to ``1 - |a_ij|``: scipy's sparse graphs drop zero weights as no edge.
 _FLOOR = 1e-9
 
 
@@ -68,7 +72,8 @@ class OrientedPoles:
 
 
 def orientation_signs(points: np.ndarray, direction: np.ndarray, on_hull: np.ndarray,
-                      neighbors: int = 10) -> tuple[np.ndarray, dict[str, int]]:
+                      neighbors: int = 10, plane_weight: float = 0.0, rule: str = "edge"
+                      ) -> tuple[np.ndarray, dict[str, int]]:
     """Signs ``s`` making ``s * direction`` a consistently outward field.
 
     Parameters
@@ -81,6 +86,11 @@ def orientation_signs(points: np.ndarray, direction: np.ndarray, on_hull: np.nda
         Seeds of known sign (+1).
     neighbors : int
         k of the k-nearest-neighbour graph.
+    plane_weight : float
+        Weight of the edge's departure from the two tangent planes added to Hoppe's
+        ``1 - |n_i . n_j|`` (0: Hoppe's weight alone).
+    rule : {"edge", "hoppe"}
+        How two neighbours' lines agree (:func:`_agreement`).
 
     Returns
     -------
@@ -103,7 +113,16 @@ def orientation_signs(points: np.ndarray, direction: np.ndarray, on_hull: np.nda
     j = nb[:, 1:].ravel()  # the first neighbour is the point itself
     keep = j < n  # cKDTree marks missing neighbours with n
     i, j = i[keep], j[keep]
-    w = 1.0 - np.abs(np.einsum("ij,ij->i", direction[i], direction[j])) + _FLOOR
+    w = 1.0 - np.abs(_agreement(points, direction, i, j, rule)) + _FLOOR
+    if plane_weight:
+        # how far the edge leaves the two tangent planes (the sine of its angle to them):
+        # 0 along one sheet, near 1 across to a facing sheet (a thin plate), whose
+        # antiparallel lines Hoppe's weight alone makes the cheapest edge of all
+        e = points[j] - points[i]
+        length = np.sqrt(np.einsum("ij,ij->i", e, e))
+        off = (np.abs(np.einsum("ij,ij->i", e, direction[i]))
+               + np.abs(np.einsum("ij,ij->i", e, direction[j])))
+        w += plane_weight * off / (2.0 * np.where(length > 0, length, 1.0))
     # components of the neighbour graph; a component without a hull point is seeded
     # at its point of largest x, whose outward normal leans +x
     n_comp, label = connected_components(coo_matrix((w, (i, j)), shape=(n, n)),
@@ -129,8 +148,11 @@ def orientation_signs(points: np.ndarray, direction: np.ndarray, on_hull: np.nda
     # the point's sign, by pointer doubling (log2 of the tree's depth rounds)
     parent = np.where(pred < 0, root, pred).astype(np.int64)
     parent[root] = root
-    d = np.vstack([direction, np.zeros(3)])
-    acc = np.where(np.einsum("ij,ij->i", d, d[parent]) < 0, -1.0, 1.0)
+    c = np.ones(n + 1)
+    inner = parent[:n] != root
+    c[:n][inner] = _agreement(points, direction, np.flatnonzero(inner), parent[:n][inner],
+                              rule)
+    acc = np.where(c < 0, -1.0, 1.0)
     from_root = parent == root
     acc[from_root] = np.append(seed_sign, 1.0)[from_root]  # seeds, and the unreached
     acc[root] = 1.0
@@ -138,6 +160,33 @@ def orientation_signs(points: np.ndarray, direction: np.ndarray, on_hull: np.nda
         acc = acc * acc[parent]
         parent = parent[parent]
     return acc[:n], {"components": int(n_comp), "seeds": int(seed.sum())}
+
+
+#: The rules of :func:`_agreement`.
+RULES = ("edge", "hoppe")
+
+
+def _agreement(points: np.ndarray, direction: np.ndarray, i: np.ndarray, j: np.ndarray,
+               rule: str) -> np.ndarray:
+    """How much the lines at ``i`` and ``j`` say their signs agree, in [-1, 1].
+
+    ``"hoppe"``: ``n_i . n_j``. ``"edge"``: the same dot of the two lines projected on the
+    plane normal to the edge ``x_j - x_i``, ``n_i . n_j - (e . n_i)(e . n_j)`` with ``e``
+    the unit edge. On a smooth sheet the two agree; across a crease, where ``n_i . n_j``
+    is near 0 and its sign arbitrary, consistent outward normals lean opposite ways
+    along the edge (``(e . n_i)(e . n_j) < 0``, convex and concave creases alike), which
+    the projection keeps: a right-angled crease scores 0.5. Between the facing sheets of a
+    thin part it is near 0, so the tree avoids those edges instead of trusting them.
+    """
+    a = np.einsum("ij,ij->i", direction[i], direction[j])
+    if rule == "hoppe":
+        return a
+    if rule != "edge":
+        raise InputError(f"orientation rule must be one of {', '.join(RULES)}, got {rule!r}")
+    e = points[j] - points[i]
+    length = np.sqrt(np.einsum("ij,ij->i", e, e))
+    e /= np.where(length > 0, length, 1.0)[:, None]
+    return a - np.einsum("ij,ij->i", e, direction[i]) * np.einsum("ij,ij->i", e, direction[j])
 
 
 def orient_poles(pp: PointPoles, params: PointParams | None = None) -> OrientedPoles:
@@ -155,7 +204,8 @@ def orient_poles(pp: PointPoles, params: PointParams | None = None) -> OrientedP
     OrientedPoles
     """
     params = params or PointParams()
-    signs, stats = orientation_signs(pp.points, pp.direction, pp.on_hull, params.neighbors)
+    signs, stats = orientation_signs(pp.points, pp.direction, pp.on_hull, params.neighbors,
+                                     params.plane_weight, params.orientation_rule)
     normals = pp.direction * signs[:, None]
     poles, n_fallback = classify_poles(pp.points, normals, pp.plus, pp.direction, pp.minus,
                                        pp.on_hull, pp.tets, pp.centers, pp.radii, pp.usable)

@@ -43,6 +43,13 @@ class PointParams:
     #: connected across its gaps, few enough that it does not reach across thin parts
     #: (Hoppe et al. 1992 use about this many).
     neighbors: int = 10
+    #: Weight of an edge's departure from the tangent planes in the orientation tree,
+    #: added to Hoppe's ``1 - |n_i . n_j|``: keeps the tree from crossing between the
+    #: facing sheets of thin parts, where the lines are parallel too (0: Hoppe's alone).
+    plane_weight: float = 0.0
+    #: How neighbours' lines agree in the orientation tree: ``"edge"`` (projected normal
+    #: to their edge, reliable across creases) or ``"hoppe"`` (Hoppe's plain dot).
+    orientation_rule: str = "edge"
 
 
 @dataclass
