@@ -37,6 +37,10 @@ def test_points_lie_on_the_exact_surfaces(sampled: dict[str, ps.PointShape]) -> 
             assert (on.sum(1) >= 1).all()
             assert np.allclose(s.normals, np.where(on, np.sign(s.points), 0) *
                                (np.abs(s.normals) > 0.5))
+        elif name == "block":  # on the boundary: just inside along -n, just outside along n
+            eps = 1e-7
+            assert _in_block(s.points - eps * s.normals).all()
+            assert not _in_block(s.points + eps * s.normals).any()
         else:  # parallel to the numerical gradient of the implicit equation, outward
             g = _num_grad(s.residual, s.points)
             assert np.einsum("ij,ij->i", g, s.normals).min() > 1 - 1e-6, name
@@ -50,6 +54,44 @@ def test_points_lie_on_the_exact_surfaces(sampled: dict[str, ps.PointShape]) -> 
     assert np.allclose((twin.points[up, :2] ** 2).sum(1) + (twin.points[up, 2] - 0.4) ** 2
                        / 0.64, 1.0, atol=1e-12)
     assert abs(up.mean() - 0.5) < 4 * np.sqrt(0.25 / N)
+
+
+def _in_block(P: np.ndarray) -> np.ndarray:
+    """Inside the stepped block's solid (BlockDims defaults), written out independently."""
+    x, y, z = P.T
+    rho = np.hypot(x - 1.0, y - 1.2)
+    tall = (x >= 2) & (x <= 4) & (z <= 2) & (z <= 2 - (x - 3.4) * np.tan(np.radians(40)))
+    ledge = (x >= 0) & (x <= 2) & (z <= 1) & (rho > 0.35) & ((rho > 0.6) | (z < 0.65))
+    return (y >= 0) & (y <= 2.4) & (z >= 0) & (tall | ledge)
+
+
+def test_block_truth_is_the_meshed_blocks_creases(sampled: dict[str, ps.PointShape]) -> None:
+    s = sampled["block"]
+    _, _, creases = shapes.stepped_block(h=0.3)
+    assert [c.name for c in s.curves] == [c.name for c in creases]
+    for mine, theirs in zip(s.curves, creases, strict=True):
+        assert mine.label == (RIDGE if theirs.convex else RAVINE), mine.name
+        dense = theirs.points
+        assert np.abs(mine.distance(dense)).max() < 1e-12, mine.name
+        assert mine.length() == pytest.approx(np.linalg.norm(np.diff(dense, axis=0), axis=1)
+                                              .sum(), rel=1e-6), mine.name
+    truth = s.truth()
+    assert truth.length(RIDGE) == pytest.approx(45.93, abs=0.005)
+    assert truth.length(RAVINE) == pytest.approx(6.17, abs=0.005)
+    # area: a fine mesh's faces (its chords on the bore lose ~3e-5), and the share of
+    # the end face y = 0 and of the bottom (with the bore's hole)
+    V, F, _ = shapes.stepped_block(h=0.05)
+    tri = V[F]
+    cr = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    ar = 0.5 * np.linalg.norm(cr, axis=1)
+    assert s.area == pytest.approx(ar.sum(), rel=1e-4)
+    un = cr / (2 * ar[:, None])
+    for normal in ([0, -1, 0], [0, 0, -1]):
+        p = ar[np.abs(un - normal).max(1) < 1e-9].sum() / ar.sum()
+        got = (np.abs(s.normals - normal).max(1) < 1e-12).mean()
+        assert abs(got - p) < 4 * _se(p), normal
+    _, ravine = s.labels(1.0)
+    assert set(np.unique(s.feature_curve[ravine])) == {5, 23}  # step-inner, floor corner
 
 
 def test_seeded_and_counted() -> None:
@@ -167,18 +209,22 @@ def test_feature_distances_independent(sampled: dict[str, ps.PointShape]) -> Non
 
 
 def test_metric_adapter_scores_truth_and_shifted_copies() -> None:
-    for f in (ps.lens_points, ps.twin_points, ps.box_points):
+    for f in (ps.lens_points, ps.twin_points, ps.box_points, ps.block_points):
         s = f(4000, seed=1)
         truth = s.truth()
         V, chains, labels = ps.truth_polylines(s)
         exact = ps.evaluate_polylines(truth, V, chains, labels)
         assert exact["f1_matched"] > 1 - 1e-9, s.name
         far = ps.evaluate_polylines(truth, V + 2.5 * s.spacing * np.ones(3), chains, labels)
-        assert far["f1_matched"] < 1e-9, s.name  # at least 2.5 > tol = 2 spacings away
+        # at least 2.5 > tol = 2 spacings away (on the block a few shifted pieces come
+        # near another of its creases, 0.036 of the length)
+        assert far["f1_matched"] < (0.05 if s.name == "block" else 1e-9), s.name
         part = ps.evaluate_polylines(truth, V + [3 * s.spacing, 0, 0], chains, labels)
         assert 0.2 < part["f1_matched"] < 0.95, s.name
         swapped = ps.evaluate_polylines(truth, V, chains, [1 - lab for lab in labels])
-        assert swapped["f1_matched"] < 1e-9 and swapped["f1_matched_any"] > 1 - 1e-9
+        # typed: nothing but where ridges meet the ravines (the block's ravine ends)
+        assert swapped["f1_matched"] < (0.05 if s.name == "block" else 1e-9), s.name
+        assert swapped["f1_matched_any"] > 1 - 1e-9
 
 
 def test_noise_and_judging_at_clean_positions() -> None:

@@ -21,6 +21,9 @@ Conventions
   :mod:`voroskel.datasets.truth`. Every point carries its exact distance to the
   nearest curve, that curve's index and label, so the per-point labels "within
   ``t`` spacings of a feature" exist for any ``t`` (:meth:`PointShape.labels`).
+* Shapes (:data:`POINT_SHAPES`): the ellipsoid, the lens, the twin spheroids, a box
+  (12 edges), the torus, and the stepped block (planes and cylinders, 23 convex and 2
+  concave creases).
 * The torus has no feature curve: its larger principal curvature ``1/r`` is constant,
   so nothing satisfies the strict-extremum condition of a ridge, and
   ``|k_min| <= 1/(R - r) < 1/r`` (for ``R > 2r``) rules out a ravine. It is the
@@ -45,6 +48,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from voroskel.datasets.metrics import RAVINE, RIDGE, Evaluator, Truth
+from voroskel.datasets.shapes import BLOCK_CORNERS, BLOCK_FACES, BlockDims
 from voroskel.errors import InputError
 
 #: Median of |N(0, 1)| (``scipy.stats.norm.ppf(0.75)``): turns a median displacement into
@@ -536,10 +540,132 @@ def box_points(n: int | None = None, seed: int = 0, size: Sequence[float] = (2.0
                    f"box {half[0] * 2:g} x {half[1] * 2:g} x {half[2] * 2:g}; ridges: its 12 edges")
 
 
+def _in_polygon(P: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Even-odd test of 2D points ``P`` (m, 2) against a small closed polygon (k, 2)."""
+    A, B = poly, np.roll(poly, -1, axis=0)
+    crosses = (A[:, 1] > P[:, None, 1]) != (B[:, 1] > P[:, None, 1])
+    dy = np.where(crosses, B[:, 1] - A[:, 1], 1.0)
+    x_at = A[:, 0] + (P[:, None, 1] - A[:, 1]) * (B[:, 0] - A[:, 0]) / dy
+    return (crosses & (P[:, None, 0] < x_at)).sum(1) % 2 == 1
+
+
+def block_points(n: int | None = None, seed: int = 0, dims: BlockDims | None = None,
+                 blue_noise: bool | None = None, params: PointSamplingParams | None = None
+                 ) -> PointShape:
+    """Points of the stepped block of :func:`voroskel.datasets.shapes.stepped_block`.
+
+    Its faces, each sampled in proportion to its exact area: the seven faces of the
+    extruded profile (the bottom without the bore's disk, the ledge without the
+    counterbore's), the two end faces (the profile polygon), the counterbore's floor
+    (an annulus) and the two cylinder walls (normals toward the axis: the material is
+    outside). Uniform points of a face by rejection in its bounding rectangle (in its
+    own 2D coordinates). Feature curves: the 25 creases of ``stepped_block`` (7 along
+    ``y``, 14 outline segments, 4 circles), labelled by convexity as there.
+    """
+    n, rng, p = _params(n, seed, blue_noise, params)
+    d = dims or BlockDims()
+    prof, W = d.profile(), d.width
+    bx, by, R1, R2, H1 = d.bore_x, d.bore_y, d.bore_r, d.counterbore_r, d.low
+    zf = H1 - d.counterbore_depth
+    if not (R1 < R2 < min(bx, d.step - bx, by, W - by) and 0 < zf < H1):
+        raise PointShapeError("the counterbored bore must fit inside the ledge")
+    k = len(prof)
+    edge = np.roll(prof, -1, axis=0) - prof
+    ln = np.linalg.norm(edge, axis=1)
+    unit = edge / ln[:, None]
+    hole = {BLOCK_FACES.index("bottom"): R1, BLOCK_FACES.index("ledge"): R2}
+    x2, z2 = prof[:, 0], prof[:, 1]
+    poly_area = 0.5 * abs(float((x2 * np.roll(z2, -1) - np.roll(x2, -1) * z2).sum()))
+    # faces: k extrusion faces, 2 end faces, the floor, 2 walls
+    areas = np.concatenate([ln * W - np.array([np.pi * hole.get(i, 0.0) ** 2
+                                                for i in range(k)]),
+                            [poly_area, poly_area, np.pi * (R2**2 - R1**2),
+                             2 * np.pi * R1 * zf, 2 * np.pi * R2 * (H1 - zf)]])
+    area = float(areas.sum())
+    lo, hi = prof.min(0), prof.max(0)
+
+    def face_points(f: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+        """``m`` uniform points of face ``f`` and their normals (some rejected: fewer)."""
+        if f < k:  # extrusion face: along the profile edge x across y
+            t, y = rng.uniform(0, ln[f], m), rng.uniform(0, W, m)
+            xz = prof[f] + t[:, None] * unit[f]
+            P = np.stack([xz[:, 0], y, xz[:, 1]], 1)
+            if f in hole:
+                P = P[np.hypot(P[:, 0] - bx, P[:, 1] - by) >= hole[f]]
+            N = np.tile([unit[f, 1], 0.0, -unit[f, 0]], (len(P), 1))
+            return P, N
+        if f < k + 2:  # end face y = 0 or y = W
+            xz = rng.uniform(lo, hi, (m, 2))
+            xz = xz[_in_polygon(xz, prof)]
+            y = 0.0 if f == k else W
+            P = np.stack([xz[:, 0], np.full(len(xz), y), xz[:, 1]], 1)
+            return P, np.tile([0.0, -1.0 if f == k else 1.0, 0.0], (len(P), 1))
+        if f == k + 2:  # the floor annulus
+            xy = rng.uniform(-R2, R2, (m, 2))
+            rho = np.hypot(xy[:, 0], xy[:, 1])
+            xy = xy[(rho >= R1) & (rho <= R2)]
+            P = np.stack([bx + xy[:, 0], by + xy[:, 1], np.full(len(xy), zf)], 1)
+            return P, np.tile([0.0, 0.0, 1.0], (len(P), 1))
+        R, z0, z1 = (R1, 0.0, zf) if f == k + 3 else (R2, zf, H1)
+        a = rng.uniform(0, 2 * np.pi, m)
+        P = np.stack([bx + R * np.cos(a), by + R * np.sin(a), rng.uniform(z0, z1, m)], 1)
+        return P, np.stack([-np.cos(a), -np.sin(a), np.zeros(m)], 1)
+
+    def draw(m: int) -> np.ndarray:
+        face = rng.choice(len(areas), size=m, p=areas / area)
+        out = []
+        for f in range(len(areas)):  # per face (12), never per point
+            want = int((face == f).sum())
+            got, total = [], 0
+            while total < want:
+                P, N = face_points(f, 2 * (want - total) + 16)
+                got.append(np.concatenate([P, N], 1))
+                total += len(P)
+            out.append(np.concatenate(got)[:want] if got else np.zeros((0, 6)))
+        S = np.concatenate(out)
+        return S[rng.permutation(len(S))]  # random order (the Poisson-disk needs it)
+
+    S = _sample(rng, n, p, area, draw)
+    curves = []
+    for i in range(k):
+        u_in, u_out = unit[i - 1], unit[i]
+        convex = bool(u_in[0] * u_out[1] - u_in[1] * u_out[0] > 0)
+        curves.append(FeatureCurve(f"{BLOCK_CORNERS[i]} (along y)", RIDGE if convex else RAVINE,
+                                   "segment", a=(prof[i, 0], 0.0, prof[i, 1]),
+                                   b=(prof[i, 0], W, prof[i, 1])))
+    for y in (0.0, W):
+        for i in range(k):
+            j = (i + 1) % k
+            curves.append(FeatureCurve(f"{BLOCK_FACES[i]} at y = {y:g}", RIDGE, "segment",
+                                       a=(prof[i, 0], y, prof[i, 1]),
+                                       b=(prof[j, 0], y, prof[j, 1])))
+    for name, R, z, lab in (("bore rim on the bottom", R1, 0.0, RIDGE),
+                            ("bore rim on the counterbore floor", R1, zf, RIDGE),
+                            ("counterbore floor corner", R2, zf, RAVINE),
+                            ("counterbore rim on the ledge", R2, H1, RIDGE)):
+        curves.append(FeatureCurve(name, lab, "circle", center=(bx, by, z), radius=R))
+    # residual: the nearest of the faces' supporting planes and cylinders, relative to
+    # the block's length (the tests check separately that points are inside their faces)
+    nrm = np.stack([unit[:, 1], -unit[:, 0]], 1)
+    off = (nrm * prof).sum(1)
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        planes = np.abs(q[:, [0, 2]] @ nrm.T - off)
+        ends = np.abs(np.stack([q[:, 1], q[:, 1] - W, q[:, 2] - zf], 1))
+        rho = np.hypot(q[:, 0] - bx, q[:, 1] - by)
+        walls = np.abs(np.stack([rho - R1, rho - R2], 1))
+        return np.concatenate([planes, ends, walls], 1).min(1) / d.length
+
+    return _finish("block", S[:, :3], S[:, 3:], area, curves, residual,
+                   "stepped block with a chamfer and a counterbored bore; ridges: 23 convex "
+                   "creases; ravines: the step's inner corner and the counterbore floor's "
+                   "corner")
+
+
 #: The point shapes by name (the comparison's sweep iterates over it).
 POINT_SHAPES: dict[str, Callable[..., PointShape]] = {
     "ellipsoid": ellipsoid_points, "lens": lens_points, "twin": twin_points,
-    "box": box_points, "torus": torus_points}
+    "box": box_points, "torus": torus_points, "block": block_points}
 
 
 # --- noise ---------------------------------------------------------------------------------
