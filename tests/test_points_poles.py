@@ -172,8 +172,9 @@ def test_sphere_normals_outward_inner_poles_at_the_centre(backend: str) -> None:
     # every point is on the hull of a sphere sample: its outer pole is at infinity
     assert p.on_hull.all() and not p.outer_valid.any()
     # the sphere's medial axis is its centre; the inner radius is the sphere's radius
-    assert np.linalg.norm(p.inner, axis=1).max() < 0.02
-    np.testing.assert_allclose(p.radius_inner, 2.0, atol=0.02)
+    # (the sample is cospherical: every Voronoi vertex inside is the centre, measured 5e-12)
+    assert np.linalg.norm(p.inner, axis=1).max() < 1e-6
+    np.testing.assert_allclose(p.radius_inner, 2.0, atol=1e-6)
 
 
 @pytest.mark.parametrize(("r", "flips"), [(0.7, False), (1.3, True)])
@@ -190,7 +191,8 @@ def test_torus_normals_outward_inner_poles_in_the_tube(r: float, flips: bool) ->
     p = op.poles
     assert p.inner_valid.all()
     assert tube_distance(p.inner, R).max() < r
-    assert np.median(tube_distance(p.inner, R)) < 0.01 * r  # near the core circle
+    # near the core circle (measured: median 6e-5 r, largest 1.4e-3 r)
+    assert np.median(tube_distance(p.inner, R)) < 1e-3 * r
     # inner and outer poles lie on opposite sides of the tangent plane
     assert (_dots(p.inner - P[op.index], N[op.index]) < 0).all()
     out = p.outer_valid
@@ -208,9 +210,10 @@ def test_ellipsoid_inner_poles_on_the_exact_medial_axis() -> None:
     assert p.inner_valid.all()
     err = ellipsoid_medial_distance(p.inner, a, b, c)
     diag = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0)))
-    # measured: median 9e-5, 90 % 2.7e-4 of the diagonal
+    # measured: median 8.8e-5, 90 % 2.5e-4 of the diagonal (falling as 1/n: the square
+    # of the spacing)
     assert np.median(err) < 1e-3 * diag
-    assert np.percentile(err, 90) < 1e-3 * diag
+    assert np.percentile(err, 90) < 5e-4 * diag
     # the medial radius is the distance to the surface from the pole: about the
     # distance of the pole to the sample point (the point is on the pole's sphere)
     assert np.median(np.abs(p.radius_inner - np.linalg.norm(p.inner - P, axis=1))) < 1e-12
