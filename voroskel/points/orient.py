@@ -87,8 +87,8 @@ def orientation_signs(points: np.ndarray, direction: np.ndarray, on_hull: np.nda
     neighbors : int
         k of the k-nearest-neighbour graph.
     plane_weight : float
-        Weight of the edge's departure from the two tangent planes added to Hoppe's
-        ``1 - |n_i . n_j|`` (0: Hoppe's weight alone).
+        Weight of the edge's departure from the two tangent planes, added to the tree
+        weight ``1 - |a_ij|`` (0: off).
     rule : {"edge", "hoppe"}
         How two neighbours' lines agree (:func:`_agreement`).
 

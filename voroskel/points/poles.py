@@ -43,9 +43,9 @@ class PointParams:
     #: connected across its gaps, few enough that it does not reach across thin parts
     #: (Hoppe et al. 1992 use about this many).
     neighbors: int = 10
-    #: Weight of an edge's departure from the tangent planes in the orientation tree,
-    #: added to Hoppe's ``1 - |n_i . n_j|``: keeps the tree from crossing between the
-    #: facing sheets of thin parts, where the lines are parallel too (0: Hoppe's alone).
+    #: Weight of an edge's departure from the tangent planes, added to its tree weight
+    #: ``1 - |a_ij|``: keeps Hoppe's rule from crossing between the facing sheets of thin
+    #: parts, whose lines are parallel too (0: off; the edge rule needs none).
     plane_weight: float = 0.0
     #: How neighbours' lines agree in the orientation tree: ``"edge"`` (projected normal
     #: to their edge, reliable across creases) or ``"hoppe"`` (Hoppe's plain dot).
