@@ -41,6 +41,20 @@ def test_points_lie_on_the_exact_surfaces(sampled: dict[str, ps.PointShape]) -> 
             eps = 1e-7
             assert _in_block(s.points - eps * s.normals).all()
             assert not _in_block(s.points + eps * s.normals).any()
+        elif name == "peanut":  # the residual is a distance: eps along n is eps away
+            eps, few = 1e-4, slice(0, 3000)  # (a Gauss-Legendre integral per point)
+            for sign in (-1, 1):
+                got = s.residual(s.points[few] + sign * eps * s.normals[few]) * np.pi
+                assert np.abs(got - eps).max() < 1e-10
+            # outward: the meridian is a graph rho = R(z) (its tangent never turns up)
+            mer = shapes.PeanutMeridian()
+            r, z = mer.rz(np.linspace(0, 2 * np.pi, 20001))
+            band = np.abs(s.points[:, 2]) < 0.9 * z[0]
+            P, nrm = s.points[band], s.normals[band]
+            for sign, inside in ((-1, True), (1, False)):
+                Q = P + sign * 1e-4 * nrm
+                R = np.interp(Q[:, 2], z[::-1], r[::-1])
+                assert ((np.hypot(Q[:, 0], Q[:, 1]) < R) == inside).all()
         else:  # parallel to the numerical gradient of the implicit equation, outward
             g = _num_grad(s.residual, s.points)
             assert np.einsum("ij,ij->i", g, s.normals).min() > 1 - 1e-6, name
@@ -137,6 +151,14 @@ def test_area_uniform(sampled: dict[str, ps.PointShape]) -> None:
     e = sampled["ellipsoid"]
     assert abs((np.abs(e.points[:, 2]) < 0.5).mean() - p) < 4 * _se(p)
     assert e.area == pytest.approx(ar.sum(), rel=2e-4)  # the mesh's chords lose ~1e-4
+    # peanut: the band |z| < 0.6 (the neck) and the area, from a fine ring mesh
+    V, F = shapes.peanut(255, 512)
+    tri = V[F]
+    ar = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    p = ar[np.abs(tri[:, :, 2].mean(1)) < 0.6].sum() / ar.sum()
+    pn = sampled["peanut"]
+    assert abs((np.abs(pn.points[:, 2]) < 0.6).mean() - p) < 4 * _se(p)
+    assert pn.area == pytest.approx(ar.sum(), rel=2e-4)
 
 
 def test_cube_truth_gives_twelve_edge_lines(sampled: dict[str, ps.PointShape]) -> None:
@@ -209,7 +231,8 @@ def test_feature_distances_independent(sampled: dict[str, ps.PointShape]) -> Non
 
 
 def test_metric_adapter_scores_truth_and_shifted_copies() -> None:
-    for f in (ps.lens_points, ps.twin_points, ps.box_points, ps.block_points):
+    for f in (ps.lens_points, ps.twin_points, ps.box_points, ps.block_points,
+              ps.peanut_points, ps.ellipsoid_points):
         s = f(4000, seed=1)
         truth = s.truth()
         V, chains, labels = ps.truth_polylines(s)

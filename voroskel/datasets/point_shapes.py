@@ -23,7 +23,7 @@ Conventions
   ``t`` spacings of a feature" exist for any ``t`` (:meth:`PointShape.labels`).
 * Shapes (:data:`POINT_SHAPES`): the ellipsoid, the lens, the twin spheroids, a box
   (12 edges), the torus, and the stepped block (planes and cylinders, 23 convex and 2
-  concave creases).
+  concave creases), the peanut (smooth ridges and a smooth ravine).
 * The torus has no feature curve: its larger principal curvature ``1/r`` is constant,
   so nothing satisfies the strict-extremum condition of a ridge, and
   ``|k_min| <= 1/(R - r) < 1/r`` (for ``R > 2r``) rules out a ravine. It is the
@@ -48,7 +48,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from voroskel.datasets.metrics import RAVINE, RIDGE, Evaluator, Truth
-from voroskel.datasets.shapes import BLOCK_CORNERS, BLOCK_FACES, BlockDims
+from voroskel.datasets.shapes import BLOCK_CORNERS, BLOCK_FACES, BlockDims, PeanutMeridian
 from voroskel.errors import InputError
 
 #: Median of |N(0, 1)| (``scipy.stats.norm.ppf(0.75)``): turns a median displacement into
@@ -540,6 +540,79 @@ def box_points(n: int | None = None, seed: int = 0, size: Sequence[float] = (2.0
                    f"box {half[0] * 2:g} x {half[1] * 2:g} x {half[2] * 2:g}; ridges: its 12 edges")
 
 
+def _meridian_distance(mer: PeanutMeridian, rho: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Distance of points ``(rho, z)`` of the half-plane to the peanut's meridian: the
+    nearest of 8193 samples, then Newton steps on ``(m(s) - q) . m'(s) = 0`` (``m' =
+    (cos θ, -sin θ)``, ``m'' = -k (sin θ, cos θ)``), kept inside the sample's interval."""
+    S = mer.S
+    t = np.linspace(0.0, 2 * S, 8193)
+    r, zt = mer.rz(t)
+    _, k = cKDTree(np.stack([r, zt], 1)).query(np.stack([rho, z], 1))
+    s = t[k]
+    lo, hi = np.maximum(s - (t[1] - t[0]), 0.0), np.minimum(s + (t[1] - t[0]), 2 * S)
+    for _ in range(4):  # quadratic convergence from within a sample: 1e-6, 1e-12, ...
+        ms_r, ms_z = mer.rz(s)
+        th, kk = mer.angle(s), mer.curvature(s)
+        dr, dz = rho - ms_r, z - ms_z
+        f = -(dr * np.cos(th) - dz * np.sin(th))
+        fp = 1 + kk * (dr * np.sin(th) + dz * np.cos(th))
+        s = np.clip(s - f / np.where(np.abs(fp) > 1e-12, fp, 1e-12), lo, hi)
+    ms_r, ms_z = mer.rz(s)
+    return np.hypot(rho - ms_r, z - ms_z)
+
+
+def peanut_points(n: int | None = None, seed: int = 0, meridian: PeanutMeridian | None = None,
+                  blue_noise: bool | None = None, params: PointSamplingParams | None = None
+                  ) -> PointShape:
+    """Points of the peanut of :func:`voroskel.datasets.shapes.peanut`; ridges: the two
+    parallels of maximal meridian curvature; ravine: the neck (smooth features, closed
+    form in :mod:`voroskel.datasets.truth`).
+
+    Arc length ``s`` uniform in ``[0, 2S]`` is accepted with ``r(s) / r_max`` (the area
+    element is ``r ds dφ``), ``r`` from a cubic spline through 8193 exact samples
+    (relative error below 1e-13: the density is uniform to that) and ``r_max`` its
+    maximum raised by 1e-3 (any bound keeps the sampling exact); the Poisson-disk
+    thinning also sees the spline's positions. The kept points are then placed
+    exactly (:meth:`~voroskel.datasets.shapes.PeanutMeridian.rz`, to rounding), which
+    costs a Gauss-Legendre integral per point. The residual is the distance to the
+    meridian in the half-plane, relative to ``S``.
+    """
+    from scipy.interpolate import CubicSpline
+
+    n, rng, p = _params(n, seed, blue_noise, params)
+    mer = meridian or PeanutMeridian()
+    S = mer.S
+    tab = np.linspace(0.0, 2 * S, 8193)
+    r_tab, z_tab = mer.rz(tab)
+    r_of, z_of = CubicSpline(tab, r_tab), CubicSpline(tab, z_tab)
+    r_max = 1.001 * float(r_tab.max())
+
+    def raw(m: int) -> tuple[np.ndarray, np.ndarray]:
+        s = rng.uniform(0.0, 2 * S, m)
+        phi = rng.uniform(0.0, 2 * np.pi, m)
+        r = r_of(s)
+        P = np.stack([r * np.cos(phi), r * np.sin(phi), z_of(s), s, phi], 1)
+        return P, r / r_max
+
+    x, w = np.polynomial.legendre.leggauss(200)
+    area = float(2 * np.pi * (mer.rz(S * (x + 1))[0] * w).sum() * S)
+    sp = _sample(rng, n, p, area, lambda m: _rejection(rng, m, raw))[:, 3:]
+    r, z = mer.rz(sp[:, 0])
+    th, phi = mer.angle(sp[:, 0]), sp[:, 1]
+    P = np.stack([r * np.cos(phi), r * np.sin(phi), z], 1)
+    N = np.stack([np.sin(th) * np.cos(phi), np.sin(th) * np.sin(phi), np.cos(th)], 1)
+    (rr, rn), (zr, _) = mer.rz(np.array([mer.ridge_s, S]))
+    curves = [FeatureCurve("northern ridge parallel", RIDGE, "circle", center=(0, 0, zr),
+                           radius=rr),
+              FeatureCurve("southern ridge parallel", RIDGE, "circle", center=(0, 0, -zr),
+                           radius=rr),
+              FeatureCurve("neck", RAVINE, "circle", radius=rn)]
+    return _finish("peanut", P, N, area, curves,
+                   lambda q: _meridian_distance(mer, np.hypot(q[:, 0], q[:, 1]), q[:, 2]) / S,
+                   "smooth surface of revolution with two lobes; ridges: the parallels of "
+                   "maximal meridian curvature; ravine: the neck")
+
+
 def _in_polygon(P: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Even-odd test of 2D points ``P`` (m, 2) against a small closed polygon (k, 2)."""
     A, B = poly, np.roll(poly, -1, axis=0)
@@ -665,7 +738,8 @@ def block_points(n: int | None = None, seed: int = 0, dims: BlockDims | None = N
 #: The point shapes by name (the comparison's sweep iterates over it).
 POINT_SHAPES: dict[str, Callable[..., PointShape]] = {
     "ellipsoid": ellipsoid_points, "lens": lens_points, "twin": twin_points,
-    "box": box_points, "torus": torus_points, "block": block_points}
+    "box": box_points, "torus": torus_points, "block": block_points,
+    "peanut": peanut_points}
 
 
 # --- noise ---------------------------------------------------------------------------------
