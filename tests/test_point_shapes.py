@@ -128,7 +128,7 @@ def test_area_uniform(sampled: dict[str, ps.PointShape]) -> None:
     p = 0.5 + 0.6 / (np.pi * 2.0)
     assert abs((np.hypot(t.points[:, 0], t.points[:, 1]) > 2.0).mean() - p) < 4 * _se(p)
     assert t.area == pytest.approx(4 * np.pi**2 * 2.0 * 0.6, rel=1e-14)
-    # box 2 x 2 x 2: a sixth on every face, and a quarter of each face in x, y > 0
+    # box 2 x 2 x 2: a sixth on every face
     b = sampled["box"]
     face = np.argmax(np.abs(b.points), 1) * 2 + (b.points[np.arange(N), np.argmax(
         np.abs(b.points), 1)] > 0)

@@ -22,8 +22,11 @@ Conventions
   nearest curve, that curve's index and label, so the per-point labels "within
   ``t`` spacings of a feature" exist for any ``t`` (:meth:`PointShape.labels`).
 * Shapes (:data:`POINT_SHAPES`): the ellipsoid, the lens, the twin spheroids, a box
-  (12 edges), the torus, and the stepped block (planes and cylinders, 23 convex and 2
-  concave creases), the peanut (smooth ridges and a smooth ravine).
+  (12 edges), the torus, the stepped block (planes and cylinders, 23 convex and 2
+  concave creases) and the peanut (smooth ridges and a smooth ravine).
+* Blue noise thins the creases slightly: two candidates on either side of a crease
+  exclude each other by their chord distance, so within a spacing of the box's edges
+  there are about 2 % fewer points than area-uniform sampling puts there (measured).
 * The torus has no feature curve: its larger principal curvature ``1/r`` is constant,
   so nothing satisfies the strict-extremum condition of a ridge, and
   ``|k_min| <= 1/(R - r) < 1/r`` (for ``R > 2r``) rules out a ravine. It is the
@@ -42,7 +45,7 @@ Conventions
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -72,22 +75,19 @@ class PointSamplingParams:
     blue_noise : bool
         Poisson-disk thinning instead of plain area-uniform (i.i.d.) sampling.
     poisson_radius : float
-        Minimum distance of the blue-noise points, in spacings: 0.7 keeps the
-        saturation count of random sequential adsorption (about ``0.7 n / 0.7²``)
-        well above ``n``, so the target count is always reached.
+        Minimum distance of the blue-noise points, in spacings: with 0.6 the dart
+        throwing saturates at about ``1.67 n`` points (random sequential adsorption
+        covers 0.547 of the plane with the disks of diameter ``r``), well above ``n``.
     oversample : float
-        Candidates per target point for the blue-noise thinning: 6 gets close enough to
-        saturation that the first ``n`` kept points are evenly spread.
-    polyline_step : float
-        Step of the dense polylines of the exact curves, in spacings: a tenth keeps
-        the chord error of the circles far below the metric's ``h/20`` resolution.
+        Candidates per target point for the blue-noise thinning: 6 candidates keep
+        about ``1.18 n`` points on every shape (measured), so the target is reached with
+        a margin; the first ``n`` of them in the random candidate order are kept.
     """
 
     n_points: int = 20000
     blue_noise: bool = False
     poisson_radius: float = 0.6
     oversample: float = 6.0
-    polyline_step: float = 0.1
 
 
 # --- exact feature curves ----------------------------------------------------------------
@@ -246,7 +246,10 @@ class PointShape:
 
     def truth(self, step: float = 0.1) -> Truth:
         """The exact curves as a :class:`Truth` (polylines every ``step`` spacings,
-        ``h = spacing``), for :class:`~voroskel.datasets.metrics.Evaluator`."""
+        ``h = spacing``), for :class:`~voroskel.datasets.metrics.Evaluator`.
+
+        A tenth of a spacing keeps the chords' error on the circles (``step² / 8R``)
+        far below the metric's resolution of ``h/20``."""
         lines = {RIDGE: [], RAVINE: []}
         for c in self.curves:
             lines[c.label].append(c.polyline(step * self.spacing))
@@ -347,9 +350,7 @@ def _params(n: int | None, seed: int, blue_noise: bool | None,
                                                          PointSamplingParams]:
     p = params or PointSamplingParams()
     if blue_noise is not None:
-        p = PointSamplingParams(n_points=p.n_points, blue_noise=blue_noise,
-                                poisson_radius=p.poisson_radius, oversample=p.oversample,
-                                polyline_step=p.polyline_step)
+        p = replace(p, blue_noise=blue_noise)
     n = p.n_points if n is None else n
     _check_count(n)
     return int(n), np.random.default_rng(seed), p
