@@ -54,7 +54,7 @@ from voroskel.datasets.metrics import RAVINE, RIDGE, Evaluator, Truth
 from voroskel.datasets.shapes import BLOCK_CORNERS, BLOCK_FACES, BlockDims, PeanutMeridian
 from voroskel.errors import InputError
 
-#: Median of |N(0, 1)| (``scipy.stats.norm.ppf(0.75)``): turns a median displacement into
+#: Median of ``|N(0, 1)|`` (``scipy.stats.norm.ppf(0.75)``): turns a median displacement into
 #: the standard deviation of a Gaussian one (PCED's 0.27 % median is a sigma of 0.40 %).
 HALF_NORMAL_MEDIAN = 0.6744897501960817
 
