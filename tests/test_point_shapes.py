@@ -276,6 +276,23 @@ def test_noise_and_judging_at_clean_positions() -> None:
     assert noisy["precision_matched"] < clean["precision_matched"]
 
 
+def test_label_scores() -> None:
+    truth = np.array([1, 1, 1, 0, 0, 0, 0, 0], dtype=bool)
+    pred = np.array([1, 1, 0, 1, 0, 0, 0, 0], dtype=bool)
+    out = ps.label_scores(pred, truth)  # tp 2, fp 1, fn 1, tn 4
+    assert out["precision"] == pytest.approx(2 / 3) and out["recall"] == pytest.approx(2 / 3)
+    assert out["mcc"] == pytest.approx((2 * 4 - 1 * 1) / np.sqrt(3 * 3 * 5 * 5))
+    assert ps.label_scores(truth, truth)["mcc"] == pytest.approx(1.0)
+    assert ps.label_scores(~truth, truth)["mcc"] == pytest.approx(-1.0)
+    none = ps.label_scores(np.zeros(8, dtype=bool), truth)
+    assert none["mcc"] == 0.0 and np.isnan(none["precision"]) and none["recall"] == 0.0
+    # on the box: the points within 1.5 spacings of an edge, judged at 1 spacing
+    s = ps.box_points(5000, seed=2)
+    wide, exact = np.logical_or(*s.labels(1.5)), np.logical_or(*s.labels(1.0))
+    out = ps.label_scores(wide, exact)
+    assert out["recall"] == 1.0 and 0.5 < out["precision"] < 0.8 and out["fn"] == 0
+
+
 def test_poisson_disk_thinning_is_sequential_dart_throwing() -> None:
     rng = np.random.default_rng(0)
     P = rng.uniform(size=(3000, 3)) * [1, 1, 0.05]
@@ -295,7 +312,7 @@ def test_poisson_disk_thinning_is_sequential_dart_throwing() -> None:
     100, a=1.0, b=2.0, c=3.0), lambda: ps.torus_points(100, R=1.0, r=0.6),
     lambda: ps.box_points(100, size=(1.0, -1.0, 1.0)), lambda: ps.normal_noise(
     ps.lens_points(10), -0.1), lambda: ps.polyline_edges([np.array([0, 99])], [RAVINE], 10),
-    lambda: ps.twin_points(100, d=0.9)])
+    lambda: ps.twin_points(100, d=0.9), lambda: ps.label_scores(np.zeros(3), np.zeros(4))])
 def test_one_line_errors(call) -> None:
     with pytest.raises(InputError) as err:
         call()

@@ -767,6 +767,34 @@ def isotropic_noise(shape: PointShape, sigma: float, seed: int = 0) -> np.ndarra
     return shape.points + sigma * shape.diagonal * eps
 
 
+# --- scoring per-point labels ----------------------------------------------------------------
+
+
+def label_scores(predicted: np.ndarray, truth: np.ndarray) -> dict[str, float]:
+    """Precision, recall and Matthews correlation coefficient of per-point labels (the
+    PCED protocol), e.g. ``predicted = ridge | ravine`` against ``np.logical_or(*shape.
+    labels(t))``.
+
+    Returns
+    -------
+    dict
+        ``precision``, ``recall`` (NaN when their denominator is 0), ``mcc`` (0 when a
+        row or column of the confusion matrix is empty, the usual convention), and the
+        counts ``tp``, ``fp``, ``fn``, ``tn``.
+    """
+    pr, tr = np.asarray(predicted, dtype=bool), np.asarray(truth, dtype=bool)
+    if pr.shape != tr.shape:
+        raise PointShapeError(f"{pr.size} predicted labels for {tr.size} points")
+    tp, fp = float(np.sum(pr & tr)), float(np.sum(pr & ~tr))
+    fn, tn = float(np.sum(~pr & tr)), float(np.sum(~pr & ~tr))
+    den = np.sqrt((tp + fp) * (tp + fn) * (tn + fp) * (tn + fn))
+    nan = float("nan")
+    return {"precision": tp / (tp + fp) if tp + fp else nan,
+            "recall": tp / (tp + fn) if tp + fn else nan,
+            "mcc": float((tp * tn - fp * fn) / den) if den > 0 else 0.0,
+            "tp": tp, "fp": fp, "fn": fn, "tn": tn}
+
+
 # --- scoring polylines through the points -------------------------------------------------
 
 
