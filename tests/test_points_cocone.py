@@ -173,8 +173,14 @@ def test_default_normals_and_input_checks() -> None:
 def test_box_measured() -> None:
     """Sharp creases: holes where the crease is undersampled (measured, bounded)."""
     shape = box_points(3000, seed=3)
-    _, F, info = reconstruct(shape.points)
+    pp, F, info = reconstruct(shape.points)
     assert directed_sides_unique(F) and (edge_counts(F) <= 2).all()
+    # the holes are at the creases: every boundary edge within 3 spacings of one
+    # (measured: 86 % within 1, all within 2.3), none on the flat faces
+    e = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    edges, counts = np.unique(e, axis=0, return_counts=True)
+    near = shape.feature_distance[pp.index] / shape.spacing
+    assert (near[edges[counts == 1]].min(1) < 3).all()
     print("box", {k: v for k, v in info.items() if k != "seconds"})
     # measured: 5851 triangles, 207 boundary edges, 3 points left out
     assert info["points_without_triangle"] <= 15
