@@ -85,6 +85,9 @@ from voroskel.mesh.vtk_xml import edge_cells, polyline_cells, triangle_cells, wr
 from voroskel.mesh.write import read_polylines_obj, write_json, write_ply, write_polylines_obj
 from voroskel.result import Result, SkeletonResult, StoredResult, read_only
 
+#: The files :func:`write_cloud_outputs` writes for a point cloud, ``summary.json`` last.
+CLOUD_FILES = ("points.ply", "ridges.obj", "ravines.obj", "ridges.ply", "ravines.ply",
+               "inner_poles.ply", "outer_poles.ply", "surface.ply", "summary.json")
 OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",
                 "ridges.obj", "ravines.obj", "ridges.ply", "ravines.ply", "summary.json")
 #: The VTK XML PolyData files written besides with ``vtp=True`` (``--vtp``).
@@ -171,7 +174,8 @@ def compact_skeleton(result: Result, side: str) -> dict[str, np.ndarray]:
 
 
 def check_output_dir(
-    outdir: str | os.PathLike[str], force: bool = False, inputs: tuple[Any, ...] = ()
+    outdir: str | os.PathLike[str], force: bool = False, inputs: tuple[Any, ...] = (),
+    files: tuple[str, ...] | None = None,
 ) -> Path:
     """Refuse an output folder that cannot be made, holds outputs (unless ``force``) or an input.
 
@@ -181,7 +185,8 @@ def check_output_dir(
         If ``outdir`` or a folder above it is a file, it cannot be created or written
         to, its outputs exist and ``force`` is False, or an output is an input file.
         The VTP files count as outputs whether this run writes them or not (a forced
-        run without them removes them).
+        run without them removes them). ``files``: the names that count as outputs
+        instead (:func:`write_cloud_outputs`).
     """
     out = Path(outdir)
     if out.exists() and not out.is_dir():
@@ -197,7 +202,7 @@ def check_output_dir(
     except OSError as exc:
         raise OutputError(f"{out}: cannot be created: no folder can be made in {above} "
                           f"({exc.strerror or exc})") from None
-    targets = [out / name for name in output_files(vtp=True)]
+    targets = [out / name for name in (output_files(vtp=True) if files is None else files)]
     for inp in inputs:
         if isinstance(inp, (str, os.PathLike)) and Path(inp).exists():
             for t in targets:
@@ -261,17 +266,32 @@ def write_outputs(
     except OSError as exc:
         raise OutputError(f"{out}: cannot create the output folder "
                           f"({exc.strerror or exc})") from None
+    # VTP files of the result being replaced (force) would outlive it
+    staged = _staged(out, lambda stage: _write_files(result, stage, out, vtp),
+                     () if vtp else VTP_FILES)
+    return {k: out / p.name for k, p in staged.items()}
+
+
+def _staged(out: Path, write: Any, stale: tuple[str, ...]) -> dict[str, Path]:
+    """Run ``write(stage)`` (returning role to staged path, ``summary.json`` last) on a
+    hidden folder in ``out``, then move its files into place and remove the ``stale``
+    files of a replaced result just before the summary.
+
+    Raises
+    ------
+    OutputError
+        If a file cannot be written or moved (the staged files are removed).
+    """
     # Write everything into a hidden folder beside the outputs and move the files into
     # place only when all are complete: an interrupted run leaves no partial set of
     # outputs (and, with force, the previous set as it was).
     try:
         stage = Path(tempfile.mkdtemp(prefix=".voroskel-", dir=out))
         try:
-            staged = _write_files(result, stage, out, vtp)
+            staged = write(stage)
             for p in staged.values():
-                if p.name == OUTPUT_FILES[-1] and not vtp:
-                    # VTP files of the result being replaced (force) would outlive it
-                    for name in VTP_FILES:
+                if p.name == OUTPUT_FILES[-1]:
+                    for name in stale:
                         if (out / name).exists():
                             os.unlink(out / name)
                 os.replace(p, out / p.name)  # summary.json last
@@ -280,7 +300,105 @@ def write_outputs(
     except OSError as exc:  # a full disk, a folder made read-only meanwhile, ...
         raise OutputError(f"{out}: the outputs could not be written "
                           f"({exc.strerror or exc})") from None
+    return staged
+
+
+def write_cloud_outputs(
+    cloud: Any, outdir: str | os.PathLike[str], force: bool = False,
+    inputs: tuple[Any, ...] = (),
+) -> dict[str, Path]:
+    """Write the outputs of a point cloud (:data:`CLOUD_FILES`), staged like
+    :func:`write_outputs`.
+
+    ==================  ===================================================================
+    ``points.ply``      every input point in input order; vertex properties ``ridge``,
+                        ``ravine`` (uchar 0/1), ``feature_strength`` (float; 0 off the
+                        reconstruction), ``nx ny nz`` (float: the estimated outward normal,
+                        0 where the point has no pole vector)
+    ``ridges.obj``,     polylines and feature edges as for a mesh; their vertices are
+    ``ridges.ply``      input points
+    ``ravines.*``       the same for the ravines
+    ``inner_poles.ply`` the poles with ``radius`` and ``index`` (input row;
+    ``outer_poles.ply`` :func:`voroskel.points.orient.write_pole_clouds`)
+    ``surface.ply``     the Cocone reconstruction as the mesh pipeline processed it, written
+                        as for a mesh, plus ``index`` (the input row of each vertex); the
+                        bare Cocone triangles when the pipeline did not run
+    ``summary.json``    :meth:`voroskel.cloud.CloudResult.summary`, ``input_kind`` and the
+                        ``outputs``
+    ==================  ===================================================================
+
+    Parameters
+    ----------
+    cloud : voroskel.cloud.CloudResult
+    outdir : path-like
+    force : bool
+        Replace existing outputs (of a cloud or a mesh: the skeleton and VTP files of a
+        replaced mesh result are removed).
+    inputs : tuple
+        Input paths that must never be overwritten.
+
+    Returns
+    -------
+    dict
+        File role (``points``, ``ridges``, ``ridges_ply``, ``inner_poles``, ...) to path.
+
+    Raises
+    ------
+    OutputError
+        As :func:`write_outputs`.
+    """
+    every = tuple(dict.fromkeys((*CLOUD_FILES, *output_files(vtp=True))))
+    out = check_output_dir(outdir, force, inputs, files=every)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot create the output folder "
+                          f"({exc.strerror or exc})") from None
+    stale = tuple(n for n in output_files(vtp=True) if n not in CLOUD_FILES)
+    staged = _staged(out, lambda stage: _write_cloud_files(cloud, stage, out), stale)
     return {k: out / p.name for k, p in staged.items()}
+
+
+def _write_cloud_files(cloud: Any, stage: Path, out: Path) -> dict[str, Path]:
+    """Write :data:`CLOUD_FILES` into ``stage``; the summary names their places in ``out``."""
+    from voroskel.points.orient import write_pole_clouds
+
+    paths = {_role(name): stage / name for name in CLOUD_FILES}
+    summary = cloud.summary()
+    comments = [f"voroskel {summary['voroskel_version']}", "point cloud"]
+    P, N = cloud.points, cloud.normals.astype(np.float32)
+    write_ply(paths["points"], P,
+              vertex_data={"ridge": cloud.ridge.astype(np.uint8),
+                           "ravine": cloud.ravine.astype(np.uint8),
+                           "feature_strength": cloud.feature_strength.astype(np.float32),
+                           "nx": N[:, 0], "ny": N[:, 1], "nz": N[:, 2]},
+              comments=[*comments, "every input point in input order"])
+    result = cloud.result
+    row = cloud.cloud.index[cloud.vertex_point]  # input row of each surface vertex
+    for kind, key in (("ridges", prop.E_RIDGE), ("ravines", prop.E_RAVINE)):
+        write_polylines_obj(paths[kind], P, getattr(cloud, kind), kind)
+        e = (row[result.edges[result.array(key)]] if result is not None
+             else np.zeros((0, 2), dtype=np.int64))
+        used, local = np.unique(e, return_inverse=True)
+        write_ply(paths[f"{kind}_ply"], P[used], None, edges=local.reshape(-1, 2),
+                  edge_element="edge", comments=[*comments, f"{kind}: feature edges"])
+    poles = write_pole_clouds(stage, cloud.oriented)
+    if result is not None:
+        _write_surface_ply(paths["surface"], surface_export(result),
+                           [*comments, "Cocone reconstruction"],
+                           extra={"index": row.astype(np.int32)})
+    else:  # the pipeline did not run: the bare triangles, with the estimated normals
+        X, n = cloud.cloud.points, cloud.oriented.normals
+        write_ply(paths["surface"], X, cloud.faces,
+                  vertex_data={"nx": n[:, 0], "ny": n[:, 1], "nz": n[:, 2],
+                               "index": cloud.cloud.index.astype(np.int32)},
+                  comments=[*comments, "Cocone reconstruction (the mesh pipeline did not "
+                            "run on it)"])
+    summary["counts"]["inner_poles"] = poles["inner"]
+    summary["counts"]["outer_poles"] = poles["outer"]
+    summary["outputs"] = {k: str(out / v.name) for k, v in paths.items()}
+    write_json(paths["summary"], summary)
+    return paths
 
 
 def _write_files(result: Result, stage: Path, out: Path, vtp: bool = False
@@ -297,17 +415,7 @@ def _write_files(result: Result, stage: Path, out: Path, vtp: bool = False
     comments = [f"voroskel {summary['voroskel_version']}"]
 
     def surface() -> None:
-        normals = surf[prop.V_NORMAL]
-        write_ply(paths["surface"], surf["V"], surf["F"],
-                  vertex_data={"nx": normals[:, 0], "ny": normals[:, 1], "nz": normals[:, 2],
-                               **{_ply_name(k): np.nan_to_num(surf[k], nan=-1.0)
-                                  for k in (prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER)},
-                               **({_ply_name(prop.V_FEATURE_STRENGTH):
-                                   surf[prop.V_FEATURE_STRENGTH]}
-                                  if prop.V_FEATURE_STRENGTH in surf else {})},
-                  edges=surf["edges"], edge_element="mesh_edge",
-                  edge_data={_ply_name(k): surf[k] for k in (prop.E_RIDGE, prop.E_RAVINE)},
-                  comments=[*comments, "radius -1: pole undefined"])
+        _write_surface_ply(paths["surface"], surf, comments)
 
     def skeleton(side: str) -> None:
         a = compact_skeleton(result, side)
@@ -336,6 +444,24 @@ def _write_files(result: Result, stage: Path, out: Path, vtp: bool = False
     summary["outputs"] = {k: str(out / v.name) for k, v in paths.items()}
     write_json(paths["summary"], summary)
     return paths
+
+
+def _write_surface_ply(path: Path, surf: dict[str, np.ndarray], comments: list[str],
+                       extra: dict[str, np.ndarray] | None = None) -> None:
+    """Write ``surface.ply`` from the arrays of :func:`surface_export` (``extra``: more
+    vertex properties, after the others)."""
+    normals = surf[prop.V_NORMAL]
+    write_ply(path, surf["V"], surf["F"],
+              vertex_data={"nx": normals[:, 0], "ny": normals[:, 1], "nz": normals[:, 2],
+                           **{_ply_name(k): np.nan_to_num(surf[k], nan=-1.0)
+                              for k in (prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER)},
+                           **({_ply_name(prop.V_FEATURE_STRENGTH):
+                               surf[prop.V_FEATURE_STRENGTH]}
+                              if prop.V_FEATURE_STRENGTH in surf else {}),
+                           **(extra or {})},
+              edges=surf["edges"], edge_element="mesh_edge",
+              edge_data={_ply_name(k): surf[k] for k in (prop.E_RIDGE, prop.E_RAVINE)},
+              comments=[*comments, "radius -1: pole undefined"])
 
 
 def _write_vtp_files(result: Result, surf: dict[str, np.ndarray], paths: dict[str, Path],

@@ -48,6 +48,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "'scenes' extra)")
     ex.add_argument("-o", "--output", metavar="OUTDIR", required=True,
                     help="output folder (created if missing)")
+    ex.add_argument("--use-normals", action="store_true",
+                    help="point clouds: orient the normals by the normals stored in the "
+                    "file. Ignored unless given: stored normals are often unreliable (flipped, "
+                    "or made from the mesh a cloud was sampled from, which gives its creases "
+                    "away), so by default the orientation comes from the points alone")
     add_output_options(ex)
     add_common_options(ex)
 
@@ -66,10 +71,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
+    if isinstance(mesh, (str, Path)):
+        from voroskel.cloud import is_point_cloud_file
+
+        if is_point_cloud_file(mesh):
+            return _run_cloud(args, Path(mesh), out)
     from voroskel.output import check_output_dir, meshes_beside, write_outputs
     from voroskel.pipeline import extract
 
     params = Params.from_namespace(args)
+    if getattr(args, "use_normals", False) and not args.quiet:
+        print("voroskel: warning: --use-normals applies to point clouds only; ignored for "
+              "a mesh", file=sys.stderr)
     inputs = (mesh,) if isinstance(mesh, (str, Path)) else ()
     check_output_dir(out, args.force, inputs)  # fail before the long stages
     beside = [] if args.quiet else meshes_beside(out)
@@ -102,6 +115,44 @@ def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
           f"({counted(s['mesh']['subdivision_rounds'], 'Loop round')}), {feature_counts(f)} "
           f"({f['method']} method, {s['mesh']['delaunay_backend']}), "
           f"{time.perf_counter() - t0:.1f} s")
+    print(f"outputs written to {out.resolve()}/:")
+    for p in paths.values():
+        print(f"  {p.name}")
+    return 0
+
+
+def _run_cloud(args: argparse.Namespace, path: Path, out: Path) -> int:
+    """``extract`` on a point cloud (:func:`voroskel.cloud.extract_cloud`)."""
+    from voroskel.cloud import extract_cloud
+    from voroskel.output import CLOUD_FILES, check_output_dir, output_files, write_cloud_outputs
+
+    params = Params.from_namespace(args)
+    every = tuple(dict.fromkeys((*CLOUD_FILES, *output_files(vtp=True))))
+    check_output_dir(out, args.force, (path,), files=every)  # fail before the long stages
+    from voroskel.cli import progress as display
+
+    progress = display.stages(sys.stderr, args.quiet)
+    t0 = time.perf_counter()
+    try:
+        cloud = extract_cloud(path, params, use_normals=args.use_normals, progress=progress)
+    finally:
+        if progress is not None:
+            progress.close()
+    paths = write_cloud_outputs(cloud, out, force=args.force, inputs=(path,))
+    if args.quiet:
+        return 0
+    if getattr(args, "vtp", False):
+        print("voroskel: warning: --vtp is not written for point clouds yet", file=sys.stderr)
+    for w in cloud.warnings:
+        print(f"voroskel: warning: {w}", file=sys.stderr)
+    c = cloud.counts()
+    merged = f" ({c['distinct_points']:,} distinct)" if c["merged_duplicates"] else ""
+    print(f"{counted(c['points'], 'point')}{merged}, {c['reconstructed_points']:,} in the "
+          f"Cocone surface; {counted(c['ridge_points'], 'ridge point')} in "
+          f"{counted(c['ridge_polylines'], 'polyline')}, "
+          f"{counted(c['ravine_points'], 'ravine point')} in "
+          f"{counted(c['ravine_polylines'], 'polyline')} ({params.method} method, "
+          f"{cloud.poles.backend}), {time.perf_counter() - t0:.1f} s")
     print(f"outputs written to {out.resolve()}/:")
     for p in paths.values():
         print(f"  {p.name}")
