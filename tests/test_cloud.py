@@ -198,5 +198,9 @@ def test_mesh_files_stay_on_the_mesh_path(tmp_path: Path) -> None:
     assert not is_point_cloud_file(tmp_path / "mesh.ply")
     assert is_point_cloud_file(tmp_path / "empty_faces.ply")
     assert is_point_cloud_file(tmp_path / "points.ply")
+    no_z = tmp_path / "no_z.ply"  # an unusable PLY keeps the mesh reader's message
+    no_z.write_bytes(b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                     b"property float y\nend_header\n0 0\n")
+    assert not is_point_cloud_file(no_z)
     assert is_point_cloud_file(tmp_path / "x.xyz")
     assert not is_point_cloud_file(tmp_path / "x.obj")

@@ -338,7 +338,8 @@ def is_point_cloud_file(path: str | os.PathLike[str]) -> bool:
     """Whether a file is a point cloud for :func:`extract_cloud` rather than a mesh.
 
     ``.xyz``, ``.pts`` and ``.npy`` are clouds; a ``.ply`` is one when its header has a
-    vertex element and no face element or an empty one (only the header is read).
+    vertex element with ``x y z`` and no face element or an empty one (only the header
+    is read).
     Anything else, and an unreadable file, is left to the mesh reader and its messages.
     """
     p = Path(path)
@@ -355,10 +356,16 @@ def is_point_cloud_file(path: str | os.PathLike[str]) -> bool:
     end = head.find(b"end_header")
     if not head.startswith(b"ply") or end < 0:
         return False
-    counts = {}
+    counts: dict[str, int] = {}
+    vertex_props: set[str] = set()
+    element = None
     for line in head[:end].decode("ascii", "replace").splitlines():
         parts = line.split()
         if len(parts) == 3 and parts[0] == "element" and parts[2].isdigit():
-            counts[parts[1]] = int(parts[2])
-    return "vertex" in counts and counts.get("face", 0) == 0
+            element = parts[1]
+            counts[element] = int(parts[2])
+        elif len(parts) >= 3 and parts[0] == "property" and element == "vertex":
+            vertex_props.add(parts[-1])
+    return ("vertex" in counts and set("xyz") <= vertex_props
+            and counts.get("face", 0) == 0)
 
