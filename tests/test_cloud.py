@@ -204,3 +204,29 @@ def test_mesh_files_stay_on_the_mesh_path(tmp_path: Path) -> None:
     assert not is_point_cloud_file(no_z)
     assert is_point_cloud_file(tmp_path / "x.xyz")
     assert not is_point_cloud_file(tmp_path / "x.obj")
+
+
+def test_a_failed_write_leaves_nothing_and_mesh_outputs_need_force(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from voroskel.errors import OutputError
+    from voroskel.output import write_cloud_outputs
+    from voroskel.points import orient
+
+    r = extract_cloud(ellipsoid_points(1000, seed=1).points)
+    out = tmp_path / "out"
+
+    def broken(*args: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(orient, "write_pole_clouds", broken)
+    with pytest.raises(OutputError, match="could not be written"):
+        write_cloud_outputs(r, out)
+    assert list(out.iterdir()) == []  # no file, no staging folder
+    monkeypatch.undo()
+    (out / "inner_skeleton.ply").write_text("a mesh result's")
+    with pytest.raises(OutputError, match="--force"):
+        write_cloud_outputs(r, out)
+    paths = write_cloud_outputs(r, out, force=True)
+    assert sorted(p.name for p in out.iterdir()) == sorted(CLOUD_FILES)  # stale one gone
+    assert sorted(p.name for p in paths.values()) == sorted(CLOUD_FILES)
