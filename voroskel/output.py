@@ -310,22 +310,23 @@ def write_cloud_outputs(
     """Write the outputs of a point cloud (:data:`CLOUD_FILES`), staged like
     :func:`write_outputs`.
 
-    ==================  ===================================================================
-    ``points.ply``      every input point in input order; vertex properties ``ridge``,
-                        ``ravine`` (uchar 0/1), ``feature_strength`` (float; 0 off the
-                        reconstruction), ``nx ny nz`` (float: the estimated outward normal,
-                        0 where the point has no pole vector)
-    ``ridges.obj``,     polylines and feature edges as for a mesh; their vertices are
-    ``ridges.ply``      input points
-    ``ravines.*``       the same for the ravines
-    ``inner_poles.ply`` the poles with ``radius`` and ``index`` (input row;
-    ``outer_poles.ply`` :func:`voroskel.points.orient.write_pole_clouds`)
-    ``surface.ply``     the Cocone reconstruction as the mesh pipeline processed it, written
-                        as for a mesh, plus ``index`` (the input row of each vertex); the
-                        bare Cocone triangles when the pipeline did not run
-    ``summary.json``    :meth:`voroskel.cloud.CloudResult.summary`, ``input_kind`` and the
-                        ``outputs``
-    ==================  ===================================================================
+    =====================  ================================================================
+    ``points.ply``         every input point in input order; vertex properties ``ridge``,
+                           ``ravine`` (uchar 0/1), ``feature_strength`` (float; 0 off the
+                           reconstruction), ``nx ny nz`` (float: the estimated outward
+                           normal, 0 where the point has no pole vector)
+    ``ridges.obj``         ridge polylines and feature edges as for a mesh; their vertices
+    ``ridges.ply``         are input points
+    ``ravines.obj``        the same for the ravines
+    ``ravines.ply``
+    ``inner_poles.ply``    the poles with ``radius`` and ``index`` (the input row;
+    ``outer_poles.ply``    :func:`voroskel.points.orient.write_pole_clouds`)
+    ``surface.ply``        the Cocone reconstruction as the mesh pipeline processed it,
+                           written as for a mesh, plus ``index`` (the input row of each
+                           vertex); the bare Cocone triangles when the pipeline did not run
+    ``summary.json``       :meth:`voroskel.cloud.CloudResult.summary`, ``input_kind`` and
+                           the ``outputs``
+    =====================  ================================================================
 
     Parameters
     ----------
