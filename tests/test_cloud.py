@@ -230,3 +230,20 @@ def test_a_failed_write_leaves_nothing_and_mesh_outputs_need_force(
     paths = write_cloud_outputs(r, out, force=True)
     assert sorted(p.name for p in out.iterdir()) == sorted(CLOUD_FILES)  # stale one gone
     assert sorted(p.name for p in paths.values()) == sorted(CLOUD_FILES)
+
+
+@pytest.mark.parametrize(("n", "triangles"), [(5, 0), (12, 3)])
+def test_a_too_small_reconstruction_gives_no_lines_and_says_so(
+        tmp_path: Path, n: int, triangles: int) -> None:
+    from voroskel.output import write_cloud_outputs
+
+    P = np.random.default_rng(n).normal(size=(n, 3))  # measured: 0 and 3 Cocone triangles
+    r = extract_cloud(P)
+    assert r.result is None and len(r.faces) == triangles
+    assert any("no ridges or ravines" in w for w in r.warnings)
+    assert not r.ridge.any() and not r.ravine.any() and not r.feature_strength.any()
+    assert r.ridges == [] and r.ravines == []
+    write_cloud_outputs(r, tmp_path / "out")
+    el = read_ply_elements(tmp_path / "out" / "surface.ply")
+    assert len(el["face"]["vertex_indices"]) == triangles
+    assert len(read_ply_elements(tmp_path / "out" / "points.ply")["vertex"]["x"]) == n

@@ -290,7 +290,10 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
         row = cloud.index[vertex_point]
         ridges = [row[p] for p in result.ridges]
         ravines = [row[p] for p in result.ravines]
-        warnings.extend(result.warnings)
+        # the mesh pipeline's own warnings, about the reconstruction; its unused vertices
+        # are the points left out, said below in the cloud's terms
+        warnings.extend(f"on the Cocone surface: {w}" for w in result.warnings
+                        if not w.endswith("that no triangle uses"))
         noise = result.stats.get("robust", {}).get("noise_sigma_over_h")
         fragments = info.get("boundary_edges", 0) / m
         why = []
