@@ -9,9 +9,10 @@ triangle mesh on the points themselves, and :func:`voroskel.pipeline.extract` ru
 without subdivision. Its ridge and ravine edges are read back as labels of the points
 that are their vertices.
 
-Known limit: the labels are only as good as the reconstruction. On clean CAD clouds the
-default (robust) method labels the sharp points with a median MCC of 0.62 on the PCED
-development split (creases only); under noise the Cocone falls apart (MCC 0.13), so a
+Known limit: the labels are only as good as the reconstruction. On the clean clouds of
+the PCED development split (CAD parts) the default (robust) method labels the sharp
+points with a median MCC of 0.52 (0.62 with its creases only: the benchmark's truth has
+no smooth crest lines); under the benchmark's noise the Cocone falls apart (0.12), so a
 high noise estimate or a broken-up reconstruction is said in a warning
 (:attr:`CloudParams.noise_warning`, :attr:`CloudParams.fragment_warning`). Points the
 Cocone leaves out (holes at undersampled creases) get no label.
@@ -63,7 +64,8 @@ class CloudParams:
     noise_warning: float = 0.2
     #: Boundary edges of the reconstruction per point above which it has fallen apart
     #: (said in the same warning): 0.02-0.22 on the clean PCED development clouds and
-    #: 0.06 on a clean sampled box, 0.66-1.0 on the noisy ones.
+    #: 0.06 on a clean sampled box, 0.66-1.0 on the noisy ones (with ``noise_warning``:
+    #: all nine noisy clouds warned, no clean one).
     fragment_warning: float = 0.4
 
 
@@ -305,8 +307,8 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
             warnings.append(
                 f"the cloud looks noisy ({'; '.join(why)}; clean CAD samplings measure "
                 "below both): the Cocone reconstruction of a noisy cloud falls apart and "
-                "its ridges and ravines are unreliable (median MCC 0.13 on the noisy PCED "
-                "development clouds, 0.62 on the clean ones)")
+                "its ridges and ravines are unreliable (median MCC 0.12 on the noisy PCED "
+                "development clouds, 0.52 on the clean ones)")
     left_out = info.get("points_without_triangle", m)
     if len(F) and left_out:
         warnings.append(f"{counted(left_out, 'point')} of {m:,} left out of the Cocone "
