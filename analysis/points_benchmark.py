@@ -32,14 +32,14 @@ import json
 import sys
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from analysis.provenance import git_commit
-from voroskel.baselines.points import POINT_DETECTORS, PointDetector
+from voroskel.baselines.points import POINT_DETECTORS, PointDetector, PointLabels
 from voroskel.errors import InputError
 
 #: The benchmark's point sets, in report order.
@@ -54,6 +54,45 @@ PUBLISHED = {
     "ca": "covariance",
     "fee": "FEE",
 }
+
+
+@dataclass(frozen=True)
+class VoroskelCloudParams:
+    """voroskel on a point cloud (:func:`voroskel.cloud.extract_cloud`): one fixed set."""
+
+    preset: str = field(default="robust", metadata={
+        "why": "voroskel's default method with every default: one parameter set for "
+               "every cloud, nothing chosen on the benchmark"})
+
+
+def _run_voroskel(P: np.ndarray, params: VoroskelCloudParams) -> PointLabels:
+    """A sharp point is a vertex of a ridge or ravine edge of voroskel's lines; the
+    score, for the tuned upper bound, is its feature strength."""
+    import voroskel
+    from voroskel.cloud import extract_cloud
+
+    res = extract_cloud(P, voroskel.Params.preset(params.preset))
+    return PointLabels(method="voroskel", labels=(res.ridge | res.ravine).astype(bool),
+                       score=np.asarray(res.feature_strength, dtype=float),
+                       threshold=float("nan"), params=asdict(params))
+
+
+#: voroskel itself, scored beside our baselines (it lives above the baselines' layer,
+#: so its record is made here).
+VOROSKEL = PointDetector(
+    name="voroskel", label="voroskel (robust, on its Cocone surface)",
+    defaults=VoroskelCloudParams(), run=_run_voroskel,
+    score_name="feature strength (the upper bound thresholds it instead of the lines)",
+    sweep=(0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0),
+    summary="poles, outward orientation, Cocone surface, the robust method on it; the "
+            "vertices of its ridge and ravine edges")
+
+
+def all_detectors() -> dict[str, PointDetector]:
+    """Every detector the benchmark can run: voroskel first, then the baselines of
+    :data:`voroskel.baselines.points.POINT_DETECTORS` (read when called)."""
+    return {"voroskel": VOROSKEL, **POINT_DETECTORS}
+
 #: Keys of a benchmark file besides the ``method_*`` labels (``normals`` is never read).
 REQUIRED_KEYS = ("points", "truth")
 
@@ -251,7 +290,7 @@ def run(data: Path, out: Path, detectors: Iterable[str] | None = None,
     out : Path
         Output folder (created).
     detectors : iterable of str, optional
-        Names in :data:`POINT_DETECTORS` (default: all).
+        Names of :func:`all_detectors` (voroskel and the baselines; default: all).
     sets : iterable of str
         Of :data:`SETS`.
 
@@ -262,12 +301,13 @@ def run(data: Path, out: Path, detectors: Iterable[str] | None = None,
         ``runtime_s``.
     """
     t_start = time.perf_counter()
-    names = list(POINT_DETECTORS) if detectors is None else list(detectors)
-    unknown = [n for n in names if n not in POINT_DETECTORS]
+    known = all_detectors()
+    names = list(known) if detectors is None else list(detectors)
+    unknown = [n for n in names if n not in known]
     if unknown:
         raise InputError(f"unknown point detector {unknown[0]!r} (known: "
-                         f"{', '.join(POINT_DETECTORS)})")
-    dets = [POINT_DETECTORS[n] for n in names]
+                         f"{', '.join(known)})")
+    dets = [known[n] for n in names]
     bench = load_benchmark(data, sets)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -370,7 +410,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--data", type=Path, required=True,
                    help="the benchmark folder (MODEL_SET.npz files and SOURCES.md)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--detectors", nargs="+", default=None, choices=list(POINT_DETECTORS),
+    p.add_argument("--detectors", nargs="+", default=None, choices=list(all_detectors()),
                    help="our detectors to run (default: all)")
     p.add_argument("--sets", nargs="+", default=list(SETS), choices=list(SETS),
                    help=f"point sets (default: {' '.join(SETS)})")

@@ -247,7 +247,8 @@ def test_the_harness_writes_its_tables(tmp_path: Path, monkeypatch: pytest.Monke
                                                                   sv.run(P, p))[1]})
     monkeypatch.setitem(bp.POINT_DETECTORS, "surface_variation", spy)
     out = tmp_path / "out"
-    res = pb.run(data, out, log=lambda s: None)
+    # the fake clouds are no surfaces: the baselines only (voroskel has its own test)
+    res = pb.run(data, out, detectors=list(bp.POINT_DETECTORS), log=lambda s: None)
     # the detectors get the points, nothing else (the NaN normals would show)
     assert len(seen) == 4 and all(np.isfinite(P).all() for P in seen)
     med = {(r["set"], r["method"]): r for r in res["medians"]}
@@ -286,3 +287,20 @@ def test_harness_input_errors(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="not a benchmark file name"):
         pb.load_model(tmp_path / "0001_other.npz")
     assert pb.main(["--data", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 2
+
+
+def test_voroskel_is_scored_beside_the_baselines() -> None:
+    from voroskel.datasets.point_shapes import box_points
+
+    assert next(iter(pb.all_detectors())) == "voroskel"
+    assert set(bp.POINT_DETECTORS) < set(pb.all_detectors())
+    box = box_points(3000, seed=0)
+    truth = np.logical_or(*box.labels(1.0))  # within one spacing of an edge
+    out = pb.VOROSKEL.detect(box.points)
+    assert out.labels.shape == truth.shape and out.labels.dtype == bool
+    s = pb.scores(truth, out.labels)
+    # the cube's edges are found (a broken path gives MCC near 0)
+    assert s["precision"] > 0.8 and s["mcc"] > 0.5, s
+    assert np.isfinite(out.score).all()
+    assert pb.VOROSKEL.why() == {"preset": pb.VoroskelCloudParams.__dataclass_fields__[
+        "preset"].metadata["why"]}
