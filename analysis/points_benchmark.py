@@ -82,8 +82,8 @@ def _run_voroskel(P: np.ndarray, params: VoroskelCloudParams) -> PointLabels:
 VOROSKEL = PointDetector(
     name="voroskel", label="voroskel (robust, on its Cocone surface)",
     defaults=VoroskelCloudParams(), run=_run_voroskel,
-    score_name="feature strength (the upper bound thresholds it instead of the lines)",
-    sweep=(0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0),
+    score_name="feature strength (reported; the labels are the lines, not a threshold)",
+    sweep=(),
     summary="poles, outward orientation, Cocone surface, the robust method on it; the "
             "vertices of its ridge and ravine edges")
 
@@ -272,6 +272,8 @@ def score_model(model: Model, detectors: Iterable[PointDetector]) -> list[dict[s
                      "seconds": dt, "threshold": out.threshold,
                      "predicted_points": int(out.labels.sum()),
                      **scores(model.truth, out.labels)})
+        if not det.sweep:  # labels not made by a threshold: no upper bound to sweep
+            continue
         ub = best_over_thresholds(model.truth, out.score, det.sweep)
         rows.append({**base, "method": f"{det.name}_upper_bound",
                      "label": f"{det.label}, tuned per model (upper bound)",

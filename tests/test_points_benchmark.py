@@ -302,5 +302,6 @@ def test_voroskel_is_scored_beside_the_baselines() -> None:
     # the cube's edges are found (a broken path gives MCC near 0)
     assert s["precision"] > 0.8 and s["mcc"] > 0.5, s
     assert np.isfinite(out.score).all()
+    assert pb.VOROSKEL.sweep == ()  # its labels are lines, not a threshold: no upper bound
     assert pb.VOROSKEL.why() == {"preset": pb.VoroskelCloudParams.__dataclass_fields__[
         "preset"].metadata["why"]}
