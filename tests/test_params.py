@@ -51,7 +51,8 @@ def test_every_parameter_has_a_meaning_and_a_reason() -> None:
         if "group" in f.metadata:
             continue
         # the pipeline's fields: a section of the paper (2-4), optionally its figures
-        assert re.fullmatch(r"([2-4](, Fig\. \d+(/\d+)?)?|input)", f.metadata["section"]), name
+        section = f.metadata["section"]
+        assert re.fullmatch(r"([2-4](, Fig\. \d+(/\d+)?)?|input|output)", section), name
         why = f.metadata["why"]
         assert any(w in why for w in ("paper", "ours", "Measured", "safeguard", "backend",
                                       "STL")), f"{name}: {why}"

@@ -410,15 +410,22 @@ def test_a_result_with_almost_no_lines_says_so() -> None:
     from voroskel.mesh.topology import edge_topology
 
     assert sharp_edge_count(V, F, edge_topology(F, 8).edge_faces) == 12
+    robust_p, paper_p = voroskel.Params(), voroskel.Params.preset("paper")
     # 10,000 vertices: lines grow as the square root, fewer than 50 edges are few
-    assert few_lines_warning(10_000, 50, "robust", 0, 30_000) is None
-    robust = few_lines_warning(10_000, 6, "robust", 0, 30_000)
+    assert few_lines_warning(10_000, 50, 0, 30_000, robust_p) is None
+    robust = few_lines_warning(10_000, 6, 0, 30_000, robust_p)
     assert robust.startswith("almost no lines for a mesh of this size: 6 feature edges "
                              "on 10,000 vertices") and "--sensitivity" in robust
-    cad = few_lines_warning(10_000, 6, "paper", 600, 30_000)  # 2 % of the edges sharp
+    cad = few_lines_warning(10_000, 6, 600, 30_000, paper_p)  # 2 % of the edges sharp
     assert "600 sharp edges" in cad and "--method robust" in cad
-    smooth = few_lines_warning(10_000, 6, "paper", 30, 30_000)
+    smooth = few_lines_warning(10_000, 6, 30, 30_000, paper_p)
     assert "sharp edges" not in smooth and "--method robust" in smooth
+    # the thresholds are parameters: a stricter bound, a lower CAD share
+    assert few_lines_warning(10_000, 50, 0, 30_000,
+                             robust_p.replace(few_lines_per_sqrt_vertex=0.6)) is not None
+    assert "30 sharp edges" in few_lines_warning(10_000, 6, 30, 30_000,
+                                                 paper_p.replace(cad_sharp_share=0.001))
+    assert sharp_edge_count(V, F, edge_topology(F, 8).edge_faces, angle_deg=95.0) == 0
     # a sphere has no ridges: the robust default says so, in the result and its summary
     r = voroskel.extract(shapes.icosphere(4))
     assert not r.array(prop.E_RIDGE).any() and not r.array(prop.E_RAVINE).any()

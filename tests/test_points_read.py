@@ -190,3 +190,16 @@ def test_empty_missing_and_unparsable_files(tmp_path: Path) -> None:
     assert "bad.npy: not a valid .npy file" in _error(tmp_path / "bad.npy")
     (tmp_path / "c.obj").write_text("v 0 0 0\n")
     assert "unknown point-cloud format '.obj'" in _error(tmp_path / "c.obj")
+
+
+def test_the_merge_tolerance_is_a_parameter() -> None:
+    from voroskel.points.poles import PointParams
+
+    rng = np.random.default_rng(3)
+    P = rng.normal(size=(50, 3))
+    diag = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0)))
+    near = np.vstack([P, P[:1] + [1e-8 * diag, 0.0, 0.0]])  # 1e-8 diagonals from row 0
+    assert as_point_cloud(near).n_merged == 0  # the default merges below 1e-9
+    merged = as_point_cloud(near, merge_tolerance=1e-7)
+    assert merged.n_merged == 1 and merged.inverse[-1] == merged.inverse[0]
+    assert PointParams().merge_tolerance == 1e-9

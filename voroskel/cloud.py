@@ -245,10 +245,12 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
     if isinstance(path_or_array, PointCloud):
         cloud, name = path_or_array, "PointCloud"
     elif isinstance(path_or_array, (str, os.PathLike)):
-        cloud = stage("read", lambda: read_point_cloud(path_or_array))
+        cloud = stage("read", lambda: read_point_cloud(path_or_array,
+                                                         cp.points.merge_tolerance))
         name = str(path_or_array)
     else:
-        cloud, name = stage("read", lambda: as_point_cloud(path_or_array)), "array"
+        cloud, name = stage("read", lambda: as_point_cloud(
+            path_or_array, merge_tolerance=cp.points.merge_tolerance)), "array"
     X = cloud.points
     pp = stage("poles", lambda: point_poles(cloud, params.backend, cp.points),
                counted(len(X), "point"))

@@ -402,6 +402,36 @@ class Params:
         "A numerical safeguard, not in the paper: flat tetrahedra of cospherical points "
         "(thousands on symmetric input) sit at 1e-16, real ones far above.",
         low=0.0, section="2")
+    # --- what a result says of itself ---------------------------------------------------
+    few_lines_per_sqrt_vertex: float = _f(
+        0.5, "A result with fewer feature edges than this times the square root of its "
+        "vertex count warns that it has almost no lines.",
+        "Lines grow as the square root of a surface's vertices. Measured: 1.5-22 on the "
+        "bundled shapes and the real meshes, both methods; 0.06 for the paper's recipe "
+        "on a CAD part where it found 6 edges.", low=0.0, section="output")
+    sharp_dihedral_deg: float = _f(
+        30.0, "Dihedral angle (degrees) over which an input edge counts as sharp "
+        "(summary mesh.sharp_input_edges, the almost-no-lines advice).",
+        "A choice of ours: well above the 5-15 degrees between the triangles of a "
+        "smooth scan, well below a machined part's 90.", above=0.0, high=180.0, section="output")
+    cad_sharp_share: float = _f(
+        0.01, "Share of sharp input edges from which the almost-no-lines warning of the "
+        "paper's recipe names the robust default (the input is CAD-like).",
+        "A choice of ours: a few crease curves on a part of 10k edges.", low=0.0, high=1.0,
+        section="output")
+    empty_ball_tolerance: float = _f(
+        1e-6, "A point is inside a pole's ball (so the pole's tetrahedron is not "
+        "Delaunay, and is dropped) when nearer its centre than (1 - this) times the "
+        "radius; the check runs for backends without exact predicates (Qhull).",
+        "A numerical safeguard: far above the rounding of a circumradius (1e-12 "
+        "relative), far below a real "
+        "violation: Qhull's merged facets miss by 1e-3 and more.", low=0.0, high=0.5,
+        section="2")
+    empty_ball_rounds: int = _f(
+        20, "Rounds of the empty-ball check (each drops the tetrahedra that fail it and "
+        "chooses the poles again).",
+        "Measured: the bunny and the mechanical part settle after 2-3 rounds; 20 only "
+        "bounds a pathological input.", low=1, section="2")
     # --- Section 4: Laplacian smoothing flow ---------------------------------------------
     smooth_iterations: int = _f(
         10, "Iterations of the Laplacian smoothing flow on the skeletal meshes; 0 turns "

@@ -123,7 +123,8 @@ def prepare_surface(
         "repaired_vertices": len(V),
         "repaired_faces": len(F),
         "input_edges": len(edges.edges),
-        "sharp_input_edges": sharp_edge_count(V, F, edges.edge_faces),
+        "sharp_input_edges": sharp_edge_count(V, F, edges.edge_faces,
+                                              params.sharp_dihedral_deg),
     }
     rounds = (params.subdivide if params.subdivide is not None
               else rounds_for_counts(len(V), len(edges.edges), len(F), params.min_vertices))
@@ -149,33 +150,20 @@ def prepare_surface(
     return surface, report, stats
 
 
-#: Dihedral angle (degrees) over which an input edge counts as sharp for the advice of
-#: :func:`few_lines_warning`: well above the 5-15 degrees between the triangles of a
-#: smooth scan, well below a machined part's 90.
-SHARP_DIHEDRAL_DEG = 30.0
-#: A result has "almost no lines" below this many feature edges per square root of its
-#: vertex count (lines grow as the square root of a surface's vertices): measured
-#: 1.5-22 on the bundled shapes and the real meshes, both methods (0.06 for the paper's
-#: recipe on a CAD part where it found 6 edges).
-FEW_LINES_PER_SQRT_VERTEX = 0.5
-#: Share of sharp input edges from which a mesh counts as CAD-like (creases, not
-#: scan noise): 1 % of the edges, a few crease curves on a part of 10k edges.
-CAD_SHARP_SHARE = 0.01
-
-
-def sharp_edge_count(V: np.ndarray, F: np.ndarray, edge_faces: np.ndarray) -> int:
-    """Interior edges whose two triangles meet at more than :data:`SHARP_DIHEDRAL_DEG`."""
+def sharp_edge_count(V: np.ndarray, F: np.ndarray, edge_faces: np.ndarray,
+                     angle_deg: float = Params.sharp_dihedral_deg) -> int:
+    """Interior edges whose two triangles meet at more than ``angle_deg`` degrees."""
     inner = edge_faces[(edge_faces >= 0).all(axis=1)]
     if not len(inner):
         return 0
     n = orientation.face_normals(V, F)
     n /= np.maximum(orientation.row_norms(n), 1e-300)[:, None]
     cos = np.einsum("ij,ij->i", n[inner[:, 0]], n[inner[:, 1]])
-    return int((cos < np.cos(np.radians(SHARP_DIHEDRAL_DEG))).sum())
+    return int((cos < np.cos(np.radians(angle_deg))).sum())
 
 
-def few_lines_warning(n_vertices: int, line_edges: int, method: str,
-                      sharp_input_edges: int, input_edges: int) -> str | None:
+def few_lines_warning(n_vertices: int, line_edges: int, sharp_input_edges: int,
+                      input_edges: int, params: Params) -> str | None:
     """One line when a result has almost no lines for its size, else None.
 
     Parameters
@@ -184,18 +172,21 @@ def few_lines_warning(n_vertices: int, line_edges: int, method: str,
         Of the surface the lines lie on.
     line_edges : int
         Ridge and ravine edges together.
-    method : str
     sharp_input_edges, input_edges : int
         Sharp edges of the input (:func:`sharp_edge_count`) and all its edges: with the
         paper's recipe on a CAD-like input the advice names the robust default.
+    params : Params
+        ``method``, ``few_lines_per_sqrt_vertex``, ``cad_sharp_share``,
+        ``sharp_dihedral_deg``.
     """
-    if n_vertices == 0 or line_edges >= FEW_LINES_PER_SQRT_VERTEX * np.sqrt(n_vertices):
+    method = params.method
+    if n_vertices == 0 or line_edges >= params.few_lines_per_sqrt_vertex * np.sqrt(n_vertices):
         return None
     line = (f"almost no lines for a mesh of this size: {counted(line_edges, 'feature edge')} "
             f"on {counted(n_vertices, 'vertex', 'vertices')}")
-    if method == "paper" and sharp_input_edges >= CAD_SHARP_SHARE * max(input_edges, 1):
+    if method == "paper" and sharp_input_edges >= params.cad_sharp_share * max(input_edges, 1):
         return (f"{line}; the input has {counted(sharp_input_edges, 'sharp edge')} (over "
-                f"{SHARP_DIHEDRAL_DEG:g} degrees): the paper's recipe misses the creases of "
+                f"{params.sharp_dihedral_deg:g} degrees): the paper's recipe misses the creases of "
                 "CAD-like parts, the robust default (--method robust) finds them")
     if method == "paper":
         return f"{line}; the robust default (--method robust) may find more"
@@ -328,7 +319,8 @@ def compute_poles(
     with timer.stage(Stage.POLES):
         plus, plus_dir, minus, usable, check = voronoi_poles(
             V, tet.tets, centers, radii, ok, hull_n, on_hull,
-            None if tet.exact else tet.neighbors)
+            None if tet.exact else tet.neighbors, params.empty_ball_rounds,
+            params.empty_ball_tolerance)
         poles, n_fallback = classify_poles(V, normals, plus, plus_dir, minus, on_hull,
                                            tet.tets, centers, radii, usable)
         diag = orientation.bbox_diagonal(V)
@@ -721,8 +713,8 @@ def _extract_with(job: delaunay_worker.Job | None, mesh_or_path: Any, params: Pa
     else:
         with timer.stage(Stage.FEATURES):
             ridge, ravine, ridges, ravines = extract_features(top.ev, len(top.V), inner, outer)
-    few = few_lines_warning(len(top.V), int(ridge.sum() + ravine.sum()), params.method,
-                            stats["sharp_input_edges"], stats["input_edges"])
+    few = few_lines_warning(len(top.V), int(ridge.sum() + ravine.sum()),
+                            stats["sharp_input_edges"], stats["input_edges"], params)
     if few:
         report.warnings.append(few)
     arrays = {**pole_arrays(poles), prop.E_RIDGE: ridge, prop.E_RAVINE: ravine}

@@ -22,7 +22,7 @@ from voroskel.backends import resolve_backend
 from voroskel.errors import counted
 from voroskel.mesh.orientation import row_norms
 from voroskel.mesh.write import write_ply
-from voroskel.points.read import PointCloud, PointCloudError, as_point_cloud
+from voroskel.points.read import MERGE_TOLERANCE, PointCloud, PointCloudError, as_point_cloud
 from voroskel.skeleton.poles import voronoi_poles
 from voroskel.skeleton.voronoi import circumcenters, delaunay, hull_vertex_normals
 
@@ -37,6 +37,9 @@ class PointParams:
     #: A tetrahedron flatter than this (``6|vol| / (|b||c||d|)``) has no reliable
     #: circumcenter and gives no pole (the mesh pipeline's value).
     degenerate_tolerance: float = 1e-10
+    #: Points nearer than this times the bounding-box diagonal are one point: the
+    #: Delaunay needs distinct points, and scanners repeat samples at rounding distance.
+    merge_tolerance: float = MERGE_TOLERANCE
     #: Rounds of the empty-ball check of an inexact backend's (Qhull's) poles.
     max_checks: int = 20
     #: Neighbours per point of the orientation graph: enough that a sample's graph is
@@ -131,7 +134,8 @@ def point_poles(P: Any, backend: str = "auto", params: PointParams | None = None
         If the backend is unknown or not installed.
     """
     params = params or PointParams()
-    cloud = P if isinstance(P, PointCloud) else as_point_cloud(P)
+    cloud = P if isinstance(P, PointCloud) else as_point_cloud(
+        P, merge_tolerance=params.merge_tolerance)
     X = cloud.points
     name = resolve_backend(backend)
     tri = delaunay(X, name)

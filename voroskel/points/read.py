@@ -82,7 +82,8 @@ class PointCloud:
         return len(self.inverse)
 
 
-def read_point_cloud(path: str | os.PathLike[str]) -> PointCloud:
+def read_point_cloud(path: str | os.PathLike[str],
+                     merge_tolerance: float = MERGE_TOLERANCE) -> PointCloud:
     """Read a point-cloud file (see the module's Formats) as a :class:`PointCloud`.
 
     Raises
@@ -107,7 +108,7 @@ def read_point_cloud(path: str | os.PathLike[str]) -> PointCloud:
             P, N = _read_text(p)
     except OSError as exc:
         raise PointCloudError(f"{p}: cannot be read ({exc.strerror or exc})") from None
-    return as_point_cloud(P, N, name=str(p))
+    return as_point_cloud(P, N, name=str(p), merge_tolerance=merge_tolerance)
 
 
 def read_points(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray | None]:
@@ -134,7 +135,8 @@ def as_points(obj: Any) -> np.ndarray:
     return as_point_cloud(obj).points
 
 
-def as_point_cloud(obj: Any, normals: Any = None, name: str = "points") -> PointCloud:
+def as_point_cloud(obj: Any, normals: Any = None, name: str = "points",
+                   merge_tolerance: float = MERGE_TOLERANCE) -> PointCloud:
     """Check an (n, 3) array-like of points and merge its duplicates.
 
     Parameters
@@ -144,6 +146,9 @@ def as_point_cloud(obj: Any, normals: Any = None, name: str = "points") -> Point
         Stored normals, kept for each point's first row.
     name : str
         What the messages call the input (a file name).
+    merge_tolerance : float
+        Points nearer than this times the bounding-box diagonal are merged
+        (``PointParams.merge_tolerance``).
 
     Returns
     -------
@@ -173,7 +178,7 @@ def as_point_cloud(obj: Any, normals: Any = None, name: str = "points") -> Point
         N = np.array(normals, dtype=np.float64)
         if N.shape != P.shape:
             raise PointCloudError(f"{name}: normals must have shape {P.shape}, got {N.shape}")
-    index, inverse = _distinct(P)
+    index, inverse = _distinct(P, merge_tolerance)
     kept = P[index]
     if len(kept) < MIN_POINTS:
         merged = f" ({counted(len(kept), 'distinct point')} of {n:,})" if len(kept) < n else ""
@@ -192,10 +197,10 @@ def as_point_cloud(obj: Any, normals: Any = None, name: str = "points") -> Point
                       inverse=inverse, n_merged=n - len(kept))
 
 
-def _distinct(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _distinct(P: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     """``(index, inverse)``: the first row of each group of coincident points, in row
     order, and the group of every row (exact duplicates, then points nearer than
-    :data:`MERGE_TOLERANCE` of the diagonal)."""
+    ``tolerance`` times the diagonal)."""
     _, first, inv = np.unique(P, axis=0, return_index=True, return_inverse=True)
     inv = inv.ravel()
     order = np.argsort(first)  # groups numbered in the order of their first row
@@ -208,7 +213,7 @@ def _distinct(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         from scipy.sparse.csgraph import connected_components
         from scipy.spatial import cKDTree
 
-        pairs = cKDTree(P[index]).query_pairs(MERGE_TOLERANCE * diag, output_type="ndarray")
+        pairs = cKDTree(P[index]).query_pairs(tolerance * diag, output_type="ndarray")
         if len(pairs):
             m = len(index)
             g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(m, m))

@@ -35,10 +35,7 @@ import numpy as np
 from voroskel import _native
 from voroskel.errors import InputError
 from voroskel.mesh.orientation import row_norms
-
-#: A vertex is inside a pole's ball when nearer its centre than (1 - this) times the
-#: radius (the empty-ball check of the Conventions).
-EMPTY_BALL_TOLERANCE = 1e-6
+from voroskel.params import Params
 
 
 @dataclass
@@ -109,7 +106,8 @@ def voronoi_poles(
     hull_normals: np.ndarray,
     on_hull: np.ndarray,
     neighbors: np.ndarray | None = None,
-    max_checks: int = 20,
+    max_checks: int = Params.empty_ball_rounds,
+    tolerance: float = Params.empty_ball_tolerance,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, int]]:
     """The two Voronoi poles ``p+`` and ``p-`` of every point.
 
@@ -127,6 +125,9 @@ def voronoi_poles(
         -1 on the hull. Without it the Delaunay check is skipped.
     max_checks : int
         Rounds of the empty-ball check (each drops the tetrahedra that fail it).
+    tolerance : float
+        A point is inside a ball when nearer its centre than ``(1 - tolerance)`` times
+        the radius (``Params.empty_ball_tolerance``).
 
     Returns
     -------
@@ -156,7 +157,8 @@ def voronoi_poles(
         mask[t_plus[(t_plus >= 0) & ~on_hull]] = True
         mask[t_minus[t_minus >= 0]] = True
         chosen = np.flatnonzero(mask)
-        bad = chosen[~_locally_delaunay(points, tets, neighbors, centers, radii, chosen)]
+        bad = chosen[~_locally_delaunay(points, tets, neighbors, centers, radii, chosen,
+                                        tolerance)]
         if len(bad) == 0:
             break
         usable[bad] = False
@@ -166,14 +168,14 @@ def voronoi_poles(
 
 def _locally_delaunay(
     points: np.ndarray, tets: np.ndarray, neighbors: np.ndarray, centers: np.ndarray,
-    radii: np.ndarray, chosen: np.ndarray,
+    radii: np.ndarray, chosen: np.ndarray, tolerance: float,
 ) -> np.ndarray:
     """For each chosen tetrahedron: no opposite neighbour vertex inside its circumsphere."""
     mod = _native.compiled("_poles")
     if mod is not None:
         (P, C, R), (T, N) = _c64(points, centers, radii), _c32(tets, neighbors)
         return mod.locally_delaunay(P, T, N, C, R, np.ascontiguousarray(chosen, dtype=np.int64),
-                                    EMPTY_BALL_TOLERANCE)
+                                    tolerance)
     good = np.ones(len(chosen), dtype=bool)
     for k in range(4):  # the four faces of each chosen tetrahedron
         nb = neighbors[chosen, k]
@@ -183,7 +185,7 @@ def _locally_delaunay(
         j = np.argmax(neighbors[nb] == t[:, None], axis=1)
         opp = tets[nb, j]
         dist = row_norms(points[opp] - centers[t])
-        good[np.flatnonzero(has)[dist < radii[t] * (1.0 - EMPTY_BALL_TOLERANCE)]] = False
+        good[np.flatnonzero(has)[dist < radii[t] * (1.0 - tolerance)]] = False
     return good
 
 
