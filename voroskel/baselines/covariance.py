@@ -66,6 +66,8 @@ on fandisk and mechpart (6.5k, 7.6k vertices) and 7 s on venus (50k), nearly all
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
@@ -282,6 +284,20 @@ def vcm(points: np.ndarray, offset_radius: float, convolution_radius: float,
     """:func:`voronoi_covariance` then :func:`convolve`, like CGAL's ``compute_vcm``, (n, 3, 3)."""
     cov = voronoi_covariance(points, offset_radius, spacing)
     return convolve(cov, points, convolution_radius)
+
+
+def timed_vcm(points: np.ndarray, offset_radius: float, convolution_radius: float,
+              spacing: float, timings: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`vcm` with the samples whose cell caught no grid point, (n, 3, 3) and (n,)
+    bool; the seconds of its two steps go to ``timings`` (``"covariance"``,
+    ``"convolution"``)."""
+    t0 = time.perf_counter()
+    cov, empty = voronoi_covariance(points, offset_radius, spacing, return_empty=True)
+    t1 = time.perf_counter()
+    timings["covariance"] = t1 - t0
+    cov = convolve(cov, points, convolution_radius)
+    timings["convolution"] = time.perf_counter() - t1
+    return cov, empty
 
 
 def feature_measure(cov: np.ndarray) -> np.ndarray:

@@ -285,16 +285,10 @@ def _run_surface_variation(P: np.ndarray, p: SurfaceVariationParams) -> PointLab
 def _run_vcm_points(P: np.ndarray, p: VCMPointsParams) -> PointLabels:
     P = check_points(P)
     timings: dict[str, float] = {}
-    t0 = time.perf_counter()
-    tree = cKDTree(P)
-    h = median_spacing(P, tree)
+    h = median_spacing(P, cKDTree(P))
     R, r = p.offset_radius * h, p.convolution_radius * h
-    cov, empty = vcov.voronoi_covariance(P, R, p.spacing * h, return_empty=True)
-    t1 = time.perf_counter()
-    timings["covariance"] = t1 - t0
-    cov = vcov.convolve(cov, P, r)
+    cov, empty = vcov.timed_vcm(P, R, r, p.spacing * h, timings)
     t2 = time.perf_counter()
-    timings["convolution"] = t2 - t1
     score = vcov.feature_measure(cov)
     timings["eigen"] = time.perf_counter() - t2
     t = float(p.threshold)

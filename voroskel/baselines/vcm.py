@@ -134,15 +134,10 @@ def prepare(mesh: Topology, offset_radius: float = DEFAULT_OFFSET_RADIUS,
     """
     V, F, edges = mesh.V, mesh.F, mesh.ev
     timings: dict[str, float] = {}
-    t0 = time.perf_counter()
     h = float(mesh.edge_lengths.mean())
     R, r = offset_radius * h, convolution_radius * h
-    cov, empty = vcov.voronoi_covariance(V, R, spacing * h, return_empty=True)
-    t1 = time.perf_counter()
-    timings["covariance"] = t1 - t0
-    cov = vcov.convolve(cov, V, r)
+    cov, empty = vcov.timed_vcm(V, R, r, spacing * h, timings)
     t2 = time.perf_counter()
-    timings["convolution"] = t2 - t1
     measure = vcov.feature_measure(cov)
     # area-weighted vertex normals (unnormalized face normals) give the outward side
     fn = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])

@@ -92,33 +92,44 @@ def _run(args: argparse.Namespace, mesh: Any, out: Path) -> int:
               f"{counted(len(beside), 'mesh file')} ({names}): the outputs go beside "
               "them (voroskel batch on that folder still reads them and leaves this "
               "result's own files out)", file=sys.stderr)
-    from voroskel.cli import progress as display
-
-    progress = display.stages(sys.stderr, args.quiet)
     t0 = time.perf_counter()
-    try:
-        result = extract(mesh, params, progress=progress)
-    finally:
-        if progress is not None:
-            progress.close()
+    result = _with_progress(args, lambda progress: extract(mesh, params, progress=progress))
     paths = write_outputs(result, out, force=args.force, inputs=inputs,
                           vtp=getattr(args, "vtp", False))
     if args.quiet:  # errors only
         return 0
     from voroskel.result import feature_counts
 
-    for w in result.warnings:
-        print(f"voroskel: warning: {w}", file=sys.stderr)
     s = result.summary()
     f = s["features"]
-    print(f"{counted(s['mesh']['vertices'], 'vertex', 'vertices')} "
-          f"({counted(s['mesh']['subdivision_rounds'], 'Loop round')}), {feature_counts(f)} "
-          f"({f['method']} method, {s['mesh']['delaunay_backend']}), "
-          f"{time.perf_counter() - t0:.1f} s")
+    _say(result.warnings,
+         f"{counted(s['mesh']['vertices'], 'vertex', 'vertices')} "
+         f"({counted(s['mesh']['subdivision_rounds'], 'Loop round')}), {feature_counts(f)} "
+         f"({f['method']} method, {s['mesh']['delaunay_backend']}), "
+         f"{time.perf_counter() - t0:.1f} s", out, paths)
+    return 0
+
+
+def _with_progress(args: argparse.Namespace, run: Any) -> Any:
+    """``run(progress)`` with the stage display of the command line (none with -q)."""
+    from voroskel.cli import progress as display
+
+    progress = display.stages(sys.stderr, args.quiet)
+    try:
+        return run(progress)
+    finally:
+        if progress is not None:
+            progress.close()
+
+
+def _say(warnings: Sequence[str], line: str, out: Path, paths: dict[str, Path]) -> None:
+    """The warnings, the result line and the files written (not with -q)."""
+    for w in warnings:
+        print(f"voroskel: warning: {w}", file=sys.stderr)
+    print(line)
     print(f"outputs written to {out.resolve()}/:")
     for p in paths.values():
         print(f"  {p.name}")
-    return 0
 
 
 def _run_cloud(args: argparse.Namespace, path: Path, out: Path) -> int:
@@ -129,33 +140,23 @@ def _run_cloud(args: argparse.Namespace, path: Path, out: Path) -> int:
     params = Params.from_namespace(args)
     every = tuple(dict.fromkeys((*CLOUD_FILES, *output_files(vtp=True))))
     check_output_dir(out, args.force, (path,), files=every)  # fail before the long stages
-    from voroskel.cli import progress as display
-
-    progress = display.stages(sys.stderr, args.quiet)
     t0 = time.perf_counter()
-    try:
-        cloud = extract_cloud(path, params, use_normals=args.use_normals, progress=progress)
-    finally:
-        if progress is not None:
-            progress.close()
+    cloud = _with_progress(args, lambda progress: extract_cloud(
+        path, params, use_normals=args.use_normals, progress=progress))
     paths = write_cloud_outputs(cloud, out, force=args.force, inputs=(path,))
     if args.quiet:
         return 0
     if getattr(args, "vtp", False):
         print("voroskel: warning: --vtp is not written for point clouds yet", file=sys.stderr)
-    for w in cloud.warnings:
-        print(f"voroskel: warning: {w}", file=sys.stderr)
     c = cloud.counts()
     merged = f" ({c['distinct_points']:,} distinct)" if c["merged_duplicates"] else ""
-    print(f"{counted(c['points'], 'point')}{merged}, {c['reconstructed_points']:,} in the "
-          f"Cocone surface; {counted(c['ridge_points'], 'ridge point')} in "
-          f"{counted(c['ridge_polylines'], 'polyline')}, "
-          f"{counted(c['ravine_points'], 'ravine point')} in "
-          f"{counted(c['ravine_polylines'], 'polyline')} ({params.method} method, "
-          f"{cloud.poles.backend}), {time.perf_counter() - t0:.1f} s")
-    print(f"outputs written to {out.resolve()}/:")
-    for p in paths.values():
-        print(f"  {p.name}")
+    _say(cloud.warnings,
+         f"{counted(c['points'], 'point')}{merged}, {c['reconstructed_points']:,} in the "
+         f"Cocone surface; {counted(c['ridge_points'], 'ridge point')} in "
+         f"{counted(c['ridge_polylines'], 'polyline')}, "
+         f"{counted(c['ravine_points'], 'ravine point')} in "
+         f"{counted(c['ravine_polylines'], 'polyline')} ({params.method} method, "
+         f"{cloud.poles.backend}), {time.perf_counter() - t0:.1f} s", out, paths)
     return 0
 
 

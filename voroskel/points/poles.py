@@ -22,6 +22,7 @@ from voroskel.backends import resolve_backend
 from voroskel.errors import counted
 from voroskel.mesh.orientation import row_norms
 from voroskel.mesh.write import write_ply
+from voroskel.params import Params
 from voroskel.points.read import MERGE_TOLERANCE, PointCloud, PointCloudError, as_point_cloud
 from voroskel.skeleton.poles import voronoi_poles
 from voroskel.skeleton.voronoi import circumcenters, delaunay, hull_vertex_normals
@@ -36,12 +37,12 @@ class PointParams:
 
     #: A tetrahedron flatter than this (``6|vol| / (|b||c||d|)``) has no reliable
     #: circumcenter and gives no pole (the mesh pipeline's value).
-    degenerate_tolerance: float = 1e-10
+    degenerate_tolerance: float = Params.degenerate_tolerance
     #: Points nearer than this times the bounding-box diagonal are one point: the
     #: Delaunay needs distinct points, and scanners repeat samples at rounding distance.
     merge_tolerance: float = MERGE_TOLERANCE
     #: Rounds of the empty-ball check of an inexact backend's (Qhull's) poles.
-    max_checks: int = 20
+    max_checks: int = Params.empty_ball_rounds
     #: Neighbours per point of the orientation graph: enough that a sample's graph is
     #: connected across its gaps, few enough that it does not reach across thin parts
     #: (Hoppe et al. 1992 use about this many).
