@@ -189,10 +189,11 @@ def test_the_local_delaunay_check_of_a_neighbour_that_does_not_name_it_back() ->
     tets = np.array([[1, 2, 3, 4], [0, 1, 2, 4]], dtype=np.int32)
     nb = np.array([[1, -1, -1, -1], [-1, -1, -1, -1]], dtype=np.int32)
     args = (P, tets, nb, np.zeros((2, 3)), np.array([1.0, 1.0]), np.array([0]))
-    got, want = _both(poles._locally_delaunay, *args)
+    tol = voroskel.Params().empty_ball_tolerance
+    got, want = _both(poles._locally_delaunay, *args, tol)
     np.testing.assert_array_equal(want, [False])
     np.testing.assert_array_equal(got, want)
-    none = _both(poles._locally_delaunay, *args[:5], np.zeros(0, dtype=np.int64))
+    none = _both(poles._locally_delaunay, *args[:5], np.zeros(0, dtype=np.int64), tol)
     assert none[0].dtype == bool and len(none[0]) == len(none[1]) == 0
 
 
