@@ -21,6 +21,7 @@ from voroskel._native import delaunay_worker
 from voroskel.datasets import shapes
 from voroskel.errors import DegenerateInputError
 from voroskel.mesh import adjacency, topology
+from voroskel.params import Params
 from voroskel.skeleton import poles, voronoi
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -189,7 +190,7 @@ def test_the_local_delaunay_check_of_a_neighbour_that_does_not_name_it_back() ->
     tets = np.array([[1, 2, 3, 4], [0, 1, 2, 4]], dtype=np.int32)
     nb = np.array([[1, -1, -1, -1], [-1, -1, -1, -1]], dtype=np.int32)
     args = (P, tets, nb, np.zeros((2, 3)), np.array([1.0, 1.0]), np.array([0]))
-    tol = voroskel.Params().empty_ball_tolerance
+    tol = Params().empty_ball_tolerance
     got, want = _both(poles._locally_delaunay, *args, tol)
     np.testing.assert_array_equal(want, [False])
     np.testing.assert_array_equal(got, want)
