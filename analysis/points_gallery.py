@@ -51,7 +51,7 @@ from voroskel.errors import InputError
 # Colours of the four outcomes; the truth's sharp points share the true positives' one.
 TP_COLOR = "#173f8a"     # dark blue: sharp and found (and sharp, in the truth panel)
 FP_COLOR = "#ff8c00"     # orange: found, not sharp
-FN_COLOR = "#ff9e9e"     # light red: sharp, missed
+FN_COLOR = "#ff7a7a"     # light red: sharp, missed
 REST_COLOR = "#d4d4d4"   # light grey: not sharp, not found
 
 #: Final panel size in pixels (width, height).
@@ -61,6 +61,8 @@ GAP = 8
 TITLE_SIZE = 18
 #: Height of the legend strip under the grid.
 LEGEND_H = 44
+#: A camera: direction from the model toward it, and its up vector.
+View = tuple[tuple[float, float, float], tuple[float, float, float]]
 #: How many default models (easy, medium, hard).
 DEFAULT_MODELS = 3
 
@@ -79,6 +81,10 @@ class GalleryRow:
     truth : (n,) bool array
     methods : list of (label, (n,) bool array)
         One panel each, in order, after the truth's.
+    view : (direction, up), optional
+        The camera's direction from the model and up vector; default :func:`row_view`
+        of the points (pass one view to rows of the same model in several sets, so
+        they are seen alike).
     """
 
     model: str
@@ -86,6 +92,7 @@ class GalleryRow:
     points: np.ndarray
     truth: np.ndarray
     methods: list[tuple[str, np.ndarray]] = field(default_factory=list)
+    view: View | None = None
 
 
 @dataclass(frozen=True)
@@ -124,16 +131,16 @@ def _check_row(row: GalleryRow) -> tuple[np.ndarray, np.ndarray]:
     return P, t
 
 
-def row_view(points: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def row_view(points: np.ndarray) -> View:
     """The row's view (direction toward the camera, up): the viewer's ``iso`` camera,
     its up axis chosen from the points (:func:`voroskel.cli.viewer.camera_direction`)."""
     from voroskel.cli.viewer import camera_direction
 
     d, up = camera_direction(points, "iso", "auto")
-    return tuple(float(x) for x in d), tuple(float(x) for x in up)
+    return (float(d[0]), float(d[1]), float(d[2])), (float(up[0]), float(up[1]), float(up[2]))
 
 
-def _point_sizes(P: np.ndarray, view: tuple[tuple[float, ...], tuple[float, ...]],
+def _point_sizes(P: np.ndarray, view: View,
                  size: tuple[int, int], margin: float) -> tuple[float, float]:
     """Sphere diameters in pixels for the grey and the coloured points.
 
@@ -157,8 +164,7 @@ def _point_sizes(P: np.ndarray, view: tuple[tuple[float, ...], tuple[float, ...]
 
 
 def _panel(P: np.ndarray, groups: Sequence[tuple[np.ndarray, str]],
-           view: tuple[tuple[float, ...], tuple[float, ...]], size: tuple[int, int]
-           ) -> Image.Image:
+           view: View, size: tuple[int, int]) -> Image.Image:
     """One panel: the grey points, then each coloured group, from ``view``."""
     from paper_figures import common as c
 
@@ -189,11 +195,16 @@ def _legend(width: int) -> Image.Image:
 
     items = [(TP_COLOR, "sharp (truth) / true positive"), (FP_COLOR, "false positive"),
              (FN_COLOR, "false negative"), (REST_COLOR, "not sharp")]
-    font = c._font(TITLE_SIZE - 2)
     img = Image.new("RGB", (width, LEGEND_H), "white")
     draw = ImageDraw.Draw(img)
-    sw, pad = TITLE_SIZE, 10
-    total = sum(sw + 6 + draw.textlength(t, font=font) + 3 * pad for _, t in items) - 3 * pad
+    pt = TITLE_SIZE - 2
+    while True:  # a narrow grid gets a smaller key, never a clipped one
+        font, sw, pad = c._font(pt), pt + 2, 10
+        total = sum(sw + 6 + draw.textlength(t, font=font) + 3 * pad
+                    for _, t in items) - 3 * pad
+        if total <= width - 8 or pt <= 8:
+            break
+        pt -= 1
     x = max(0.0, (width - total) / 2)
     y = (LEGEND_H - sw) // 2
     for color, text in items:
@@ -241,7 +252,7 @@ def render_gallery(rows: Sequence[GalleryRow], out_png: str | Path,
     scores: list[list[float]] = []
     for row in rows:
         P, t = _check_row(row)
-        view = row_view(P)
+        view = row_view(P) if row.view is None else row.view
         with silenced_c_output():  # VTK's warnings (no X server, ...) are not for the user
             imgs = [_panel(P, [(t, TP_COLOR)], view, panel)]
         tit = [f"{row.model} {row.set}: truth, {int(t.sum()):,} of {len(t):,} sharp"]
@@ -275,10 +286,10 @@ def render_gallery(rows: Sequence[GalleryRow], out_png: str | Path,
             x += im.width + GAP
         boxes.append(bx)
         y += max(im.height for im in imgs) + title_h + GAP
-    q = canvas.quantize(colors=256, method=Image.Quantize.MEDIANCUT,
-                        dither=Image.Dither.NONE)  # as paper_figures: small PNGs
+    # RGB, not paper_figures' 256-colour palette: a shared palette merges the shades
+    # of the outcome colours (light red turned tan), and the colours are the point
     with atomic_write(out) as fh:
-        q.save(fh, format="PNG", optimize=True)
+        canvas.save(fh, format="PNG", optimize=True)
     return GalleryLayout(size=canvas.size, boxes=boxes, mcc=scores)
 
 
@@ -331,8 +342,12 @@ def benchmark_rows(data: Path, models: Sequence[str] | None = None,
     voroskel = all_detectors()["voroskel"]
     rows = []
     for name in models:
+        view: View | None = None
         for s in sets:
             m = next(x for x in bench[s] if x.name == name)
+            # the first set's view for all: the noise changes the extent a little,
+            # which may flip the viewer's up axis between the sets of one model
+            view = row_view(m.points) if view is None else view
             key, med = best[s]
             if key not in m.methods:
                 raise InputError(f"{name} {s}: has no stored {PUBLISHED[key]} labels")
@@ -345,7 +360,7 @@ def benchmark_rows(data: Path, models: Sequence[str] | None = None,
             rows.append(GalleryRow(name, s, m.points, m.truth,
                                    [("voroskel", labels),
                                     (f"{PUBLISHED[key]} (best published)",
-                                     m.methods[key])]))
+                                     m.methods[key])], view))
     return rows
 
 

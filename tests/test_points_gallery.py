@@ -99,14 +99,20 @@ def test_only_false_positives_give_orange_and_no_blue(tmp_path: Path) -> None:
 def test_the_grid_size_follows_rows_and_columns(tmp_path: Path) -> None:
     P, t = _cube(8)
     row = g.GalleryRow("cube", "clean", P, t, [("a", t), ("b", ~t)])
-    one = g.render_gallery([row], tmp_path / "one.png", panel=(100, 90))
-    two = g.render_gallery([row, row], tmp_path / "two.png", panel=(100, 90))
+    one = g.render_gallery([row], tmp_path / "one.png", panel=(200, 90))
+    two = g.render_gallery([row, row], tmp_path / "two.png", panel=(200, 90))
     title_h = int(g.TITLE_SIZE * 1.6)
-    assert one.size == (3 * 100 + 2 * g.GAP, 90 + title_h + g.LEGEND_H)
-    assert two.size == (3 * 100 + 2 * g.GAP, 2 * (90 + title_h) + g.GAP + g.LEGEND_H)
-    assert Image.open(tmp_path / "two.png").size == two.size
-    assert two.boxes[1][2] == (2 * (100 + g.GAP), 90 + 2 * title_h + g.GAP,
-                               3 * 100 + 2 * g.GAP, 2 * (90 + title_h) + g.GAP)
+    assert one.size == (3 * 200 + 2 * g.GAP, 90 + title_h + g.LEGEND_H)
+    assert two.size == (3 * 200 + 2 * g.GAP, 2 * (90 + title_h) + g.GAP + g.LEGEND_H)
+    img = Image.open(tmp_path / "two.png").convert("RGB")
+    assert img.size == two.size
+    # the legend's swatches keep their exact colours (no shared palette merging them)
+    legend = np.asarray(img)[-g.LEGEND_H:].reshape(-1, 3)
+    for color in (g.TP_COLOR, g.FP_COLOR, g.FN_COLOR, g.REST_COLOR):
+        rgb = np.array(Image.new("RGB", (1, 1), color)).reshape(3)
+        assert np.count_nonzero((legend == rgb).all(axis=1)) >= 64  # an 8-pixel square
+    assert two.boxes[1][2] == (2 * (200 + g.GAP), 90 + 2 * title_h + g.GAP,
+                               3 * 200 + 2 * g.GAP, 2 * (90 + title_h) + g.GAP)
 
 
 def test_the_same_rows_give_the_same_image(tmp_path: Path) -> None:
