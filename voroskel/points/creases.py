@@ -1,0 +1,545 @@
+"""Sharp creases of a point cloud, labelled per point, without reconstructing a surface.
+
+The robust crease method of :mod:`voroskel.robust.creases` on points: its normal
+voting, its band and its wedge fits are that module's functions, run on KD-tree balls of
+the points instead of mesh rings; only what a mesh gave is replaced here.
+
+Conventions
+-----------
+* **Input**: positions only (never given normals: on CAD samples they reveal the
+  creases). Output: per point, in input order.
+* **Units**: every length is a multiple of ``h_c``, the noise-corrected **median
+  nearest-neighbour spacing** (:func:`point_noise`); positions are processed as
+  ``(P - centre) / h_c``. So the method is scale-free and translation-free.
+* **Ridge / ravine**: relative to outward normals found from the points
+  (:func:`oriented_normals`): a ridge is convex (a box's edges), a ravine concave.
+* **Sharp point**: a point whose distance to its fitted crease line, measured along the
+  fitted sheet, is at most ``half_width`` (see :class:`PointCreaseParams`).
+
+Method
+------
+What a mesh gave, and what stands in for it:
+
+* **vertex areas** -> point weights: uniform (1 per point, in ``h_c²``) by default, or
+  the area a point stands for, ``(d_k / median d_k)²`` from its ``k``-th neighbour
+  distance (``density_neighbors``), for uneven samples.
+* **vertex normals** (the outward side) -> the PCA normals of the points
+  (:func:`voroskel.robust.creases.pca_votes` with no triangles) oriented by the
+  minimum spanning tree of :func:`voroskel.points.orient.orientation_signs`, seeded on
+  the convex hull.
+* **mean edge length and its noise correction** (:mod:`voroskel.robust.noise`) ->
+  :func:`point_noise`: ``sigma`` from the residuals of quadric fits
+  (:func:`voroskel.robust.noise.quadric_residuals`) over PCA tangent planes, a low
+  percentile with the chi-square correction, and ``h_c`` the median nearest-neighbour
+  distance with the noise's share ``2 sigma²`` taken out.
+* **radii under noise**: the mesh method keeps its radii at fixed multiples of ``h_c``;
+  on points the brief asked for balls that grow with the noise, so every radius (PCA,
+  voting, fit, offset range) is multiplied by ``1 + noise_gain sigma / h_c``, at most
+  ``max_scale`` (the half-width is not: the truth's width does not grow with noise).
+* **crease edges and chains** -> per-point labels: a band point (``m₂ >
+  band_strength``) whose best wedge (:func:`voroskel.robust.creases.wedge_fits`) fits
+  better than the quadric, is not planar, and places the crease within ``half_width``
+  of the point (``|δ| sqrt(1 + c2²)``: the offset across, turned into a distance along
+  a sheet of slope ``c2``). Then a hysteresis over the graph of sharp points within
+  ``link_radius``: a connected piece must reach ``m₂ > seed_strength`` and hold at
+  least ``min_points`` points.
+* **types**: ridge where the wedge slope ``c2``, averaged once over the sharp points
+  within ``link_radius``, is negative (the mesh method averages along its curves).
+
+Per point the result carries the crease measure ``m₂`` (``strength``) and the crease's
+exterior angle from the wedge (``angle``, ``2 atan|c2|`` degrees, 0 off the band).
+
+Examples
+--------
+>>> from voroskel.datasets.point_shapes import box_points
+>>> box = box_points(6000, seed=1)
+>>> found = detect_point_creases(box.points)
+>>> bool(found.ravine.sum() < 0.01 * found.ridge.sum())   # a box's edges are convex
+True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.special import gammaincinv
+
+from voroskel.errors import DegenerateInputError, InputError
+from voroskel.mesh.orientation import row_norms
+from voroskel.params import CreaseParams
+from voroskel.points.orient import orientation_signs
+from voroskel.robust.creases import (
+    WedgeFits,
+    ball_sums,
+    crease_frames,
+    crease_strength,
+    fit_wedges,
+    pairs_within,
+    pca_votes,
+    wedge_fits,
+)
+from voroskel.robust.noise import quadric_residuals
+
+_MESH = CreaseParams()
+_NO_FACES = np.zeros((0, 3), dtype=np.int64)
+
+
+def _p(default: object, why: str) -> object:
+    return field(default=default, metadata={"why": why})
+
+
+@dataclass(frozen=True)
+class PointCreaseParams:
+    """Parameters of :func:`detect_point_creases`; lengths in ``h_c`` (one ``why`` each).
+
+    One fixed set for every cloud; the fields shared with the mesh method keep its
+    values (:class:`voroskel.params.CreaseParams`, the crease study's).
+    """
+
+    pca_radius: float = _p(_MESH.pca_radius, "the mesh method's PCA ball (about 30 "
+                           "points at the median spacing), stable normals under noise")
+    vote_radius: float = _p(_MESH.vote_radius, "the mesh method's voting ball: it must see "
+                            "the normals of both sheets of a crease")
+    fit_radius: float = _p(_MESH.fit_radius, "the mesh method's wedge fit radius: two to "
+                           "three rows of points on each side of the crease")
+    offset_range: float = _p(_MESH.offset_range, "the mesh method's scan: the crease may lie "
+                             "two spacings off a band point")
+    offset_step: float = _p(_MESH.offset_step, "the mesh method's step, a quarter of the "
+                            "half-width below")
+    band_strength: float = _p(_MESH.band_strength, "the mesh method's band: m2 above the "
+                              "noise floor of smooth sheets")
+    seed_strength: float = _p(_MESH.seed_strength, "the mesh method's hysteresis seed: a "
+                              "piece must pass a point sure of a crease")
+    half_width: float = _p(0.5, "the truth of sharp points is one point wide: the points "
+                           "on the edge, the next row about one spacing off (0.87 h on a "
+                           "hexagonal sampling); half a spacing is the midpoint between them")
+    link_radius: float = _p(2.0, "sharp points of one crease are within about a spacing of "
+                            "each other along it; two spacings bridge single misses")
+    min_points: int = _p(4, "a piece of crease shorter than about four spacings is a speck "
+                         "(the mesh method drops pieces under two edges; points are denser "
+                         "along a line than a mesh's crease vertices)")
+    density_neighbors: int = _p(0, "0: uniform weights (the samples at hand are even; "
+                                "measured: density weights change nothing on them); "
+                                "k > 0 weighs each point by the area it stands for")
+    min_fit_points: int = _p(_MESH.min_fit_points, "the mesh method's: fewer points leave no "
+                             "residual degree of freedom, the band decides")
+    planar_rss: float = _p(_MESH.planar_rss, "the mesh method's: fits without residual are "
+                           "planar, rounding would decide")
+    collinear: float = _p(_MESH.collinear, "the mesh method's: PCA balls flatter than this "
+                          "span no plane and do not vote (no triangles to fall back on)")
+    ridge: float = _p(_MESH.ridge, "the mesh method's Tikhonov term of the wedge systems")
+    orient_neighbors: int = _p(10, "k of the orientation graph, as the point poles' "
+                               "orientation (Hoppe et al. 1992 use about this many)")
+    noise_fit_radius: float = _p(2.5, "about 20 points for the six quadric terms (the mesh "
+                                 "estimate's 1.75 edges hold about 11 vertices; points are "
+                                 "not linked, so a wider ball steadies the residual)")
+    noise_quantile: float = _p(25.0, "the mesh estimate's percentile: skips creases and "
+                               "corners, where the quadric cannot follow")
+    noise_min_points: int = _p(9, "the mesh estimate's: three residual degrees of freedom")
+    noise_rounds: int = _p(2, "the mesh estimate's: the second round fits at the corrected "
+                           "scale")
+    noise_centres: int = _p(10_000, "the mesh estimate's bound on fit centres (fixed-seed "
+                            "sample beyond it)")
+    noise_gain: float = _p(1.0, "radii grow by 1 + sigma / h_c: at PCED's noise4 (sigma "
+                           "about 0.6 h) by 1.6, so the normals and fits average 2.5 times "
+                           "the points; clean clouds keep the mesh method's radii")
+    max_scale: float = _p(2.0, "beyond twice the mesh radii the balls span neighbouring "
+                          "creases of CAD parts more often than noise hurts")
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not np.isfinite(float(v)):
+                raise InputError(f"{f.name} must be a finite number, got {v!r}")
+        for name in ("pca_radius", "vote_radius", "fit_radius", "offset_range", "offset_step",
+                     "half_width", "link_radius", "noise_fit_radius"):
+            if not float(getattr(self, name)) > 0:
+                raise InputError(f"{name} must be positive, got {getattr(self, name)}")
+        if not (0.0 <= self.band_strength <= 1.0 and 0.0 <= self.seed_strength <= 1.0):
+            raise InputError("band_strength and seed_strength must be in [0, 1]")
+        if not 0.0 < self.noise_quantile < 100.0:
+            raise InputError(f"noise_quantile must be in (0, 100), got {self.noise_quantile}")
+        if self.max_scale < 1.0 or self.noise_gain < 0.0:
+            raise InputError("max_scale must be at least 1 and noise_gain not negative")
+        for name in ("min_points", "density_neighbors", "min_fit_points", "noise_rounds",
+                     "noise_centres", "orient_neighbors", "noise_min_points"):
+            v = getattr(self, name)
+            if not isinstance(v, int | np.integer) or v < 0:
+                raise InputError(f"{name} must be a non-negative integer, got {v!r}")
+        if self.noise_rounds < 1 or self.noise_centres < 1 or self.orient_neighbors < 1:
+            raise InputError("noise_rounds, noise_centres and orient_neighbors must be >= 1")
+
+    def why(self) -> dict[str, str]:
+        """Each field's reason."""
+        return {f.name: f.metadata["why"] for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class PointNoise:
+    """Noise level and scale of a cloud (:func:`point_noise`).
+
+    Attributes
+    ----------
+    sigma : float
+        Noise along the normal (cloud units).
+    h : float
+        Median nearest-neighbour spacing as measured.
+    h_c : float
+        The same with the noise's share removed.
+    """
+
+    sigma: float
+    h: float
+    h_c: float
+
+
+@dataclass(frozen=True)
+class PointCreases:
+    """Sharp points of one cloud (see the module conventions); arrays per input point.
+
+    Attributes
+    ----------
+    ridge, ravine : (n,) bool arrays
+        Sharp points on convex and concave creases.
+    strength : (n,) float array
+        The crease measure m₂ (0 … 1).
+    normals : (n, 3) float array
+        Outward PCA unit normals (zero where a ball spans no plane).
+    angle : (n,) float array
+        Exterior crease angle (degrees) of each band point's wedge, 0 elsewhere.
+    distance : (n,) float array
+        Distance to the fitted crease line along the sheet (``h_c``; inf off the band).
+    band : (n,) bool array
+        ``strength > band_strength``.
+    noise : PointNoise
+    scale : float
+        The radii's noise factor.
+    timings : dict
+        Seconds per step.
+    """
+
+    ridge: np.ndarray
+    ravine: np.ndarray
+    strength: np.ndarray
+    normals: np.ndarray
+    angle: np.ndarray
+    distance: np.ndarray
+    band: np.ndarray
+    noise: PointNoise
+    scale: float
+    timings: dict[str, float] = field(default_factory=dict, compare=False)
+
+    @property
+    def sharp(self) -> np.ndarray:
+        """Ridge or ravine."""
+        return self.ridge | self.ravine
+
+
+def check_cloud(P: object, minimum: int = 10) -> np.ndarray:
+    """``P`` as an (n, 3) float64 array, or an :class:`InputError` naming what is wrong."""
+    A = np.asarray(P)
+    if A.ndim != 2 or A.shape[1] != 3:
+        raise InputError(f"points must be an (n, 3) array, got shape {A.shape}")
+    if not np.issubdtype(A.dtype, np.number):
+        raise InputError(f"points must be numbers, got dtype {A.dtype}")
+    A = A.astype(np.float64, copy=False)
+    if not np.isfinite(A).all():
+        raise InputError("points must be finite (NaN or infinity found)")
+    if len(A) < minimum:
+        raise DegenerateInputError(f"{len(A)} points: at least {minimum} are needed")
+    return A
+
+
+def nearest_neighbours(P: np.ndarray, tree: cKDTree) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's distance to its nearest other point and that point's index
+    (coincident copies skipped; distance 0 for a point with more than eight copies)."""
+    dist, nb = tree.query(P, k=min(len(P), 9))
+    first = np.argmax(dist > 0, axis=1)
+    rows = np.arange(len(P))
+    return dist[rows, first], nb[rows, first]
+
+
+def _pca_normals(X: np.ndarray, tree: cKDTree, w: np.ndarray, radius: float,
+                 pairs: np.ndarray | None, collinear: float) -> tuple[np.ndarray, np.ndarray]:
+    """Unoriented PCA normals and votes of :func:`voroskel.robust.creases.pca_votes`
+    without triangles: balls that span no plane get a zero normal and no vote."""
+    return pca_votes(X, _NO_FACES, w, np.zeros_like(X), tree, radius, pairs, collinear)
+
+
+def same_side(normals: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Pairs whose outward normals face the same way (``n_i . n_j > 0``): the facing
+    sheet of a thin wall, often within a ball of a few spacings on CAD parts (measured:
+    walls 1.3 h thick on the PCED model 7038), is left out; either sheet of a crease up
+    to 180 degrees stays in."""
+    return np.einsum("ij,ij->i", normals[i], normals[j]) > 0
+
+
+def _tangents(nrm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit tangents orthogonal to each unit normal."""
+    helper = np.where(np.abs(nrm[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    a = np.cross(nrm, helper)
+    a /= np.maximum(row_norms(a), 1e-300)[:, None]
+    return a, np.cross(nrm, a)
+
+
+def cloud_noise(X: np.ndarray, tree: cKDTree, normals: np.ndarray, nearest: np.ndarray,
+                p: PointCreaseParams) -> tuple[float, float]:
+    """``sigma`` and ``h_c`` (both in units of the scale ``X`` is in) of a cloud whose
+    outward normals are known (see :func:`point_noise`)."""
+    centres = np.flatnonzero(np.any(normals != 0, axis=1) & (nearest >= 0))
+    if len(centres) > p.noise_centres:
+        pick = np.random.default_rng(0).choice(len(centres), size=p.noise_centres,
+                                               replace=False)
+        centres = centres[np.sort(pick)]
+    k = len(centres)
+    if k == 0:
+        return 0.0, 1.0
+    nrm = normals[centres]
+    a, b = _tangents(nrm)
+    # the nearest neighbour's offset in the tangent plane: the noise along the normal,
+    # which lengthens the 3D distance, drops out
+    e = X[nearest[centres]] - X[centres]
+    e -= np.einsum("ij,ij->i", e, nrm)[:, None] * nrm
+    h_c = float(np.median(row_norms(e)))
+    if not h_c > 0:
+        return 0.0, 1.0
+    sub = cKDTree(X[centres])
+    scale, sigma = 1.0, 0.0
+    for _ in range(p.noise_rounds):
+        pairs = sub.sparse_distance_matrix(tree, p.noise_fit_radius * scale,
+                                           output_type="ndarray")
+        row, col = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
+        keep = same_side(normals, centres[row], col)
+        row, col = row[keep], col[keep]
+        D = (X[col] - X[centres[row]]) / scale  # units of the scale: well-conditioned
+        t = np.einsum("ij,ij->i", D, a[row])
+        s = np.einsum("ij,ij->i", D, b[row])
+        z = np.einsum("ij,ij->i", D, nrm[row])
+        rss, count = quadric_residuals(row, t, s, z, k, None, 1e-9)
+        ok = count >= p.noise_min_points
+        if not ok.any():
+            break
+        dof = count[ok] - 6
+        var = rss[ok] / dof * scale * scale
+        k_dof = float(np.median(dof))
+        # the quantile-th percentile of chi2_k / k: 2 P^-1(k/2, q) / k
+        shrink = 2.0 * gammaincinv(k_dof / 2.0, p.noise_quantile / 100.0) / k_dof
+        sigma = float(np.sqrt(np.percentile(var, p.noise_quantile) / shrink))
+        scale = h_c
+    return sigma, h_c
+
+
+def _start(P: np.ndarray, p: PointCreaseParams
+           ) -> tuple[float, np.ndarray, cKDTree, np.ndarray, np.ndarray]:
+    """The median spacing ``h``, ``X = (P - centre) / h`` and its tree, the nearest
+    neighbours, and outward PCA normals at ``pca_radius h``."""
+    tree0 = cKDTree(P)
+    d, nearest = nearest_neighbours(P, tree0)
+    if not (d > 0).any():
+        raise DegenerateInputError("all points coincide")
+    h = float(np.median(d[d > 0]))
+    nearest = np.where(d > 0, nearest, -1)
+    X = (P - P.mean(axis=0)) / h
+    tree = cKDTree(X, balanced_tree=False, compact_nodes=False)
+    _, normals = _pca_normals(X, tree, np.ones(len(X)), p.pca_radius, None, p.collinear)
+    return h, X, tree, nearest, oriented_normals(X, normals, p.orient_neighbors)
+
+
+def point_noise(P: object, params: PointCreaseParams | None = None) -> PointNoise:
+    """Noise along the normal and the noise-corrected median spacing of a cloud.
+
+    ``sigma``: the ``noise_quantile``-th percentile of ``RSS / (N - 6)`` of quadric fits
+    (:func:`voroskel.robust.noise.quadric_residuals`) within ``noise_fit_radius`` over
+    each centre's tangent plane (outward PCA normals; points of the facing sheet of a
+    thin wall left out, :func:`same_side`), divided by the same percentile of
+    ``χ²_k / k`` (pure noise gives back itself), as the mesh estimate does. ``h_c``: the
+    median length of each point's nearest-neighbour offset projected on its tangent
+    plane, free of the noise along the normal. The second round fits at ``h_c``.
+
+    Parameters
+    ----------
+    P : (n, 3) array
+    params : PointCreaseParams, optional
+
+    Returns
+    -------
+    PointNoise
+    """
+    p = params or PointCreaseParams()
+    h, X, tree, nearest, normals = _start(check_cloud(P), p)
+    sigma, h_c = cloud_noise(X, tree, normals, nearest, p)
+    return PointNoise(sigma=sigma * h, h=h, h_c=h_c * h)
+
+
+def oriented_normals(X: np.ndarray, normals: np.ndarray, neighbors: int) -> np.ndarray:
+    """``normals`` flipped to point outward: seeded on the convex hull (each hull point's
+    normal on the side of its facets' outward normals), propagated by
+    :func:`voroskel.points.orient.orientation_signs` (Hoppe's tree, the edge rule)."""
+    n = len(X)
+    on_hull = np.zeros(n, dtype=bool)
+    N = normals.copy()
+    try:
+        hull = ConvexHull(X)
+    except (QhullError, ValueError):  # flat or degenerate clouds: no hull, extreme seeds
+        hull = None
+    if hull is not None:
+        out = np.zeros((n, 3))
+        for c in range(3):
+            for k in range(hull.simplices.shape[1]):
+                out[:, c] += np.bincount(hull.simplices[:, k], hull.equations[:, c],
+                                         minlength=n)
+        on_hull[hull.vertices] = True
+        flip = on_hull & (np.einsum("ij,ij->i", N, out) < 0)
+        N[flip] *= -1.0
+        on_hull &= np.any(N != 0, axis=1)
+    signs, _ = orientation_signs(X, N, on_hull, neighbors=neighbors, rule="edge")
+    return N * signs[:, None]
+
+
+def detect_point_creases(points: object, params: PointCreaseParams | None = None
+                         ) -> PointCreases:
+    """Sharp points of a cloud, typed ridge or ravine (see the module's method).
+
+    Parameters
+    ----------
+    points : (n, 3) array
+        Positions only, n >= 10.
+    params : PointCreaseParams, optional
+
+    Returns
+    -------
+    PointCreases
+        Timings (s) under ``"orientation"`` (spacing, first normals, their orientation),
+        ``"noise"``, ``"normals"``, ``"voting"``, ``"wedge"``, ``"labels"``.
+
+    Raises
+    ------
+    InputError
+        Not an (n, 3) array of finite numbers, or too few distinct points.
+    """
+    p = params or PointCreaseParams()
+    P = check_cloud(points)
+    laps: dict[str, float] = {}
+    t0 = time.perf_counter()
+
+    def lap(name: str) -> None:
+        nonlocal t0
+        now = time.perf_counter()
+        laps[name] = now - t0
+        t0 = now
+
+    n = len(P)
+    h, X, tree, nearest, first = _start(P, p)
+    lap("orientation")
+    sigma, h_c = cloud_noise(X, tree, first, nearest, p)  # in h
+    noise = PointNoise(sigma=sigma * h, h=h, h_c=h_c * h)
+    X = X / h_c  # units of h_c from here on
+    tree = cKDTree(X, balanced_tree=False, compact_nodes=False)
+    scale = float(min(1.0 + p.noise_gain * sigma / h_c, p.max_scale))
+    if p.density_neighbors > 0:
+        dk, _ = tree.query(X, k=min(n, p.density_neighbors + 1))
+        area = dk[:, -1] ** 2
+        w = area / max(float(np.median(area)), 1e-300)
+    else:
+        w = np.ones(n)
+    lap("noise")
+    r_pca, r_vote = p.pca_radius * scale, p.vote_radius * scale
+    wide = max(r_pca, r_vote)
+    pairs = tree.query_pairs(wide, output_type="ndarray")
+
+    def ball(radius: float) -> np.ndarray:
+        return pairs if radius == wide else pairs_within(X, pairs, radius)
+
+    votes, normals = _pca_normals(X, tree, w, r_pca, ball(r_pca), p.collinear)
+    # the side of the first, oriented normals (the same line at another radius)
+    normals *= np.where(np.einsum("ij,ij->i", normals, first) < 0, -1.0, 1.0)[:, None]
+    lap("normals")
+    vp = ball(r_vote)
+    vp = vp[same_side(normals, vp[:, 0], vp[:, 1])]
+    sums = ball_sums(tree, r_vote, np.concatenate([votes, w[:, None] * normals], axis=1), vp)
+    C, mean_normal = sums[:, :6], sums[:, 6:]
+    strength = crease_strength(C)
+    band = strength > p.band_strength
+    bidx = np.flatnonzero(band)
+    frame = crease_frames(C[bidx], mean_normal[bidx], normals[bidx])
+    lap("voting")
+    cp = dataclasses.replace(_MESH, fit_radius=p.fit_radius * scale,
+                             offset_range=p.offset_range * scale, offset_step=p.offset_step,
+                             ridge=p.ridge)
+    fits = _wedge_fits(X, frame, w, tree, bidx, normals, cp)
+    lap("wedge")
+    slope = np.zeros(n)
+    slope[bidx] = fits.slope
+    distance = np.full(n, np.inf)
+    distance[bidx] = np.abs(fits.offset) * np.sqrt(1.0 + fits.slope**2)
+    few = fits.count < p.min_fit_points  # nothing to test: on the crease, as the band says
+    distance[bidx[few]] = 0.0
+    good = few | ((fits.rss_wedge < fits.rss_quadric)
+                  & (fits.rss_quadric > p.planar_rss * fits.weight))
+    sharp = np.zeros(n, dtype=bool)
+    sharp[bidx] = good & (distance[bidx] <= p.half_width)
+    angle = np.zeros(n)
+    angle[bidx] = np.degrees(2.0 * np.arctan(np.abs(fits.slope)))
+    sharp, link = _hysteresis(X, sharp, strength, p)
+    # types: the slope averaged over the sharp neighbours (and the point itself)
+    idx = np.flatnonzero(sharp)
+    avg = link @ slope[idx] + link.T @ slope[idx] + slope[idx]
+    convex = np.zeros(n, dtype=bool)
+    convex[idx] = avg < 0
+    lap("labels")
+    return PointCreases(ridge=sharp & convex, ravine=sharp & ~convex, strength=strength,
+                        normals=normals, angle=angle, distance=distance, band=band,
+                        noise=noise, scale=scale, timings=laps)
+
+
+def _wedge_fits(X: np.ndarray, frame: np.ndarray, w: np.ndarray, tree: cKDTree,
+                centres: np.ndarray, normals: np.ndarray, params: CreaseParams) -> WedgeFits:
+    """:func:`voroskel.robust.creases.wedge_fits` over the points on the centre's side
+    (:func:`same_side`; the fit itself is :func:`voroskel.robust.creases.fit_wedges`)."""
+    k = len(centres)
+    if k == 0:
+        return wedge_fits(X, frame, w, tree, centres, params)
+    pairs = cKDTree(X[centres]).sparse_distance_matrix(tree, params.fit_radius,
+                                                       output_type="ndarray")
+    row, col = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
+    keep = same_side(normals, centres[row], col)
+    row, col = row[keep], col[keep]
+    d = X[col] - X[centres[row]]
+    s, t, z = (np.einsum("ij,ij->i", d, frame[row, :, c]) for c in range(3))
+    return fit_wedges(row, t, s, z, w[col], k, params)
+
+
+def _hysteresis(X: np.ndarray, sharp: np.ndarray, strength: np.ndarray,
+                p: PointCreaseParams) -> tuple[np.ndarray, sp.coo_matrix]:
+    """Sharp points in pieces (linked within ``link_radius``) that reach ``seed_strength``
+    and hold ``min_points`` points; and the kept points' link matrix (upper, pairs once)."""
+    idx = np.flatnonzero(sharp)
+    k = len(idx)
+    pairs = cKDTree(X[idx]).query_pairs(p.link_radius, output_type="ndarray") if k > 1 \
+        else np.zeros((0, 2), dtype=np.int64)
+    A = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(k, k))
+    _, label = connected_components(A, directed=False)
+    size = np.bincount(label, minlength=label.max() + 1 if k else 0)
+    seeded = np.zeros(len(size), dtype=bool)
+    seeded[label[strength[idx] > p.seed_strength]] = True
+    keep = seeded[label] & (size[label] >= p.min_points)
+    out = np.zeros(len(X), dtype=bool)
+    out[idx[keep]] = True
+    # the link among the kept points, re-indexed
+    new = np.cumsum(keep) - 1
+    both = keep[pairs[:, 0]] & keep[pairs[:, 1]]
+    m = int(keep.sum())
+    link = sp.coo_matrix((np.ones(int(both.sum())), (new[pairs[both, 0]], new[pairs[both, 1]])),
+                         shape=(m, m))
+    return out, link
+
+
+__all__ = ["PointCreaseParams", "PointCreases", "PointNoise", "check_cloud", "cloud_noise",
+           "detect_point_creases", "nearest_neighbours", "oriented_normals", "point_noise",
+           "same_side"]
