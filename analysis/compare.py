@@ -9,6 +9,12 @@ not replace a full report without ``--force``. It writes ``comparison.md`` (tabl
 plots), ``results.csv`` and ``results.json`` (one row per shape, condition, noise
 level, seed and method) and the PNG plots.
 
+The **point-cloud part** (:mod:`analysis.compare_points`; ``--part points`` runs it
+alone, ``--points DIR`` or ``$VOROSKEL_POINTS`` names the PCED benchmark folder) runs
+the same noise sweep on point clouds sampled from the analytic shapes and scores
+voroskel and our point detectors on the PCEDNet ABC benchmark against the published
+methods' stored labels; its section closes ``comparison.md``.
+
 Protocol
 --------
 * **Shapes and truth**: :mod:`voroskel.datasets.truth` (analytic shapes whose ridges are known
@@ -381,6 +387,15 @@ def main(argv: list[str] | None = None) -> int:
                         "with --quick)")
     p.add_argument("--tol", type=float, default=TOL,
                    help=f"matching tolerance in average edge lengths (default: {TOL:g})")
+    penv = os.environ.get("VOROSKEL_POINTS")
+    p.add_argument("--points", default=penv,
+                   help="folder of the PCED point benchmark (default: $VOROSKEL_POINTS, "
+                        f"{'now ' + penv if penv else 'not set'}); without it the point "
+                        "part runs the sampled analytic shapes only")
+    p.add_argument("--part", choices=("all", "meshes", "points"), default="all",
+                   help="run the mesh part, the point-cloud part or both (default: all); "
+                        "one part alone keeps the other's stored results in OUT and "
+                        "rewrites comparison.md from both")
     p.add_argument("--rewrite", action="store_true",
                    help="only rewrite the report and plots from OUT/results.json "
                         "(default: off)")
@@ -424,7 +439,35 @@ def main(argv: list[str] | None = None) -> int:
               f"({why}) does not replace it: give another --out, or --force",
               file=sys.stderr)
         return 2
-    run(out, data, a.quick, sigmas, a.seeds, a.tol, log=lambda s: print(s, flush=True))
+    points = Path(a.points) if a.points and not a.quick else None
+    if points is not None and not points.is_dir():
+        print(f"analysis.compare: error: point benchmark folder {points} does not exist",
+              file=sys.stderr)
+        return 2
+    log = lambda s: print(s, flush=True)  # noqa: E731
+    seeds = a.seeds if a.seeds is not None else (QUICK_SEEDS if a.quick else SEEDS)
+    psigmas = sigmas or (QUICK_SIGMAS if a.quick else SIGMAS)
+    if a.part in ("all", "points"):
+        from analysis import compare_points
+
+        try:
+            compare_points.run(out, points, a.quick, psigmas, seeds, a.tol, log=log)
+        except voroskel.InputError as exc:
+            print(f"analysis.compare: error: {exc}", file=sys.stderr)
+            return 2
+    if a.part in ("all", "meshes"):
+        run(out, data, a.quick, sigmas, a.seeds, a.tol, log=log)
+    else:
+        from analysis import report
+
+        try:
+            results = json.loads((out / "results.json").read_text())
+        except (OSError, ValueError):
+            print(f"wrote the point part to {out}; no mesh results.json there, so no "
+                  "comparison.md", flush=True)
+            return 0
+        report.write_all(results, out)
+        print(f"rewrote {out / 'comparison.md'} with the point part", flush=True)
     return 0
 
 

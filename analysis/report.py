@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from analysis import compare_points
 from analysis.provenance import git_commit
 from voroskel.mesh import atomic_write
 
@@ -486,3 +487,6 @@ def write_all(results: dict[str, Any], out: Path) -> None:
         plot_f1(results, out / name, key, title, tuned)
     with atomic_write(out / "comparison.md", "w") as fh:
         fh.write(markdown(results))
+        points = compare_points.load(out)  # the point part, when this folder has one
+        if points is not None:
+            fh.write("\n" + compare_points.markdown(points, out))
