@@ -1,4 +1,4 @@
-"""``voroskel batch``: the whole method on every mesh of a folder, in parallel.
+"""``voroskel batch``: the whole method on every mesh and point cloud of a folder, in parallel.
 
 Every ``.obj``, ``.off``, ``.ply`` and ``.stl`` file (and ``.gltf``, ``.glb``, ``.3mf``
 scenes, read with trimesh: :data:`voroskel.mesh.read.SUPPORTED_SUFFIXES`; suffix in any
@@ -11,6 +11,15 @@ task runs :func:`voroskel.extract` and :func:`voroskel.write_outputs` into
 e.g. ``a.obj`` and ``a.off``, their folders keep the suffix: ``a_obj/``, ``a_off/``).
 With ``--vtp`` each result also holds its VTK XML PolyData files
 (:data:`voroskel.output.VTP_FILES`).
+
+Point clouds are found beside the meshes: every ``.xyz``, ``.pts`` and ``.npy`` file,
+and a ``.ply`` whose header has no faces (:func:`voroskel.cloud.is_point_cloud_file`).
+Each runs :func:`voroskel.cloud.extract_cloud` (``--use-normals`` passed on) and
+:func:`voroskel.output.write_cloud_outputs` into its folder, with the same reruns,
+refusals and failure rows as a mesh; its parameters are the batch's with
+``subdivide`` 0 (a cloud is never subdivided), and a finished cloud result is one of
+the same cloud parameters and ``--use-normals`` as well. ``--vtp`` is not written for
+clouds (said once).
 
 A rerun does only what is left: a mesh whose output folder already holds a finished
 result (every output its ``summary.json`` lists is there) of the same parameters, the
@@ -33,12 +42,17 @@ need voroskel installed). A failing mesh never stops the batch: its row of
 ``subdivision_rounds``, ``ridge_edges``, ``ravine_edges``, ``seconds`` (wall time of
 the task, reading to writing; for a skipped mesh, that of the run that made its result
 when the earlier summary has it), ``warnings`` (how many warnings the run gave: repairs
-of the mesh such as flipped or removed triangles, ...) and ``first_warning``. Rows are
+of the mesh such as flipped or removed triangles, ...), ``first_warning``, then
+``kind`` (``mesh`` or ``point cloud``, from the file, failed rows too) and the point
+clouds' counts (empty for a mesh): ``points`` (input rows), ``ridge_points``,
+``ravine_points``, ``ridge_polylines``, ``ravine_polylines``. A cloud's
+``ridge_edges`` / ``ravine_edges`` are those of its Cocone reconstruction (what its
+``ridges.ply`` holds); its ``vertices`` and ``subdivision_rounds`` stay empty. Rows are
 in file order; the rows of an earlier run are kept for the files this run did not
 produce a row for.
 
-Exit status of the command: 0 when every mesh succeeded or was skipped, 1 when some
-failed, 2 when the folder is missing or holds no mesh.
+Exit status of the command: 0 when every input succeeded or was skipped, 1 when some
+failed, 2 when the folder is missing or holds no mesh or point cloud.
 """
 
 from __future__ import annotations
@@ -46,6 +60,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
+import dataclasses
 import io
 import json
 import os
@@ -65,8 +80,15 @@ from voroskel.mesh.write import atomic_write
 from voroskel.params import Params
 
 SUMMARY_NAME = "batch_summary.csv"
+# the cloud columns come last: the mesh columns keep their places for readers by position
+CLOUD_COLUMNS = ("points", "ridge_points", "ravine_points", "ridge_polylines",
+                 "ravine_polylines")
 COLUMNS = ("file", "status", "error", "vertices", "subdivision_rounds", "ridge_edges",
-           "ravine_edges", "seconds", "warnings", "first_warning")
+           "ravine_edges", "seconds", "warnings", "first_warning", "kind", *CLOUD_COLUMNS)
+#: The ``kind`` column.
+MESH, CLOUD = "mesh", "point cloud"
+#: Point-cloud suffixes batch looks for besides the meshes' (a ``.ply`` is either).
+CLOUD_SUFFIXES = (".xyz", ".pts", ".npy")
 
 #: ``progress(done, total, failed, elapsed_seconds, row)``, called after each mesh.
 BatchProgress = Callable[[int, int, int, float, dict[str, Any]], None]
@@ -111,10 +133,21 @@ def is_result_folder(folder: Path) -> bool:
     return result_files(folder) is not None
 
 
+def input_kind(path: str | os.PathLike[str]) -> str:
+    """:data:`CLOUD` for a point-cloud file (:func:`voroskel.cloud.is_point_cloud_file`:
+    ``.xyz``, ``.pts``, ``.npy``, a PLY without faces), else :data:`MESH`."""
+    from voroskel.cloud import is_point_cloud_file
+
+    return CLOUD if is_point_cloud_file(path) else MESH
+
+
 def find_meshes(folder: str | os.PathLike[str],
                 exclude: str | os.PathLike[str] | None = None,
                 skipped: list[Path] | None = None) -> list[Path]:
-    """Every mesh file under ``folder``, recursively, sorted.
+    """Every mesh and point-cloud file under ``folder``, recursively, sorted.
+
+    Meshes by :data:`voroskel.mesh.read.SUPPORTED_SUFFIXES`, clouds by
+    :data:`CLOUD_SUFFIXES` (and PLYs without faces, which the mesh suffixes find).
 
     The files of a voroskel result (:func:`result_files`: the ``surface.ply``,
     skeletons and polylines of an earlier ``extract``) are outputs, not meshes to
@@ -148,7 +181,7 @@ def find_meshes(folder: str | os.PathLike[str],
         rel = p.relative_to(root)
         if any(part.startswith(".") for part in rel.parts):
             continue
-        if p.suffix.lower() not in SUPPORTED_SUFFIXES or not p.is_file():
+        if p.suffix.lower() not in (*SUPPORTED_SUFFIXES, *CLOUD_SUFFIXES) or not p.is_file():
             continue
         if skip is not None and p.resolve().is_relative_to(skip):
             continue
@@ -187,7 +220,8 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _row_from_summary(summary: dict[str, Any], label: str, status: str) -> dict[str, Any]:
-    """A row of :data:`COLUMNS` from a result's summary (``seconds`` left unknown).
+    """A row of :data:`COLUMNS` from a mesh's or a point cloud's summary (``seconds``
+    left unknown).
 
     Raises
     ------
@@ -196,18 +230,27 @@ def _row_from_summary(summary: dict[str, Any], label: str, status: str) -> dict[
     """
     row: dict[str, Any] = dict.fromkeys(COLUMNS)
     warnings = summary.get("warnings") or []
-    row.update(file=label, status=status, error="", vertices=summary["mesh"]["vertices"],
+    row.update(file=label, status=status, error="", warnings=len(warnings),
+               first_warning=" ".join(str(warnings[0]).split()) if warnings else "")
+    if summary.get("input_kind") == CLOUD:
+        counts = summary["counts"]
+        # the Cocone surface's feature edges, when the mesh pipeline ran on it
+        features = summary.get("reconstruction", {}).get("features") or {}
+        row.update(kind=CLOUD, **{k: counts[k] for k in CLOUD_COLUMNS},
+                   ridge_edges=features.get("ridge_edges", 0),
+                   ravine_edges=features.get("ravine_edges", 0))
+        return row
+    row.update(kind=MESH, vertices=summary["mesh"]["vertices"],
                subdivision_rounds=summary["mesh"]["subdivision_rounds"],
                ridge_edges=summary["features"]["ridge_edges"],
-               ravine_edges=summary["features"]["ravine_edges"],
-               warnings=len(warnings),
-               first_warning=" ".join(str(warnings[0]).split()) if warnings else "")
+               ravine_edges=summary["features"]["ravine_edges"])
     return row
 
 
 def process_mesh(path: str, outdir: str, params: Params, force: bool = False,
-                 label: str | None = None, vtp: bool = False) -> dict[str, Any]:
-    """Extract one mesh and write its outputs; never raises for a bad mesh.
+                 label: str | None = None, vtp: bool = False,
+                 use_normals: bool = False) -> dict[str, Any]:
+    """Extract one mesh or point cloud and write its outputs; never raises for a bad input.
 
     The task function of the worker processes and of Dask (importable at module level).
 
@@ -223,24 +266,36 @@ def process_mesh(path: str, outdir: str, params: Params, force: bool = False,
     label : str, optional
         The ``file`` column (default: ``path``).
     vtp : bool
-        Also write the VTP files (:func:`voroskel.output.write_outputs`).
+        Also write the VTP files (:func:`voroskel.output.write_outputs`; meshes only).
+    use_normals : bool
+        Point clouds: orient by the normals stored in the file
+        (:func:`voroskel.cloud.extract_cloud`); ignored for a mesh.
 
     Returns
     -------
     dict
         A row of :data:`COLUMNS`: ``status`` is ``'ok'`` or ``'failed'`` with ``error``
-        the one-line reason; the counts are None for a failed mesh.
+        the one-line reason; the counts are None for a failed input.
     """
-    from voroskel.output import write_outputs
-    from voroskel.pipeline import extract
-
     t0 = time.perf_counter()
     row: dict[str, Any] = dict.fromkeys(COLUMNS)
     row.update(file=label or path, status="failed", error="")
     try:
-        result = extract(path, params)
-        write_outputs(result, outdir, force=force, inputs=(path,), vtp=vtp)
-        row = _row_from_summary(result.summary(), label or path, "ok")
+        kind = row["kind"] = input_kind(path)
+        if kind == CLOUD:
+            from voroskel.cloud import extract_cloud
+            from voroskel.output import write_cloud_outputs
+
+            cloud = extract_cloud(path, params, use_normals=use_normals)
+            write_cloud_outputs(cloud, outdir, force=force, inputs=(path,))
+            row = _row_from_summary(cloud.summary(), label or path, "ok")
+        else:
+            from voroskel.output import write_outputs
+            from voroskel.pipeline import extract
+
+            result = extract(path, params)
+            write_outputs(result, outdir, force=force, inputs=(path,), vtp=vtp)
+            row = _row_from_summary(result.summary(), label or path, "ok")
     except MemoryError:
         row["error"] = "out of memory"
     except Exception as exc:
@@ -254,21 +309,26 @@ EMPTY, FINISHED, OTHER = "empty", "finished", "other"
 
 
 def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
-                 params: Params, vtp: bool = False
+                 params: Params, vtp: bool = False, use_normals: bool = False
                  ) -> tuple[str, str, dict[str, Any] | None]:
-    """What the output folder of ``mesh`` holds, for a rerun.
+    """What the output folder of ``mesh`` (a mesh or a point cloud) holds, for a rerun.
 
     Parameters
     ----------
     outdir : path-like
-        The mesh's output folder.
+        The input's output folder.
     mesh : path-like
-        The input file.
+        The input file; a point cloud (:func:`input_kind`) is compared with a cloud
+        result: its outputs (:data:`voroskel.output.CLOUD_FILES`), ``params`` with
+        ``subdivide`` 0, the default :class:`voroskel.cloud.CloudParams` and
+        ``use_normals``.
     params : Params
         The parameters of this run.
     vtp : bool
-        This run writes the VTP files: a result without them is not finished for it
-        (one with them is finished for a run without).
+        This run writes the VTP files: a mesh result without them is not finished for it
+        (one with them is finished for a run without). Clouds have none.
+    use_normals : bool
+        This run's ``--use-normals`` (clouds only).
 
     Returns
     -------
@@ -281,10 +341,11 @@ def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
     summary : dict or None
         For :data:`FINISHED`, the result's summary.
     """
-    from voroskel.output import VTP_FILES, output_files
+    from voroskel.output import VTP_FILES
 
     out, src = Path(outdir), Path(mesh)
-    present = [n for n in output_files(vtp=True) if (out / n).exists()]
+    cloud = input_kind(src) == CLOUD
+    present = [n for n in _output_names(cloud) if (out / n).exists()]
     if not present:
         return EMPTY, "", None
     summary = _read_summary_json(out)
@@ -296,7 +357,10 @@ def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
     missing = [n for n in listed if not (out / n).exists()]
     if missing:
         return OTHER, f"holds an unfinished result (no {', '.join(missing)})", None
-    if vtp and not set(VTP_FILES) <= set(listed):
+    if (summary.get("input_kind") == CLOUD) != cloud:
+        theirs_kind, mine = (MESH, CLOUD) if cloud else (CLOUD, MESH)
+        return OTHER, f"holds the result of a {theirs_kind}, not of this {mine}", None
+    if vtp and not cloud and not set(VTP_FILES) <= set(listed):
         return OTHER, "holds a result written without --vtp (no VTP files)", None
     made_by = summary.get("voroskel_version")
     if made_by != __version__:
@@ -305,6 +369,11 @@ def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
         theirs = Params.from_dict(summary["params"])
     except (KeyError, TypeError, AttributeError, InputError):
         return OTHER, "holds a result whose parameters cannot be read", None
+    if cloud:
+        why = _other_cloud_settings(summary, use_normals)
+        if why:
+            return OTHER, why, None
+        params = params.replace(subdivide=0)  # as extract_cloud runs it
     if theirs != params:
         a, b = theirs.to_flat(), params.to_flat()
         diff = [f"{k} {a[k]!r} there, {b[k]!r} now" for k in a if a[k] != b[k]]
@@ -314,6 +383,30 @@ def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
     if reason:
         return OTHER, reason, None
     return FINISHED, "", summary
+
+
+def _output_names(cloud: bool) -> tuple[str, ...]:
+    """The files that count as outputs in the folder of a mesh (every mesh output, VTP
+    included) or of a point cloud (those and :data:`voroskel.output.CLOUD_FILES`)."""
+    from voroskel.output import CLOUD_FILES, output_files
+
+    names = output_files(vtp=True)
+    return tuple(dict.fromkeys((*CLOUD_FILES, *names))) if cloud else names
+
+
+def _other_cloud_settings(summary: dict[str, Any], use_normals: bool) -> str:
+    """Why a cloud result's own settings (cloud parameters, ``--use-normals``) are not
+    this run's; ``''`` if they are."""
+    from voroskel.cloud import CloudParams
+
+    # through JSON, as the summary holds them (tuples become lists)
+    mine = json.loads(json.dumps(dataclasses.asdict(CloudParams())))
+    if summary.get("cloud_params") != mine:
+        return "holds a result of other point-cloud parameters"
+    if bool(summary.get("use_normals")) != use_normals:
+        return (f"holds a result made {'without' if use_normals else 'with'} "
+                "--use-normals")
+    return ""
 
 
 def _other_input(recorded: Any, mesh: Path, made: float) -> str:
@@ -358,7 +451,8 @@ def _failed(label: str, exc: BaseException) -> dict[str, Any]:
 
 
 def _run_local(tasks: list[tuple[str, str, str]], params: Params, force: bool,
-               jobs: int, vtp: bool = False) -> Iterable[tuple[int, dict[str, Any]]]:
+               jobs: int, vtp: bool = False, use_normals: bool = False
+               ) -> Iterable[tuple[int, dict[str, Any]]]:
     import multiprocessing
     from concurrent.futures import as_completed
 
@@ -367,7 +461,7 @@ def _run_local(tasks: list[tuple[str, str, str]], params: Params, force: bool,
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_ignore_sigint)
     try:
-        futures = {pool.submit(process_mesh, p, o, params, force, lab, vtp): i
+        futures = {pool.submit(process_mesh, p, o, params, force, lab, vtp, use_normals): i
                    for i, (p, o, lab) in enumerate(tasks)}
         for fut in as_completed(futures):
             i = futures[fut]
@@ -394,14 +488,13 @@ def _finished_row(outdir: Path, label: str, since: float) -> dict[str, Any] | No
         return None
 
 
-def _remove_unfinished(outdir: Path) -> None:
+def _remove_unfinished(outdir: Path, cloud: bool = False) -> None:
     """Remove the output files of an unfinished result (no ``summary.json``) that this
-    run wrote into ``outdir``, a folder that held no outputs when it started."""
-    from voroskel.output import output_files
-
+    run wrote into ``outdir``, a folder that held no outputs when it started (of a
+    mesh, or with ``cloud`` of a point cloud: :func:`_output_names`)."""
     if (outdir / "summary.json").exists():
         return
-    for name in output_files(vtp=True):
+    for name in _output_names(cloud):
         with contextlib.suppress(OSError):
             (outdir / name).unlink()
 
@@ -429,7 +522,8 @@ def _stop(pool: ProcessPoolExecutor) -> None:
 
 
 def _run_dask(tasks: list[tuple[str, str, str]], params: Params, force: bool,
-              scheduler: Any, vtp: bool = False) -> Iterable[tuple[int, dict[str, Any]]]:
+              scheduler: Any, vtp: bool = False, use_normals: bool = False
+              ) -> Iterable[tuple[int, dict[str, Any]]]:
     try:
         import distributed
     except ImportError:
@@ -442,7 +536,8 @@ def _run_dask(tasks: list[tuple[str, str, str]], params: Params, force: bool,
         raise InputError(f"cannot connect to the Dask scheduler {scheduler}: "
                          f"{_one_line(exc)}") from None
     try:
-        futures = [client.submit(process_mesh, p, o, params, force, lab, vtp, pure=False)
+        futures = [client.submit(process_mesh, p, o, params, force, lab, vtp, use_normals,
+                                 pure=False)
                    for p, o, lab in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in distributed.as_completed(futures):
@@ -505,7 +600,8 @@ def _skipped_row(summary: dict[str, Any], label: str,
         row = _row_from_summary(summary, label, "skipped")
     except (KeyError, TypeError, AttributeError):  # a summary without the counts
         row = dict.fromkeys(COLUMNS)
-        row.update(file=label, status="skipped", error="")
+        row.update(file=label, status="skipped", error="",
+                   kind=CLOUD if summary.get("input_kind") == CLOUD else MESH)
     if earlier and earlier.get("status") in ("ok", "skipped") and earlier.get("seconds"):
         row["seconds"] = earlier["seconds"]
     return row
@@ -521,8 +617,10 @@ def run_batch(
     force: bool = False,
     warn: Callable[[str], None] | None = None,
     vtp: bool = False,
+    use_normals: bool = False,
 ) -> list[dict[str, Any]]:
-    """Run the method on every mesh of ``folder`` and write ``batch_summary.csv``.
+    """Run the method on every mesh and point cloud of ``folder`` and write
+    ``batch_summary.csv``.
 
     A mesh whose output folder holds a finished result of the same parameters, version
     and input (:func:`result_state`) is skipped; one whose folder holds other outputs
@@ -552,7 +650,11 @@ def run_batch(
     warn : callable, optional
         Gets one line for every folder whose result's files were left out as inputs.
     vtp : bool
-        Also write each mesh's VTP files (:data:`voroskel.output.VTP_FILES`).
+        Also write each mesh's VTP files (:data:`voroskel.output.VTP_FILES`; point
+        clouds have none: ``warn`` says so once).
+    use_normals : bool
+        Point clouds: orient by the normals stored in their files
+        (:func:`voroskel.cloud.extract_cloud`); meshes ignore it.
 
     Returns
     -------
@@ -574,10 +676,14 @@ def run_batch(
             warn(f"skipped the files of the voroskel result in {d} (those its summary.json "
                  "lists as outputs): they are not meshes to process")
     if not files:
-        raise InputError(f"{root}: no mesh files ({', '.join(SUPPORTED_SUFFIXES)}) found")
+        raise InputError(f"{root}: no mesh files ({', '.join(SUPPORTED_SUFFIXES)}) or point "
+                         f"clouds ({', '.join(CLOUD_SUFFIXES)}, .ply without faces) found")
     if jobs is not None and jobs < 1:
         raise InputError(f"--jobs must be at least 1, got {jobs}")
     out.mkdir(parents=True, exist_ok=True)
+    if vtp and warn and any(input_kind(f) == CLOUD for f in files):
+        warn("--vtp is not written for point clouds yet: their folders hold the cloud "
+             "outputs only")
     dirs = output_dirs(files, root, out)
     tasks = [(str(f), str(d), f.relative_to(root).as_posix())
              for f, d in zip(files, dirs, strict=True)]
@@ -585,22 +691,23 @@ def run_batch(
     rows: list[dict[str, Any] | None] = [None] * len(tasks)
     todo: list[int] = []
     for i, (f, d, label) in enumerate(tasks):
-        state, reason, summary = (EMPTY, "", None) if force else result_state(d, f, params, vtp)
+        state, reason, summary = ((EMPTY, "", None) if force
+                                  else result_state(d, f, params, vtp, use_normals))
         if state == FINISHED and summary is not None:
             rows[i] = _skipped_row(summary, label, earlier.get(label))
         elif state == OTHER:  # refused now rather than after computing it
             rows[i] = dict.fromkeys(COLUMNS)
-            rows[i].update(file=label, status="failed",
+            rows[i].update(file=label, status="failed", kind=input_kind(f),
                            error=f"{d}: {reason}; use --force to replace it")
         else:
             todo.append(i)
     if todo:
         run = [tasks[i] for i in todo]
         if scheduler is not None:
-            stream = _run_dask(run, params, force, scheduler, vtp)
+            stream = _run_dask(run, params, force, scheduler, vtp, use_normals)
         else:
             stream = _run_local(run, params, force, min(jobs or os.cpu_count() or 1, len(run)),
-                                vtp)
+                                vtp, use_normals)
         started = time.time()
         t0 = time.perf_counter()
         done = failed = 0
@@ -629,7 +736,7 @@ def run_batch(
             # summary.json, which a rerun would refuse
             unfinished = [i for i in todo if rows[i] is None and not force]
             for i in unfinished:
-                _remove_unfinished(Path(tasks[i][1]))
+                _remove_unfinished(Path(tasks[i][1]), input_kind(tasks[i][0]) == CLOUD)
             write_summary(_merged(rows, tasks, earlier, [tasks[i][2] for i in unfinished]),
                           out / SUMMARY_NAME)
             for i in todo:
@@ -641,7 +748,7 @@ def run_batch(
 
 
 def run_batch_command(args: argparse.Namespace) -> int:
-    """``voroskel batch``: returns 0 if every mesh succeeded or was skipped, else 1."""
+    """``voroskel batch``: returns 0 if every input succeeded or was skipped, else 1."""
     from voroskel.cli import progress as display
 
     params = Params.from_namespace(args)
@@ -650,7 +757,7 @@ def run_batch_command(args: argparse.Namespace) -> int:
         rows = run_batch(args.folder, args.output, params, jobs=args.jobs,
                          scheduler=args.scheduler, progress=bar, force=args.force,
                          warn=lambda m: print(f"voroskel: {m}", file=sys.stderr),
-                         vtp=args.vtp)
+                         vtp=args.vtp, use_normals=args.use_normals)
     finally:
         if bar is not None:
             bar.close()
@@ -661,7 +768,12 @@ def run_batch_command(args: argparse.Namespace) -> int:
     if args.quiet:  # errors only: the failures above, the rest is in the summary
         return 1 if count["failed"] else 0
     warned = sum(1 for r in rows if r.get("warnings") not in (None, "", 0, "0"))
-    line = f"{counted(len(rows), 'mesh', 'meshes')}: {count['ok']} ok"
+    clouds = sum(r.get("kind") == CLOUD for r in rows)
+    line = counted(len(rows), "mesh", "meshes")
+    if clouds:  # a folder of meshes keeps its line
+        line = (f"{counted(len(rows), 'input')} ({counted(len(rows) - clouds, 'mesh', 'meshes')}"
+                f", {counted(clouds, 'point cloud')})")
+    line += f": {count['ok']} ok"
     if count["skipped"]:
         line += f", {count['skipped']} skipped (finished by an earlier run)"
     line += f", {count['failed']} failed"
@@ -674,18 +786,20 @@ def run_batch_command(args: argparse.Namespace) -> int:
 def register(sub: Any) -> None:
     """Add the ``batch`` command to the subparsers of ``voroskel``."""
     p = sub.add_parser(
-        "batch", help="run the method on every mesh of a folder, in parallel",
+        "batch", help="run the method on every mesh and point cloud of a folder, in parallel",
         description="Run the whole method on every .obj/.off/.ply/.stl (and, with the "
-        "'scenes' extra, .gltf/.glb/.3mf) file under DIR "
+        "'scenes' extra, .gltf/.glb/.3mf) file and every point cloud (.xyz/.pts/.npy, .ply "
+        "without faces) under DIR "
         "(recursively; hidden files skipped) in parallel worker processes, writing each "
-        "mesh's outputs to OUTDIR/<relative path without suffix>/ and one row per mesh "
+        "input's outputs to OUTDIR/<relative path without suffix>/ and one row per input "
         f"to OUTDIR/{SUMMARY_NAME}. A failing mesh is reported and the batch goes on. "
         "A rerun skips the meshes whose folder holds a finished result of the same "
         "parameters and input (after a Ctrl-C it does only what is left); --force "
         "recomputes them. Exit status: 0 all ok or skipped, 1 some failed, 2 DIR missing "
         "or without meshes.",
     )
-    p.add_argument("folder", metavar="DIR", help="folder of meshes (searched recursively)")
+    p.add_argument("folder", metavar="DIR",
+                   help="folder of meshes and point clouds (searched recursively)")
     p.add_argument("-o", "--output", metavar="OUTDIR", required=True,
                    help="output folder (created if missing)")
     p.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
@@ -693,6 +807,9 @@ def register(sub: Any) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on the Dask distributed cluster of this scheduler "
                    "(e.g. tcp://host:8786) instead of local processes")
+    p.add_argument("--use-normals", action="store_true",
+                   help="point clouds: orient the normals by the normals stored in each "
+                   "file (as extract --use-normals); meshes ignore it")
     add_output_options(p)
     add_common_options(p)
     p.set_defaults(func=run_batch_command)

@@ -13,6 +13,15 @@ names the line colours, and the background (``--background``) is a blue as far f
 the white ridges as from the black ravines. Without a display (Linux without X or
 Wayland) the window is refused in one line that points to ``--screenshot``.
 
+Point clouds (:mod:`voroskel.cloud`): ``voroskel view CLOUD`` runs the cloud path on a
+point-cloud file (:func:`voroskel.cloud.is_point_cloud_file`; ``--use-normals`` as for
+extract) and ``voroskel view OUTDIR`` reads a folder whose ``summary.json`` says
+``input_kind: point cloud``. The scene is the points, ridge points in the ridge colour,
+ravine points in the ravine colour and the rest grey, with the ridge and ravine
+polylines; ``--poles`` (a check box in the window) adds the inner and outer pole
+clouds. The camera, ``--screenshot``, ``--views``, the legend and the background are
+the meshes'; the front is the stored convention (a cloud has no faces to find its own).
+
 pyvista is an optional dependency (``pip install '.[viewer]' in the voroskel checkout``).
 """
 
@@ -35,6 +44,7 @@ from voroskel.mesh.properties import SIDES
 from voroskel.params import PARAM_FIELDS, Params
 
 if TYPE_CHECKING:  # the command line registers `view` without loading the pipeline
+    from voroskel.cloud import CloudResult
     from voroskel.result import Result
 
 RIDGE_COLOR = "white"
@@ -45,6 +55,9 @@ BACKGROUND_COLOR = "#5a7898"
 SURFACE_COLOR = "#b8ab99"
 INNER_COLOR = "#6fa8dc"
 OUTER_COLOR = "#e69138"
+#: The points of a cloud that are neither ridge nor ravine points: a mid grey, apart
+#: from the white ridges, the black ravines and the blue background.
+POINT_COLOR = "#a0a0a0"
 
 
 @dataclass
@@ -149,6 +162,131 @@ def from_outdir(outdir: str | Path) -> ViewData:
 
     res = read_outputs(outdir)
     return _view_data(res["surface"], res, res["summary"])
+
+
+@dataclass
+class CloudViewData:
+    """A point cloud's labelled points, polylines and pole clouds, as arrays.
+
+    Attributes
+    ----------
+    V : (n, 3) float array
+        The points, in input order.
+    ridge, ravine : (n,) bool arrays
+        The ridge and ravine points.
+    normals : (n, 3) float array
+        Estimated outward normals (zero where unknown).
+    ridges, ravines : (k, 3) float array and list of int arrays
+        Each: the polylines' vertices and the polylines as chains of indices into them.
+    inner_poles, outer_poles : (j, 3) float arrays
+        The defined poles.
+    """
+
+    V: np.ndarray
+    ridge: np.ndarray
+    ravine: np.ndarray
+    normals: np.ndarray
+    ridges: tuple[np.ndarray, list[np.ndarray]]
+    ravines: tuple[np.ndarray, list[np.ndarray]]
+    inner_poles: np.ndarray
+    outer_poles: np.ndarray
+    #: No faces: the camera takes the stored front convention (:func:`camera_direction`).
+    F: None = None
+
+
+def from_cloud_result(cloud: CloudResult) -> CloudViewData:
+    """Viewer data from a :class:`voroskel.cloud.CloudResult`."""
+    poles = cloud.oriented.poles
+    P = cloud.points
+    return CloudViewData(P, cloud.ridge.astype(bool), cloud.ravine.astype(bool),
+                         cloud.normals, (P, list(cloud.ridges)), (P, list(cloud.ravines)),
+                         poles.inner[poles.inner_valid], poles.outer[poles.outer_valid])
+
+
+def is_cloud_outdir(outdir: str | Path) -> bool:
+    """Whether ``outdir``'s ``summary.json`` is a point cloud's (``input_kind``)."""
+    import json
+
+    try:
+        summary = json.loads((Path(outdir) / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(summary, dict) and summary.get("input_kind") == "point cloud"
+
+
+def from_cloud_outdir(outdir: str | Path) -> CloudViewData:
+    """Viewer data from a folder written by :func:`voroskel.output.write_cloud_outputs`.
+
+    Raises
+    ------
+    InputError
+        If a file of the result is missing or unreadable.
+    """
+    from voroskel.mesh.read import read_ply_elements
+    from voroskel.mesh.write import read_polylines_obj
+
+    out = Path(outdir)
+    try:
+        v = read_ply_elements(out / "points.ply")["vertex"]
+        V = np.stack([np.asarray(v[c], dtype=np.float64) for c in "xyz"], axis=1)
+        normals = np.stack([np.asarray(v[c], dtype=np.float64) for c in ("nx", "ny", "nz")],
+                           axis=1)
+        lines = {k: read_polylines_obj(out / f"{k}.obj") for k in ("ridges", "ravines")}
+        poles = {}
+        for side in SIDES:
+            pole = read_ply_elements(out / f"{side}_poles.ply").get("vertex", {})
+            poles[side] = (np.stack([np.asarray(pole[c], dtype=np.float64) for c in "xyz"], 1)
+                           if pole else np.zeros((0, 3)))
+        return CloudViewData(V, np.asarray(v["ridge"]) > 0, np.asarray(v["ravine"]) > 0,
+                             normals, lines["ridges"], lines["ravines"], poles["inner"],
+                             poles["outer"])
+    except (OSError, KeyError, ValueError, IndexError) as exc:
+        raise InputError(f"{out}: not a complete point-cloud folder written by voroskel "
+                         f"extract ({type(exc).__name__}: {exc})") from None
+
+
+def _polylines(pv: Any, V: np.ndarray, chains: list[np.ndarray]) -> Any:
+    """The polylines of index ``chains`` into ``V`` as one PolyData of line cells."""
+    cells = np.concatenate([np.r_[len(c), c] for c in chains]) if chains else []
+    return pv.PolyData(V, lines=np.asarray(cells, dtype=np.int64))
+
+
+def build_cloud_scene(data: CloudViewData, plotter: Any, show_poles: bool = False,
+                      line_width: float = 3.0) -> dict[str, Any]:
+    """Add a cloud's points, polylines and (hidden unless ``show_poles``) pole clouds to
+    a pyvista plotter; returns the actors by name, as :func:`build_scene`."""
+    import pyvista as pv
+
+    diag = float(np.linalg.norm(np.ptp(data.V, axis=0)))
+    plain = ~(data.ridge | data.ravine)
+    actors: dict[str, Any] = {"bounds": pv.PolyData(data.V).bounds}
+    size = max(2.0, line_width)
+    if plain.any():
+        actors["points"] = plotter.add_mesh(pv.PolyData(data.V[plain]), color=POINT_COLOR,
+                                            point_size=size, render_points_as_spheres=True,
+                                            name="points")
+    # the labelled points drawn a little larger, unlit: their colour is the legend's
+    for mask, (LV, chains), color, key in (
+            (data.ridge, data.ridges, RIDGE_COLOR, "ridges"),
+            (data.ravine, data.ravines, RAVINE_COLOR, "ravines")):
+        if mask.any():
+            actors[f"{key} points"] = plotter.add_mesh(
+                pv.PolyData(data.V[mask]), color=color, point_size=1.5 * size,
+                render_points_as_spheres=True, lighting=False, name=f"{key} points")
+        if chains:
+            actors[key] = plotter.add_mesh(_polylines(pv, LV, chains), color=color,
+                                           line_width=line_width, lighting=False, name=key)
+    centre = data.V.mean(axis=0)
+    for X, color, key in ((data.inner_poles, INNER_COLOR, "inner poles"),
+                          (data.outer_poles, OUTER_COLOR, "outer poles")):
+        # outer poles of nearly flat parts lie far away: show those near the model
+        near = X[np.linalg.norm(X - centre, axis=1) < 1.5 * diag] if len(X) else X
+        if len(near):
+            a = plotter.add_mesh(pv.PolyData(near), color=color, point_size=3,
+                                 render_points_as_spheres=True, name=key)
+            a.SetVisibility(show_poles)
+            actors[key] = a
+    return actors
 
 
 def feature_edges(side: SideData, n_vertices: int, strong: float, weak: float) -> np.ndarray:
@@ -269,11 +407,36 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def _interactive(data: ViewData, title: str, background: Any = BACKGROUND_COLOR,
+def _interactive_cloud(data: CloudViewData, title: str, background: Any,
+                       legend: bool, camera: tuple[np.ndarray, np.ndarray] | None) -> None:
+    """The window of a point cloud: its scene and a check box per pole cloud."""
+    import pyvista as pv
+
+    pl = pv.Plotter(title=title)
+    pl.set_background(background)
+    actors = build_cloud_scene(data, pl)
+    if legend:
+        add_legend(pl, tuple(pl.window_size), background)
+    if camera is not None:
+        frame_camera(pl, data.V, camera[0], camera[1], tuple(pl.window_size))
+    else:
+        pl.reset_camera(bounds=actors["bounds"])
+    for i, key in enumerate(k for k in ("inner poles", "outer poles") if k in actors):
+        pl.add_checkbox_button_widget(lambda on, k=key: actors[k].SetVisibility(on),
+                                      value=False, position=(10, 10 + 45 * i), size=35)
+        pl.add_text(key, position=(55, 15 + 45 * i), font_size=9)
+    pl.show()
+
+
+def _interactive(data: ViewData | CloudViewData, title: str,
+                 background: Any = BACKGROUND_COLOR,
                  legend: bool = True, camera: tuple[np.ndarray, np.ndarray] | None = None
                  ) -> None:
     import pyvista as pv
 
+    if isinstance(data, CloudViewData):
+        _interactive_cloud(data, title, background, legend, camera)
+        return
     pl = pv.Plotter(title=title)
     pl.set_background(background)
     actors = build_scene(data, pl)
@@ -485,7 +648,8 @@ def grid_shape(n: int) -> tuple[int, int]:
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 
 
-def screenshot(data: ViewData, path: str | Path, size: tuple[int, int] = (900, 900),
+def screenshot(data: ViewData | CloudViewData, path: str | Path,
+               size: tuple[int, int] = (900, 900),
                show_inner: bool = False, show_outer: bool = False,
                show_poles: bool = False, camera: str = "iso", up: str = "auto",
                azimuth: float | None = None, elevation: float | None = None,
@@ -497,7 +661,9 @@ def screenshot(data: ViewData, path: str | Path, size: tuple[int, int] = (900, 9
 
     Parameters
     ----------
-    data : ViewData
+    data : ViewData or CloudViewData
+        A mesh's scene, or a point cloud's (:func:`build_cloud_scene`: ``show_inner``
+        and ``show_outer`` do not apply).
     path : path-like
         The image, its format from the suffix (:data:`IMAGE_SUFFIXES`).
     size : (width, height)
@@ -541,7 +707,10 @@ def screenshot(data: ViewData, path: str | Path, size: tuple[int, int] = (900, 9
                 az = base_az + 360.0 * k / views
                 direction, upv = camera_direction(data.V, camera, up, az, elevation,
                                                   data.F, data.normals)
-                build_scene(data, pl, show_inner, show_outer, show_poles, width)
+                if isinstance(data, CloudViewData):
+                    build_cloud_scene(data, pl, show_poles, width)
+                else:
+                    build_scene(data, pl, show_inner, show_outer, show_poles, width)
                 if legend and k == 0:
                     add_legend(pl, size, background)
                 if views > 1:
@@ -599,10 +768,30 @@ def run_view_command(args: argparse.Namespace) -> int:
     except ValueError:
         raise InputError(f"--background {args.background!r}: not a colour (a name such "
                          "as 'white' or a hex code such as '#5a7898')") from None
-    if target.is_dir():
+    from voroskel.cloud import is_point_cloud_file
+
+    given = [k for k in PARAM_FIELDS if hasattr(args, k)] + \
+        (["preset"] if hasattr(args, "preset") else [])
+    cloud_dir = target.is_dir() and is_cloud_outdir(target)
+    data: ViewData | CloudViewData
+    if cloud_dir or (not target.is_dir() and is_point_cloud_file(target)):
+        if args.inner or args.outer:
+            raise InputError("--inner/--outer: a point cloud has no skeletal meshes "
+                             "(--poles shows its pole clouds)")
+        if cloud_dir:
+            refused = [*given, *(["use_normals"] if args.use_normals else [])]
+            if refused:
+                opts = ", ".join("--" + k.replace("_", "-") for k in refused)
+                raise InputError(f"{opts}: cannot apply to a result folder, whose lines are "
+                                 "computed; run voroskel extract (or view the cloud) instead")
+            data = from_cloud_outdir(target)
+        else:
+            from voroskel.cloud import extract_cloud
+
+            data = from_cloud_result(extract_cloud(target, Params.from_namespace(args),
+                                                   use_normals=args.use_normals))
+    elif target.is_dir():
         data = from_outdir(target)
-        given = [k for k in PARAM_FIELDS if hasattr(args, k)] + \
-            (["preset"] if hasattr(args, "preset") else [])
         other = [k for k in given if k not in ("strong_percentile", "weak_percentile")]
         if other:
             opts = ", ".join("--" + k.replace("_", "-") for k in other)
@@ -622,6 +811,9 @@ def run_view_command(args: argparse.Namespace) -> int:
     else:
         from voroskel.pipeline import extract
 
+        if args.use_normals and not args.quiet:  # as extract says it
+            print("voroskel: warning: --use-normals applies to point clouds only; ignored "
+                  "for a mesh", file=sys.stderr)
         data = from_result(extract(target, Params.from_namespace(args)))
     if args.screenshot:
         out = screenshot(data, args.screenshot, size=(args.size[0], args.size[1]),
@@ -641,19 +833,27 @@ def run_view_command(args: argparse.Namespace) -> int:
 def register(sub: Any) -> None:
     """Add the ``view`` command to the ``voroskel`` command line."""
     p = sub.add_parser(
-        "view", help="show a mesh's or a result folder's ridges, ravines and skeletons",
+        "view", help="show a mesh's, a point cloud's or a result folder's ridges, ravines "
+        "and skeletons",
         description="Open an interactive window (pyvista) with the surface, its ridges "
         "(white) and ravines (black), toggles for the skeletal meshes and pole clouds and "
-        "sliders for the hysteresis percentiles; or render the same view to an image.",
+        "sliders for the hysteresis percentiles; or render the same view to an image. A "
+        "point cloud (or its result folder) shows its points, ridge points white, ravine "
+        "points black, the rest grey, with the ridge and ravine polylines and a toggle per "
+        "pole cloud.",
     )
     p.add_argument("target", metavar="MESH_OR_OUTDIR",
-                   help="a mesh file (the pipeline runs on it) or a folder written by extract")
+                   help="a mesh or point-cloud file (the pipeline runs on it) or a folder "
+                   "written by extract")
     p.add_argument("--screenshot", metavar="FILE", default=None,
                    help="render off screen to this image (.png, .jpg, ...) instead of "
                    "opening a window; an existing file needs --force")
     p.add_argument("--inner", action="store_true", help="show the inner skeletal mesh")
     p.add_argument("--outer", action="store_true", help="show the outer skeletal mesh")
     p.add_argument("--poles", action="store_true", help="show the pole clouds")
+    p.add_argument("--use-normals", action="store_true",
+                   help="point clouds: orient the normals by the normals stored in the file "
+                   "(as extract --use-normals)")
     p.add_argument("--camera", choices=CAMERAS, default="iso",
                    help="view, from the model's front: the side of its largest projected "
                    "area, or the face of a mirror-symmetric figure (default: iso)")
