@@ -84,10 +84,14 @@ from voroskel.robust.creases import (
     pca_votes,
     wedge_fits,
 )
+from voroskel.robust.linalg import sym3_eigenvalues
 from voroskel.robust.noise import quadric_residuals
 
 _MESH = CreaseParams()
 _NO_FACES = np.zeros((0, 3), dtype=np.int64)
+#: The largest :attr:`PointCreases.score`: within a twentieth of a spacing a point is on its
+#: crease line (closer, rounding of the positions would move a score of 1 / distance).
+_MAX_SCORE = 10.0
 
 
 def _p(default: object, why: str) -> object:
@@ -215,6 +219,10 @@ class PointCreases:
         Exterior crease angle (degrees) of each band point's wedge, 0 elsewhere.
     distance : (n,) float array
         Distance to the fitted crease line along the sheet (``h_c``; inf off the band).
+    score : (n,) float array
+        ``half_width / distance`` on the pieces the hysteresis keeps (at most
+        :data:`_MAX_SCORE`), 0 elsewhere: ``ridge | ravine`` is ``score >= 1``, and a
+        threshold ``x`` of it labels the points within ``half_width / x``.
     band : (n,) bool array
         ``strength > band_strength``.
     noise : PointNoise
@@ -230,6 +238,7 @@ class PointCreases:
     normals: np.ndarray
     angle: np.ndarray
     distance: np.ndarray
+    score: np.ndarray
     band: np.ndarray
     noise: PointNoise
     scale: float
@@ -480,21 +489,42 @@ def detect_point_creases(points: object, params: PointCreaseParams | None = None
     distance[bidx] = np.abs(fits.offset) * np.sqrt(1.0 + fits.slope**2)
     few = fits.count < p.min_fit_points  # nothing to test: on the crease, as the band says
     distance[bidx[few]] = 0.0
-    good = few | ((fits.rss_wedge < fits.rss_quadric)
-                  & (fits.rss_quadric > p.planar_rss * fits.weight))
-    sharp = np.zeros(n, dtype=bool)
-    sharp[bidx] = good & (distance[bidx] <= p.half_width)
+    support = np.zeros(n, dtype=bool)
+    support[bidx] = few | ((fits.rss_wedge < fits.rss_quadric)
+                           & (fits.rss_quadric > p.planar_rss * fits.weight))
+    kept = _hysteresis(X, support & (distance <= p.half_width), support, strength, p)
+    # the other points take their distance to the crease lines of the sharp points near
+    # them where that is smaller: corners and junctions (more than two sheets, no wedge
+    # of their own; a cube's corner has no band, m2 = 0) and single misses along a crease
+    offset = np.zeros(n)
+    offset[bidx] = fits.offset
+    full = np.zeros((n, 3, 3))
+    full[bidx] = frame
+    source = kept & (distance <= p.half_width)
+    lam = np.maximum(sym3_eigenvalues(C), 0.0)
+    # a third normal in the ball (lambda0 above the band's floor): a corner's wedges
+    # follow the wrong one of its creases
+    corner = lam[:, 0] > p.band_strength * np.maximum(lam.sum(axis=1), 1e-300)
+    ext = _line_distance(X, full, offset, slope, source, ~source & corner,
+                         p.link_radius * 1.25)
+    # an extrapolated line is less sure than a point's own fit: its distance counts double
+    ext *= 2.0
+    closer = ext < np.where(kept, distance, np.inf)
+    distance[closer] = ext[closer]
+    kept |= closer
+    # the score: half-width over distance on the kept pieces, so that sharp = score >= 1
+    score = np.zeros(n)
+    score[kept] = p.half_width / np.maximum(distance[kept], p.half_width / _MAX_SCORE)
+    sharp = score >= 1.0
     angle = np.zeros(n)
     angle[bidx] = np.degrees(2.0 * np.arctan(np.abs(fits.slope)))
-    sharp, link = _hysteresis(X, sharp, strength, p)
     # types: the slope averaged over the sharp neighbours (and the point itself)
-    idx = np.flatnonzero(sharp)
-    avg = link @ slope[idx] + link.T @ slope[idx] + slope[idx]
     convex = np.zeros(n, dtype=bool)
-    convex[idx] = avg < 0
+    convex[sharp] = _neighbour_mean(X, sharp, slope, p.link_radius) < 0
     lap("labels")
     return PointCreases(ridge=sharp & convex, ravine=sharp & ~convex, strength=strength,
-                        normals=normals, angle=angle, distance=distance, band=band,
+                        normals=normals, angle=angle, distance=distance, score=score,
+                        band=band,
                         noise=noise, scale=scale, timings=laps)
 
 
@@ -515,29 +545,67 @@ def _wedge_fits(X: np.ndarray, frame: np.ndarray, w: np.ndarray, tree: cKDTree,
     return fit_wedges(row, t, s, z, w[col], k, params)
 
 
-def _hysteresis(X: np.ndarray, sharp: np.ndarray, strength: np.ndarray,
-                p: PointCreaseParams) -> tuple[np.ndarray, sp.coo_matrix]:
-    """Sharp points in pieces (linked within ``link_radius``) that reach ``seed_strength``
-    and hold ``min_points`` points; and the kept points' link matrix (upper, pairs once)."""
-    idx = np.flatnonzero(sharp)
+def _hysteresis(X: np.ndarray, sharp: np.ndarray, support: np.ndarray,
+                strength: np.ndarray, p: PointCreaseParams) -> np.ndarray:
+    """The points of ``support`` (the band points whose wedge is a crease, ``sharp``
+    among them; linked within ``link_radius``) in pieces that reach ``seed_strength`` and
+    hold at least ``min_points`` sharp points. Linked through the support, as the mesh
+    method's hysteresis runs through its band: the sharp points alone are too sparse
+    along a crease on irregular samples (a strip one spacing wide)."""
+    idx = np.flatnonzero(support)
     k = len(idx)
-    pairs = cKDTree(X[idx]).query_pairs(p.link_radius, output_type="ndarray") if k > 1 \
-        else np.zeros((0, 2), dtype=np.int64)
+    if k == 0:
+        return np.zeros(len(X), dtype=bool)
+    pairs = cKDTree(X[idx]).query_pairs(p.link_radius, output_type="ndarray")
     A = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(k, k))
     _, label = connected_components(A, directed=False)
-    size = np.bincount(label, minlength=label.max() + 1 if k else 0)
-    seeded = np.zeros(len(size), dtype=bool)
+    count = np.bincount(label, sharp[idx].astype(float))
+    seeded = np.zeros(len(count), dtype=bool)
     seeded[label[strength[idx] > p.seed_strength]] = True
-    keep = seeded[label] & (size[label] >= p.min_points)
     out = np.zeros(len(X), dtype=bool)
-    out[idx[keep]] = True
-    # the link among the kept points, re-indexed
-    new = np.cumsum(keep) - 1
-    both = keep[pairs[:, 0]] & keep[pairs[:, 1]]
-    m = int(keep.sum())
-    link = sp.coo_matrix((np.ones(int(both.sum())), (new[pairs[both, 0]], new[pairs[both, 1]])),
-                         shape=(m, m))
-    return out, link
+    out[idx[seeded[label] & (count[label] >= p.min_points)]] = True
+    return out
+
+
+def _line_distance(X: np.ndarray, frame: np.ndarray, offset: np.ndarray, slope: np.ndarray,
+                   source: np.ndarray, target: np.ndarray, radius: float) -> np.ndarray:
+    """Distance of each ``target`` point to the nearest fitted crease line of the
+    ``source`` points within ``radius`` (inf where none; only at the targets).
+
+    The line of a source point runs along its frame's first column through its crease
+    point: the offset ``δ`` across, lowered by the wedge slope to the sheet the point lies
+    on (``-sign(δ) c2 δ`` along the normal).
+    """
+    out = np.full(len(X), np.inf)
+    src, tgt = np.flatnonzero(source), np.flatnonzero(target)
+    if len(src) == 0 or len(tgt) == 0:
+        return out
+    pairs = cKDTree(X[tgt]).sparse_distance_matrix(cKDTree(X[src]), radius,
+                                                   output_type="ndarray")
+    a, b = tgt[pairs["i"]], src[pairs["j"]]
+    d = offset[b]
+    c = X[b] + d[:, None] * (frame[b, :, 1] - (np.sign(d) * slope[b])[:, None] * frame[b, :, 2])
+    v = X[a] - c
+    u = frame[b, :, 0]
+    v -= np.einsum("ij,ij->i", v, u)[:, None] * u
+    dist = row_norms(v)
+    np.minimum.at(out, a, dist)
+    return out
+
+
+def _neighbour_mean(X: np.ndarray, mask: np.ndarray, x: np.ndarray, radius: float
+                    ) -> np.ndarray:
+    """Mean of ``x`` over the points of ``mask`` within ``radius`` of each (itself
+    included), at the points of ``mask``."""
+    idx = np.flatnonzero(mask)
+    if len(idx) == 0:
+        return np.zeros(0)
+    pairs = cKDTree(X[idx]).query_pairs(radius, output_type="ndarray")
+    k = len(idx)
+    A = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(k, k))
+    v = x[idx]
+    deg = A @ np.ones(k) + A.T @ np.ones(k) + 1.0
+    return (A @ v + A.T @ v + v) / deg
 
 
 __all__ = ["PointCreaseParams", "PointCreases", "PointNoise", "check_cloud", "cloud_noise",
