@@ -10,7 +10,9 @@ Conventions
   creases). Output: per point, in input order.
 * **Units**: every length is a multiple of ``h_c``, the noise-corrected **median
   nearest-neighbour spacing** (:func:`point_noise`); positions are processed as
-  ``(P - centre) / h_c``. So the method is scale-free and translation-free.
+  ``(P - centre) / h_c``. So the method is scale-free and translation-free. On an
+  i.i.d. (not blue-noise) sample the median nearest-neighbour distance is about 0.44
+  of the lattice spacing of the same density, so every ball holds fewer points there.
 * **Ridge / ravine**: relative to outward normals found from the points
   (:func:`oriented_normals`): a ridge is convex (a box's edges), a ravine concave.
 * **Sharp point**: a point whose distance to its fitted crease line, measured along the
@@ -29,33 +31,50 @@ What a mesh gave, and what stands in for it:
   the convex hull.
 * **mean edge length and its noise correction** (:mod:`voroskel.robust.noise`) ->
   :func:`point_noise`: ``sigma`` from the residuals of quadric fits
-  (:func:`voroskel.robust.noise.quadric_residuals`) over PCA tangent planes, a low
-  percentile with the chi-square correction, and ``h_c`` the median nearest-neighbour
-  distance with the noise's share ``2 sigma²`` taken out.
+  (:func:`voroskel.robust.noise.quadric_residuals`) over the outward PCA tangent
+  planes, a low percentile with the chi-square correction, as the mesh estimate does;
+  points of the facing sheet of a thin wall are left out of every ball
+  (:func:`same_side`: without that, the 1.3 h walls of the PCED model 7038 read as
+  noise of 0.77 h on the clean cloud). ``h_c`` is the median nearest-neighbour offset
+  projected on the tangent plane: the noise along the normal drops out.
 * **radii under noise**: the mesh method keeps its radii at fixed multiples of ``h_c``;
-  on points the brief asked for balls that grow with the noise, so every radius (PCA,
-  voting, fit, offset range) is multiplied by ``1 + noise_gain sigma / h_c``, at most
-  ``max_scale`` (the half-width is not: the truth's width does not grow with noise).
+  here every radius (PCA, voting, fit, offset range) is multiplied by ``1 + noise_gain
+  sigma / h_c``, at most ``max_scale``, so that noisy clouds get larger balls (the
+  half-width is not scaled: the truth's width does not grow with the noise).
 * **crease edges and chains** -> per-point labels: a band point (``m₂ >
-  band_strength``) whose best wedge (:func:`voroskel.robust.creases.wedge_fits`) fits
-  better than the quadric, is not planar, and places the crease within ``half_width``
-  of the point (``|δ| sqrt(1 + c2²)``: the offset across, turned into a distance along
-  a sheet of slope ``c2``). Then a hysteresis over the graph of sharp points within
-  ``link_radius``: a connected piece must reach ``m₂ > seed_strength`` and hold at
-  least ``min_points`` points.
+  band_strength``) whose best wedge (:func:`voroskel.robust.creases.fit_wedges`, over
+  the same-side points of its ball) fits better than the quadric and is not planar is
+  *support*; it is sharp when it places the crease within ``half_width`` of the point
+  (``|δ| sqrt(1 + c2²)``: the offset across, turned into a distance along a sheet of
+  slope ``c2``). Hysteresis through the support (linked within ``link_radius``, as
+  the mesh method's runs through its band): a piece must reach ``m₂ > seed_strength``
+  and hold ``min_points`` sharp points.
+* **corners**: a cube's corner has no band (three equal normals: ``m₂ = 0``) and the
+  wedges next to it follow the wrong crease. Points whose voting tensor shows a third
+  normal (``λ0 > band_strength Σλ``) take twice their distance to the fitted crease
+  lines of the sharp points within ``1.25 link_radius`` where that is smaller
+  (extrapolated lines count double: measured, at full weight they cost 0.05 of the
+  benchmark's clean MCC).
 * **types**: ridge where the wedge slope ``c2``, averaged once over the sharp points
   within ``link_radius``, is negative (the mesh method averages along its curves).
 
-Per point the result carries the crease measure ``m₂`` (``strength``) and the crease's
-exterior angle from the wedge (``angle``, ``2 atan|c2|`` degrees, 0 off the band).
+Per point the result carries the crease measure ``m₂`` (``strength``), the crease's
+exterior angle from the wedge (``angle``, ``2 atan|c2|`` degrees, 0 off the band) and
+the score ``half_width / distance`` (``ridge | ravine`` is ``score >= 1``).
+
+Measured on the 9 development models of the PCED benchmark (ABC, per-point truth;
+median over models): clean P 0.80 / R 0.85 / MCC 0.845, noise4 P 0.27 / R 0.30 / MCC
+0.217 (VCM on the points 0.762 / 0.082). The link radius, the hysteresis through the
+support and the corner rule were chosen looking at those models and the analytic
+shapes; the other values are the mesh method's or a priori.
 
 Examples
 --------
 >>> from voroskel.datasets.point_shapes import box_points
->>> box = box_points(6000, seed=1)
+>>> box = box_points(6000, seed=1, blue_noise=True)
 >>> found = detect_point_creases(box.points)
->>> bool(found.ravine.sum() < 0.01 * found.ridge.sum())   # a box's edges are convex
-True
+>>> int(found.ridge.sum()), int(found.ravine.sum())  # the 12 edges, all convex
+(212, 0)
 """
 
 from __future__ import annotations
