@@ -147,9 +147,10 @@ class PointCreaseParams:
     min_points: int = _p(4, "a piece of crease shorter than about four spacings is a speck "
                          "(the mesh method drops pieces under two edges; points are denser "
                          "along a line than a mesh's crease vertices)")
-    density_neighbors: int = _p(0, "0: uniform weights (the samples at hand are even; "
-                                "measured: density weights change nothing on them); "
-                                "k > 0 weighs each point by the area it stands for")
+    density_neighbors: int = _p(0, "0: uniform weights, the samples at hand being even; "
+                                "k > 0 weighs each point by the area it stands for "
+                                "(measured with k = 8 on the PCED dev models: clean MCC "
+                                "0.845 either way, noise4 0.226 against 0.217)")
     min_fit_points: int = _p(_MESH.min_fit_points, "the mesh method's: fewer points leave no "
                              "residual degree of freedom, the band decides")
     planar_rss: float = _p(_MESH.planar_rss, "the mesh method's: fits without residual are "
