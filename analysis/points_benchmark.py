@@ -66,26 +66,34 @@ class VoroskelCloudParams:
 
 
 def _run_voroskel(P: np.ndarray, params: VoroskelCloudParams) -> PointLabels:
-    """A sharp point is a vertex of a ridge or ravine edge of voroskel's lines; the
-    score, for the tuned upper bound, is its feature strength."""
+    """A sharp point is one voroskel labels ridge or ravine; the score, for the tuned
+    upper bound, is the crease method's ``half_width / distance`` (labels: score >= 1)."""
     import voroskel
     from voroskel.cloud import extract_cloud
 
     res = extract_cloud(P, voroskel.Params.preset(params.preset))
-    return PointLabels(method="voroskel", labels=(res.ridge | res.ravine).astype(bool),
-                       score=np.asarray(res.feature_strength, dtype=float),
-                       threshold=float("nan"), params=asdict(params))
+    labels = (res.ridge | res.ravine).astype(bool)
+    if res.creases is not None:  # per distinct point: back to the input rows
+        score = np.asarray(res.creases.score, dtype=float)[res.cloud.inverse]
+        threshold = 1.0
+    else:
+        score, threshold = labels.astype(float), 1.0
+    return PointLabels(method="voroskel", labels=labels, score=score,
+                       threshold=threshold, params=asdict(params),
+                       timings={k: float(v) for k, v in res.timings.items()})
 
 
 #: voroskel itself, scored beside our baselines (it lives above the baselines' layer,
 #: so its record is made here).
 VOROSKEL = PointDetector(
-    name="voroskel", label="voroskel (robust, on its Cocone surface)",
+    name="voroskel", label="voroskel (robust creases on the points)",
     defaults=VoroskelCloudParams(), run=_run_voroskel,
-    score_name="feature strength (reported; the labels are the lines, not a threshold)",
-    sweep=(),
-    summary="poles, outward orientation, Cocone surface, the robust method on it; the "
-            "vertices of its ridge and ravine edges")
+    score_name="half_width_over_distance",
+    # half-widths from one spacing (0.5) down to a quarter (2.0)
+    sweep=(0.5, 0.625, 0.75, 0.875, 1.0, 1.25, 1.5, 2.0),
+    summary="voroskel.cloud.extract_cloud with its defaults: the robust crease method on "
+            "KD-tree balls of the points (normal voting, wedge fits; no surface), a point "
+            "sharp within half a spacing of its fitted crease line")
 
 
 def all_detectors() -> dict[str, PointDetector]:

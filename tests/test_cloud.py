@@ -14,11 +14,12 @@ import pytest
 from scipy.spatial import cKDTree
 
 from voroskel.cli import app as cli
-from voroskel.cloud import extract_cloud, is_point_cloud_file
+from voroskel.cloud import CloudParams, extract_cloud, is_point_cloud_file
 from voroskel.datasets.point_shapes import box_points, ellipsoid_points, torus_points
 from voroskel.mesh.read import read_ply_elements
 from voroskel.mesh.write import read_polylines_obj, write_ply
 from voroskel.output import CLOUD_FILES
+from voroskel.points.read import as_point_cloud
 
 POINT_COLUMNS = ["x", "y", "z", "ridge", "ravine", "feature_strength", "nx", "ny", "nz"]
 
@@ -48,7 +49,7 @@ def test_box_ridge_points_cover_its_twelve_edges(n: int, seed: int) -> None:
     assert precision > 0.9
     assert r.ravine.sum() <= 0.005 * n  # a convex box has no ravine (measured 0)
     assert r.ridge.dtype == np.uint8 and set(np.unique(r.ridge)) <= {0, 1}
-    # the strength is the mesh result's, high on the edges, 0 off the reconstruction
+    # the strength: the crease measure over its seed strength, high on the edges
     fs = r.feature_strength
     assert fs.shape == (n,) and np.isfinite(fs).all()
     assert np.median(fs[r.ridge == 1]) > np.median(fs[r.ridge == 0])
@@ -61,7 +62,60 @@ def test_box_ridge_points_cover_its_twelve_edges(n: int, seed: int) -> None:
     assert summary["input_kind"] == "point cloud"
     assert summary["counts"]["ridge_points"] == int(r.ridge.sum())
     assert summary["params"]["subdivide"] == 0
-    assert any("boundary edge" in w for w in r.warnings)  # the Cocone's holes at creases
+    assert summary["labels"]["source"] == "points"
+    # no reconstruction unless asked for
+    assert r.result is None and len(r.faces) == 0
+    assert not any("Cocone" in w for w in r.warnings)
+    # one polyline per edge, give or take: 12 edges (measured 11-14 polylines)
+    assert 8 <= len(r.ridges) <= 20, len(r.ridges)
+
+
+def test_box_polylines_follow_the_edges_one_to_one() -> None:
+    from voroskel.datasets.metrics import RAVINE, RIDGE
+    from voroskel.datasets.point_shapes import evaluate_polylines
+
+    s = box_points(8000, seed=3)
+    r = extract_cloud(s.points)
+    ev = evaluate_polylines(s.truth(), s.points, [*r.ridges, *r.ravines],
+                            [RIDGE] * len(r.ridges) + [RAVINE] * len(r.ravines))
+    # measured: matched F1 0.86, precision 0.94
+    assert ev["f1_matched"] > 0.8 and ev["precision_matched"] > 0.9, ev
+
+
+def test_reconstruct_adds_the_surface_and_the_papers_skeletons(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    s = box_points(3000, seed=1)
+    src = tmp_path / "cloud.xyz"
+    np.savetxt(src, s.points)
+    out = tmp_path / "out"
+    rc, stdout, err = _cli(capsys, src, "-o", out, "--reconstruct")
+    assert rc == 0, err
+    assert "in the Cocone surface" in stdout
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted([*CLOUD_FILES, "surface.ply", "inner_skeleton.ply",
+                            "outer_skeleton.ply"])
+    surf = read_ply_elements(out / "surface.ply")
+    assert {"face", "mesh_edge"} <= set(surf) and "index" in surf["vertex"]
+    Vs = np.stack([surf["vertex"][c] for c in "xyz"], 1)
+    np.testing.assert_array_equal(Vs, s.points[surf["vertex"]["index"]])
+    inner = read_ply_elements(out / "inner_skeleton.ply")
+    assert len(inner["face"]["vertex_indices"]) > 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["cloud_params"]["reconstruct"] is True
+    assert summary["labels"]["source"] == "points"  # the labels stay the points' own
+    # the paper's method labels the reconstruction's sharp skeletal edges
+    out2 = tmp_path / "paper"
+    rc, _, err = _cli(capsys, src, "-o", out2, "--preset", "paper")
+    assert rc == 0, err
+    s2 = json.loads((out2 / "summary.json").read_text())
+    assert s2["labels"]["source"] == "surface" and (out2 / "surface.ply").is_file()
+    # a cloud run repeats from its own summary, cloud parameters included
+    out3 = tmp_path / "again"
+    rc, _, err = _cli(capsys, src, "-o", out3, "--params", out / "summary.json")
+    assert rc == 0, err
+    assert (out3 / "surface.ply").is_file()
+    for name in ("points.ply", "ridges.obj", "ravines.obj"):
+        assert (out3 / name).read_bytes() == (out / name).read_bytes(), name
 
 
 def test_smooth_shapes_orient_outward_and_warn_on_noise() -> None:
@@ -120,10 +174,6 @@ def test_cli_on_a_positions_only_ply_keeps_input_order_and_duplicates(
     inner = read_ply_elements(out / "inner_poles.ply")["vertex"]
     assert {"radius", "index"} <= set(inner)
     assert (inner["index"] >= 0).all() and (inner["index"] < 4001).all()
-    surf = read_ply_elements(out / "surface.ply")
-    assert {"face", "mesh_edge"} <= set(surf) and "index" in surf["vertex"]
-    Vs = np.stack([surf["vertex"][c] for c in "xyz"], 1)
-    np.testing.assert_array_equal(Vs, P[surf["vertex"]["index"]])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["input_kind"] == "point cloud"
     assert sorted(Path(p).name for p in summary["outputs"].values()) == sorted(CLOUD_FILES)
@@ -168,6 +218,17 @@ def test_use_normals_takes_the_orientation_from_the_file(
         dots[bool(flag)] = np.einsum("ij,ij->i", N, s.normals)
     assert (dots[False] > 0.9).mean() > 0.95  # outward, from the points alone
     assert (dots[True] < -0.9).mean() > 0.95  # flipped, as given
+
+
+def test_use_normals_turns_ridges_into_ravines_where_the_normals_turn() -> None:
+    s = box_points(4000, seed=2)
+    r = extract_cloud(s.points)
+    cloud = as_point_cloud(s.points, normals=-s.normals)
+    f = extract_cloud(cloud, use_normals=True)
+    assert r.ridge.sum() > 100 and r.ravine.sum() <= 0.005 * len(s.points)
+    # seen from inside, the box's edges are concave
+    np.testing.assert_array_equal(f.ravine, r.ridge)
+    np.testing.assert_array_equal(f.ridge, r.ravine)
 
 
 @pytest.mark.parametrize(("rows", "words"), [
@@ -238,12 +299,18 @@ def test_a_too_small_reconstruction_gives_no_lines_and_says_so(
     from voroskel.output import write_cloud_outputs
 
     P = np.random.default_rng(n).normal(size=(n, 3))  # measured: 0 and 3 Cocone triangles
-    r = extract_cloud(P)
+    r = extract_cloud(P, cloud_params=CloudParams(reconstruct=True))
     assert r.result is None and len(r.faces) == triangles
-    assert any("no ridges or ravines" in w for w in r.warnings)
-    assert not r.ridge.any() and not r.ravine.any() and not r.feature_strength.any()
+    assert any("no surface lines or skeleton" in w for w in r.warnings)
+    if n < 10:
+        assert any("no ridges or ravines" in w for w in r.warnings)
+    assert not r.ridge.any() and not r.ravine.any()
+    assert (r.feature_strength >= 0).all() and (r.feature_strength < 1).all()
     assert r.ridges == [] and r.ravines == []
     write_cloud_outputs(r, tmp_path / "out")
-    el = read_ply_elements(tmp_path / "out" / "surface.ply")
-    assert len(el["face"]["vertex_indices"]) == triangles
+    if triangles:  # the bare Cocone triangles
+        el = read_ply_elements(tmp_path / "out" / "surface.ply")
+        assert len(el["face"]["vertex_indices"]) == triangles
+    else:
+        assert not (tmp_path / "out" / "surface.ply").exists()
     assert len(read_ply_elements(tmp_path / "out" / "points.ply")["vertex"]["x"]) == n

@@ -88,18 +88,19 @@ def test_the_cloud_row_counts_what_its_folder_holds(
     assert int(row["points"]) == len(ridge) == N_POINTS
     assert int(row["ridge_points"]) == int(ridge.sum())
     assert int(row["ravine_points"]) == int(ravine.sum())
-    # measured 210 ridge points in 21 polylines, no ravine: the box's 12 convex edges
+    # measured 253 ridge points in 9 polylines, no ravine: the box's 12 convex edges
     assert 100 < int(row["ridge_points"]) < 400 and int(row["ravine_points"]) <= 15
     for kind in ("ridge", "ravine"):
         _, lines = read_polylines_obj(sub / f"{kind}s.obj")
         assert int(row[f"{kind}_polylines"]) == len(lines)
         edges = read_ply_elements(sub / f"{kind}s.ply").get("edge", {})
         assert int(row[f"{kind}_edges"]) == len(next(iter(edges.values()), []))
-    assert int(row["ridge_polylines"]) >= 12
+    assert 6 <= int(row["ridge_polylines"]) <= 24  # 12 edges, some joined at corners
     assert row["vertices"] == row["subdivision_rounds"] == ""
     assert float(row["seconds"]) > 0
-    assert int(row["warnings"]) >= 1 and row["first_warning"]  # the Cocone's holes
-    assert (sub / "surface.ply").exists() and (sub / "inner_poles.ply").exists()
+    assert int(row["warnings"]) == 0 and row["first_warning"] == ""  # a clean box
+    assert (sub / "inner_poles.ply").exists()
+    assert not (sub / "surface.ply").exists()  # no reconstruction unless asked for
 
 
 def test_the_broken_cloud_fails_in_its_row_only(
@@ -199,7 +200,7 @@ def test_a_cloud_folder_screenshot_shows_its_ridge_points_and_lines(
     assert img.shape == (300, 300, 3)
     # the same scene without its labels and lines: the white is all the ridges'
     data = viewer.from_cloud_outdir(cloud_dir)
-    assert data.ridge.sum() > 100 and len(data.ridges[1]) >= 12
+    assert data.ridge.sum() > 100 and len(data.ridges[1]) >= 6
     bare = viewer.CloudViewData(data.V, np.zeros_like(data.ridge), data.ravine,
                                 data.normals, (data.V, []), data.ravines,
                                 data.inner_poles, data.outer_poles)

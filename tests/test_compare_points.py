@@ -28,7 +28,7 @@ def test_sweep_rows_score_every_method_on_the_box(quick_sweep: dict) -> None:
     assert v["f1_matched"] > 0.7
     assert v["det_to_true_mean"] < 0.5
     assert v["precision"] > 0.8 and v["mcc"] > 0.4
-    assert 12 <= v["polylines"] <= 40
+    assert 6 <= v["polylines"] <= 24  # 12 edges, some joined through corners
     # the per-point truth: half a spacing either side of the twelve edges
     shape = ps.box_points(compare_points.QUICK_POINTS, seed=0)
     truth = np.logical_or(*shape.labels(compare_points.LABEL_BAND))

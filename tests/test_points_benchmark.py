@@ -302,6 +302,8 @@ def test_voroskel_is_scored_beside_the_baselines() -> None:
     # the cube's edges are found (a broken path gives MCC near 0)
     assert s["precision"] > 0.8 and s["mcc"] > 0.5, s
     assert np.isfinite(out.score).all()
-    assert pb.VOROSKEL.sweep == ()  # its labels are lines, not a threshold: no upper bound
+    # its labels are its score's threshold: the sweep gives the tuned upper bound
+    np.testing.assert_array_equal(out.labels, out.score >= out.threshold)
+    assert pb.VOROSKEL.sweep and 1.0 in pb.VOROSKEL.sweep
     assert pb.VOROSKEL.why() == {"preset": pb.VoroskelCloudParams.__dataclass_fields__[
         "preset"].metadata["why"]}

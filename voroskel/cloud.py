@@ -1,21 +1,27 @@
-"""Ridges and ravines of a point cloud: poles, orientation, Cocone, then the mesh pipeline.
+"""Ridges and ravines of a point cloud: poles, orientation, crease labels, polylines.
 
-A first end-to-end path for clouds without connectivity (issue 23). The cloud is read
-and its duplicates merged (:mod:`voroskel.points.read`), its Voronoi poles found
+The path for clouds without connectivity (issue 23). The cloud is read and its
+duplicates merged (:mod:`voroskel.points.read`), its Voronoi poles found
 (:func:`~voroskel.points.poles.point_poles`) and their lines oriented outward
 (:func:`~voroskel.points.orient.orient_poles`, or by the normals stored in the file with
-``use_normals``); the Cocone (:func:`~voroskel.points.cocone.cocone_surface`) gives a
-triangle mesh on the points themselves, and :func:`voroskel.pipeline.extract` runs on it
-without subdivision. Its ridge and ravine edges are read back as labels of the points
-that are their vertices.
+``use_normals``): the pole clouds of the paper's Section 2. Then, by default
+(``CloudParams.labels = "points"``), the robust crease method runs on the points' own
+KD-tree neighbourhoods (:func:`~voroskel.points.creases.detect_point_creases`: per-point
+ridge and ravine labels, a strength, outward normals) and the labelled points are chained
+into polylines (:func:`~voroskel.points.curves.point_polylines`).
 
-Known limit: the labels are only as good as the reconstruction. On the clean clouds of
-the PCED development split (CAD parts) the default (robust) method labels the sharp
-points with a median MCC of 0.52 (0.62 with its creases only: the benchmark's truth has
-no smooth crest lines); under the benchmark's noise the Cocone falls apart (0.12), so a
-high noise estimate or a broken-up reconstruction is said in a warning
-(:attr:`CloudParams.noise_warning`, :attr:`CloudParams.fragment_warning`). Points the
-Cocone leaves out (holes at undersampled creases) get no label.
+With ``reconstruct`` (``--reconstruct``), or ``labels = "surface"`` (always for the
+paper's method), the Cocone (:func:`~voroskel.points.cocone.cocone_surface`) also gives a
+triangle mesh on the points themselves and :func:`voroskel.pipeline.extract` runs on it
+without subdivision: the paper's skeletal meshes of the cloud, and with ``"surface"`` the
+labels are the vertices of its ridge and ravine edges.
+
+Measured on the PCED development split (CAD parts; median MCC of the per-point sharp
+labels): 0.81 clean and 0.22 under the benchmark's noise from the points, against 0.52
+and 0.12 through the Cocone, whose reconstruction falls apart under noise. A high noise
+estimate is said in a warning (:attr:`CloudParams.noise_warning`; for the surface
+:attr:`CloudParams.surface_noise_warning`, :attr:`CloudParams.fragment_warning`). The
+point method finds creases only: smooth crest lines need ``labels = "surface"``.
 """
 
 from __future__ import annotations
@@ -35,10 +41,16 @@ from voroskel.mesh import properties as prop
 from voroskel.params import Params
 from voroskel.pipeline import ProgressCallback
 from voroskel.points.cocone import CoconeError, CoconeParams, cocone_surface
+from voroskel.points.creases import PointCreaseParams, PointCreases, detect_point_creases
+from voroskel.points.curves import PointCurveParams, point_polylines
 from voroskel.points.orient import OrientedPoles, orient_poles
 from voroskel.points.poles import PointParams, PointPoles, point_poles
 from voroskel.points.read import PointCloud, PointCloudError, as_point_cloud, read_point_cloud
 from voroskel.result import Result
+
+#: Fewest distinct points the crease labels run on (a ball of a few spacings must hold
+#: points of two sheets; :func:`voroskel.points.creases.check_cloud`'s minimum).
+MIN_CREASE_POINTS = 10
 
 
 @dataclass(frozen=True)
@@ -54,19 +66,81 @@ class CloudParams:
     points: PointParams = field(default_factory=PointParams)
     #: The Cocone reconstruction.
     cocone: CoconeParams = field(default_factory=CoconeParams)
+    #: The crease labels of the points (the robust method on points).
+    creases: PointCreaseParams = field(default_factory=PointCreaseParams)
+    #: The polylines through the labelled points.
+    curves: PointCurveParams = field(default_factory=PointCurveParams)
+    #: Where the labels come from: ``"points"``, the robust crease method on the points'
+    #: own neighbourhoods (no surface needed: median MCC 0.81 clean / 0.22 noisy on the
+    #: PCED development clouds, against 0.52 / 0.12 through the Cocone), or
+    #: ``"surface"``, the mesh pipeline's lines on the Cocone reconstruction (smooth
+    #: crests too, on clean clouds). The paper's method always takes ``"surface"``: its
+    #: sharp edges are those of the skeletal meshes.
+    labels: str = "points"
+    #: Also reconstruct the Cocone surface and run the mesh pipeline on it (the paper's
+    #: skeletal meshes of the cloud, ``surface.ply``); implied by ``labels="surface"``.
+    #: Off by default: it costs 40 % of a 100k-point run, and its crease labels are worse.
+    reconstruct: bool = False
     #: Fewest reconstruction triangles the mesh pipeline is run on: four make the
     #: smallest closed surface (a tetrahedron); fewer hold no ridge worth a line.
     min_triangles: int = 4
-    #: The robust noise estimate ``sigma / h`` of the reconstruction above which the
-    #: result is said to be unreliable: on the nine PCED development clouds it measured
+    #: The points' noise estimate ``sigma / h_c`` (:func:`voroskel.points.creases.
+    #: point_noise`) above which the labels are said to be less reliable: 0.00 on the
+    #: nine clean PCED development clouds, 0.44-0.87 on their noisy copies.
+    noise_warning: float = 0.25
+    #: The robust noise estimate ``sigma / h`` of the reconstruction above which its
+    #: lines are said to be unreliable: on the nine PCED development clouds it measured
     #: 0-0.17 clean and 0.22-0.41 under the benchmark's noise (but 0 on two noisy ones,
     #: whose reconstruction broke up too far to fit: hence also ``fragment_warning``).
-    noise_warning: float = 0.2
+    surface_noise_warning: float = 0.2
     #: Boundary edges of the reconstruction per point above which it has fallen apart
     #: (said in the same warning): 0.02-0.22 on the clean PCED development clouds and
-    #: 0.06 on a clean sampled box, 0.66-1.0 on the noisy ones (with ``noise_warning``:
-    #: all nine noisy clouds warned, no clean one).
+    #: 0.06 on a clean sampled box, 0.66-1.0 on the noisy ones (with
+    #: ``surface_noise_warning``: all nine noisy clouds warned, no clean one).
     fragment_warning: float = 0.4
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> CloudParams:
+        """Cloud parameters from the nested dict a summary's ``cloud_params`` holds; the
+        keys left out keep their defaults.
+
+        Raises
+        ------
+        InputError
+            Naming the first key that is not a cloud parameter, or a bad value.
+        """
+        return _build_section(cls(), d, "cloud_params")
+
+
+def _build_section(default: Any, d: Any, where: str) -> Any:
+    """``default`` (a frozen dataclass) with the values of the nested dict ``d``."""
+    if not isinstance(d, dict):
+        raise InputError(f"{where}: expected a JSON object, got {type(d).__name__}")
+    names = {f.name for f in dataclasses.fields(default)}
+    unknown = sorted(set(d) - names)
+    if unknown:
+        raise InputError(f"not a cloud parameter: {where}.{unknown[0]}")
+    changes: dict[str, Any] = {}
+    for key, value in d.items():
+        current = getattr(default, key)
+        if dataclasses.is_dataclass(current):
+            changes[key] = _build_section(current, value, f"{where}.{key}")
+        elif isinstance(current, bool):
+            if not isinstance(value, bool):
+                raise InputError(f"{where}.{key}: expected true or false, got {value!r}")
+            changes[key] = value
+        elif isinstance(current, (int, float)) and not isinstance(current, bool):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InputError(f"{where}.{key}: expected a number, got {value!r}")
+            if isinstance(current, int) and not float(value).is_integer():
+                raise InputError(f"{where}.{key}: expected an integer, got {value!r}")
+            changes[key] = type(current)(value)
+        else:
+            if not isinstance(value, type(current)):
+                raise InputError(f"{where}.{key}: expected {type(current).__name__}, "
+                                 f"got {value!r}")
+            changes[key] = value
+    return dataclasses.replace(default, **changes)
 
 
 @dataclass
@@ -78,13 +152,17 @@ class CloudResult:
     points : (n, 3) float array
         Every input point, in input order.
     ridge, ravine : (n,) uint8 arrays
-        1 where the point is a vertex of a ridge (ravine) edge of the reconstruction.
+        1 where the point is sharp and convex (concave): labelled by the crease method
+        on the points, or with ``labels="surface"`` a vertex of a ridge (ravine) edge of
+        the reconstruction.
     feature_strength : (n,) float array
-        The robust method's ``v:feature_strength`` at the point (0 for points not in the
-        reconstruction, and for the paper's method).
+        In units of the strength a line's seed needs, as the mesh pipeline's
+        ``v:feature_strength``: the crease measure ``m2`` over its seed strength (with
+        ``labels="surface"`` the mesh pipeline's own, 0 off the reconstruction and for
+        the paper's method).
     normals : (n, 3) float array
-        Estimated outward unit normals (the oriented pole lines; zero where a point has
-        no pole vector).
+        Estimated outward unit normals: the crease method's PCA normals, or with
+        ``labels="surface"`` the oriented pole lines (zero where a point has none).
     ridges, ravines : list of int arrays
         Polylines as chains of input point indices.
     cloud : PointCloud
@@ -95,6 +173,8 @@ class CloudResult:
         The Cocone triangles, indexing ``cloud.points`` (empty if it gave none).
     result : Result or None
         The mesh pipeline's result on the reconstruction (None if it was not run).
+    creases : PointCreases or None
+        The crease labels of the distinct points (None with ``labels="surface"``).
     vertex_point : (k,) int array
         The distinct point (index into ``cloud.points``) of each vertex of ``result``.
     params : Params
@@ -123,6 +203,7 @@ class CloudResult:
     vertex_point: np.ndarray = field(repr=False)
     params: Params = field(repr=False)
     cloud_params: CloudParams = field(repr=False)
+    creases: PointCreases | None = field(default=None, repr=False)
     use_normals: bool = False
     warnings: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
@@ -138,12 +219,19 @@ class CloudResult:
             s = self.result.summary()
             rec["mesh"] = s["mesh"]
             rec["features"] = s["features"]
+        labels = {"source": "points" if self.creases is not None else "surface"}
+        if self.creases is not None:
+            n = self.creases.noise
+            labels.update(noise_sigma=n.sigma, spacing=n.h_c,
+                          noise_sigma_over_spacing=n.sigma / n.h_c if n.h_c > 0 else None,
+                          radius_scale=self.creases.scale)
         return {
             "voroskel_version": __version__,
             "input": self.input,
             "input_kind": "point cloud",
             "params": self.params.to_dict(),
             "cloud_params": cp,
+            "labels": labels,
             "use_normals": self.use_normals,
             "counts": self.counts(),
             "poles": dict(self.poles.stats),
@@ -166,7 +254,19 @@ class CloudResult:
             "ravine_points": int(self.ravine.sum()),
             "ridge_polylines": len(self.ridges),
             "ravine_polylines": len(self.ravines),
+            "ridge_edges": self._edge_count(prop.E_RIDGE, self.ridges),
+            "ravine_edges": self._edge_count(prop.E_RAVINE, self.ravines),
         }
+
+    def _edge_count(self, key: str, chains: list[np.ndarray]) -> int:
+        """The edges ``ridges.ply`` / ``ravines.ply`` hold: the polylines' distinct
+        steps, or with the surface's labels its ridge (ravine) edges."""
+        if self.creases is None:
+            return int(self.result.array(key).sum()) if self.result is not None else 0
+        steps = [np.sort(np.stack([c[:-1], c[1:]], 1), axis=1) for c in chains]
+        if not steps:
+            return 0
+        return len(np.unique(np.concatenate(steps), axis=0))
 
     def __repr__(self) -> str:
         c = self.counts()
@@ -199,7 +299,7 @@ def given_normal_orientation(pp: PointPoles, given: np.ndarray) -> OrientedPoles
 def extract_cloud(path_or_array: Any, params: Params | None = None, *,
                   use_normals: bool = False, progress: ProgressCallback | None = None,
                   cloud_params: CloudParams | None = None) -> CloudResult:
-    """Ridge and ravine labels of every point of a cloud, through its Cocone surface.
+    """Ridge and ravine labels and polylines of every point of a cloud (module docstring).
 
     Parameters
     ----------
@@ -211,7 +311,8 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
         ``subdivide`` is set to 0: the reconstruction's vertices are the points.
     use_normals : bool
         Orient the pole lines by the normals stored in the file (if it has any) instead
-        of propagating the orientation from the convex hull.
+        of propagating the orientation from the convex hull (the crease labels never
+        read given normals).
     progress : callable, optional
         ``progress(stage, seconds, message)`` (:data:`voroskel.pipeline.ProgressCallback`).
     cloud_params : CloudParams, optional
@@ -225,8 +326,6 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
     PointCloudError
         If the cloud cannot be read or gives no Delaunay tetrahedralization.
     """
-    from voroskel.pipeline import extract
-
     params = (params or Params()).replace(subdivide=0)
     cp = cloud_params or CloudParams()
     timings: dict[str, float] = {}
@@ -262,30 +361,41 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
             warnings.append("--use-normals: the input has no normals; oriented from the "
                             "convex hull instead")
         oriented = stage("orient", lambda: orient_poles(pp, cp.points))
-    try:
-        F, info = stage("cocone", lambda: cocone_surface(X, pp, oriented.normals, cp.cocone))
-    except CoconeError as exc:
-        F, info = np.zeros((0, 3), dtype=np.int64), {"error": str(exc)}
-    result = None
-    vertex_point = np.zeros(0, dtype=np.int64)
-    if len(F) < cp.min_triangles:
-        warnings.append(f"the Cocone reconstruction has {counted(len(F), 'triangle')} "
-                        f"(fewer than {cp.min_triangles}): no ridges or ravines"
-                        + (f" ({info['error']})" if "error" in info else ""))
-    else:
-        try:
-            result = stage("mesh pipeline", lambda: extract((X, F), params, progress))
-        except InputError as exc:  # the reconstruction is the input here, not the user's
-            warnings.append(f"the mesh pipeline refused the Cocone reconstruction ({exc}): "
-                            "no ridges or ravines")
+    labels = "surface" if params.method == "paper" else cp.labels
+    if labels not in ("points", "surface"):
+        raise InputError(f"cloud labels must be 'points' or 'surface', got {labels!r}")
     m = len(X)
     ridge_d = np.zeros(m, dtype=np.uint8)
     ravine_d = np.zeros(m, dtype=np.uint8)
     strength_d = np.zeros(m)
+    normals_d = oriented.normals
     ridges: list[np.ndarray] = []
     ravines: list[np.ndarray] = []
-    if result is not None:
-        vertex_point = _vertex_points(X, result.vertices)
+    creases = None
+    if labels == "points" and m < MIN_CREASE_POINTS:
+        warnings.append(f"{counted(m, 'distinct point')}: the crease labels need at least "
+                        f"{MIN_CREASE_POINTS}; no ridges or ravines")
+    elif labels == "points":
+        creases = stage("creases", lambda: detect_point_creases(X, _sensitive(cp.creases,
+                                                                              params)))
+        if use_normals and cloud.normals is not None:
+            creases = _given_sides(creases, cloud.normals)
+        ridge_d[:] = creases.ridge
+        ravine_d[:] = creases.ravine
+        strength_d = np.maximum(creases.strength, 0.0) / _sensitive(
+            cp.creases, params).seed_strength  # m2 of a flat ball rounds to -1e-15
+        normals_d = creases.normals
+        ridges, ravines = stage("curves", lambda: tuple(
+            [cloud.index[c] for c in point_polylines(X, mask, creases.noise.h_c, cp.curves)]
+            for mask in (creases.ridge, creases.ravine)))
+    F = np.zeros((0, 3), dtype=np.int64)
+    info: dict[str, Any] = {}
+    result = None
+    vertex_point = np.zeros(0, dtype=np.int64)
+    if labels == "surface" or cp.reconstruct:
+        F, info, result, vertex_point = _reconstruct(X, pp, oriented, params, cp, stage,
+                                                     progress, warnings)
+    if labels == "surface" and result is not None:
         for key, lab in ((prop.E_RIDGE, ridge_d), (prop.E_RAVINE, ravine_d)):
             lab[vertex_point[result.edges[result.array(key)].ravel()]] = 1
         if prop.V_FEATURE_STRENGTH in result.arrays:
@@ -294,6 +404,74 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
         row = cloud.index[vertex_point]
         ridges = [row[p] for p in result.ridges]
         ravines = [row[p] for p in result.ravines]
+    if creases is not None and creases.noise.h_c > 0:
+        noise = creases.noise.sigma / creases.noise.h_c
+        if noise > cp.noise_warning:
+            warnings.append(
+                f"the cloud looks noisy (noise along the normal {noise:.2f} spacings > "
+                f"{cp.noise_warning:g}; clean samplings measure below): its crease labels "
+                "are less reliable (median MCC 0.22 on the noisy PCED development clouds, "
+                "0.81 on the clean ones)")
+    inv = cloud.inverse
+    P_in = X[inv]
+    return CloudResult(points=P_in, ridge=ridge_d[inv], ravine=ravine_d[inv],
+                       feature_strength=strength_d[inv], normals=normals_d[inv],
+                       ridges=ridges, ravines=ravines, cloud=cloud, poles=pp,
+                       oriented=oriented, faces=F, result=result, vertex_point=vertex_point,
+                       creases=creases,
+                       params=params, cloud_params=cp, use_normals=use_normals,
+                       warnings=warnings, timings=timings, reconstruction=info, input=name)
+
+
+def _given_sides(creases: PointCreases, given: np.ndarray) -> PointCreases:
+    """The crease labels with the outward side of the given normals: where a given normal
+    disagrees with the estimated one, the normal turns round and convex and concave swap
+    (a ridge seen from the other side is a ravine)."""
+    g = np.nan_to_num(np.asarray(given, dtype=np.float64))
+    flip = np.einsum("ij,ij->i", creases.normals, g) < 0
+    if not flip.any():
+        return creases
+    normals = np.where(flip[:, None], -creases.normals, creases.normals)
+    ridge = np.where(flip, creases.ravine, creases.ridge)
+    ravine = np.where(flip, creases.ridge, creases.ravine)
+    return dataclasses.replace(creases, normals=normals, ridge=ridge, ravine=ravine)
+
+
+def _sensitive(cp: PointCreaseParams, params: Params) -> PointCreaseParams:
+    """The crease strengths scaled by the robust method's sensitivity, as on meshes."""
+    s = params.robust.sensitivity
+    if s == 1.0:
+        return cp
+    return dataclasses.replace(cp, band_strength=cp.band_strength / s,
+                               seed_strength=cp.seed_strength / s)
+
+
+def _reconstruct(X: np.ndarray, pp: PointPoles, oriented: OrientedPoles, params: Params,
+                 cp: CloudParams, stage: Any, progress: ProgressCallback | None,
+                 warnings: list[str]
+                 ) -> tuple[np.ndarray, dict[str, Any], Result | None, np.ndarray]:
+    """The Cocone surface of the points and the mesh pipeline on it (warnings appended)."""
+    from voroskel.pipeline import extract
+
+    try:
+        F, info = stage("cocone", lambda: cocone_surface(X, pp, oriented.normals, cp.cocone))
+    except CoconeError as exc:
+        F, info = np.zeros((0, 3), dtype=np.int64), {"error": str(exc)}
+    result = None
+    vertex_point = np.zeros(0, dtype=np.int64)
+    m = len(X)
+    if len(F) < cp.min_triangles:
+        warnings.append(f"the Cocone reconstruction has {counted(len(F), 'triangle')} "
+                        f"(fewer than {cp.min_triangles}): no surface lines or skeleton"
+                        + (f" ({info['error']})" if "error" in info else ""))
+    else:
+        try:
+            result = stage("mesh pipeline", lambda: extract((X, F), params, progress))
+        except InputError as exc:  # the reconstruction is the input here, not the user's
+            warnings.append(f"the mesh pipeline refused the Cocone reconstruction ({exc}): "
+                            "no surface lines or skeleton")
+    if result is not None:
+        vertex_point = _vertex_points(X, result.vertices)
         # the mesh pipeline's own warnings, about the reconstruction; its unused vertices
         # are the points left out, said below in the cloud's terms
         warnings.extend(f"on the Cocone surface: {w}" for w in result.warnings
@@ -301,32 +479,26 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
         noise = result.stats.get("robust", {}).get("noise_sigma_over_h")
         fragments = info.get("boundary_edges", 0) / m
         why = []
-        if noise is not None and noise > cp.noise_warning:
-            why.append(f"robust noise estimate sigma/h {noise:.2f} > {cp.noise_warning:g}")
+        if noise is not None and noise > cp.surface_noise_warning:
+            why.append(f"robust noise estimate sigma/h {noise:.2f} > "
+                       f"{cp.surface_noise_warning:g}")
         if fragments > cp.fragment_warning:
             why.append(f"{fragments:.2f} boundary edges per point > {cp.fragment_warning:g}")
         if why:
             warnings.append(
-                f"the cloud looks noisy ({'; '.join(why)}; clean CAD samplings measure "
-                "below both): the Cocone reconstruction of a noisy cloud falls apart and "
-                "its ridges and ravines are unreliable (median MCC 0.12 on the noisy PCED "
+                f"the Cocone surface looks noisy ({'; '.join(why)}; clean CAD samplings "
+                "measure below both): the reconstruction of a noisy cloud falls apart and "
+                "its lines and skeleton are unreliable (median MCC 0.12 on the noisy PCED "
                 "development clouds, 0.52 on the clean ones)")
     left_out = info.get("points_without_triangle", m)
     if len(F) and left_out:
         warnings.append(f"{counted(left_out, 'point')} of {m:,} left out of the Cocone "
-                        "reconstruction (no label)")
+                        "reconstruction")
     if info.get("boundary_edges"):
         warnings.append(f"the Cocone reconstruction has "
                         f"{counted(info['boundary_edges'], 'boundary edge')} (holes, "
                         "usually at undersampled creases: lines there may be missing)")
-    inv = cloud.inverse
-    P_in = X[inv]
-    return CloudResult(points=P_in, ridge=ridge_d[inv], ravine=ravine_d[inv],
-                       feature_strength=strength_d[inv], normals=oriented.normals[inv],
-                       ridges=ridges, ravines=ravines, cloud=cloud, poles=pp,
-                       oriented=oriented, faces=F, result=result, vertex_point=vertex_point,
-                       params=params, cloud_params=cp, use_normals=use_normals,
-                       warnings=warnings, timings=timings, reconstruction=info, input=name)
+    return F, info, result, vertex_point
 
 
 def _vertex_points(X: np.ndarray, V: np.ndarray) -> np.ndarray:

@@ -87,7 +87,10 @@ from voroskel.result import Result, SkeletonResult, StoredResult, read_only
 
 #: The files :func:`write_cloud_outputs` writes for a point cloud, ``summary.json`` last.
 CLOUD_FILES = ("points.ply", "ridges.obj", "ravines.obj", "ridges.ply", "ravines.ply",
-               "inner_poles.ply", "outer_poles.ply", "surface.ply", "summary.json")
+               "inner_poles.ply", "outer_poles.ply", "summary.json")
+#: The files of a point cloud's reconstruction, written besides when it was made
+#: (``--reconstruct``, or the labels of its surface).
+CLOUD_SURFACE_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply")
 OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",
                 "ridges.obj", "ravines.obj", "ridges.ply", "ravines.ply", "summary.json")
 #: The VTK XML PolyData files written besides with ``vtp=True`` (``--vtp``).
@@ -321,12 +324,22 @@ def write_cloud_outputs(
     ``ravines.ply``
     ``inner_poles.ply``    the poles with ``radius`` and ``index`` (the input row;
     ``outer_poles.ply``    :func:`voroskel.points.orient.write_pole_clouds`)
-    ``surface.ply``        the Cocone reconstruction as the mesh pipeline processed it,
-                           written as for a mesh, plus ``index`` (the input row of each
-                           vertex); the bare Cocone triangles when the pipeline did not run
     ``summary.json``       :meth:`voroskel.cloud.CloudResult.summary`, ``input_kind`` and
                            the ``outputs``
     =====================  ================================================================
+
+    With a reconstruction (:data:`CLOUD_SURFACE_FILES`):
+
+    =====================  ================================================================
+    ``surface.ply``        the Cocone reconstruction as the mesh pipeline processed it,
+                           written as for a mesh, plus ``index`` (the input row of each
+                           vertex); the bare Cocone triangles when the pipeline did not run
+    ``inner_skeleton.ply`` the paper's skeletal meshes of the reconstruction, as for a mesh
+    ``outer_skeleton.ply`` (when the mesh pipeline ran)
+    =====================  ================================================================
+
+    The ``ridges.ply`` edges are consecutive points of the polylines, or with the
+    surface's labels the ridge edges of the reconstruction.
 
     Parameters
     ----------
@@ -348,23 +361,35 @@ def write_cloud_outputs(
     OutputError
         As :func:`write_outputs`.
     """
-    every = tuple(dict.fromkeys((*CLOUD_FILES, *output_files(vtp=True))))
+    every = tuple(dict.fromkeys((*CLOUD_FILES, *CLOUD_SURFACE_FILES,
+                                 *output_files(vtp=True))))
     out = check_output_dir(outdir, force, inputs, files=every)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"{out}: cannot create the output folder "
                           f"({exc.strerror or exc})") from None
-    stale = tuple(n for n in output_files(vtp=True) if n not in CLOUD_FILES)
+    written = cloud_files(cloud)
+    stale = tuple(n for n in every if n not in written)
     staged = _staged(out, lambda stage: _write_cloud_files(cloud, stage, out), stale)
     return {k: out / p.name for k, p in staged.items()}
 
 
+def cloud_files(cloud: Any) -> tuple[str, ...]:
+    """The files :func:`write_cloud_outputs` writes for ``cloud`` (summary last)."""
+    surface: tuple[str, ...] = ()
+    if cloud.result is not None:
+        surface = CLOUD_SURFACE_FILES
+    elif len(cloud.faces):
+        surface = CLOUD_SURFACE_FILES[:1]
+    return (*CLOUD_FILES[:-1], *surface, CLOUD_FILES[-1])
+
+
 def _write_cloud_files(cloud: Any, stage: Path, out: Path) -> dict[str, Path]:
-    """Write :data:`CLOUD_FILES` into ``stage``; the summary names their places in ``out``."""
+    """Write :func:`cloud_files` into ``stage``; the summary names their places in ``out``."""
     from voroskel.points.orient import write_pole_clouds
 
-    paths = {_role(name): stage / name for name in CLOUD_FILES}
+    paths = {_role(name): stage / name for name in cloud_files(cloud)}
     summary = cloud.summary()
     comments = [f"voroskel {summary['voroskel_version']}", "point cloud"]
     P, N = cloud.points, cloud.normals.astype(np.float32)
@@ -376,10 +401,17 @@ def _write_cloud_files(cloud: Any, stage: Path, out: Path) -> dict[str, Path]:
               comments=[*comments, "every input point in input order"])
     result = cloud.result
     row = cloud.cloud.index[cloud.vertex_point]  # input row of each surface vertex
+    from_surface = cloud.creases is None
     for kind, key in (("ridges", prop.E_RIDGE), ("ravines", prop.E_RAVINE)):
-        write_polylines_obj(paths[kind], P, getattr(cloud, kind), kind)
-        e = (row[result.edges[result.array(key)]] if result is not None
-             else np.zeros((0, 2), dtype=np.int64))
+        chains = getattr(cloud, kind)
+        write_polylines_obj(paths[kind], P, chains, kind)
+        if from_surface:
+            e = (row[result.edges[result.array(key)]] if result is not None
+                 else np.zeros((0, 2), dtype=np.int64))
+        else:  # the polylines' own steps, each once
+            e = np.concatenate([np.zeros((0, 2), dtype=np.int64)]
+                               + [np.stack([c[:-1], c[1:]], 1) for c in chains])
+            e = np.unique(np.sort(e, axis=1), axis=0)
         used, local = np.unique(e, return_inverse=True)
         write_ply(paths[f"{kind}_ply"], P[used], None, edges=local.reshape(-1, 2),
                   edge_element="edge", comments=[*comments, f"{kind}: feature edges"])
@@ -388,7 +420,10 @@ def _write_cloud_files(cloud: Any, stage: Path, out: Path) -> dict[str, Path]:
         _write_surface_ply(paths["surface"], surface_export(result),
                            [*comments, "Cocone reconstruction"],
                            extra={"index": row.astype(np.int32)})
-    else:  # the pipeline did not run: the bare triangles, with the estimated normals
+        for side in ("inner", "outer"):
+            _write_skeleton_ply(paths[f"{side}_skeleton"], result, side,
+                                [*comments, "of the Cocone reconstruction"])
+    elif "surface" in paths:  # the pipeline did not run: the bare triangles
         X, n = cloud.cloud.points, cloud.oriented.normals
         write_ply(paths["surface"], X, cloud.faces,
                   vertex_data={"nx": n[:, 0], "ny": n[:, 1], "nz": n[:, 2],
@@ -419,13 +454,7 @@ def _write_files(result: Result, stage: Path, out: Path, vtp: bool = False
         _write_surface_ply(paths["surface"], surf, comments)
 
     def skeleton(side: str) -> None:
-        a = compact_skeleton(result, side)
-        write_ply(paths[f"{side}_skeleton"], a["V"], a["F"],
-                  vertex_data={"surface_vertex": a["surface_vertex"],
-                               "distance": a[prop.V_DISTANCE]},
-                  edges=a["edges"], edge_element="skeletal_edge",
-                  edge_data={_ply_name(k): a[k] for k in SKELETON_EDGE_PROPERTIES},
-                  comments=[*comments, f"{side} skeletal mesh"])
+        _write_skeleton_ply(paths[f"{side}_skeleton"], result, side, comments)
 
     def feature_lines() -> None:
         for kind, key in (("ridges", prop.E_RIDGE), ("ravines", prop.E_RAVINE)):
@@ -445,6 +474,17 @@ def _write_files(result: Result, stage: Path, out: Path, vtp: bool = False
     summary["outputs"] = {k: str(out / v.name) for k, v in paths.items()}
     write_json(paths["summary"], summary)
     return paths
+
+
+def _write_skeleton_ply(path: Path, result: Result, side: str, comments: list[str]) -> None:
+    """Write ``inner_skeleton.ply`` or ``outer_skeleton.ply`` of ``result``."""
+    a = compact_skeleton(result, side)
+    write_ply(path, a["V"], a["F"],
+              vertex_data={"surface_vertex": a["surface_vertex"],
+                           "distance": a[prop.V_DISTANCE]},
+              edges=a["edges"], edge_element="skeletal_edge",
+              edge_data={_ply_name(k): a[k] for k in SKELETON_EDGE_PROPERTIES},
+              comments=[*comments, f"{side} skeletal mesh"])
 
 
 def _write_surface_ply(path: Path, surf: dict[str, np.ndarray], comments: list[str],

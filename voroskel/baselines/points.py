@@ -12,11 +12,6 @@ given normals reveal the creases), with their own small registry
   samples cut by a ball, summed over a convolution ball; no normals, no mesh), a point
   sharp when ``λ1 / (λ0 + λ1 + λ2)`` reaches CGAL's threshold, as the mesh version
   :mod:`voroskel.baselines.vcm` does on mesh vertices.
-* ``point_creases``: voroskel's own robust crease method on the points, without a
-  surface (:mod:`voroskel.points.creases`: normal voting, wedge fits, a point sharp
-  within half a spacing of its fitted crease line); registered here beside the
-  baselines so that the benchmark scores it the same way (its score is ``half_width /
-  distance``, threshold 1).
 
 Conventions
 -----------
@@ -48,7 +43,6 @@ from scipy.spatial import cKDTree
 
 from voroskel.baselines import covariance as vcov
 from voroskel.errors import DegenerateInputError, InputError
-from voroskel.points import creases as point_creases
 
 # --- the crease value of the surface variation -----------------------------------------
 
@@ -304,20 +298,8 @@ def _run_vcm_points(P: np.ndarray, p: VCMPointsParams) -> PointLabels:
                        timings=timings)
 
 
-def _run_point_creases(P: np.ndarray, p: point_creases.PointCreaseParams) -> PointLabels:
-    P = check_points(P, 10)
-    res = point_creases.detect_point_creases(P, p)
-    return PointLabels("point_creases", res.sharp, res.score, 1.0,
-                       params={**asdict(p), "h": res.noise.h, "h_c": res.noise.h_c,
-                               "sigma": res.noise.sigma, "radius_scale": res.scale,
-                               "ridge_points": int(res.ridge.sum()),
-                               "ravine_points": int(res.ravine.sum())},
-                       timings=dict(res.timings))
-
-
 _SV = SurfaceVariationParams()
 _VCM = VCMPointsParams()
-_PC = point_creases.PointCreaseParams()
 
 #: Every point-cloud baseline by name, in report order.
 POINT_DETECTORS: dict[str, PointDetector] = {d.name: d for d in (
@@ -337,13 +319,6 @@ POINT_DETECTORS: dict[str, PointDetector] = {d.name: d for d in (
         summary=f"VCM of the points (ours, after CGAL's compute_vcm), R = "
         f"{_VCM.offset_radius:g} h, r = {_VCM.convolution_radius:g} h (h the median spacing); "
         f"λ1/Σλ ≥ {_VCM.threshold:g}"),
-    PointDetector(
-        name="point_creases", label="voroskel robust creases on points (no surface)",
-        defaults=_PC, run=_run_point_creases, score_name="half_width_over_distance",
-        # half-widths from one spacing (0.5) down to a quarter (2.0)
-        sweep=(0.5, 0.625, 0.75, 0.875, 1.0, 1.25, 1.5, 2.0),
-        summary=f"normal voting and wedge fits of voroskel.robust.creases on KD-tree balls "
-        f"(radii x (1 + sigma/h_c)); sharp within {_PC.half_width:g} h_c of the fitted crease"),
 )}
 
 __all__ = [

@@ -17,7 +17,7 @@ from typing import Any
 
 from voroskel._version import __version__
 from voroskel.cli.options import add_common_options, add_output_options
-from voroskel.errors import VoroskelError, counted
+from voroskel.errors import InputError, VoroskelError, counted
 from voroskel.params import Params
 
 EXIT_INPUT = 2
@@ -53,6 +53,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "file. Ignored unless given: stored normals are often unreliable (flipped, "
                     "or made from the mesh a cloud was sampled from, which gives its creases "
                     "away), so by default the orientation comes from the points alone")
+    ex.add_argument("--reconstruct", action="store_true",
+                    help="point clouds: also reconstruct a surface on the points (Cocone) "
+                    "and run the mesh pipeline on it, writing surface.ply and the paper's "
+                    "skeletal meshes of the cloud (default: off; the labels stay the "
+                    "points' own, except with --preset paper, which always reconstructs)")
     add_output_options(ex)
     add_common_options(ex)
 
@@ -135,14 +140,22 @@ def _say(warnings: Sequence[str], line: str, out: Path, paths: dict[str, Path]) 
 def _run_cloud(args: argparse.Namespace, path: Path, out: Path) -> int:
     """``extract`` on a point cloud (:func:`voroskel.cloud.extract_cloud`)."""
     from voroskel.cloud import extract_cloud
-    from voroskel.output import CLOUD_FILES, check_output_dir, output_files, write_cloud_outputs
+    from voroskel.output import (
+        CLOUD_FILES,
+        CLOUD_SURFACE_FILES,
+        check_output_dir,
+        output_files,
+        write_cloud_outputs,
+    )
 
     params = Params.from_namespace(args)
-    every = tuple(dict.fromkeys((*CLOUD_FILES, *output_files(vtp=True))))
+    cp = _cloud_params(args)
+    every = tuple(dict.fromkeys((*CLOUD_FILES, *CLOUD_SURFACE_FILES,
+                                 *output_files(vtp=True))))
     check_output_dir(out, args.force, (path,), files=every)  # fail before the long stages
     t0 = time.perf_counter()
     cloud = _with_progress(args, lambda progress: extract_cloud(
-        path, params, use_normals=args.use_normals, progress=progress))
+        path, params, use_normals=args.use_normals, progress=progress, cloud_params=cp))
     paths = write_cloud_outputs(cloud, out, force=args.force, inputs=(path,))
     if args.quiet:
         return 0
@@ -150,14 +163,41 @@ def _run_cloud(args: argparse.Namespace, path: Path, out: Path) -> int:
         print("voroskel: warning: --vtp is not written for point clouds yet", file=sys.stderr)
     c = cloud.counts()
     merged = f" ({c['distinct_points']:,} distinct)" if c["merged_duplicates"] else ""
+    rec = (f", {c['reconstructed_points']:,} in the Cocone surface"
+           if cloud.result is not None or len(cloud.faces) else "")
     _say(cloud.warnings,
-         f"{counted(c['points'], 'point')}{merged}, {c['reconstructed_points']:,} in the "
-         f"Cocone surface; {counted(c['ridge_points'], 'ridge point')} in "
+         f"{counted(c['points'], 'point')}{merged}{rec}; "
+         f"{counted(c['ridge_points'], 'ridge point')} in "
          f"{counted(c['ridge_polylines'], 'polyline')}, "
          f"{counted(c['ravine_points'], 'ravine point')} in "
          f"{counted(c['ravine_polylines'], 'polyline')} ({params.method} method, "
          f"{cloud.poles.backend}), {time.perf_counter() - t0:.1f} s", out, paths)
     return 0
+
+
+def _cloud_params(args: argparse.Namespace) -> Any:
+    """The cloud parameters of a run: those of ``--params SUMMARY`` when it is a cloud's
+    summary (a run repeats from its own summary), with ``--reconstruct``."""
+    import dataclasses
+    import json
+
+    from voroskel.cloud import CloudParams
+
+    cp = CloudParams()
+    src = getattr(args, "params", None)
+    if src:
+        try:
+            data = json.loads(Path(src).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            data = None  # Params.from_namespace has said what is wrong with the file
+        if isinstance(data, dict) and isinstance(data.get("cloud_params"), dict):
+            try:
+                cp = CloudParams.from_dict(data["cloud_params"])
+            except InputError as exc:
+                raise InputError(f"{src}: {exc}") from None
+    if getattr(args, "reconstruct", False):
+        cp = dataclasses.replace(cp, reconstruct=True)
+    return cp
 
 
 def main(argv: Sequence[str] | None = None) -> int:

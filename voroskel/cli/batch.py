@@ -46,10 +46,10 @@ of the mesh such as flipped or removed triangles, ...), ``first_warning``, then
 ``kind`` (``mesh`` or ``point cloud``, from the file, failed rows too) and the point
 clouds' counts (empty for a mesh): ``points`` (input rows), ``ridge_points``,
 ``ravine_points``, ``ridge_polylines``, ``ravine_polylines``. A cloud's
-``ridge_edges`` / ``ravine_edges`` are those of its Cocone reconstruction (what its
-``ridges.ply`` holds); its ``vertices`` and ``subdivision_rounds`` stay empty. Rows are
-in file order; the rows of an earlier run are kept for the files this run did not
-produce a row for.
+``ridge_edges`` / ``ravine_edges`` count what its ``ridges.ply`` / ``ravines.ply``
+hold (the polylines' steps); its ``vertices`` and ``subdivision_rounds`` stay empty.
+Rows are in file order; the rows of an earlier run are kept for the files this run did
+not produce a row for.
 
 Exit status of the command: 0 when every input succeeded or was skipped, 1 when some
 failed, 2 when the folder is missing or holds no mesh or point cloud.
@@ -234,11 +234,10 @@ def _row_from_summary(summary: dict[str, Any], label: str, status: str) -> dict[
                first_warning=" ".join(str(warnings[0]).split()) if warnings else "")
     if summary.get("input_kind") == CLOUD:
         counts = summary["counts"]
-        # the Cocone surface's feature edges, when the mesh pipeline ran on it
-        features = summary.get("reconstruction", {}).get("features") or {}
+        # what its ridges.ply / ravines.ply hold
         row.update(kind=CLOUD, **{k: counts[k] for k in CLOUD_COLUMNS},
-                   ridge_edges=features.get("ridge_edges", 0),
-                   ravine_edges=features.get("ravine_edges", 0))
+                   ridge_edges=counts.get("ridge_edges", 0),
+                   ravine_edges=counts.get("ravine_edges", 0))
         return row
     row.update(kind=MESH, vertices=summary["mesh"]["vertices"],
                subdivision_rounds=summary["mesh"]["subdivision_rounds"],

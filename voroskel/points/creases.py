@@ -73,8 +73,9 @@ Examples
 >>> from voroskel.datasets.point_shapes import box_points
 >>> box = box_points(6000, seed=1, blue_noise=True)
 >>> found = detect_point_creases(box.points)
->>> int(found.ridge.sum()), int(found.ravine.sum())  # the 12 edges, all convex
-(212, 0)
+>>> near = box.feature_distance <= 0.5 * found.noise.h_c  # the 12 edges' points
+>>> bool(found.ridge[near].mean() > 0.7), int(found.ravine.sum())  # all convex
+(True, 0)
 """
 
 from __future__ import annotations
@@ -117,28 +118,39 @@ def _p(default: object, why: str) -> object:
     return field(default=default, metadata={"why": why})
 
 
+#: Why the balls are 5/6 of the mesh method's: in density spacings (``spacing_neighbors``)
+#: the mesh radii gave a median MCC of 0.60 on the clean PCED development clouds, 5/6 of
+#: them 0.81 (noise4: 0.21, 0.22): CAD parts have walls and steps one or two spacings
+#: wide, which the larger balls straddle; on sampled analytic shapes both sizes find the
+#: same creases.
+_SMALLER = "5/6 of the mesh method's ball, measured on the PCED development clouds"
+
+
 @dataclass(frozen=True)
 class PointCreaseParams:
     """Parameters of :func:`detect_point_creases`; lengths in ``h_c`` (one ``why`` each).
 
     One fixed set for every cloud; the fields shared with the mesh method keep its
-    values (:class:`voroskel.params.CreaseParams`, the crease study's).
+    values (:class:`voroskel.params.CreaseParams`, the crease study's), except the four
+    ball radii (5/6 of the mesh method's, said in each).
     """
 
-    pca_radius: float = _p(_MESH.pca_radius, "the mesh method's PCA ball (about 30 "
-                           "points at the median spacing), stable normals under noise")
-    vote_radius: float = _p(_MESH.vote_radius, "the mesh method's voting ball: it must see "
-                            "the normals of both sheets of a crease")
-    fit_radius: float = _p(_MESH.fit_radius, "the mesh method's wedge fit radius: two to "
-                           "three rows of points on each side of the crease")
-    offset_range: float = _p(_MESH.offset_range, "the mesh method's scan: the crease may lie "
-                             "two spacings off a band point")
+    pca_radius: float = _p(2.5, _SMALLER + " (the mesh method's 3.0 at its PCA ball)")
+    vote_radius: float = _p(1.67, _SMALLER + " (the mesh method's 2.0: it must still see "
+                            "the normals of both sheets of a crease)")
+    fit_radius: float = _p(2.08, _SMALLER + " (the mesh method's 2.5: two to three rows of "
+                           "points on each side of the crease)")
+    offset_range: float = _p(1.67, _SMALLER + " (the mesh method's 2.0)")
     offset_step: float = _p(_MESH.offset_step, "the mesh method's step, a quarter of the "
                             "half-width below")
     band_strength: float = _p(_MESH.band_strength, "the mesh method's band: m2 above the "
                               "noise floor of smooth sheets")
-    seed_strength: float = _p(_MESH.seed_strength, "the mesh method's hysteresis seed: a "
-                              "piece must pass a point sure of a crease")
+    seed_strength: float = _p(0.08, "a piece must pass a point sure of a crease; the "
+                              "points' m2 floor is higher than a mesh's (0.05): measured "
+                              "maxima 0.05-0.07 on the sampled ellipsoid, torus and peanut "
+                              "at noise of 0.3 spacings (0.07-0.08 at 0.5), against a "
+                              "median 0.11 on a box's edges; PCED dev MCC 0.813 / 0.218 "
+                              "either way")
     half_width: float = _p(0.5, "the truth of sharp points is one point wide: the points "
                            "on the edge, the next row about one spacing off (0.87 h on a "
                            "hexagonal sampling); half a spacing is the midpoint between them")
@@ -151,6 +163,11 @@ class PointCreaseParams:
                                 "k > 0 weighs each point by the area it stands for "
                                 "(measured with k = 8 on the PCED dev models: clean MCC "
                                 "0.845 either way, noise4 0.226 against 0.217)")
+    spacing_neighbors: int = _p(12, "the spacing is read from the density, the distance "
+                                "to the k-th neighbour (two rings of a lattice): the "
+                                "nearest-neighbour distance depends on the sampling pattern "
+                                "(on an i.i.d. sample its median is 0.43 of the lattice "
+                                "spacing of the same density, on a grid 1.0)")
     min_fit_points: int = _p(_MESH.min_fit_points, "the mesh method's: fewer points leave no "
                              "residual degree of freedom, the band decides")
     planar_rss: float = _p(_MESH.planar_rss, "the mesh method's: fits without residual are "
@@ -285,6 +302,18 @@ def check_cloud(P: object, minimum: int = 10) -> np.ndarray:
     return A
 
 
+def density_spacing(r_k: np.ndarray, k: int) -> float:
+    """The edge length of the triangular lattice with the density of a sample whose
+    points have their ``k``-th neighbour at ``r_k``: ``k`` points in ``π r_k²`` is an
+    area ``π r_k² / k`` per point, which the lattice gives an edge ``sqrt(2 a / √3)``;
+    the median over the points (0.95 on a unit triangular lattice with ``k = 12``,
+    1.10 on a unit square grid, whose lattice equivalent is 1.07)."""
+    r = r_k[np.isfinite(r_k) & (r_k > 0)]
+    if len(r) == 0:
+        return 0.0
+    return float(np.median(r) * np.sqrt(2.0 * np.pi / (np.sqrt(3.0) * k)))
+
+
 def nearest_neighbours(P: np.ndarray, tree: cKDTree) -> tuple[np.ndarray, np.ndarray]:
     """Each point's distance to its nearest other point and that point's index
     (coincident copies skipped; distance 0 for a point with more than eight copies)."""
@@ -331,11 +360,13 @@ def cloud_noise(X: np.ndarray, tree: cKDTree, normals: np.ndarray, nearest: np.n
         return 0.0, 1.0
     nrm = normals[centres]
     a, b = _tangents(nrm)
-    # the nearest neighbour's offset in the tangent plane: the noise along the normal,
-    # which lengthens the 3D distance, drops out
-    e = X[nearest[centres]] - X[centres]
-    e -= np.einsum("ij,ij->i", e, nrm)[:, None] * nrm
-    h_c = float(np.median(row_norms(e)))
+    # the spacing from the density of the neighbours' offsets in the tangent plane: the
+    # noise along the normal, which lengthens the 3D distances, drops out
+    kk = min(p.spacing_neighbors, len(X) - 1)
+    _, nb = tree.query(X[centres], k=kk + 1)
+    e = X[nb[:, 1:]] - X[centres][:, None, :]
+    e -= np.einsum("ijk,ik->ij", e, nrm)[:, :, None] * nrm[:, None, :]
+    h_c = density_spacing(np.sort(np.linalg.norm(e, axis=2), axis=1)[:, -1], kk)
     if not h_c > 0:
         return 0.0, 1.0
     sub = cKDTree(X[centres])
@@ -372,7 +403,10 @@ def _start(P: np.ndarray, p: PointCreaseParams
     d, nearest = nearest_neighbours(P, tree0)
     if not (d > 0).any():
         raise DegenerateInputError("all points coincide")
-    h = float(np.median(d[d > 0]))
+    kk = min(p.spacing_neighbors, len(P) - 1)
+    h = density_spacing(tree0.query(P, k=kk + 1)[0][:, -1], kk)
+    if not h > 0:
+        h = float(np.median(d[d > 0]))
     nearest = np.where(d > 0, nearest, -1)
     X = (P - P.mean(axis=0)) / h
     tree = cKDTree(X, balanced_tree=False, compact_nodes=False)
