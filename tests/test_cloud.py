@@ -293,12 +293,12 @@ def test_a_failed_write_leaves_nothing_and_mesh_outputs_need_force(
     assert sorted(p.name for p in paths.values()) == sorted(CLOUD_FILES)
 
 
-@pytest.mark.parametrize(("n", "triangles"), [(5, 0), (12, 3)])
+@pytest.mark.parametrize(("n", "triangles"), [(5, 0), (13, 2)])
 def test_a_too_small_reconstruction_gives_no_lines_and_says_so(
         tmp_path: Path, n: int, triangles: int) -> None:
     from voroskel.output import write_cloud_outputs
 
-    P = np.random.default_rng(n).normal(size=(n, 3))  # measured: 0 and 3 Cocone triangles
+    P = np.random.default_rng(n).normal(size=(n, 3))  # measured: 0 and 2 Cocone triangles
     r = extract_cloud(P, cloud_params=CloudParams(reconstruct=True))
     assert r.result is None and len(r.faces) == triangles
     assert any("no surface lines or skeleton" in w for w in r.warnings)

@@ -275,7 +275,8 @@ class CloudResult:
                 f"{counted(c['ridge_polylines'] + c['ravine_polylines'], 'polyline')})")
 
 
-def given_normal_orientation(pp: PointPoles, given: np.ndarray) -> OrientedPoles:
+def given_normal_orientation(pp: PointPoles, given: np.ndarray,
+                             source: str = "given normals") -> OrientedPoles:
     """Orient the pole lines of ``pp`` by given normals instead of the spanning tree.
 
     Each pole line takes the sign that agrees with the given normal of its point; a point
@@ -290,7 +291,7 @@ def given_normal_orientation(pp: PointPoles, given: np.ndarray) -> OrientedPoles
     normals = pp.direction * signs[:, None]
     poles, n_fallback = classify_poles(pp.points, normals, pp.plus, pp.direction, pp.minus,
                                        pp.on_hull, pp.tets, pp.centers, pp.radii, pp.usable)
-    stats = {"source": "given normals", "flipped": int((signs < 0).sum()),
+    stats = {"source": source, "flipped": int((signs < 0).sum()),
              "fallback": int(n_fallback)}
     return OrientedPoles(points=pp.points, index=pp.index, normals=normals, poles=poles,
                          stats=stats)
@@ -353,14 +354,6 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
     X = cloud.points
     pp = stage("poles", lambda: point_poles(cloud, params.backend, cp.points),
                counted(len(X), "point"))
-    if use_normals and cloud.normals is not None:
-        oriented = stage("orient", lambda: given_normal_orientation(pp, cloud.normals),
-                         "by the given normals")
-    else:
-        if use_normals:
-            warnings.append("--use-normals: the input has no normals; oriented from the "
-                            "convex hull instead")
-        oriented = stage("orient", lambda: orient_poles(pp, cp.points))
     labels = "surface" if params.method == "paper" else cp.labels
     if labels not in ("points", "surface"):
         raise InputError(f"cloud labels must be 'points' or 'surface', got {labels!r}")
@@ -368,7 +361,6 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
     ridge_d = np.zeros(m, dtype=np.uint8)
     ravine_d = np.zeros(m, dtype=np.uint8)
     strength_d = np.zeros(m)
-    normals_d = oriented.normals
     ridges: list[np.ndarray] = []
     ravines: list[np.ndarray] = []
     creases = None
@@ -388,6 +380,19 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
         ridges, ravines = stage("curves", lambda: tuple(
             [cloud.index[c] for c in point_polylines(X, mask, creases.noise.h_c, cp.curves)]
             for mask in (creases.ridge, creases.ravine)))
+    if use_normals and cloud.normals is not None:
+        oriented = stage("orient", lambda: given_normal_orientation(pp, cloud.normals),
+                         "by the given normals")
+    elif creases is not None:  # the crease method's outward normals: one spanning tree
+        oriented = stage("orient", lambda: given_normal_orientation(
+            pp, creases.normals, "crease normals"), "by the crease method's normals")
+    else:
+        if use_normals:
+            warnings.append("--use-normals: the input has no normals; oriented from the "
+                            "convex hull instead")
+        oriented = stage("orient", lambda: orient_poles(pp, cp.points))
+    if creases is None:
+        normals_d = oriented.normals
     F = np.zeros((0, 3), dtype=np.int64)
     info: dict[str, Any] = {}
     result = None

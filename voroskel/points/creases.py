@@ -314,10 +314,13 @@ def density_spacing(r_k: np.ndarray, k: int) -> float:
     return float(np.median(r) * np.sqrt(2.0 * np.pi / (np.sqrt(3.0) * k)))
 
 
-def nearest_neighbours(P: np.ndarray, tree: cKDTree) -> tuple[np.ndarray, np.ndarray]:
+def nearest_neighbours(P: np.ndarray, tree: cKDTree, k: int = 9,
+                       found: tuple[np.ndarray, np.ndarray] | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """Each point's distance to its nearest other point and that point's index
-    (coincident copies skipped; distance 0 for a point with more than eight copies)."""
-    dist, nb = tree.query(P, k=min(len(P), 9))
+    (coincident copies skipped; distance 0 for a point with more than ``k - 1``
+    copies); ``found``: the ``(dist, index)`` of a ``k``-nearest query already made."""
+    dist, nb = found if found is not None else tree.query(P, k=min(len(P), k))
     first = np.argmax(dist > 0, axis=1)
     rows = np.arange(len(P))
     return dist[rows, first], nb[rows, first]
@@ -400,11 +403,12 @@ def _start(P: np.ndarray, p: PointCreaseParams
     """The median spacing ``h``, ``X = (P - centre) / h`` and its tree, the nearest
     neighbours, and outward PCA normals at ``pca_radius h``."""
     tree0 = cKDTree(P)
-    d, nearest = nearest_neighbours(P, tree0)
+    kk = min(p.spacing_neighbors, len(P) - 1)
+    knn = tree0.query(P, k=kk + 1)  # one query for the nearest and the density
+    d, nearest = nearest_neighbours(P, tree0, found=knn)
     if not (d > 0).any():
         raise DegenerateInputError("all points coincide")
-    kk = min(p.spacing_neighbors, len(P) - 1)
-    h = density_spacing(tree0.query(P, k=kk + 1)[0][:, -1], kk)
+    h = density_spacing(knn[0][:, -1], kk)
     if not h > 0:
         h = float(np.median(d[d > 0]))
     nearest = np.where(d > 0, nearest, -1)
