@@ -330,13 +330,14 @@ def write_cloud_outputs(
 
     With a reconstruction (:data:`CLOUD_SURFACE_FILES`):
 
-    =====================  ================================================================
-    ``surface.ply``        the Cocone reconstruction as the mesh pipeline processed it,
-                           written as for a mesh, plus ``index`` (the input row of each
-                           vertex); the bare Cocone triangles when the pipeline did not run
-    ``inner_skeleton.ply`` the paper's skeletal meshes of the reconstruction, as for a mesh
-    ``outer_skeleton.ply`` (when the mesh pipeline ran)
-    =====================  ================================================================
+    ========================  =============================================================
+    ``surface.ply``           the Cocone reconstruction as the mesh pipeline processed it,
+                              written as for a mesh, plus ``index`` (the input row of each
+                              vertex); the bare Cocone triangles when the pipeline did not
+                              run
+    ``inner_skeleton.ply``    the paper's skeletal meshes of the reconstruction, as for a
+    ``outer_skeleton.ply``    mesh (when the mesh pipeline ran)
+    ========================  =============================================================
 
     The ``ridges.ply`` edges are consecutive points of the polylines, or with the
     surface's labels the ridge edges of the reconstruction.
