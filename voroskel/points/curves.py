@@ -15,15 +15,14 @@ Parameters are the fields of :class:`PointCurveParams`; lengths in units of ``h`
    the principal axis of the labelled points within ``link_radius`` of it (a sum of
    outer products over the same pairs). Links across two parallel creases a spacing
    or two apart are perpendicular to both and go; so do most links across the band.
-2. **Cycles** (:func:`voroskel.robust.curves.break_short_cycles`, cost the link length):
-   a minimum spanning forest of the links, plus every link whose end points are more
-   than ``cycle_edges`` forest links apart: a band's short cycles break, a real closed
-   curve (a lens rim) closes.
+2. **A spanning forest** of the links (cost the link length): a band's short cycles
+   break.
 3. **Spurs and specks** (:func:`~voroskel.robust.curves.prune_spurs`,
    :func:`~voroskel.robust.curves.drop_short`): the one-point side branches the forest
    of a band grows, and pieces shorter than ``min_length``.
 4. **Chains** (:func:`voroskel.mesh.adjacency.polylines`), straight through junctions
-   that turn by less than ``through_deg``.
+   that turn by less than ``through_deg``; a chain of more than ``cycle_edges`` links
+   whose two ends are within ``link_radius`` closes (a lens rim).
 
 The chains' vertices are the points themselves (indices into the given array): the
 output contract's polylines through the points.
@@ -35,10 +34,11 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import minimum_spanning_tree
 from scipy.spatial import cKDTree
 
 from voroskel.mesh.adjacency import polylines
-from voroskel.robust.curves import break_short_cycles, drop_short, prune_spurs
+from voroskel.robust.curves import drop_short, prune_spurs
 
 
 def _p(default: object, why: str) -> object:
@@ -60,7 +60,7 @@ class PointCurveParams:
                                "band is one spacing wide, while parallel creases of a thin "
                                "CAD wall lie 1.3 spacings apart or more (PCED model 7038)")
     cycle_edges: int = _p(12, "a closed curve is at least a dozen links round (a circle of "
-                                "radius 2 spacings); shorter cycles are the band's own")
+                                "radius 2 spacings); shorter chains do not close")
     spur_length: float = _p(3.0, "the side branches of a band one to two points wide are "
                                  "one or two links long")
     spur_rounds: int = _p(3, "removing one spur can expose another behind it")
@@ -126,8 +126,19 @@ def point_polylines(P: np.ndarray, mask: np.ndarray, h: float,
     edges, length = pairs[along], length[along]
     if len(edges) == 0:
         return []
-    keep = break_short_cycles(np.ones(len(edges), dtype=bool), edges, length, p.cycle_edges)
+    # a spanning forest: every cycle breaks (a closed curve closes again below)
+    g = sp.coo_matrix((length + 1e-12 * h, (edges[:, 0], edges[:, 1])),
+                      shape=(len(X), len(X))).tocsr()
+    t = minimum_spanning_tree(g).tocoo()
+    edges = np.stack([t.row, t.col], 1).astype(np.int64)
+    keep = np.ones(len(edges), dtype=bool)
     keep = prune_spurs(keep, X, edges, p.spur_length * h, p.spur_rounds)
     keep = drop_short(keep, X, edges, p.min_length * h)
     chains = polylines(edges, keep, len(X), X, p.through_deg)
-    return [idx[c] for c in chains]
+    out = []
+    for c in chains:  # per chain, not per point
+        gap = np.linalg.norm(X[c[0]] - X[c[-1]])
+        if c[0] != c[-1] and len(c) > p.cycle_edges and gap <= p.link_radius * h:
+            c = np.append(c, c[0])  # the two ends of a closed curve meet
+        out.append(idx[c])
+    return out
