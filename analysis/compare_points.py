@@ -16,8 +16,8 @@ and :func:`markdown` gives the section of ``comparison.md`` that sums them up.
 Protocol of the sweep
 ---------------------
 * **Clouds**: every shape of :data:`~voroskel.datasets.point_shapes.POINT_SHAPES`
-  sampled with its defaults (blue noise, :data:`N_POINTS` points), seed 0; the torus is
-  the featureless control.
+  sampled with :data:`N_POINTS` points, Poisson-disk (:data:`BLUE_NOISE`), seed 0; the
+  torus is the featureless control.
 * **Noise**: the mesh comparison's levels (:data:`analysis.compare.SIGMAS`, percent of
   the bounding-box diagonal, per coordinate, :func:`~voroskel.datasets.point_shapes.
   isotropic_noise`), :data:`analysis.compare.SEEDS` seeds each; noisy point ``i`` is
@@ -54,6 +54,11 @@ from voroskel.datasets.metrics import RAVINE, RIDGE, Evaluator
 #: Points per analytic shape: the comparison's meshes have 2-10 thousand vertices, and a
 #: cloud needs a few times more samples for the same spacing of the creases.
 N_POINTS = 20000
+#: Poisson-disk samples, as a scanner's keep a minimum distance: on i.i.d. samples the
+#: median nearest-neighbour distance, the unit of our point baselines (PCA, VCM), is 0.43
+#: of the spacing and the VCM labels nearly every point (measured: 19,714 of a torus's
+#: 20,000); voroskel reads the spacing from the density and works on both.
+BLUE_NOISE = True
 #: Points of the quick run's one shape.
 QUICK_POINTS = 3000
 #: Shapes of the quick run.
@@ -115,7 +120,7 @@ def sweep(quick: bool, sigmas: tuple[float, ...], seeds: int, tol: float,
     rows: list[dict[str, Any]] = []
     shapes: dict[str, Any] = {}
     for name in names:
-        shape = ps.POINT_SHAPES[name](n, seed=0)
+        shape = ps.POINT_SHAPES[name](n, seed=0, blue_noise=BLUE_NOISE)
         truth_lab = np.logical_or(*shape.labels(LABEL_BAND))
         shapes[name] = {"description": shape.description, "points": len(shape.points),
                         "spacing": shape.spacing, "curves": len(shape.curves),
@@ -141,6 +146,7 @@ def sweep(quick: bool, sigmas: tuple[float, ...], seeds: int, tol: float,
     return {"config": {"quick": quick, "sigmas_pct": [0.0, *[s for s in sigmas if s > 0]],
                        "seeds": seeds, "tol_h": tol, "n_points": n,
                        "label_band": LABEL_BAND, "noise": "isotropic",
+                       "sampling": "blue noise" if BLUE_NOISE else "i.i.d.",
                        "methods": {"voroskel": "voroskel.cloud.extract_cloud, defaults",
                                    **{d.name: d.label for d in POINT_DETECTORS.values()}},
                        "commit": git_commit()},
@@ -270,7 +276,8 @@ def _sweep_lines(sw: dict[str, Any]) -> list[str]:
     methods = list(cfg["methods"])
     lines = ["### The analytic shapes as point clouds", "",
              f"Each shape sampled with {cfg['n_points']:,} points on its exact surface "
-             f"(blue noise), noise per coordinate as in the mesh comparison, "
+             f"({cfg.get('sampling', 'i.i.d.')} sampling), noise per coordinate as in the mesh "
+             "comparison, "
              f"{cfg['seeds']} seeds per level, judged at the clean points. MCC of the "
              f"per-point sharp labels against the points within {cfg['label_band']:g} "
              "spacings of an exact curve (mean over seeds), and for voroskel, whose lines "

@@ -30,7 +30,8 @@ def test_sweep_rows_score_every_method_on_the_box(quick_sweep: dict) -> None:
     assert v["precision"] > 0.8 and v["mcc"] > 0.4
     assert 6 <= v["polylines"] <= 24  # 12 edges, some joined through corners
     # the per-point truth: half a spacing either side of the twelve edges
-    shape = ps.box_points(compare_points.QUICK_POINTS, seed=0)
+    shape = ps.box_points(compare_points.QUICK_POINTS, seed=0,
+                          blue_noise=compare_points.BLUE_NOISE)
     truth = np.logical_or(*shape.labels(compare_points.LABEL_BAND))
     assert quick_sweep["shapes"]["box"]["true_points"] == int(truth.sum())
     frac = truth.mean()
