@@ -204,8 +204,8 @@ def comparison_page(source: Path = COMPARISON) -> str:
 
     def link(m: re.Match[str]) -> str:
         label, target = m.group(1), m.group(2)
-        if not local(target) or target.endswith(".md"):
-            return m.group(0)
+        if not local(target) or (target.endswith(".md") and (DOCS / target).exists()):
+            return m.group(0)  # a page of the site; other reports are downloads
         return f"{{download}}`{label} <{folder}/{target}>`"
 
     text = re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", image, text)
