@@ -5,10 +5,11 @@ duplicates merged (:mod:`voroskel.points.read`), its Voronoi poles found
 (:func:`~voroskel.points.poles.point_poles`) and their lines oriented outward
 (:func:`~voroskel.points.orient.orient_poles`, or by the normals stored in the file with
 ``use_normals``): the pole clouds of the paper's Section 2. Then, by default
-(``CloudParams.labels = "points"``), the robust crease method runs on the points' own
-KD-tree neighbourhoods (:func:`~voroskel.points.creases.detect_point_creases`: per-point
-ridge and ravine labels, a strength, outward normals) and the labelled points are chained
-into polylines (:func:`~voroskel.points.curves.point_polylines`).
+(``Params.cloud.labels = "points"``, ``--cloud-labels``), the robust crease method runs
+on the points' own KD-tree neighbourhoods
+(:func:`~voroskel.points.creases.detect_point_creases`: per-point ridge and ravine
+labels, a strength, outward normals) and the labelled points are chained into polylines
+(:func:`~voroskel.points.curves.point_polylines`).
 
 With ``reconstruct`` (``--reconstruct``), or ``labels = "surface"`` (always for the
 paper's method), the Cocone (:func:`~voroskel.points.cocone.cocone_surface`) also gives a
@@ -19,8 +20,8 @@ labels are the vertices of its ridge and ravine edges.
 Measured on the PCED development split (CAD parts; median MCC of the per-point sharp
 labels): 0.81 clean and 0.22 under the benchmark's noise from the points, against 0.52
 and 0.12 through the Cocone, whose reconstruction falls apart under noise. A high noise
-estimate is said in a warning (:attr:`CloudParams.noise_warning`; for the surface
-:attr:`CloudParams.surface_noise_warning`, :attr:`CloudParams.fragment_warning`). The
+estimate is said in a warning (``Params.cloud.noise_warning``; for the surface
+``surface_noise_warning``, ``fragment_warning``: :class:`voroskel.params.CloudParams`). The
 point method finds creases only: smooth crest lines need ``labels = "surface"``.
 """
 
@@ -38,109 +39,19 @@ import numpy as np
 from voroskel._version import __version__
 from voroskel.errors import InputError, counted
 from voroskel.mesh import properties as prop
-from voroskel.params import Params
+from voroskel.params import CloudParams, Params, PointCreaseParams
 from voroskel.pipeline import ProgressCallback
-from voroskel.points.cocone import CoconeError, CoconeParams, cocone_surface
-from voroskel.points.creases import PointCreaseParams, PointCreases, detect_point_creases
-from voroskel.points.curves import PointCurveParams, point_polylines
+from voroskel.points.cocone import CoconeError, cocone_surface
+from voroskel.points.creases import PointCreases, detect_point_creases
+from voroskel.points.curves import point_polylines
 from voroskel.points.orient import OrientedPoles, orient_poles
-from voroskel.points.poles import PointParams, PointPoles, point_poles
+from voroskel.points.poles import PointPoles, point_poles
 from voroskel.points.read import PointCloud, PointCloudError, as_point_cloud, read_point_cloud
 from voroskel.result import Result
 
 #: Fewest distinct points the crease labels run on (a ball of a few spacings must hold
 #: points of two sheets; :func:`voroskel.points.creases.check_cloud`'s minimum).
 MIN_CREASE_POINTS = 10
-
-
-@dataclass(frozen=True)
-class CloudParams:
-    """Parameters of the cloud pipeline beyond :class:`voroskel.params.Params`.
-
-    To be hooked into :class:`voroskel.params.Params` as a section (with
-    :class:`~voroskel.points.poles.PointParams` and
-    :class:`~voroskel.points.cocone.CoconeParams`).
-    """
-
-    #: Poles and orientation of the cloud.
-    points: PointParams = field(default_factory=PointParams)
-    #: The Cocone reconstruction.
-    cocone: CoconeParams = field(default_factory=CoconeParams)
-    #: The crease labels of the points (the robust method on points).
-    creases: PointCreaseParams = field(default_factory=PointCreaseParams)
-    #: The polylines through the labelled points.
-    curves: PointCurveParams = field(default_factory=PointCurveParams)
-    #: Where the labels come from: ``"points"``, the robust crease method on the points'
-    #: own neighbourhoods (no surface needed: median MCC 0.81 clean / 0.22 noisy on the
-    #: PCED development clouds, against 0.52 / 0.12 through the Cocone), or
-    #: ``"surface"``, the mesh pipeline's lines on the Cocone reconstruction (smooth
-    #: crests too, on clean clouds). The paper's method always takes ``"surface"``: its
-    #: sharp edges are those of the skeletal meshes.
-    labels: str = "points"
-    #: Also reconstruct the Cocone surface and run the mesh pipeline on it (the paper's
-    #: skeletal meshes of the cloud, ``surface.ply``); implied by ``labels="surface"``.
-    #: Off by default: it costs 40 % of a 100k-point run, and its crease labels are worse.
-    reconstruct: bool = False
-    #: Fewest reconstruction triangles the mesh pipeline is run on: four make the
-    #: smallest closed surface (a tetrahedron); fewer hold no ridge worth a line.
-    min_triangles: int = 4
-    #: The points' noise estimate ``sigma / h_c`` (:func:`voroskel.points.creases.
-    #: point_noise`) above which the labels are said to be less reliable: 0.00 on the
-    #: nine clean PCED development clouds, 0.44-0.87 on their noisy copies.
-    noise_warning: float = 0.25
-    #: The robust noise estimate ``sigma / h`` of the reconstruction above which its
-    #: lines are said to be unreliable: on the nine PCED development clouds it measured
-    #: 0-0.17 clean and 0.22-0.41 under the benchmark's noise (but 0 on two noisy ones,
-    #: whose reconstruction broke up too far to fit: hence also ``fragment_warning``).
-    surface_noise_warning: float = 0.2
-    #: Boundary edges of the reconstruction per point above which it has fallen apart
-    #: (said in the same warning): 0.02-0.22 on the clean PCED development clouds and
-    #: 0.06 on a clean sampled box, 0.66-1.0 on the noisy ones (with
-    #: ``surface_noise_warning``: all nine noisy clouds warned, no clean one).
-    fragment_warning: float = 0.4
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> CloudParams:
-        """Cloud parameters from the nested dict a summary's ``cloud_params`` holds; the
-        keys left out keep their defaults.
-
-        Raises
-        ------
-        InputError
-            Naming the first key that is not a cloud parameter, or a bad value.
-        """
-        return _build_section(cls(), d, "cloud_params")
-
-
-def _build_section(default: Any, d: Any, where: str) -> Any:
-    """``default`` (a frozen dataclass) with the values of the nested dict ``d``."""
-    if not isinstance(d, dict):
-        raise InputError(f"{where}: expected a JSON object, got {type(d).__name__}")
-    names = {f.name for f in dataclasses.fields(default)}
-    unknown = sorted(set(d) - names)
-    if unknown:
-        raise InputError(f"not a cloud parameter: {where}.{unknown[0]}")
-    changes: dict[str, Any] = {}
-    for key, value in d.items():
-        current = getattr(default, key)
-        if dataclasses.is_dataclass(current):
-            changes[key] = _build_section(current, value, f"{where}.{key}")
-        elif isinstance(current, bool):
-            if not isinstance(value, bool):
-                raise InputError(f"{where}.{key}: expected true or false, got {value!r}")
-            changes[key] = value
-        elif isinstance(current, (int, float)) and not isinstance(current, bool):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InputError(f"{where}.{key}: expected a number, got {value!r}")
-            if isinstance(current, int) and not float(value).is_integer():
-                raise InputError(f"{where}.{key}: expected an integer, got {value!r}")
-            changes[key] = type(current)(value)
-        else:
-            if not isinstance(value, type(current)):
-                raise InputError(f"{where}.{key}: expected {type(current).__name__}, "
-                                 f"got {value!r}")
-            changes[key] = value
-    return dataclasses.replace(default, **changes)
 
 
 @dataclass
@@ -178,7 +89,8 @@ class CloudResult:
     vertex_point : (k,) int array
         The distinct point (index into ``cloud.points``) of each vertex of ``result``.
     params : Params
-    cloud_params : CloudParams
+        Every parameter of the run, the cloud's in ``params.cloud``
+        (:attr:`cloud_params`).
     use_normals : bool
     warnings : list of str
     timings : dict
@@ -202,7 +114,6 @@ class CloudResult:
     result: Result | None = field(repr=False)
     vertex_point: np.ndarray = field(repr=False)
     params: Params = field(repr=False)
-    cloud_params: CloudParams = field(repr=False)
     creases: PointCreases | None = field(default=None, repr=False)
     use_normals: bool = False
     warnings: list[str] = field(default_factory=list)
@@ -210,10 +121,19 @@ class CloudResult:
     reconstruction: dict[str, Any] = field(default_factory=dict)
     input: str = "array"
 
+    @property
+    def cloud_params(self) -> CloudParams:
+        """The point-cloud parameters of the run (``params.cloud``)."""
+        return self.params.cloud
+
     def summary(self) -> dict[str, Any]:
         """A JSON-able summary: version, parameters, counts, warnings, timings and the
-        reconstruction (with the mesh pipeline's own summary of it)."""
-        cp = dataclasses.asdict(self.cloud_params)
+        reconstruction (with the mesh pipeline's own summary of it).
+
+        ``params`` holds every parameter, the cloud's under ``cloud``; ``cloud_params``
+        repeats that section for the readers of voroskel 0.4.0's summaries.
+        """
+        params = self.params.to_dict()
         rec = {k: v for k, v in self.reconstruction.items() if k != "seconds"}
         if self.result is not None:
             s = self.result.summary()
@@ -229,8 +149,8 @@ class CloudResult:
             "voroskel_version": __version__,
             "input": self.input,
             "input_kind": "point cloud",
-            "params": self.params.to_dict(),
-            "cloud_params": cp,
+            "params": params,
+            "cloud_params": params["cloud"],
             "labels": labels,
             "use_normals": self.use_normals,
             "counts": self.counts(),
@@ -308,8 +228,9 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
         A point-cloud file (:func:`voroskel.points.read.read_point_cloud`: PLY without
         faces, ``.xyz``, ``.pts``, ``.npy``) or the points.
     params : Params, optional
-        The mesh pipeline's parameters (``backend`` is the Delaunay of the poles too);
-        ``subdivide`` is set to 0: the reconstruction's vertices are the points.
+        Every parameter: the cloud's in ``params.cloud``, the mesh pipeline's for the
+        reconstruction (``backend`` is the Delaunay of the poles too); ``subdivide`` is
+        set to 0: the reconstruction's vertices are the points.
     use_normals : bool
         Orient the pole lines by the normals stored in the file (if it has any) instead
         of propagating the orientation from the convex hull (the crease labels never
@@ -317,6 +238,7 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
     progress : callable, optional
         ``progress(stage, seconds, message)`` (:data:`voroskel.pipeline.ProgressCallback`).
     cloud_params : CloudParams, optional
+        Replaces ``params.cloud`` when given.
 
     Returns
     -------
@@ -328,7 +250,9 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
         If the cloud cannot be read or gives no Delaunay tetrahedralization.
     """
     params = (params or Params()).replace(subdivide=0)
-    cp = cloud_params or CloudParams()
+    if cloud_params is not None:
+        params = dataclasses.replace(params, cloud=cloud_params)
+    cp = params.cloud
     timings: dict[str, float] = {}
     warnings: list[str] = []
 
@@ -354,9 +278,7 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
     X = cloud.points
     pp = stage("poles", lambda: point_poles(cloud, params.backend, cp.points),
                counted(len(X), "point"))
-    labels = "surface" if params.method == "paper" else cp.labels
-    if labels not in ("points", "surface"):
-        raise InputError(f"cloud labels must be 'points' or 'surface', got {labels!r}")
+    labels = "surface" if params.method == "paper" else cp.labels  # Params checked it
     m = len(X)
     ridge_d = np.zeros(m, dtype=np.uint8)
     ravine_d = np.zeros(m, dtype=np.uint8)
@@ -424,7 +346,7 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
                        ridges=ridges, ravines=ravines, cloud=cloud, poles=pp,
                        oriented=oriented, faces=F, result=result, vertex_point=vertex_point,
                        creases=creases,
-                       params=params, cloud_params=cp, use_normals=use_normals,
+                       params=params, use_normals=use_normals,
                        warnings=warnings, timings=timings, reconstruction=info, input=name)
 
 

@@ -6,15 +6,19 @@ it. The robust method's numbers (``Params.robust``: :mod:`voroskel.robust`) are 
 each says which study or measurement chose it.
 
 One object, :class:`Params`, frozen: the pipeline's own fields (the skeleton, the
-paper's sharp edges) and the section :class:`RobustParams`, itself grouped by stage
-(:class:`NoiseParams`, :class:`CreaseParams`, :class:`CrestParams`). Functions receive
+paper's sharp edges), the section :class:`RobustParams`, itself grouped by stage
+(:class:`NoiseParams`, :class:`CreaseParams`, :class:`CrestParams`), and the section
+:class:`CloudParams` of point clouds (:func:`voroskel.cloud.extract_cloud`), grouped
+likewise (:class:`PointParams`, :class:`CoconeParams`, :class:`PointCreaseParams`,
+:class:`PointCurveParams`; the mesh pipeline reads none of it). Functions receive
 the part they need explicitly; compiled code receives the values as arguments. Every
 field has a ``help`` (what it means) and a ``why`` (where its default comes from).
 
 * The command line is generated from these fields (:meth:`Params.add_arguments`): one
   ``--option`` per field, in one argument group per section, with the field's help;
   a field ``x`` of a robust stage ``s`` is ``--s-x`` (``--creases-pca-radius``), the
-  robust method's own fields have their plain names (``--sensitivity``).
+  robust method's own fields have their plain names (``--sensitivity``); the point
+  clouds' keep their section's (``--cloud-labels``, ``--cloud-creases-half-width``).
 * ``summary.json`` records every field (:meth:`Params.to_dict`), and
   :meth:`Params.from_file` reads that summary (or a JSON file of parameters, nested or
   flat, complete or not) back: a run repeats from its own summary.
@@ -42,12 +46,13 @@ from voroskel.errors import InputError
 def _f(default: Any, help: str, why: str, *, kind: type | None = None,
        optional: bool = False, choices: tuple[str, ...] | None = None,
        low: float | None = None, high: float | None = None, above: float | None = None,
-       registry: bool = False, section: str = "") -> Any:
+       below: float | None = None, registry: bool = False, section: str = "") -> Any:
     """A parameter field: its meaning (``help``), the reason for its default (``why``),
-    its type and its bounds (``low <= x <= high``, ``x > above``; ``optional``: None
-    allowed; ``registry``: the choices are a registry's, which checks the value itself)."""
+    its type and its bounds (``low <= x <= high``, ``above < x < below``; ``optional``:
+    None allowed; ``registry``: the choices are a registry's, which checks the value
+    itself)."""
     meta = {"help": help, "why": why, "kind": kind or type(default), "optional": optional,
-            "choices": choices, "low": low, "high": high, "above": above,
+            "choices": choices, "low": low, "high": high, "above": above, "below": below,
             "registry": registry, "section": section}
     return field(default=default, metadata=meta)
 
@@ -341,13 +346,356 @@ class RobustParams:
                                        strong_strength=ct.strong_strength / s))
 
 
+# --------------------------------------------------------------------------- point clouds
+
+#: Shared by the mesh pipeline (``Params.degenerate_tolerance``, ``empty_ball_rounds``)
+#: and the poles of a point cloud (:class:`PointParams`): the same Delaunay, the same
+#: safeguards.
+_DEGENERATE_TOLERANCE = 1e-10
+_EMPTY_BALL_ROUNDS = 20
+#: Why the point balls are 5/6 of the mesh method's: in density spacings
+#: (``spacing_neighbors``) the mesh radii gave a median MCC of 0.60 on the clean PCED
+#: development clouds, 5/6 of them 0.81 (noise4: 0.21, 0.22): CAD parts have walls and
+#: steps one or two spacings wide, which the larger balls straddle; on sampled analytic
+#: shapes both sizes find the same creases.
+_SMALLER = "5/6 of the mesh method's ball, measured on the PCED development clouds"
+#: Section class -> its path in :class:`Params` (filled below, for the messages of
+#: :func:`_check_section`).
+_SECTION_PATHS: dict[type, tuple[str, ...]] = {}
+
+
+def _check_section(obj: Any) -> None:
+    """Check a point-cloud section's own values against their bounds, so a section made
+    on its own (``PointCreaseParams(half_width=0)``) is refused as inside :class:`Params`.
+
+    Raises
+    ------
+    InputError
+        Naming the first bad value by its flat name (``cloud_creases_half_width``).
+    """
+    path = _SECTION_PATHS.get(type(obj), ())
+    for f in dataclasses.fields(obj):
+        if "group" not in f.metadata:
+            _check(_flat_name((*path, f.name)) if path else f.name, getattr(obj, f.name),
+                   f.metadata)
+
+
+@dataclass(frozen=True)
+class PointParams:
+    """The poles and their orientation of a point cloud (:mod:`voroskel.points.poles`,
+    :mod:`voroskel.points.orient`)."""
+
+    degenerate_tolerance: float = _f(
+        _DEGENERATE_TOLERANCE, "A tetrahedron of the points' Delaunay flatter than this "
+        "(6|vol| / (|b||c||d|)) has no reliable circumcenter and gives no pole.",
+        "The mesh pipeline's value (degenerate_tolerance): flat tetrahedra of cospherical "
+        "points sit at 1e-16, real ones far above.", low=0.0)
+    # voroskel.points.read.MERGE_TOLERANCE (this module imports no geometry code)
+    merge_tolerance: float = _f(
+        1e-9, "Points nearer than this many bounding-box diagonals are one point when a "
+        "cloud is read.",
+        "The Delaunay needs distinct points, and scanners repeat samples at rounding "
+        "distance.", low=0.0)
+    max_checks: int = _f(
+        _EMPTY_BALL_ROUNDS, "Rounds of the empty-ball check of an inexact backend's "
+        "(Qhull's) poles.",
+        "The mesh pipeline's empty_ball_rounds: meshes settle after 2-3 rounds; 20 only "
+        "bounds a pathological input.", low=1)
+    neighbors: int = _f(
+        10, "Neighbours per point of the graph whose spanning tree orients the pole lines.",
+        "Enough that a sample's graph is connected across its gaps, few enough that it "
+        "does not reach across thin parts (Hoppe et al. 1992 use about this many).", low=1)
+    plane_weight: float = _f(
+        0.0, "Weight of an edge's departure from the tangent planes, added to its "
+        "orientation-tree weight 1 - |a_ij| (0: off).",
+        "Keeps Hoppe's rule from crossing between the facing sheets of thin parts, whose "
+        "lines are parallel too; off: the edge rule needs none.", low=0.0)
+    orientation_rule: str = _f(
+        "edge", "How neighbours' pole lines agree in the orientation tree: 'edge' (the "
+        "normal projected on their edge) or 'hoppe' (Hoppe's plain dot product).",
+        "The edge rule is reliable across creases, where the two sheets' normals differ.",
+        choices=("edge", "hoppe"))
+
+    def __post_init__(self) -> None:
+        _check_section(self)
+
+
+@dataclass(frozen=True)
+class CoconeParams:
+    """The Cocone reconstruction of a point cloud (:mod:`voroskel.points.cocone`)."""
+
+    theta: float = _f(
+        math.pi / 8, "Half-opening of the cocone around the estimated tangent plane, in "
+        "radians.",
+        "The paper's pi/8 (Amenta, Choi, Dey, Leekha), which its proof needs for samples "
+        "of density 0.05 (it works in practice far beyond that).",
+        above=0.0, high=math.pi / 2)
+    sharp_gap: float = _f(
+        1.5 * math.pi, "An edge whose incident candidate triangles leave a dihedral gap "
+        "above this (radians) is sharp, and its triangles are pruned.",
+        "The paper's 3 pi/2: all incident triangles within a quarter turn of each other.",
+        above=0.0, high=2 * math.pi)
+    boundary_rounds: int = _f(
+        1, "Rounds of pruning in which an edge of one candidate triangle counts as sharp "
+        "too (later rounds prune only edges of two or more triangles within a quarter "
+        "turn).",
+        "The paper's rule, for closed surfaces, prunes so in every round; one round "
+        "removes the dangling flaps of the candidates, more erode every hole left at an "
+        "undersampled crease ring by ring (all rounds: a sampled box loses every "
+        "triangle).", low=0)
+    max_prune_rounds: int = _f(
+        1000, "Most rounds of sharp-edge pruning (each removes the triangles at the sharp "
+        "edges of the last).",
+        "A hole erodes one ring per round, so this only bounds the work.", low=0)
+
+    def __post_init__(self) -> None:
+        _check_section(self)
+
+
+@dataclass(frozen=True)
+class PointCreaseParams:
+    """The crease labels of a cloud's points (:func:`voroskel.points.creases.
+    detect_point_creases`); lengths in spacings ``h_c``.
+
+    One fixed set for every cloud; the fields shared with the mesh method keep its
+    values (:class:`CreaseParams`, the crease study's), except the four ball radii (5/6
+    of the mesh method's, said in each).
+    """
+
+    pca_radius: float = _f(
+        2.5, "Radius of the ball whose PCA gives each point's normal, in spacings h_c.",
+        _SMALLER + " (the mesh method's 3.0 at its PCA ball)", above=0.0)
+    vote_radius: float = _f(
+        1.67, "Radius of the normal-voting tensor of a point, in spacings h_c.",
+        _SMALLER + " (the mesh method's 2.0: it must still see the normals of both sheets "
+        "of a crease)", above=0.0)
+    fit_radius: float = _f(
+        2.08, "Radius of the wedge fits, in spacings h_c.",
+        _SMALLER + " (the mesh method's 2.5: two to three rows of points on each side of "
+        "the crease)", above=0.0)
+    offset_range: float = _f(
+        1.67, "Crease offsets scanned either side of a band point, in spacings h_c.",
+        _SMALLER + " (the mesh method's 2.0)", above=0.0)
+    offset_step: float = _f(
+        CreaseParams.offset_step, "Step of the offset scan, in spacings h_c.",
+        "The mesh method's step, a quarter of the half-width below.", above=0.0)
+    band_strength: float = _f(
+        CreaseParams.band_strength, "Crease measure m2 above which a point is in the band "
+        "(before the sensitivity).",
+        "The mesh method's band: m2 above the noise floor of smooth sheets.",
+        low=0.0, high=1.0)
+    seed_strength: float = _f(
+        0.08, "Hysteresis seed: every crease piece must pass a point of this m2 (before "
+        "the sensitivity).",
+        "A piece must pass a point sure of a crease; the points' m2 floor is higher than "
+        "a mesh's (0.05): measured maxima 0.05-0.07 on the sampled ellipsoid, torus and "
+        "peanut at noise of 0.3 spacings (0.07-0.08 at 0.5), against a median 0.11 on a "
+        "box's edges; PCED dev MCC 0.813 / 0.218 either way.", low=0.0, high=1.0)
+    half_width: float = _f(
+        0.5, "A point is sharp when the crease its wedge fit places is at most this far "
+        "from it, in spacings h_c.",
+        "The truth of sharp points is one point wide: the points on the edge, the next "
+        "row about one spacing off (0.87 h on a hexagonal sampling); half a spacing is "
+        "the midpoint between them.", above=0.0)
+    link_radius: float = _f(
+        2.0, "Sharp points within this distance (h_c) are linked into one crease piece.",
+        "Sharp points of one crease are within about a spacing of each other along it; "
+        "two spacings bridge single misses.", above=0.0)
+    min_points: int = _f(
+        4, "Crease pieces of fewer sharp points are dropped.",
+        "A piece of crease shorter than about four spacings is a speck (the mesh method "
+        "drops pieces under two edges; points are denser along a line than a mesh's "
+        "crease vertices).", low=1)
+    density_neighbors: int = _f(
+        0, "Density weights: 0 weighs every point alike, k > 0 weighs each point by the "
+        "area it stands for (from its k-th neighbour distance).",
+        "0: uniform weights, the samples at hand being even (measured with k = 8 on the "
+        "PCED dev models: clean MCC 0.845 either way, noise4 0.226 against 0.217).", low=0)
+    spacing_neighbors: int = _f(
+        12, "The spacing h is read from the distance to this k-th neighbour.",
+        "The spacing is read from the density, the distance to the k-th neighbour (two "
+        "rings of a lattice): the nearest-neighbour distance depends on the sampling "
+        "pattern (on an i.i.d. sample its median is 0.43 of the lattice spacing of the "
+        "same density, on a grid 1.0).", low=1)
+    min_fit_points: int = _f(
+        CreaseParams.min_fit_points, "Wedge fits with fewer points are taken as lying on "
+        "their crease.",
+        "The mesh method's: fewer points leave no residual degree of freedom, the band "
+        "decides.", low=0)
+    planar_rss: float = _f(
+        CreaseParams.planar_rss, "Wedge fits with a quadric residual below this (h_c^2 per "
+        "unit weight) are planar.",
+        "The mesh method's: fits without residual are planar, rounding would decide.",
+        low=0.0)
+    collinear: float = _f(
+        CreaseParams.collinear, "PCA balls flatter than this (lambda1 / lambda2) do not "
+        "vote.",
+        "The mesh method's: such balls span no plane (and points have no triangles to "
+        "fall back on).", low=0.0)
+    ridge: float = _f(
+        CreaseParams.ridge, "Relative Tikhonov term of the 5-term wedge normal equations.",
+        "The mesh method's: keeps degenerate fits finite, far below the planar residual.",
+        low=0.0)
+    orient_neighbors: int = _f(
+        10, "Neighbours per point of the graph that orients the crease method's normals.",
+        "k of the orientation graph, as the point poles' orientation (Hoppe et al. 1992 "
+        "use about this many).", low=1)
+    noise_fit_radius: float = _f(
+        2.5, "Quadric fit radius of the points' noise estimate, in spacings h.",
+        "About 20 points for the six quadric terms (the mesh estimate's 1.75 edges hold "
+        "about 11 vertices; points are not linked, so a wider ball steadies the "
+        "residual).", above=0.0)
+    noise_quantile: float = _f(
+        25.0, "Percentile of the per-centre fit variances taken as the points' noise "
+        "variance.",
+        "The mesh estimate's percentile: skips creases and corners, where the quadric "
+        "cannot follow.", above=0.0, below=100.0)
+    noise_min_points: int = _f(
+        9, "Noise fits with fewer points are not used.",
+        "The mesh estimate's: three residual degrees of freedom for the six terms.", low=7)
+    noise_rounds: int = _f(
+        2, "Rounds of the noise estimate; each after the first fits at the corrected "
+        "scale.", "The mesh estimate's: the second round fits at the corrected scale.",
+        low=1)
+    noise_centres: int = _f(
+        10_000, "Largest number of noise-fit centres (a fixed-seed sample beyond it).",
+        "The mesh estimate's bound on fit centres.", low=1)
+    noise_gain: float = _f(
+        1.0, "The ball radii grow by 1 + noise_gain sigma / h_c (at most max_scale).",
+        "Radii grow by 1 + sigma / h_c: at PCED's noise4 (sigma about 0.6 h) by 1.6, so "
+        "the normals and fits average 2.5 times the points; clean clouds keep the "
+        "radii.", low=0.0)
+    max_scale: float = _f(
+        2.0, "Largest growth factor of the ball radii under noise.",
+        "Beyond twice the radii the balls span neighbouring creases of CAD parts more "
+        "often than noise hurts.", low=1.0)
+
+    def __post_init__(self) -> None:
+        _check_section(self)
+
+    def why(self) -> dict[str, str]:
+        """Each field's reason."""
+        return {f.name: f.metadata["why"] for f in dataclasses.fields(self)}
+
+
+@dataclass(frozen=True)
+class PointCurveParams:
+    """How labelled points are chained into polylines (:mod:`voroskel.points.curves`;
+    lengths in spacings ``h``)."""
+
+    link_radius: float = _f(
+        4.5, "Labelled points within this distance (spacings h) may be linked.",
+        "A band half a spacing either side of a line holds a point per spacing of it on "
+        "average, with gaps of 2-3.4 spacings on i.i.d. samples (measured on a box edge); "
+        "on the sampled shapes 2.5 / 3.5 / 4.5 gave 39 / 28 / 18 polylines for the box's "
+        "12 edges.", above=0.0)
+    max_turn_deg: float = _f(
+        45.0, "A link runs within this angle (degrees) of the curve direction at both its "
+        "ends.",
+        "A link must run along the curve: a link across two parallel creases is at 90 "
+        "degrees to both.", low=0.0, high=180.0)
+    max_offset: float = _f(
+        1.0, "A link passes within this distance (h) of the curve axis at both its ends.",
+        "The point band is one spacing wide, while parallel creases of a thin CAD wall "
+        "lie 1.3 spacings apart or more (PCED model 7038).", above=0.0)
+    cycle_edges: int = _f(
+        12, "A chain of more than this many links whose two ends are within link_radius "
+        "closes into a loop.",
+        "A closed curve is at least a dozen links round (a circle of radius 2 spacings); "
+        "shorter chains do not close.", low=1)
+    spur_length: float = _f(
+        3.0, "Side branches up to this long (h) are pruned.",
+        "The side branches of a band one to two points wide are one or two links long.",
+        low=0.0)
+    spur_rounds: int = _f(3, "Rounds of spur pruning.",
+                          "Removing one spur can expose another behind it.", low=0)
+    min_length: float = _f(
+        4.0, "Polylines shorter than this (h) are dropped.",
+        "A curve shorter than four spacings is a speck, as the point detector's own "
+        "min_points.", low=0.0)
+    through_deg: float = _f(
+        45.0, "A polyline runs straight through a junction where it turns by less than "
+        "this (degrees).",
+        "The mesh chains' rule (through_junction_deg is 60 there).", low=0.0, high=180.0)
+
+    def __post_init__(self) -> None:
+        _check_section(self)
+
+    def to_dict(self) -> dict[str, object]:
+        """The fields as a plain dict (for ``summary.json``)."""
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class CloudParams:
+    """The point-cloud pipeline (:func:`voroskel.cloud.extract_cloud`): where the labels
+    come from, the reconstruction, the warnings, and a section per stage."""
+
+    labels: str = _f(
+        "points", "Where the point labels come from: 'points' (the robust crease method "
+        "on the points' own neighbourhoods, no surface needed) or 'surface' (the mesh "
+        "pipeline's lines on the Cocone reconstruction, smooth crests too; always so "
+        "with --method paper, whose sharp edges are those of the skeletal meshes).",
+        "Measured on the PCED development clouds: median MCC 0.81 clean / 0.22 noisy "
+        "from the points, 0.52 / 0.12 through the Cocone.",
+        choices=("points", "surface"))
+    reconstruct: bool = _f(
+        False, "Also reconstruct the Cocone surface and run the mesh pipeline on it (the "
+        "paper's skeletal meshes of the cloud, surface.ply); --reconstruct sets it, "
+        "labels 'surface' implies it.",
+        "Off by default: it costs 40 % of a 100k-point run, and its crease labels are "
+        "worse.")
+    min_triangles: int = _f(
+        4, "Fewest reconstruction triangles the mesh pipeline is run on.",
+        "Four make the smallest closed surface (a tetrahedron); fewer hold no ridge worth "
+        "a line.", low=1)
+    noise_warning: float = _f(
+        0.25, "The points' noise estimate sigma / h_c above which a warning says their "
+        "crease labels are less reliable.",
+        "0.00 on the nine clean PCED development clouds, 0.44-0.87 on their noisy copies.",
+        low=0.0)
+    surface_noise_warning: float = _f(
+        0.2, "The robust noise estimate sigma / h of the reconstruction above which a "
+        "warning says its lines are unreliable.",
+        "On the nine PCED development clouds it measured 0-0.17 clean and 0.22-0.41 under "
+        "the benchmark's noise (but 0 on two noisy ones, whose reconstruction broke up "
+        "too far to fit: hence also fragment_warning).", low=0.0)
+    fragment_warning: float = _f(
+        0.4, "Boundary edges of the reconstruction per point above which the same warning "
+        "says it has fallen apart.",
+        "0.02-0.22 on the clean PCED development clouds and 0.06 on a clean sampled box, "
+        "0.66-1.0 on the noisy ones (with surface_noise_warning: all nine noisy clouds "
+        "warned, no clean one).", low=0.0)
+    points: PointParams = _group(PointParams, "poles and their orientation")
+    cocone: CoconeParams = _group(CoconeParams, "the Cocone reconstruction")
+    creases: PointCreaseParams = _group(PointCreaseParams, "crease labels of the points")
+    curves: PointCurveParams = _group(PointCurveParams, "polylines through the points")
+
+    def __post_init__(self) -> None:
+        _check_section(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> CloudParams:
+        """Cloud parameters from a nested dict (a summary's ``params.cloud``, or a
+        0.4-era summary's ``cloud_params``); the keys left out keep their defaults.
+
+        Raises
+        ------
+        InputError
+            Naming the keys that are not cloud parameters, or the first bad value.
+        """
+        if not isinstance(d, dict):
+            raise InputError(f"cloud parameters are a JSON object, got {d!r}")
+        return Params.from_dict({"cloud": d}).cloud
+
+
 # --------------------------------------------------------------------------- the whole
 
 
 @dataclass(frozen=True)
 class Params:
     """Parameters of the whole pipeline: the method (robust by default), the input, the
-    paper's skeleton and sharp edges, and the robust method's section.
+    paper's skeleton and sharp edges, the robust method's section and the point clouds'.
 
     Percentiles are given in percent (``3.0`` means 3 %). ``None`` for a percentile
     means "the paper's choice for the current smoothing setting" and is resolved by
@@ -395,7 +743,7 @@ class Params:
         "The same poles from every backend; the fastest saves time only.",
         choices=BACKEND_CHOICES, registry=True, section="2")
     degenerate_tolerance: float = _f(
-        1e-10,
+        _DEGENERATE_TOLERANCE,
         "Tetrahedra whose volume relative to the product of the three edge lengths at a "
         "corner is below this have no reliable circumcenter and are ignored when "
         "choosing poles.",
@@ -428,8 +776,8 @@ class Params:
         "violation: Qhull's merged facets miss by 1e-3 and more.", low=0.0, high=0.5,
         section="2")
     empty_ball_rounds: int = _f(
-        20, "Rounds of the empty-ball check (each drops the tetrahedra that fail it and "
-        "chooses the poles again).",
+        _EMPTY_BALL_ROUNDS, "Rounds of the empty-ball check (each drops the tetrahedra that "
+        "fail it and chooses the poles again).",
         "Measured: the bunny and the mechanical part settle after 2-3 rounds; 20 only "
         "bounds a pathological input.", low=1, section="2")
     # --- Section 4: Laplacian smoothing flow ---------------------------------------------
@@ -470,6 +818,8 @@ class Params:
         section="4, Fig. 18")
     # --- the robust method -------------------------------------------------------------
     robust: RobustParams = _group(RobustParams, "the robust method")
+    # --- point clouds ------------------------------------------------------------------
+    cloud: CloudParams = _group(CloudParams, "point clouds")
 
     def __post_init__(self) -> None:
         self.validate()
@@ -497,6 +847,10 @@ class Params:
         if ct.strong_strength < ct.weak_strength:
             raise InputError(f"crests_strong_strength ({ct.strong_strength}) must be >= "
                              f"crests_weak_strength ({ct.weak_strength})")
+        pc = self.cloud.creases
+        if pc.seed_strength < pc.band_strength:
+            raise InputError(f"cloud_creases_seed_strength ({pc.seed_strength}) must be >= "
+                             f"cloud_creases_band_strength ({pc.band_strength})")
 
     @property
     def smoothing(self) -> bool:
@@ -604,14 +958,31 @@ class Params:
             raise InputError(f"{p}: cannot read the parameter file ({exc.strerror})") from None
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise InputError(f"{p}: not a JSON parameter file ({exc})") from None
-        if isinstance(data, dict) and isinstance(data.get("params"), dict):
-            data = data["params"]  # a summary.json
         if not isinstance(data, dict):
             raise InputError(f"{p}: a parameter file holds a JSON object of parameters")
         try:
-            return cls.from_dict(data)
+            return cls.from_summary(data) if isinstance(data.get("params"), dict) else \
+                cls.from_dict(data)
         except InputError as exc:
             raise InputError(f"{p}: {exc}") from None
+
+    @classmethod
+    def from_summary(cls, summary: dict[str, Any]) -> Params:
+        """The parameters a ``summary.json`` (as a dict) records: its ``params``; the
+        summary of a point cloud by voroskel 0.4.0, whose ``params`` held no ``cloud``
+        section, gives its separate ``cloud_params`` as that section.
+
+        Raises
+        ------
+        InputError
+            If the parameters are missing, unknown or invalid.
+        """
+        params = summary.get("params")
+        if not isinstance(params, dict):
+            raise InputError("the summary records no parameters")
+        if "cloud" not in params and isinstance(summary.get("cloud_params"), dict):
+            params = {**params, "cloud": summary["cloud_params"]}
+        return cls.from_dict(params)
 
     @classmethod
     def preset(cls, name: str, **changes: Any) -> Params:
@@ -690,7 +1061,9 @@ def _walk(cls: type, path: tuple[str, ...] = ()) -> Iterator[tuple[tuple[str, ..
 
 def _flat_name(path: tuple[str, ...]) -> str:
     """``('robust', 'creases', 'pca_radius')`` -> ``creases_pca_radius``; the robust
-    method's own fields keep their names (``sensitivity``), the pipeline's too."""
+    method's own fields keep their names (``sensitivity``), the pipeline's too; the point
+    clouds' keep their prefix (``('cloud', 'creases', 'pca_radius')`` ->
+    ``cloud_creases_pca_radius``)."""
     return "_".join(path[1:] if path[0] == "robust" else path)
 
 
@@ -710,7 +1083,20 @@ _GROUP_TITLES = {
                            "lengths in edge lengths h_c)",
     ("robust", "crests"): "robust method, smooth crests (voroskel.robust.crests; "
                           "lengths in edge lengths h)",
+    ("cloud",): "point clouds (voroskel.cloud): where the labels come from, the "
+                "reconstruction, the warnings",
+    ("cloud", "points"): "point clouds, poles and their orientation (voroskel.points.poles, "
+                         "voroskel.points.orient)",
+    ("cloud", "cocone"): "point clouds, Cocone reconstruction (voroskel.points.cocone; "
+                         "angles in radians)",
+    ("cloud", "creases"): "point clouds, crease labels of the points "
+                          "(voroskel.points.creases; lengths in spacings h_c)",
+    ("cloud", "curves"): "point clouds, polylines through the labelled points "
+                         "(voroskel.points.curves; lengths in spacings h)",
 }
+_SECTION_PATHS.update({f.metadata["group"]: path for path, f in (
+    (("cloud",), PARAM_FIELDS["cloud"]),
+    *((("cloud", g.name), g) for g in dataclasses.fields(CloudParams) if "group" in g.metadata))})
 #: Keys a summary writes beside the parameters: derived, never read back.
 _DERIVED = {"strong_percentile_used", "weak_percentile_used", "thresholds_used"}
 
@@ -792,13 +1178,15 @@ def _check(name: str, value: Any, meta: dict[str, Any]) -> None:
     if meta["kind"] in (int, float):
         if isinstance(value, float) and not math.isfinite(value):
             raise InputError(f"{name} must be a finite number, got {value}")
-        low, high, above = meta["low"], meta["high"], meta["above"]
+        low, high, above, below = meta["low"], meta["high"], meta["above"], meta["below"]
         if low is not None and value < low:
             raise InputError(f"{name} must be >= {low:g}, got {value}")
         if high is not None and value > high:
             raise InputError(f"{name} must be <= {high:g}, got {value}")
         if above is not None and not value > above:
             raise InputError(f"{name} must be > {above:g}, got {value}")
+        if below is not None and not value < below:
+            raise InputError(f"{name} must be < {below:g}, got {value}")
 
 
 def _add_option(group: argparse._ArgumentGroup, name: str, f: dataclasses.Field) -> None:

@@ -17,7 +17,7 @@ from typing import Any
 
 from voroskel._version import __version__
 from voroskel.cli.options import add_common_options, add_output_options
-from voroskel.errors import InputError, VoroskelError, counted
+from voroskel.errors import VoroskelError, counted
 from voroskel.params import Params
 
 EXIT_INPUT = 2
@@ -57,7 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="point clouds: also reconstruct a surface on the points (Cocone) "
                     "and run the mesh pipeline on it, writing surface.ply and the paper's "
                     "skeletal meshes of the cloud (default: off; the labels stay the "
-                    "points' own, except with --preset paper, which always reconstructs)")
+                    "points' own, except with --preset paper, which always reconstructs; "
+                    "the same as --cloud-reconstruct)")
     add_output_options(ex)
     add_common_options(ex)
 
@@ -148,14 +149,17 @@ def _run_cloud(args: argparse.Namespace, path: Path, out: Path) -> int:
         write_cloud_outputs,
     )
 
+    # the cloud's parameters are a section of Params (--cloud-*), and a cloud run's
+    # summary.json records them there: --params repeats them
     params = Params.from_namespace(args)
-    cp = _cloud_params(args)
+    if getattr(args, "reconstruct", False):
+        params = params.replace(cloud_reconstruct=True)
     every = tuple(dict.fromkeys((*CLOUD_FILES, *CLOUD_SURFACE_FILES,
                                  *output_files(vtp=True))))
     check_output_dir(out, args.force, (path,), files=every)  # fail before the long stages
     t0 = time.perf_counter()
     cloud = _with_progress(args, lambda progress: extract_cloud(
-        path, params, use_normals=args.use_normals, progress=progress, cloud_params=cp))
+        path, params, use_normals=args.use_normals, progress=progress))
     paths = write_cloud_outputs(cloud, out, force=args.force, inputs=(path,))
     if args.quiet:
         return 0
@@ -173,31 +177,6 @@ def _run_cloud(args: argparse.Namespace, path: Path, out: Path) -> int:
          f"{counted(c['ravine_polylines'], 'polyline')} ({params.method} method, "
          f"{cloud.poles.backend}), {time.perf_counter() - t0:.1f} s", out, paths)
     return 0
-
-
-def _cloud_params(args: argparse.Namespace) -> Any:
-    """The cloud parameters of a run: those of ``--params SUMMARY`` when it is a cloud's
-    summary (a run repeats from its own summary), with ``--reconstruct``."""
-    import dataclasses
-    import json
-
-    from voroskel.cloud import CloudParams
-
-    cp = CloudParams()
-    src = getattr(args, "params", None)
-    if src:
-        try:
-            data = json.loads(Path(src).read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            data = None  # Params.from_namespace has said what is wrong with the file
-        if isinstance(data, dict) and isinstance(data.get("cloud_params"), dict):
-            try:
-                cp = CloudParams.from_dict(data["cloud_params"])
-            except InputError as exc:
-                raise InputError(f"{src}: {exc}") from None
-    if getattr(args, "reconstruct", False):
-        cp = dataclasses.replace(cp, reconstruct=True)
-    return cp
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -318,9 +318,9 @@ def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
         The input's output folder.
     mesh : path-like
         The input file; a point cloud (:func:`input_kind`) is compared with a cloud
-        result: its outputs (:data:`voroskel.output.CLOUD_FILES`), ``params`` with
-        ``subdivide`` 0, the default :class:`voroskel.cloud.CloudParams` and
-        ``use_normals``.
+        result: its outputs (:data:`voroskel.output.CLOUD_FILES`), ``params`` (its
+        ``cloud`` section too) with ``subdivide`` 0, and ``use_normals``. A mesh's
+        result is compared without the ``cloud`` section, which no mesh reads.
     params : Params
         The parameters of this run.
     vtp : bool
@@ -365,14 +365,16 @@ def result_state(outdir: str | os.PathLike[str], mesh: str | os.PathLike[str],
     if made_by != __version__:
         return OTHER, f"holds a result of voroskel {made_by} (this is {__version__})", None
     try:
-        theirs = Params.from_dict(summary["params"])
+        theirs = Params.from_summary(summary)
     except (KeyError, TypeError, AttributeError, InputError):
         return OTHER, "holds a result whose parameters cannot be read", None
     if cloud:
-        why = _other_cloud_settings(summary, use_normals)
-        if why:
-            return OTHER, why, None
+        if bool(summary.get("use_normals")) != use_normals:
+            return OTHER, (f"holds a result made {'without' if use_normals else 'with'} "
+                           "--use-normals"), None
         params = params.replace(subdivide=0)  # as extract_cloud runs it
+    else:  # the cloud's parameters do not touch a mesh's outputs
+        params = dataclasses.replace(params, cloud=theirs.cloud)
     if theirs != params:
         a, b = theirs.to_flat(), params.to_flat()
         diff = [f"{k} {a[k]!r} there, {b[k]!r} now" for k in a if a[k] != b[k]]
@@ -391,21 +393,6 @@ def _output_names(cloud: bool) -> tuple[str, ...]:
 
     names = output_files(vtp=True)
     return tuple(dict.fromkeys((*CLOUD_FILES, *names))) if cloud else names
-
-
-def _other_cloud_settings(summary: dict[str, Any], use_normals: bool) -> str:
-    """Why a cloud result's own settings (cloud parameters, ``--use-normals``) are not
-    this run's; ``''`` if they are."""
-    from voroskel.cloud import CloudParams
-
-    # through JSON, as the summary holds them (tuples become lists)
-    mine = json.loads(json.dumps(dataclasses.asdict(CloudParams())))
-    if summary.get("cloud_params") != mine:
-        return "holds a result of other point-cloud parameters"
-    if bool(summary.get("use_normals")) != use_normals:
-        return (f"holds a result made {'without' if use_normals else 'with'} "
-                "--use-normals")
-    return ""
 
 
 def _other_input(recorded: Any, mesh: Path, made: float) -> str:

@@ -23,41 +23,16 @@ the points left without a triangle and the boundary edges.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from voroskel.errors import InputError
+from voroskel.params import CoconeParams  # kept importable from here
 from voroskel.points.poles import PointPoles
 
 #: The four faces of a tetrahedron, face ``i`` opposite corner ``i``.
 _TET_FACES = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
-
-
-@dataclass(frozen=True)
-class CoconeParams:
-    """Parameters of the Cocone reconstruction.
-
-    To be hooked into :class:`voroskel.params.Params` as a section.
-    """
-
-    #: Half-opening of the cocone around the tangent plane, radians: the paper's
-    #: pi/8, which its proof needs for samples of density 0.05 (it works in practice
-    #: far beyond that).
-    theta: float = np.pi / 8
-    #: An edge whose incident candidates leave a dihedral gap above this is sharp
-    #: (the paper's 3 pi/2: all incident triangles within a quarter turn of each other).
-    sharp_gap: float = 1.5 * np.pi
-    #: Rounds of pruning in which an edge of one candidate counts as sharp too (the
-    #: paper's rule, for closed surfaces, in every round). A round removes the dangling
-    #: flaps of the candidates; more rounds erode every hole left at an undersampled
-    #: crease ring by ring (all rounds: a sampled box loses every triangle). Later
-    #: rounds prune only edges of two or more triangles all within a quarter turn.
-    boundary_rounds: int = 1
-    #: Rounds of sharp-edge pruning at most (each removes the triangles at the sharp
-    #: edges of the last; a hole erodes one ring per round, so this bounds the work).
-    max_prune_rounds: int = 1000
 
 
 class CoconeError(InputError):

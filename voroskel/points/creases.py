@@ -82,7 +82,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -92,7 +92,7 @@ from scipy.special import gammaincinv
 
 from voroskel.errors import DegenerateInputError, InputError
 from voroskel.mesh.orientation import row_norms
-from voroskel.params import CreaseParams
+from voroskel.params import CreaseParams, PointCreaseParams  # kept importable from here
 from voroskel.points.orient import orientation_signs
 from voroskel.robust.creases import (
     WedgeFits,
@@ -112,113 +112,6 @@ _NO_FACES = np.zeros((0, 3), dtype=np.int64)
 #: The largest :attr:`PointCreases.score`: within a twentieth of a spacing a point is on its
 #: crease line (closer, rounding of the positions would move a score of 1 / distance).
 _MAX_SCORE = 10.0
-
-
-def _p(default: object, why: str) -> object:
-    return field(default=default, metadata={"why": why})
-
-
-#: Why the balls are 5/6 of the mesh method's: in density spacings (``spacing_neighbors``)
-#: the mesh radii gave a median MCC of 0.60 on the clean PCED development clouds, 5/6 of
-#: them 0.81 (noise4: 0.21, 0.22): CAD parts have walls and steps one or two spacings
-#: wide, which the larger balls straddle; on sampled analytic shapes both sizes find the
-#: same creases.
-_SMALLER = "5/6 of the mesh method's ball, measured on the PCED development clouds"
-
-
-@dataclass(frozen=True)
-class PointCreaseParams:
-    """Parameters of :func:`detect_point_creases`; lengths in ``h_c`` (one ``why`` each).
-
-    One fixed set for every cloud; the fields shared with the mesh method keep its
-    values (:class:`voroskel.params.CreaseParams`, the crease study's), except the four
-    ball radii (5/6 of the mesh method's, said in each).
-    """
-
-    pca_radius: float = _p(2.5, _SMALLER + " (the mesh method's 3.0 at its PCA ball)")
-    vote_radius: float = _p(1.67, _SMALLER + " (the mesh method's 2.0: it must still see "
-                            "the normals of both sheets of a crease)")
-    fit_radius: float = _p(2.08, _SMALLER + " (the mesh method's 2.5: two to three rows of "
-                           "points on each side of the crease)")
-    offset_range: float = _p(1.67, _SMALLER + " (the mesh method's 2.0)")
-    offset_step: float = _p(_MESH.offset_step, "the mesh method's step, a quarter of the "
-                            "half-width below")
-    band_strength: float = _p(_MESH.band_strength, "the mesh method's band: m2 above the "
-                              "noise floor of smooth sheets")
-    seed_strength: float = _p(0.08, "a piece must pass a point sure of a crease; the "
-                              "points' m2 floor is higher than a mesh's (0.05): measured "
-                              "maxima 0.05-0.07 on the sampled ellipsoid, torus and peanut "
-                              "at noise of 0.3 spacings (0.07-0.08 at 0.5), against a "
-                              "median 0.11 on a box's edges; PCED dev MCC 0.813 / 0.218 "
-                              "either way")
-    half_width: float = _p(0.5, "the truth of sharp points is one point wide: the points "
-                           "on the edge, the next row about one spacing off (0.87 h on a "
-                           "hexagonal sampling); half a spacing is the midpoint between them")
-    link_radius: float = _p(2.0, "sharp points of one crease are within about a spacing of "
-                            "each other along it; two spacings bridge single misses")
-    min_points: int = _p(4, "a piece of crease shorter than about four spacings is a speck "
-                         "(the mesh method drops pieces under two edges; points are denser "
-                         "along a line than a mesh's crease vertices)")
-    density_neighbors: int = _p(0, "0: uniform weights, the samples at hand being even; "
-                                "k > 0 weighs each point by the area it stands for "
-                                "(measured with k = 8 on the PCED dev models: clean MCC "
-                                "0.845 either way, noise4 0.226 against 0.217)")
-    spacing_neighbors: int = _p(12, "the spacing is read from the density, the distance "
-                                "to the k-th neighbour (two rings of a lattice): the "
-                                "nearest-neighbour distance depends on the sampling pattern "
-                                "(on an i.i.d. sample its median is 0.43 of the lattice "
-                                "spacing of the same density, on a grid 1.0)")
-    min_fit_points: int = _p(_MESH.min_fit_points, "the mesh method's: fewer points leave no "
-                             "residual degree of freedom, the band decides")
-    planar_rss: float = _p(_MESH.planar_rss, "the mesh method's: fits without residual are "
-                           "planar, rounding would decide")
-    collinear: float = _p(_MESH.collinear, "the mesh method's: PCA balls flatter than this "
-                          "span no plane and do not vote (no triangles to fall back on)")
-    ridge: float = _p(_MESH.ridge, "the mesh method's Tikhonov term of the wedge systems")
-    orient_neighbors: int = _p(10, "k of the orientation graph, as the point poles' "
-                               "orientation (Hoppe et al. 1992 use about this many)")
-    noise_fit_radius: float = _p(2.5, "about 20 points for the six quadric terms (the mesh "
-                                 "estimate's 1.75 edges hold about 11 vertices; points are "
-                                 "not linked, so a wider ball steadies the residual)")
-    noise_quantile: float = _p(25.0, "the mesh estimate's percentile: skips creases and "
-                               "corners, where the quadric cannot follow")
-    noise_min_points: int = _p(9, "the mesh estimate's: three residual degrees of freedom")
-    noise_rounds: int = _p(2, "the mesh estimate's: the second round fits at the corrected "
-                           "scale")
-    noise_centres: int = _p(10_000, "the mesh estimate's bound on fit centres (fixed-seed "
-                            "sample beyond it)")
-    noise_gain: float = _p(1.0, "radii grow by 1 + sigma / h_c: at PCED's noise4 (sigma "
-                           "about 0.6 h) by 1.6, so the normals and fits average 2.5 times "
-                           "the points; clean clouds keep the mesh method's radii")
-    max_scale: float = _p(2.0, "beyond twice the mesh radii the balls span neighbouring "
-                          "creases of CAD parts more often than noise hurts")
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not np.isfinite(float(v)):
-                raise InputError(f"{f.name} must be a finite number, got {v!r}")
-        for name in ("pca_radius", "vote_radius", "fit_radius", "offset_range", "offset_step",
-                     "half_width", "link_radius", "noise_fit_radius"):
-            if not float(getattr(self, name)) > 0:
-                raise InputError(f"{name} must be positive, got {getattr(self, name)}")
-        if not (0.0 <= self.band_strength <= 1.0 and 0.0 <= self.seed_strength <= 1.0):
-            raise InputError("band_strength and seed_strength must be in [0, 1]")
-        if not 0.0 < self.noise_quantile < 100.0:
-            raise InputError(f"noise_quantile must be in (0, 100), got {self.noise_quantile}")
-        if self.max_scale < 1.0 or self.noise_gain < 0.0:
-            raise InputError("max_scale must be at least 1 and noise_gain not negative")
-        for name in ("min_points", "density_neighbors", "min_fit_points", "noise_rounds",
-                     "noise_centres", "orient_neighbors", "noise_min_points"):
-            v = getattr(self, name)
-            if not isinstance(v, int | np.integer) or v < 0:
-                raise InputError(f"{name} must be a non-negative integer, got {v!r}")
-        if self.noise_rounds < 1 or self.noise_centres < 1 or self.orient_neighbors < 1:
-            raise InputError("noise_rounds, noise_centres and orient_neighbors must be >= 1")
-
-    def why(self) -> dict[str, str]:
-        """Each field's reason."""
-        return {f.name: f.metadata["why"] for f in fields(self)}
 
 
 @dataclass(frozen=True)

@@ -30,48 +30,14 @@ output contract's polylines through the points.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
-
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import minimum_spanning_tree
 from scipy.spatial import cKDTree
 
 from voroskel.mesh.adjacency import polylines
+from voroskel.params import PointCurveParams  # kept importable from here
 from voroskel.robust.curves import drop_short, prune_spurs
-
-
-def _p(default: object, why: str) -> object:
-    return field(default=default, metadata={"why": why})
-
-
-@dataclass(frozen=True)
-class PointCurveParams:
-    """How labelled points are chained into polylines (lengths in spacings ``h``)."""
-
-    link_radius: float = _p(4.5, "a band half a spacing either side of a line holds a point "
-                                 "per spacing of it on average, with gaps of 2-3.4 spacings "
-                                 "on i.i.d. samples (measured on a box edge); on the "
-                                 "sampled shapes 2.5 / 3.5 / 4.5 gave 39 / 28 / 18 polylines "
-                                 "for the box's 12 edges")
-    max_turn_deg: float = _p(45.0, "a link must run along the curve: a link across two "
-                                   "parallel creases is at 90 degrees to both")
-    max_offset: float = _p(1.0, "and pass within a spacing of the end's axis: the point "
-                               "band is one spacing wide, while parallel creases of a thin "
-                               "CAD wall lie 1.3 spacings apart or more (PCED model 7038)")
-    cycle_edges: int = _p(12, "a closed curve is at least a dozen links round (a circle of "
-                                "radius 2 spacings); shorter chains do not close")
-    spur_length: float = _p(3.0, "the side branches of a band one to two points wide are "
-                                 "one or two links long")
-    spur_rounds: int = _p(3, "removing one spur can expose another behind it")
-    min_length: float = _p(4.0, "a curve shorter than four spacings is a speck, as the "
-                                "point detector's own min_points")
-    through_deg: float = _p(45.0, "the mesh chains' rule: a curve runs on through a "
-                                  "junction where it turns by less than this")
-
-    def to_dict(self) -> dict[str, object]:
-        """The fields as a plain dict (for ``summary.json``)."""
-        return asdict(self)
 
 
 def _directions(X: np.ndarray, pairs: np.ndarray) -> np.ndarray:

@@ -22,38 +22,10 @@ from voroskel.backends import resolve_backend
 from voroskel.errors import counted
 from voroskel.mesh.orientation import row_norms
 from voroskel.mesh.write import write_ply
-from voroskel.params import Params
-from voroskel.points.read import MERGE_TOLERANCE, PointCloud, PointCloudError, as_point_cloud
+from voroskel.params import PointParams  # kept importable from here
+from voroskel.points.read import PointCloud, PointCloudError, as_point_cloud
 from voroskel.skeleton.poles import voronoi_poles
 from voroskel.skeleton.voronoi import circumcenters, delaunay, hull_vertex_normals
-
-
-@dataclass(frozen=True)
-class PointParams:
-    """Parameters of the poles and the orientation of a point cloud.
-
-    To be hooked into :class:`voroskel.params.Params` as a section.
-    """
-
-    #: A tetrahedron flatter than this (``6|vol| / (|b||c||d|)``) has no reliable
-    #: circumcenter and gives no pole (the mesh pipeline's value).
-    degenerate_tolerance: float = Params.degenerate_tolerance
-    #: Points nearer than this times the bounding-box diagonal are one point: the
-    #: Delaunay needs distinct points, and scanners repeat samples at rounding distance.
-    merge_tolerance: float = MERGE_TOLERANCE
-    #: Rounds of the empty-ball check of an inexact backend's (Qhull's) poles.
-    max_checks: int = Params.empty_ball_rounds
-    #: Neighbours per point of the orientation graph: enough that a sample's graph is
-    #: connected across its gaps, few enough that it does not reach across thin parts
-    #: (Hoppe et al. 1992 use about this many).
-    neighbors: int = 10
-    #: Weight of an edge's departure from the tangent planes, added to its tree weight
-    #: ``1 - |a_ij|``: keeps Hoppe's rule from crossing between the facing sheets of thin
-    #: parts, whose lines are parallel too (0: off; the edge rule needs none).
-    plane_weight: float = 0.0
-    #: How neighbours' lines agree in the orientation tree: ``"edge"`` (projected normal
-    #: to their edge, reliable across creases) or ``"hoppe"`` (Hoppe's plain dot).
-    orientation_rule: str = "edge"
 
 
 @dataclass
