@@ -78,8 +78,8 @@ def _imports(path: Path) -> set[str]:
 #: errors, version) loads no geometry library; the paper's skeleton and the robust
 #: detectors both stand on the mesh layer and not on each other; point clouds (points)
 #: reuse the skeleton's Delaunay and poles.
-LAYERS = ("foundation", "_native", "mesh", "skeleton|robust", "points", "baselines", "datasets",
-          "top", "cli")
+LAYERS = ("foundation", "_native", "mesh", "skeleton|robust", "lines", "points", "baselines",
+          "datasets", "top", "cli")
 FOUNDATION = {"_version", "errors", "backends", "params", "presets"}
 
 
@@ -88,8 +88,8 @@ def _layer(module: str) -> str | None:
     if parts[0] != "voroskel":
         return None
     if len(parts) == 1 or parts[1] not in {*FOUNDATION, "_native", "mesh", "skeleton",
-                                            "robust", "points", "baselines", "datasets",
-                                            "cli"}:
+                                            "robust", "lines", "points", "baselines",
+                                            "datasets", "cli"}:
         return "top"
     return "foundation" if parts[1] in FOUNDATION else parts[1]
 

@@ -18,8 +18,24 @@ file                       content
 ``ridges.ply``             the same ridge edges as a PLY of vertices and a plain ``edge``
                            element (what trimesh loads as lines, a ``Path3D``)
 ``ravines.ply``            the same for the ravines
+``ridge_lines.ply``        the ridge curves with their strength
+                           (:mod:`voroskel.lines.io`): for the robust method sub-edge
+                           curves on the input surface, each point with the triangle of
+                           ``lines_surface.ply`` it lies in and its barycentric
+                           coordinates; for the paper's the chains of ``ridges.ply``
+``ridge_lines.obj``        the same curves as OBJ ``l`` lines, a comment per line with its
+                           strength
+``ravine_lines.ply``       the same for the ravines
+``ravine_lines.obj``
+``lines_surface.ply``      the surface the curves lie on (a header comment says which:
+                           the repaired input for the robust method, ``surface.ply``'s
+                           surface for the paper's)
 ``summary.json``           counts, every threshold used, warnings, timings per stage
 =========================  ==============================================================
+
+The edge files (``ridges.*``, ``ravines.*``, the ``ridge``/``ravine`` labels of
+``surface.ply``) are the feature edges of the processed (Loop-subdivided) surface, for
+users who want edges; the curves (``*_lines.*``) are the lines to draw.
 
 With ``vtp=True`` (``--vtp``) the same result is also written as VTK XML PolyData
 for ParaView and ``pyvista.read`` (:data:`VTP_FILES`; binary, one file per object
@@ -92,7 +108,9 @@ CLOUD_FILES = ("points.ply", "ridges.obj", "ravines.obj", "ridges.ply", "ravines
 #: (``--reconstruct``, or the labels of its surface).
 CLOUD_SURFACE_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply")
 OUTPUT_FILES = ("surface.ply", "inner_skeleton.ply", "outer_skeleton.ply",
-                "ridges.obj", "ravines.obj", "ridges.ply", "ravines.ply", "summary.json")
+                "ridges.obj", "ravines.obj", "ridges.ply", "ravines.ply",
+                "ridge_lines.ply", "ridge_lines.obj", "ravine_lines.ply", "ravine_lines.obj",
+                "lines_surface.ply", "summary.json")
 #: The VTK XML PolyData files written besides with ``vtp=True`` (``--vtp``).
 VTP_FILES = ("surface.vtp", "inner_skeleton.vtp", "outer_skeleton.vtp", "ridges.vtp",
              "ravines.vtp")
@@ -106,6 +124,8 @@ def _role(name: str) -> str:
     stem, suffix = name.split(".")
     if suffix == "vtp":
         return f"{stem}_vtp"
+    if stem in ("ridge_lines", "ravine_lines"):
+        return f"{stem}_{suffix}"
     return f"{stem}_ply" if stem in ("ridges", "ravines") and suffix == "ply" else stem
 
 
@@ -452,7 +472,10 @@ def _write_files(result: Result, stage: Path, out: Path, vtp: bool = False
     comments = [f"voroskel {summary['voroskel_version']}"]
 
     def surface() -> None:
-        _write_surface_ply(paths["surface"], surf, comments)
+        rounds = int(result.stats.get("subdivision_rounds", 0))
+        _write_surface_ply(paths["surface"], surf, [
+            *comments, f"surface: the repaired input after {rounds} Loop subdivision "
+            "round(s), the skeletons' surface"])
 
     def skeleton(side: str) -> None:
         _write_skeleton_ply(paths[f"{side}_skeleton"], result, side, comments)
@@ -466,7 +489,11 @@ def _write_files(result: Result, stage: Path, out: Path, vtp: bool = False
                       edges=local.reshape(-1, 2), edge_element="edge",
                       comments=[*comments, f"{kind}: feature edges"])
 
-    jobs = [lambda: skeleton("inner"), lambda: skeleton("outer"), surface, feature_lines]
+    def curves() -> None:
+        _write_curves(result, paths, comments)
+
+    jobs = [lambda: skeleton("inner"), lambda: skeleton("outer"), surface, feature_lines,
+            curves]
     if vtp:
         jobs += [lambda: _write_vtp_files(result, surf, paths, comments[0])]
     with ThreadPoolExecutor(WRITERS) as pool:
@@ -475,6 +502,21 @@ def _write_files(result: Result, stage: Path, out: Path, vtp: bool = False
     summary["outputs"] = {k: str(out / v.name) for k, v in paths.items()}
     write_json(paths["summary"], summary)
     return paths
+
+
+def _write_curves(result: Result, paths: dict[str, Path], comments: list[str]) -> None:
+    """The ``*_lines`` files and ``lines_surface.ply`` (see the module docstring)."""
+    from voroskel.lines.io import write_lines_obj, write_lines_ply
+
+    where = ("the repaired, outward-oriented input mesh (the robust detectors' surface)"
+             if result.lines_on == "input" else "the processed surface of surface.ply")
+    for kind, lines in (("ridge", result.ridge_lines), ("ravine", result.ravine_lines)):
+        c = [*comments, f"{kind} curves on {where}"]
+        write_lines_ply(paths[f"{kind}_lines_ply"], lines, c)
+        write_lines_obj(paths[f"{kind}_lines_obj"], lines, f"{kind}s", c)
+    V = result.line_vertices if result.line_vertices is not None else result.vertices
+    F = result.line_faces if result.line_faces is not None else result.faces
+    write_ply(paths["lines_surface"], V, F, comments=[*comments, f"surface: {where}"])
 
 
 def _write_skeleton_ply(path: Path, result: Result, side: str, comments: list[str]) -> None:

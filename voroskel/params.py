@@ -298,6 +298,45 @@ class CrestParams:
 
 
 @dataclass(frozen=True)
+class LineParams:
+    """The robust method's sub-edge polylines on the input surface
+    (:mod:`voroskel.lines.subedge`). Lengths are in ``h_c``."""
+
+    placement: str = _f(
+        "subedge", "Where the polylines run: 'subedge' (each point moved to the crest or "
+        "crease the detectors fitted, smoothed, projected onto the triangles) or 'edges' "
+        "(the chains of input-mesh edges, as 0.4 drew them).",
+        "Issue 24: edge chains lie up to half an edge off a crest; the fits know better.",
+        choices=("subedge", "edges"))
+    max_shift: float = _f(
+        1.0, "Largest move of a line point from its vertex toward the fitted feature (h_c).",
+        "A chain vertex lies within an edge of its feature (the crest crossing test and "
+        "the crease offset test accept no more); a larger step is a fit's outlier.",
+        low=0.0)
+    smooth_rounds: int = _f(
+        2, "Rounds of smoothing along each line, each followed by a projection onto the "
+        "surface; ends, junctions and exact creases stay.",
+        "Two rounds take the staircase of per-vertex fits out (noise) and move a curve of "
+        "radius R by about 0.5 h^2 / R (h the edge length) at most.", low=0)
+    smooth_weight: float = _f(
+        0.5, "Weight of the neighbours' mean in one smoothing round.",
+        "Half: the fastest decay of the zigzag between vertices without overshooting.",
+        low=0.0, high=1.0)
+    gap: float = _f(
+        3.0, "Line ends at most this far apart (h_c) join when both point at each other.",
+        "The crest detector's own gap bound (gap_h): three edges.", low=0.0)
+    gap_cos: float = _f(
+        0.7, "Two line ends join when each one's direction points at the other within this "
+        "cosine (about 45 degrees).", "The crest detector's gap_cos.", low=-1.0, high=1.0)
+    min_strength: float = _f(
+        2.0, "Polylines whose strength (the feature strength integrated over their length, "
+        "in edge lengths at the seed threshold) is below this go (divided by the "
+        "sensitivity).",
+        "Two edge lengths at the seed threshold: a line that is neither longer nor stronger "
+        "than that is a speck.", low=0.0)
+
+
+@dataclass(frozen=True)
 class RobustParams:
     """The robust ridges and ravines (:mod:`voroskel.robust`): one knob and the stages.
 
@@ -331,6 +370,7 @@ class RobustParams:
     noise: NoiseParams = _group(NoiseParams, "noise level and scale")
     creases: CreaseParams = _group(CreaseParams, "sharp creases")
     crests: CrestParams = _group(CrestParams, "smooth crests")
+    lines: LineParams = _group(LineParams, "sub-edge polylines")
 
     def scaled(self) -> RobustParams:
         """These parameters with the sensitivity applied to the strength thresholds."""
@@ -343,7 +383,9 @@ class RobustParams:
             creases=dataclasses.replace(cr, band_strength=cr.band_strength / s,
                                         seed_strength=cr.seed_strength / s),
             crests=dataclasses.replace(ct, weak_strength=ct.weak_strength / s,
-                                       strong_strength=ct.strong_strength / s))
+                                       strong_strength=ct.strong_strength / s),
+            lines=dataclasses.replace(self.lines,
+                                      min_strength=self.lines.min_strength / s))
 
 
 # --------------------------------------------------------------------------- point clouds
@@ -916,7 +958,8 @@ class Params:
                 "creases_band_strength": s.creases.band_strength,
                 "creases_seed_strength": s.creases.seed_strength,
                 "crests_weak_strength": s.crests.weak_strength,
-                "crests_strong_strength": s.crests.strong_strength}
+                "crests_strong_strength": s.crests.strong_strength,
+                "lines_min_strength": s.lines.min_strength}
         return d
 
     def to_flat(self) -> dict[str, Any]:
@@ -1083,6 +1126,8 @@ _GROUP_TITLES = {
                            "lengths in edge lengths h_c)",
     ("robust", "crests"): "robust method, smooth crests (voroskel.robust.crests; "
                           "lengths in edge lengths h)",
+    ("robust", "lines"): "robust method, sub-edge polylines on the input surface "
+                         "(voroskel.lines.subedge; lengths in edge lengths h_c)",
     ("cloud",): "point clouds (voroskel.cloud): where the labels come from, the "
                 "reconstruction, the warnings",
     ("cloud", "points"): "point clouds, poles and their orientation (voroskel.points.poles, "

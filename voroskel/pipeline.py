@@ -26,6 +26,8 @@ from voroskel import _native
 from voroskel._native import delaunay_worker
 from voroskel.backends import BASE_BYTES, get_backend, resolve_backend
 from voroskel.errors import InputError, counted
+from voroskel.lines.polyline import from_chain, vertex_corners
+from voroskel.lines.subedge import FeatureLines, feature_lines
 from voroskel.mesh import adjacency, orientation
 from voroskel.mesh import properties as prop
 from voroskel.mesh.adapters import as_arrays
@@ -519,6 +521,16 @@ def _detect(base: Topology, params: Params, timer: _Timer,
     return robust.detect(base, params.robust, stage=stage)
 
 
+def robust_lines(found: Any, base: Topology, params: Params) -> FeatureLines:
+    """The sub-edge polylines (:func:`voroskel.lines.subedge.feature_lines`) of the
+    robust detectors' edges on the mesh they ran on, with the edge masks they keep."""
+    p = params.robust.scaled()
+    return feature_lines(base, {"ridge": found.ridge, "ravine": found.ravine},
+                         {"ridge": found.shift_ridge, "ravine": found.shift_ravine},
+                         found.pinned, found.strength, float(found.noise.h_c), p.lines,
+                         p.through_junction_deg)
+
+
 def carry_features(found: Any, base: Topology, surface: Topology
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
     """The robust detectors' edges on ``base`` carried through every Loop round to the
@@ -693,9 +705,8 @@ def _extract_with(job: delaunay_worker.Job | None, mesh_or_path: Any, params: Pa
             inner = process_skeleton(top, poles, "inner", params, timer)
             outer = fut.result()
             if found is not None:
-                ridge, ravine, strength, stats["robust"] = carry_features(
-                    found.result(), base, top)
-                stats["robust"]["detected_beside_delaunay"] = found is early
+                detected = found.result()
+                beside_delaunay = found is early
         except BaseException:  # leaving the pool waits for its threads: end them soon
             stop.set()
             raise
@@ -707,12 +718,24 @@ def _extract_with(job: delaunay_worker.Job | None, mesh_or_path: Any, params: Pa
             report.warnings.append(sparse_input_warning(stats["repaired_vertices"],
                                                         stats["subdivision_rounds"]))
         with timer.stage(Stage.FEATURES):
+            lines = robust_lines(detected, base, params)
+            detected = dataclasses.replace(detected, ridge=lines.ridge, ravine=lines.ravine)
+            ridge, ravine, strength, stats["robust"] = carry_features(detected, base, top)
+            stats["robust"]["detected_beside_delaunay"] = beside_delaunay
+            stats["robust"]["lines"] = lines.info
             through = params.robust.through_junction_deg
             ridges = adjacency.polylines(top.ev, ridge, len(top.V), top.V, through)
             ravines = adjacency.polylines(top.ev, ravine, len(top.V), top.V, through)
+            line_surface = (base.V, base.F)
+            ridge_lines, ravine_lines = lines.ridges, lines.ravines
     else:
         with timer.stage(Stage.FEATURES):
             ridge, ravine, ridges, ravines = extract_features(top.ev, len(top.V), inner, outer)
+            corner = vertex_corners(top.F, len(top.V))
+            line_surface = (top.V, top.F)
+            ridge_lines, ravine_lines = (
+                [from_chain(top.V, c, kind, top.F, corner) for c in chains]
+                for kind, chains in (("ridge", ridges), ("ravine", ravines)))
     few = few_lines_warning(len(top.V), int(ridge.sum() + ravine.sum()),
                             stats["sharp_input_edges"], stats["input_edges"], params)
     if few:
@@ -722,8 +745,19 @@ def _extract_with(job: delaunay_worker.Job | None, mesh_or_path: Any, params: Pa
         arrays[prop.V_FEATURE_STRENGTH] = strength
     for polyline in (*ridges, *ravines):
         read_only(polyline)
+    for line in (*ridge_lines, *ravine_lines):
+        for a in (line.points, line.faces, line.bary, line.index):
+            if a is not None:
+                read_only(a)
+    on_input = params.method == "robust"
     return Result(vertices=read_only(top.V), faces=read_only(top.F), edges=read_only(top.ev),
                   edge_faces=read_only(top.ef), inner=inner, outer=outer, ridges=ridges,
                   ravines=ravines, params=params, report=report, stats=stats,
                   timings=timer.timings,
-                  arrays={k: read_only(v) for k, v in arrays.items()})
+                  arrays={k: read_only(v) for k, v in arrays.items()},
+                  ridge_lines=ridge_lines, ravine_lines=ravine_lines,
+                  line_vertices=read_only(np.array(line_surface[0]) if on_input
+                                          else line_surface[0]),
+                  line_faces=read_only(np.array(line_surface[1]) if on_input
+                                       else line_surface[1]),
+                  lines_on="input" if on_input else "surface")

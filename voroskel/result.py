@@ -29,6 +29,8 @@ from voroskel.params import Params
 if TYPE_CHECKING:  # the meshes are built on first use, and OpenMesh loaded then
     import openmesh as om
 
+    from voroskel.lines.polyline import Polyline
+
 
 def read_only(a: np.ndarray) -> np.ndarray:
     """``a`` itself, marked read-only (callers pass arrays they own)."""
@@ -119,6 +121,17 @@ class Result:
         ``v:pole_inner``, ``v:pole_outer``, ``v:pole_inner_valid``,
         ``v:pole_outer_valid``, ``v:radius_inner``, ``v:radius_outer``, ``v:on_hull``,
         ``e:ridge``, ``e:ravine``.
+    ridge_lines, ravine_lines : list of Polyline
+        The feature curves (:class:`voroskel.lines.polyline.Polyline`) with a strength
+        each: for the robust method sub-edge curves on the input surface
+        (:mod:`voroskel.lines.subedge`), for the paper's the chains of
+        :attr:`ridges` / :attr:`ravines`. Their ``faces`` and ``bary`` index
+        :attr:`line_faces`.
+    line_vertices, line_faces : arrays
+        The surface the lines lie on: the repaired, outward-oriented input for the robust
+        method (``lines_on == "input"``), :attr:`vertices` / :attr:`faces` for the
+        paper's (``"surface"``).
+    lines_on : {'input', 'surface'}
     """
 
     vertices: np.ndarray
@@ -134,6 +147,11 @@ class Result:
     stats: dict[str, Any] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
     arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    ridge_lines: list[Polyline] = field(default_factory=list)
+    ravine_lines: list[Polyline] = field(default_factory=list)
+    line_vertices: np.ndarray | None = None
+    line_faces: np.ndarray | None = None
+    lines_on: str = "surface"
     _mesh: om.TriMesh | None = field(default=None)
     _attached: bool = field(default=False)
 
@@ -213,6 +231,7 @@ class Result:
                 "ravine_edges": int(self.array(prop.E_RAVINE).sum()),
                 "ridge_polylines": len(self.ridges),
                 "ravine_polylines": len(self.ravines),
+                "lines": lines_summary(self),
             },
             "warnings": self.warnings,
             "timings_s": {k: round(v, 4) for k, v in self.timings.items()},
@@ -223,6 +242,21 @@ class Result:
         return (f"Result({counted(len(self.vertices), 'vertex', 'vertices')}, "
                 f"{counted(len(self.faces), 'triangle')}; {feature_counts(f)}; "
                 f"inner={self.inner!r}, outer={self.outer!r})")
+
+
+def lines_summary(result: Result) -> dict[str, Any]:
+    """The ``features.lines`` section of a summary: which surface the curves lie on,
+    their counts and each one's strength, length and closedness."""
+    out: dict[str, Any] = {"on": result.lines_on,
+                           "surface_vertices": 0 if result.line_vertices is None
+                           else len(result.line_vertices),
+                           "surface_faces": 0 if result.line_faces is None
+                           else len(result.line_faces)}
+    for kind, lines in (("ridges", result.ridge_lines), ("ravines", result.ravine_lines)):
+        out[kind] = [{"points": len(x), "length": round(x.length, 6),
+                      "strength": round(x.strength, 4) if np.isfinite(x.strength) else None,
+                      "closed": x.closed} for x in lines]
+    return out
 
 
 def feature_counts(features: dict[str, Any]) -> str:

@@ -146,6 +146,12 @@ class Creases:
         the chains were cleaned).
     timings : dict
         Seconds per step.
+    shift : (n, 3) float array, optional
+        Per band vertex, the step ``δ`` across the crease to the kink of its best wedge
+        (mesh units, in the tangent plane; 0 elsewhere): where the crease through that
+        vertex really lies.
+    exact : (n,) bool array, optional
+        The vertices of the exact creases used (:func:`prefer_exact`): on their crease.
     """
 
     ridge: np.ndarray
@@ -154,6 +160,8 @@ class Creases:
     crease_vertices: np.ndarray
     candidates: np.ndarray
     timings: dict[str, float] = field(default_factory=dict, compare=False)
+    shift: np.ndarray | None = field(default=None, compare=False)
+    exact: np.ndarray | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
@@ -263,8 +271,11 @@ def detect_creases(mesh: Topology, noise: NoiseEstimate,
     on = np.zeros(n, dtype=bool)
     on[edges[sel].ravel()] = True
     clock.lap("types")
+    shift = np.zeros((n, 3))
+    fitted = bidx[~few]
+    shift[fitted] = (offset[fitted] * noise.h_c)[:, None] * frame[fitted, :, 1]
     return Creases(ridge=ridge, ravine=ravine, strength=strength, crease_vertices=on,
-                   candidates=cand, timings=clock.laps)
+                   candidates=cand, timings=clock.laps, shift=shift)
 
 
 class _Clock:
@@ -973,5 +984,5 @@ def prefer_exact(creases: Creases, mesh: Topology, noise: NoiseEstimate,
     ravine = ravine | (creases.ravine & away & ~ridge)
     vertices = np.zeros(n, dtype=bool)
     vertices[edges[ridge | ravine].ravel()] = True
-    return (dataclasses.replace(creases, ridge=ridge, ravine=ravine, crease_vertices=vertices),
-            fade)
+    return (dataclasses.replace(creases, ridge=ridge, ravine=ravine, crease_vertices=vertices,
+                                exact=on), fade)

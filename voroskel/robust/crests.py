@@ -112,6 +112,10 @@ class Crests:
         The edge length the parameters are relative to (the noise-corrected one).
     sigma : float
         Noise level used, mesh units (before the floor ``sigma_floor``).
+    shift_ridge, shift_ravine : (n, 3) float arrays, optional
+        Per vertex, the step ``-e / k_ss`` along its principal direction (``d1`` for
+        ridges, ``d2`` for ravines) to the crest field's zero crossing of ``e``: where
+        a crest through that vertex really lies (0 where the field has no peak).
     """
 
     ridge: np.ndarray
@@ -122,6 +126,8 @@ class Crests:
     rho: float
     h: float
     sigma: float
+    shift_ridge: np.ndarray | None = None
+    shift_ravine: np.ndarray | None = None
 
 
 def fit_radius(sigma: float, h: float, params: CrestParams) -> float:
@@ -180,7 +186,17 @@ def detect_crests(mesh: Topology, noise: Any, params: CrestParams | None = None)
     strength = (fld.k1 - fld.k2) / sigma_k
     masks = [_select(mesh, tree, fld, strength, kind, h, rho, p) for kind in ("ridge", "ravine")]
     return Crests(ridge=masks[0], ravine=masks[1], strength=strength, k1=fld.k1, k2=fld.k2,
-                  rho=rho, h=h, sigma=sigma)
+                  rho=rho, h=h, sigma=sigma, shift_ridge=peak_shift(fld.e1, fld.k1ss, fld.d1),
+                  shift_ravine=peak_shift(fld.e2, fld.k2ss, fld.d2))
+
+
+def peak_shift(e: np.ndarray, kss: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The Newton step ``-e / k_ss`` along ``d`` to the zero of ``e`` (0 where
+    ``k_ss`` vanishes or the step is not finite)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        o = -e / kss
+    o = np.where(np.isfinite(o), o, 0.0)
+    return o[:, None] * d
 
 
 # --------------------------------------------------------------------------- fields

@@ -59,6 +59,11 @@ class RobustFeatures:
     strength : (n,) float array
         Per vertex, how strongly it is on a crease or a crest, in units of the strength
         that seeds a line (:func:`feature_strength`).
+    shift_ridge, shift_ravine : (n, 3) float arrays
+        Per vertex of a ridge (ravine) edge, the step to where its detector fitted the
+        feature (:func:`feature_shifts`); 0 elsewhere.
+    pinned : (n,) bool array
+        The vertices of exact creases, which lie on their crease.
     info : dict
         JSON-able numbers for the summary.
     """
@@ -72,6 +77,9 @@ class RobustFeatures:
     crest_ravine: np.ndarray
     info: dict[str, Any]
     strength: np.ndarray | None = None
+    shift_ridge: np.ndarray | None = None
+    shift_ravine: np.ndarray | None = None
+    pinned: np.ndarray | None = None
 
 
 def feature_strength(edges: np.ndarray, crease_m2: np.ndarray, crest_anisotropy: np.ndarray,
@@ -99,6 +107,30 @@ def feature_strength(edges: np.ndarray, crease_m2: np.ndarray, crest_anisotropy:
     on = np.unique(edges[crest_edges].ravel())
     crest[on] = crest_anisotropy[on] / params.crests.strong_strength
     return np.maximum(crease_m2 / params.creases.seed_strength, crest)
+
+
+def feature_shifts(edges: np.ndarray, n: int, crease: np.ndarray, crest: np.ndarray,
+                   crease_shift: np.ndarray | None, crest_shift: np.ndarray | None
+                   ) -> np.ndarray:
+    """Per vertex of one kind's edges, the step to its feature: the crest field's on
+    crest vertices, the wedge fit's on crease vertices (creases win where both are).
+
+    Parameters
+    ----------
+    edges : (m, 2) int array
+    n : int
+    crease, crest : (m,) bool arrays
+        The kind's crease edges and its crest edges kept by the merge.
+    crease_shift, crest_shift : (n, 3) float arrays or None
+        :attr:`voroskel.robust.creases.Creases.shift`,
+        :attr:`voroskel.robust.crests.Crests.shift_ridge` (or ``shift_ravine``).
+    """
+    out = np.zeros((n, 3))
+    for mask, shift in ((crest, crest_shift), (crease, crease_shift)):
+        if shift is not None and mask.any():
+            v = np.unique(edges[mask].ravel())
+            out[v] = shift[v]
+    return out
 
 
 def merge(mesh: Topology, noise: NoiseEstimate, creases: Any, crests: Any,
@@ -187,12 +219,18 @@ def detect(mesh: Topology, params: RobustParams | None = None, stage: Any = None
         "crest_fit_radius": float(ct.rho),
         "detected_on_vertices": len(mesh.V),
     }
+    n, ev = len(mesh.V), mesh.ev
     return RobustFeatures(ridge=ridge, ravine=ravine, noise=noise, crease_ridge=cr.ridge,
                           crease_ravine=cr.ravine, crest_ridge=ct.ridge,
                           crest_ravine=ct.ravine, info=info,
                           strength=feature_strength(
                               mesh.ev, voted.strength, ct.strength,
-                              (ct.ridge | ct.ravine) & (ridge | ravine), p))
+                              (ct.ridge | ct.ravine) & (ridge | ravine), p),
+                          shift_ridge=feature_shifts(ev, n, cr.ridge, ct.ridge & ridge,
+                                                     cr.shift, ct.shift_ridge),
+                          shift_ravine=feature_shifts(ev, n, cr.ravine, ct.ravine & ravine,
+                                                      cr.shift, ct.shift_ravine),
+                          pinned=cr.exact if cr.exact is not None else np.zeros(n, bool))
 
 
 def align_orientation(Vc: np.ndarray, Fc: np.ndarray, components: np.ndarray,

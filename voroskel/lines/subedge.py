@@ -1,0 +1,271 @@
+"""Sub-edge feature lines: the robust detectors' edge chains as smooth curves on the
+surface they were found on.
+
+The detectors (:mod:`voroskel.robust`) mark edges of the input mesh; their chains are
+staircases through its vertices. Each detector also fits where its feature really is,
+near every vertex it marks: the crest detector the zero crossing of the extremality
+``e = dk/ds`` along the principal direction (the Newton step ``-e / k_ss`` of its crest
+field), the crease detector the kink of its best wedge (the offset ``δ`` across the
+crease). :func:`feature_lines` moves every chain point there and keeps it on the
+surface.
+
+Method (parameters: :class:`voroskel.params.LineParams`, lengths in ``h``)
+--------------------------------------------------------------------------
+1. **Whole curves**: chain ends (feature degree 1) at most ``gap`` apart whose end
+   directions (over the last three edges of their chains) both point at the other end
+   within ``gap_cos`` are joined, closest pairs first, each end once; two ends of one
+   chain may join (a loop closing), a chain's two ends of a single edge not. Then the
+   chains (:func:`voroskel.mesh.adjacency.polylines`), straight through junctions
+   that turn by less than ``through_deg``; a junction stays a shared point of the
+   curves that meet there.
+2. **Sub-edge points**: every chain vertex moves by its detector's fitted
+   displacement toward the feature (at most ``max_shift``; junctions do not move,
+   nor do the vertices of exact creases, which lie on the crease already) and is
+   projected onto the triangles around it (:func:`voroskel.lines.project.project_near`):
+   a point of a triangle, with its barycentric coordinates.
+3. **Light smoothing**: ``smooth_rounds`` times, every interior point (two curve
+   neighbours) not on an exact crease goes ``smooth_weight`` of the way to the mean of
+   its neighbours and is projected back onto the surface; ends and junctions stay.
+4. **Strength and selection**: each polyline's strength is the per-vertex feature
+   strength integrated over its length in edge lengths
+   (:func:`voroskel.lines.polyline.line_strength`); polylines below ``min_strength``
+   go (the sensitivity divides it, :meth:`voroskel.params.RobustParams.scaled`), and
+   so do their edges from the edge masks.
+
+With ``placement="edges"`` steps 2-3 are skipped: the points are the chain vertices.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from voroskel.lines.polyline import KINDS, Polyline, line_strength, vertex_corners
+from voroskel.lines.project import project_near, vertex_faces
+from voroskel.mesh.adjacency import Topology, polylines
+from voroskel.mesh.orientation import row_norms
+from voroskel.params import LineParams
+
+#: Edges back from a chain end over which its direction is taken.
+_END_EDGES = 3
+
+
+@dataclass(frozen=True)
+class FeatureLines:
+    """The polylines of one mesh and the edges they keep.
+
+    Attributes
+    ----------
+    ridges, ravines : list of Polyline
+        On the mesh the detectors ran on (``faces`` and ``bary`` index its triangles,
+        ``index`` its vertices).
+    ridge, ravine : (m,) bool arrays
+        The given edge masks without the edges of the polylines that went.
+    info : dict
+        Counts for the summary: bridges, polylines, points, dropped lines, the mean
+        move of a point off its vertex (in ``h``).
+    """
+
+    ridges: list[Polyline]
+    ravines: list[Polyline]
+    ridge: np.ndarray
+    ravine: np.ndarray
+    info: dict[str, float]
+
+
+def join_ends(V: np.ndarray, e: np.ndarray, n: int, gap: float, gap_cos: float,
+              through_deg: float) -> np.ndarray:
+    """Pairs of chain ends to join (step 1 of the module doc).
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+    e : (k, 2) int array
+        Feature edges of one kind.
+    n : int
+    gap : float
+        Largest gap, mesh units.
+    gap_cos : float
+    through_deg : float
+        As for :func:`voroskel.mesh.adjacency.polylines`.
+
+    Returns
+    -------
+    (b, 2) int array
+        Vertex pairs, each vertex at most once.
+    """
+    none = np.zeros((0, 2), dtype=np.int64)
+    if len(e) == 0 or gap <= 0:
+        return none
+    deg = np.bincount(e.ravel(), minlength=n)
+    end_v, end_dir = [], []
+    for c in polylines(e, np.ones(len(e), dtype=bool), n, V, through_deg):
+        if c[0] == c[-1] and len(c) > 2:
+            continue  # closed
+        j = min(_END_EDGES, len(c) - 1)
+        for v, inner in ((c[0], c[j]), (c[-1], c[-1 - j])):
+            if deg[v] == 1:
+                end_v.append(v)
+                end_dir.append(V[v] - V[inner])
+    if len(end_v) < 2:
+        return none
+    ends = np.asarray(end_v, dtype=np.int64)
+    d = np.asarray(end_dir)
+    d /= np.maximum(row_norms(d), 1e-300)[:, None]
+    pairs = cKDTree(V[ends]).query_pairs(gap, output_type="ndarray")
+    if len(pairs) == 0:
+        return none
+    a, b = pairs[:, 0], pairs[:, 1]
+    g = V[ends[b]] - V[ends[a]]
+    L = row_norms(g)
+    ok = (L > 0) & (np.einsum("ij,ij->i", d[a], g) >= gap_cos * L) \
+        & (np.einsum("ij,ij->i", d[b], -g) >= gap_cos * L)
+    # the two ends of one single-edge chain are no gap
+    key_e = np.sort(e, axis=1)
+    edge_set = set(map(tuple, key_e[(deg[key_e[:, 0]] == 1) & (deg[key_e[:, 1]] == 1)]))
+    order = np.flatnonzero(ok)[np.argsort(L[ok], kind="stable")]
+    used = np.zeros(len(ends), dtype=bool)
+    out = []
+    for i in order:  # closest first, each end once (a few per chain end)
+        ia, ib = a[i], b[i]
+        u, w = int(ends[ia]), int(ends[ib])
+        if used[ia] or used[ib] or (min(u, w), max(u, w)) in edge_set:
+            continue
+        used[ia] = used[ib] = True
+        out.append((u, w))
+    return np.asarray(out, dtype=np.int64).reshape(-1, 2)
+
+
+def _smooth_graph(E: np.ndarray, verts: np.ndarray, n: int) -> sp.csr_matrix:
+    """Adjacency of the curve graph ``E`` over the local indices of ``verts``."""
+    local = np.full(n, -1, dtype=np.int64)
+    local[verts] = np.arange(len(verts))
+    a, b = local[E[:, 0]], local[E[:, 1]]
+    k = len(verts)
+    g = sp.coo_matrix((np.ones(2 * len(a)), (np.r_[a, b], np.r_[b, a])), shape=(k, k))
+    g = g.tocsr()
+    g.data[:] = 1.0  # a doubled edge (an edge and a bridge) counts once
+    return g
+
+
+def place_points(mesh: Topology, E: np.ndarray, shift: np.ndarray, pinned: np.ndarray,
+                 h: float, params: LineParams, incidence: sp.csr_matrix | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sub-edge positions of the vertices of the curve graph ``E`` (steps 2-3).
+
+    Returns
+    -------
+    verts : (k,) int array
+        The vertices of ``E``, ascending.
+    faces, bary, points : arrays
+        Where each lies on the surface.
+    """
+    V, F, n = mesh.V, mesh.F, len(mesh.V)
+    verts = np.unique(E)
+    g = _smooth_graph(E, verts, n)
+    deg = np.diff(g.indptr)
+    s = shift[verts]
+    length = row_norms(s)
+    cap = params.max_shift * h
+    s = s * np.where(length > cap, cap / np.maximum(length, 1e-300), 1.0)[:, None]
+    stay = pinned[verts] | (deg > 2)
+    s[stay] = 0.0
+    vf = incidence if incidence is not None else vertex_faces(F, n)
+    faces, bary, P = project_near(V[verts] + s, verts, V, F, mesh.ring, vf)
+    movable = (deg == 2) & ~pinned[verts]
+    lam = params.smooth_weight
+    for _ in range(params.smooth_rounds):
+        if not movable.any() or lam == 0:
+            break
+        mean = (g @ P) / np.maximum(deg, 1)[:, None]
+        Q = P.copy()
+        Q[movable] = (1 - lam) * P[movable] + lam * mean[movable]
+        f2, b2, p2 = project_near(Q[movable], verts[movable], V, F, mesh.ring, vf)
+        faces[movable], bary[movable], P[movable] = f2, b2, p2
+    return verts, faces, bary, P
+
+
+def feature_lines(mesh: Topology, masks: dict[str, np.ndarray],
+                  shifts: dict[str, np.ndarray], pinned: np.ndarray, strength: np.ndarray,
+                  h: float, params: LineParams, through_deg: float) -> FeatureLines:
+    """Sub-edge polylines of the robust detectors' edges (see the module doc).
+
+    Parameters
+    ----------
+    mesh : Topology
+        The mesh the detectors ran on (the masks index ``mesh.ev``).
+    masks : dict
+        ``"ridge"`` and ``"ravine"``: (m,) bool edge masks.
+    shifts : dict
+        ``"ridge"`` and ``"ravine"``: (n, 3) displacement of each vertex toward its
+        feature (0 where none was fitted).
+    pinned : (n,) bool array
+        Vertices already on their feature (exact creases): they neither move nor smooth.
+    strength : (n,) float array
+        Per-vertex feature strength in seed units
+        (:func:`voroskel.robust.detect.feature_strength`).
+    h : float
+        The edge length of the parameters (the noise-corrected ``h_c``).
+    params : LineParams
+        After :meth:`voroskel.params.RobustParams.scaled`.
+    through_deg : float
+        Largest turn of a chain through a junction (degrees).
+
+    Returns
+    -------
+    FeatureLines
+    """
+    V, F, n = mesh.V, mesh.F, len(mesh.V)
+    corner = vertex_corners(F, n) if params.placement == "edges" else None
+    vf = vertex_faces(F, n) if params.placement == "subedge" else None
+    out: dict[str, list[Polyline]] = {}
+    kept: dict[str, np.ndarray] = {}
+    info: dict[str, float] = {"bridges": 0, "dropped_polylines": 0}
+    moved, moved_n = 0.0, 0
+    for kind in KINDS:
+        mask = np.asarray(masks[kind], dtype=bool)
+        e = mesh.ev[mask].astype(np.int64)
+        bridges = join_ends(V, e, n, params.gap * h, params.gap_cos, through_deg)
+        info["bridges"] += len(bridges)
+        E = np.concatenate([e, bridges]) if len(bridges) else e
+        lines: list[Polyline] = []
+        keep_mask = np.zeros(len(mesh.ev), dtype=bool)
+        if len(E) == 0:
+            out[kind], kept[kind] = lines, keep_mask
+            continue
+        chains = polylines(E, np.ones(len(E), dtype=bool), n, V, through_deg)
+        if params.placement == "subedge":
+            verts, faces, bary, P = place_points(mesh, E, shifts[kind], pinned, h, params, vf)
+            moved += float(row_norms(P - V[verts]).sum())
+            moved_n += len(verts)
+        else:
+            verts = np.unique(E)
+            faces, bary, P = corner[verts, 0], np.zeros((len(verts), 3)), V[verts]
+            bary[np.arange(len(verts)), corner[verts, 1]] = 1.0
+        local = np.full(n, -1, dtype=np.int64)
+        local[verts] = np.arange(len(verts))
+        pa, pb = [], []
+        for c in chains:
+            li = local[c]
+            pts = P[li]
+            s = line_strength(pts, strength[c], h)
+            if s < params.min_strength:
+                info["dropped_polylines"] += 1
+                continue
+            lines.append(Polyline(points=pts, kind=kind, strength=s,
+                                  closed=bool(len(c) > 2 and c[0] == c[-1]),
+                                  faces=faces[li], bary=bary[li], index=c))
+            pa.append(c[:-1])
+            pb.append(c[1:])
+        if pa:
+            rows = mesh.edge_between(np.concatenate(pa), np.concatenate(pb))  # -1: bridge
+            keep_mask[rows[rows >= 0]] = True
+        out[kind], kept[kind] = lines, keep_mask & mask
+    info["polylines"] = len(out["ridge"]) + len(out["ravine"])
+    info["points"] = int(sum(len(x) for x in (*out["ridge"], *out["ravine"])))
+    info["mean_move_h"] = moved / moved_n / h if moved_n and h > 0 else 0.0
+    return FeatureLines(ridges=out["ridge"], ravines=out["ravine"], ridge=kept["ridge"],
+                        ravine=kept["ravine"], info=info)
