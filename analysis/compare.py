@@ -30,8 +30,11 @@ Protocol
   edge is judged where its vertices are on the *clean* surface (the truth's); for
   voroskel, which Loop-subdivides small meshes, the same subdivision applied to the
   clean vertices gives the clean position of every vertex of its surface (checked on
-  every run; the row says ``judged_by`` which way it went). The metric measures which
-  part of the surface a method marks, not the noise displacement itself.
+  every run; the row says ``judged_by`` which way it went). voroskel is judged by its
+  curves (``ridge_lines``, ``ravine_lines``; 0.5+: sub-edge points on the input
+  surface for the robust method): every point at the same barycentric coordinates of
+  the same triangle of the clean mesh. The metric measures which part of the surface a
+  method marks, not the noise displacement itself.
 * **Metrics**: :mod:`voroskel.datasets.metrics`, tolerance :data:`TOL` average edge lengths of
   the input mesh. The headline is the one-to-one matched typed F1 (``f1_matched``:
   each unit of true length matched by at most one unit of detected length, closest
@@ -73,7 +76,8 @@ from analysis.provenance import git_commit
 from voroskel.backends import resolve_backend
 from voroskel.baselines import DETECTORS, Detector, common
 from voroskel.datasets import truth as truths
-from voroskel.datasets.metrics import Evaluator, Truth
+from voroskel.datasets.metrics import Evaluator, Truth, curve_counts
+from voroskel.lines.polyline import as_edges
 from voroskel.mesh.adjacency import Topology
 from voroskel.mesh.orientation import bbox_diagonal
 from voroskel.presets import PRESETS
@@ -225,6 +229,42 @@ def voroskel_judge_positions(result: voroskel.Result, case: Case) -> tuple[np.nd
     return own, "own (mesh changed by repair)"
 
 
+def voroskel_lines(result: voroskel.Result, case: Case
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str,
+                              list[np.ndarray]]:
+    """voroskel's curves (:attr:`voroskel.Result.ridge_lines` and ``ravine_lines``) as
+    segments judged on the clean surface: every point at the same barycentric
+    coordinates of the same triangle of the clean mesh.
+
+    The robust method's curves lie on the repaired input: when the repair kept the
+    vertices (checked), the clean input with the result's triangles is that surface
+    without noise; the paper's lie on its processed surface, whose clean counterpart
+    :func:`voroskel_judge_positions` gives.
+
+    Returns
+    -------
+    P, edges, ridge, ravine, how, placed
+        :func:`voroskel.lines.polyline.as_edges` of the placed curves, how they were
+        placed, and each curve's placed points.
+    """
+    lines = [*result.ridge_lines, *result.ravine_lines]
+    if result.lines_on == "input":
+        own = np.asarray(result.line_vertices)
+        diag = bbox_diagonal(case.V)
+        if own.shape == case.V.shape and np.abs(own - case.V).max() <= 1e-9 * diag:
+            how = "own" if case.V_judge is case.V else "clean (same triangle, same barycentric)"
+            judge = case.V_judge
+        else:
+            judge, how = own, "own (mesh changed by repair)"
+        F = np.asarray(result.line_faces)
+    else:
+        judge, how = voroskel_judge_positions(result, case)
+        F = np.asarray(result.faces)
+    placed = [line.placed(judge, F) for line in lines]
+    P, E, ridge, ravine = as_edges(lines, placed)
+    return P, E, ridge, ravine, how, placed
+
+
 def _row(case: Case, method: str) -> dict[str, Any]:
     return {"shape": case.shape, "condition": case.condition, "sigma_pct": case.sigma_pct,
             "seed": case.seed, "method": method, "input_vertices": len(case.V)}
@@ -238,10 +278,11 @@ def run_case(case: Case, tol: float = TOL) -> list[dict[str, Any]]:
         res = voroskel.extract((case.V, case.F), voroskel.Params.preset(preset))
         dt = time.perf_counter() - t0
         feat = common.from_voroskel(res, dt)
-        judge, how = voroskel_judge_positions(res, case)
-        ev = Evaluator(case.truth, judge, feat.edges, tol)
+        P, E, ridge, ravine, how, placed = voroskel_lines(res, case)
+        ev = Evaluator(case.truth, P, E, tol)
         row = _row(case, method)
-        row.update(ev.evaluate(feat.ridge, feat.ravine))
+        row.update(ev.evaluate(ridge, ravine))
+        row.update(curve_counts(case.truth, placed, tol))
         row.update(time_s=dt, method_vertices=len(feat.V), judged_by=how,
                    threshold_name="", threshold=float("nan"), tuned_f1=float("nan"),
                    tuned_threshold=float("nan"), tuned_f1_matched=float("nan"),

@@ -31,6 +31,7 @@ import voroskel
 from paper_figures import common as c
 from voroskel.datasets.metrics import curve_quality
 from voroskel.datasets.truth import lens_case
+from voroskel.lines.polyline import line_quality
 from voroskel.mesh import read_mesh_arrays
 from voroskel.mesh.orientation import bbox_diagonal
 
@@ -103,6 +104,11 @@ def scan_quality(data: Path, log: Any = print) -> list[dict[str, Any]]:
                     else r.array(key)
                 row[kind] = {"edges": int(mask.sum()),
                              **curve_quality(r.edges, mask, len(r.vertices))}
+            # the curves a user draws (0.5: sub-edge lines on the input for robust), in
+            # lengths of the mean edge of the surface they lie on
+            LV, LF = np.asarray(r.line_vertices), np.asarray(r.line_faces)
+            h = float(np.linalg.norm(LV[LF[:, [1, 2, 0]]] - LV[LF], axis=2).mean())
+            row["curves"] = line_quality([*r.ridge_lines, *r.ravine_lines], h)
             rows.append(row)
             log(f"{name}, {preset}: {row['all']}")
     return rows
@@ -121,6 +127,19 @@ def scan_table(rows: list[dict[str, Any]]) -> str:
         out.append(f"| {r['mesh']} | {r['method']} | {q['edges']:,} | {q['polylines']:,} | "
                    f"{q['median_polyline_edges']:.0f} | {q['single_edge_share']:.1%} | "
                    f"{q['branching_share']:.1%} |")
+    out += ["", "The curves (`ridge_lines`, `ravine_lines`: for the robust method the "
+            "sub-edge lines on the input surface), lengths in mean edge lengths h of the "
+            "surface they lie on; targets (issue 24): median length at least 12 h, "
+            "single-segment share at most 2 %, branching share at most 1 %.", "",
+            "| mesh | method | polylines | median length (h) | single-segment share | "
+            "branching share | targets |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        q = r["curves"]
+        ok = (q["median_length_h"] >= 12 and q["single_segment_share"] <= 0.02
+              and q["branching_share"] <= 0.01)
+        out.append(f"| {r['mesh']} | {r['method']} | {q['polylines']:,} | "
+                   f"{q['median_length_h']:.1f} | {q['single_segment_share']:.1%} | "
+                   f"{q['branching_share']:.1%} | {'met' if ok else 'missed'} |")
     out += ["", "Targets of the robust method:", ""]
     by = {(r["mesh"], r["method"]): r["all"] for r in rows}
     for name in dict.fromkeys(r["mesh"] for r in rows):

@@ -36,7 +36,7 @@ def _group(rows: list[dict[str, Any]], key: str = "f1"
     g: dict[tuple[str, str, float, str], list[float]] = defaultdict(list)
     for r in rows:
         g[(r["shape"], r["condition"], float(r["sigma_pct"]), r["method"])].append(
-            float(r[key]) if r[key] is not None else float("nan"))
+            float(r[key]) if r.get(key) is not None else float("nan"))
     return g
 
 
@@ -221,6 +221,53 @@ def targets_section(shapes: list[str], sigmas: list[float], baselines: list[str]
     return text + _table(head, body) + "\n"
 
 
+#: Issue 24's targets for the robust method's curves: the mean distance to the truth
+#: (h) clean, per shape (creases on the lens, twin and block, smooth ridges on the
+#: ellipsoid and peanut), and at σ = 0.25 %; polylines per true curve.
+LINE_TARGETS = {"lens": 0.02, "twin": 0.02, "block": 0.02, "ellipsoid": 0.05,
+                "peanut": 0.05}
+LINE_TARGET_NOISY, LINE_TARGET_SIGMA, LINE_TARGET_PER_CURVE = 0.3, 0.25, 1.3
+
+
+def lines_section(shapes: list[str], sigmas: list[float], ours: list[str],
+                  names: dict[str, str], agg: Any) -> str:
+    """The curves of voroskel: distance to the truth and polylines per true curve, with
+    the targets of issue 24."""
+    noisy = LINE_TARGET_SIGMA if LINE_TARGET_SIGMA in sigmas else None
+    body = []
+    for s in shapes:
+        for m in ours:
+            d0 = agg("det_to_true_mean", s, 0.0, m)[0]
+            dn = agg("det_to_true_mean", s, noisy, m)[0] if noisy is not None else np.nan
+            per = agg("polylines_per_true_curve", s, 0.0, m)[0]
+            un = agg("unmatched_polylines", s, 0.0, m)[0]
+            verdict = []
+            if m.endswith("robust"):
+                if s in LINE_TARGETS:
+                    verdict.append(f"clean ≤ {LINE_TARGETS[s]:g}: "
+                                   f"{'met' if d0 <= LINE_TARGETS[s] else 'missed'}")
+                if s in LINE_TARGETS and noisy is not None:
+                    verdict.append(f"noisy ≤ {LINE_TARGET_NOISY:g}: "
+                                   f"{'met' if dn <= LINE_TARGET_NOISY else 'missed'}")
+                if s in ("block", "mechpart", "fandisk"):
+                    verdict.append(f"≤ {LINE_TARGET_PER_CURVE:g} per curve: "
+                                   f"{'met' if per <= LINE_TARGET_PER_CURVE else 'missed'}")
+            body.append([s, names[m], _fmt(d0, digits=3), _fmt(dn, digits=3), _fmt(per),
+                         _fmt(un, digits=0), "; ".join(verdict)])
+    head = ("\n## voroskel's curves: precision and whole curves\n\n"
+            "voroskel is judged by the curves it draws (`ridge_lines`, `ravine_lines`): "
+            "for the robust method sub-edge polylines on the input surface "
+            "(`voroskel.lines.subedge`), for the paper's preset the chains of its "
+            "subdivided surface. Mean distance from the curves to the truth in h "
+            f"(clean; σ = {LINE_TARGET_SIGMA:g} %, mean over seeds), polylines per true "
+            "curve they cover (clean; true curves chained straight through junctions "
+            "that turn by less than 60°) and polylines far from every true curve "
+            "(clean; on mechpart these are mostly untagged creases).\n\n")
+    return head + _table(["shape", "method", "distance, clean",
+                          f"distance, σ = {LINE_TARGET_SIGMA:g} %", "polylines per curve",
+                          "unmatched polylines", "targets (robust, issue 24)"], body)
+
+
 def markdown(results: dict[str, Any]) -> str:
     """The report (see the module conventions)."""
     cfg = results["config"]
@@ -270,9 +317,11 @@ def markdown(results: dict[str, Any]) -> str:
       "there) and is given in brackets.\n")
     w(f"- **Noise**: Gaussian, per coordinate, σ = {', '.join(f'{s:g}' for s in sigmas)} % "
       f"of the bounding-box diagonal, {cfg['seeds']} seeds per σ > 0. Detections are "
-      "judged at the clean positions of their vertices (for voroskel: its Loop "
-      "subdivision applied to the clean vertices), so the metric measures *which part "
-      "of the surface* is marked, not the displacement of the noise itself.\n")
+      "judged at the clean positions of their vertices (for voroskel: its curves, each "
+      "point at the same barycentric coordinates of the same triangle of the clean "
+      "input, or of its Loop subdivision of the clean vertices for the paper's preset), "
+      "so the metric measures *which part of the surface* is marked, not the "
+      "displacement of the noise itself.\n")
     w("- **Seeds and spread**: means ± standard deviations over the seeds. Two methods "
       "are **within seed variation** (≈) when their means differ by no more than the sum "
       f"of their standard deviations (at σ = 0, one run each, by no more than {MARGIN}).\n")
@@ -418,6 +467,8 @@ def markdown(results: dict[str, Any]) -> str:
     w(detail_table(0.0))
     w(f"\n### σ = {smax:g} % (means over seeds)\n")
     w(detail_table(smax))
+
+    w(lines_section(shapes, sigmas, ours, names, agg))
 
     w("\n## Tuned upper bound of the baselines\n")
     w("**Not a fair result**: the threshold is chosen per case by looking at the truth. "

@@ -580,3 +580,60 @@ def evaluate(truth: Truth, V: np.ndarray, edges: np.ndarray, ridge: np.ndarray,
         Matching tolerance in units of ``truth.h``.
     """
     return Evaluator(truth, V, edges, tol).evaluate(ridge, ravine)
+
+
+def true_curves(truth: Truth, through_deg: float = 60.0) -> list[np.ndarray]:
+    """The true curves of ``truth`` as point polylines: its segments chained, straight
+    through junctions that turn by less than ``through_deg`` (as voroskel chains its
+    own lines), split at the others."""
+    seg = truth.segments.reshape(-1, 3)
+    if len(seg) == 0:
+        return []
+    pts, inv = np.unique(np.round(seg, 9), axis=0, return_inverse=True)
+    e = inv.reshape(-1, 2)
+    e = e[e[:, 0] != e[:, 1]]
+    return [pts[c] for c in polylines(e, np.ones(len(e), dtype=bool), len(pts), pts,
+                                      through_deg)]
+
+
+def curve_counts(truth: Truth, lines: list[np.ndarray], tol: float = 2.0
+                 ) -> dict[str, float]:
+    """How many detected polylines each true curve is drawn with.
+
+    A detected polyline (points, where they are judged) belongs to the true curve
+    nearest to most of its length within ``tol`` h, or to none.
+
+    Returns
+    -------
+    dict
+        ``true_curves``; ``matched_polylines`` (polylines that belong to a curve);
+        ``polylines_per_true_curve`` (those per true curve they cover: 1 is one whole
+        polyline per curve; NaN when none is covered); ``unmatched_polylines``.
+    """
+    curves = true_curves(truth)
+    out = {"true_curves": len(curves), "matched_polylines": 0,
+           "polylines_per_true_curve": float("nan"), "unmatched_polylines": 0}
+    if not curves or not lines:
+        out["unmatched_polylines"] = len(lines)
+        return out
+    samples, owner = [], []
+    for i, c in enumerate(curves):
+        p, _, _ = sample_segments(c[:-1], c[1:], truth.h / 10)
+        samples.append(p)
+        owner.append(np.full(len(p), i))
+    tree = cKDTree(np.concatenate(samples))
+    own = np.concatenate(owner)
+    covered = set()
+    for P in lines:
+        P = np.asarray(P, dtype=np.float64)
+        mid, w, _ = sample_segments(P[:-1], P[1:], truth.h / 4)
+        d, j = tree.query(mid)
+        near = d <= tol * truth.h
+        if w[near].sum() <= 0.5 * w.sum():
+            out["unmatched_polylines"] += 1
+            continue
+        covered.add(int(np.bincount(own[j[near]], weights=w[near]).argmax()))
+        out["matched_polylines"] += 1
+    if covered:
+        out["polylines_per_true_curve"] = out["matched_polylines"] / len(covered)
+    return out

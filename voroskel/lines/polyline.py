@@ -186,3 +186,40 @@ def counts(lines: Sequence[Polyline]) -> dict[str, float]:
             "length": float(sum(x.length for x in lines)),
             "median_strength": float(np.nanmedian(s)) if len(s) and np.isfinite(s).any()
             else float("nan")}
+
+
+def line_quality(lines: Sequence[Polyline], h: float) -> dict[str, float]:
+    """Curve quality of some polylines, as :func:`voroskel.datasets.metrics.curve_quality`
+    measures edge sets, in lengths rather than edges.
+
+    Returns
+    -------
+    dict
+        ``polylines``; ``median_length_h`` (median polyline length in units of ``h``);
+        ``single_segment_share`` (share of polylines of one segment); ``branching_share``
+        (share of the distinct curve points, by ``index``, where more than two curve
+        pieces end or pass: a point inside a line counts two, an end one); NaN without
+        lines.
+    """
+    nan = float("nan")
+    if not lines:
+        return {"polylines": 0, "median_length_h": nan, "single_segment_share": nan,
+                "branching_share": nan}
+    length = np.array([x.length for x in lines]) / h
+    single = np.mean([len(x) == 2 for x in lines])
+    branching = nan
+    if all(x.index is not None for x in lines):
+        parts, weight = [], []
+        for x in lines:
+            idx = x.index[:-1] if x.closed else x.index
+            w = np.full(len(idx), 2)
+            if not x.closed:
+                w[0] = w[-1] = 1
+            parts.append(idx)
+            weight.append(w)
+        idx, w = np.concatenate(parts), np.concatenate(weight)
+        _, inv = np.unique(idx, return_inverse=True)
+        deg = np.bincount(inv, weights=w)
+        branching = float(np.mean(deg > 2))
+    return {"polylines": len(lines), "median_length_h": float(np.median(length)),
+            "single_segment_share": float(single), "branching_share": branching}
