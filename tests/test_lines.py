@@ -246,3 +246,25 @@ def test_line_points_sit_on_lines_surface_at_their_barycentric_coordinates(lens_
     header = (lens_out / "lines_surface.ply").read_bytes().split(b"end_header")[0]
     assert b"repaired, outward-oriented input" in header
     assert b"Loop subdivision round" in (lens_out / "surface.ply").read_bytes()[:2000]
+
+
+def test_point_cloud_curves_are_the_same_polyline_type(tmp_path: Path) -> None:
+    """A sampled box: its polylines through the points are Polylines with a strength,
+    written in the same curve files as a mesh's."""
+    import trimesh
+
+    from voroskel.cloud import extract_cloud
+    from voroskel.datasets.point_shapes import box_points
+    from voroskel.output import write_cloud_outputs
+
+    r = extract_cloud(box_points(n=6000, seed=0).points)
+    assert len(r.ridge_lines) == len(r.ridges) > 0
+    for line, chain in zip(r.ridge_lines, r.ridges, strict=True):
+        assert isinstance(line, Polyline) and line.kind == "ridge" and line.strength > 0
+        np.testing.assert_array_equal(line.index, chain)
+        np.testing.assert_array_equal(line.points, r.points[chain])
+    write_cloud_outputs(r, tmp_path / "out")
+    path = trimesh.load(tmp_path / "out" / "ridge_lines.ply")
+    assert isinstance(path, trimesh.path.Path3D) and len(path.entities) == len(r.ridges)
+    stored = json.loads((tmp_path / "out" / "summary.json").read_text())["lines"]["ridges"]
+    assert [x["points"] for x in stored] == [len(c) for c in r.ridges]

@@ -38,6 +38,7 @@ import numpy as np
 
 from voroskel._version import __version__
 from voroskel.errors import InputError, counted
+from voroskel.lines.polyline import Polyline, line_strength
 from voroskel.mesh import properties as prop
 from voroskel.params import CloudParams, Params, PointCreaseParams
 from voroskel.pipeline import ProgressCallback
@@ -122,6 +123,37 @@ class CloudResult:
     input: str = "array"
 
     @property
+    def ridge_lines(self) -> list[Polyline]:
+        """The ridge polylines as :class:`~voroskel.lines.polyline.Polyline` (the type
+        of the mesh curves): through the input points (``index`` their rows), each with
+        its strength over the cloud's spacing (:meth:`spacing`)."""
+        return self._lines("ridge", self.ridges)
+
+    @property
+    def ravine_lines(self) -> list[Polyline]:
+        """The ravine polylines (see :attr:`ridge_lines`)."""
+        return self._lines("ravine", self.ravines)
+
+    def spacing(self) -> float:
+        """The length unit of the lines' strengths: the crease labels' point spacing
+        ``h_c``, or with the surface's labels the mean step of the polylines."""
+        if self.creases is not None:
+            return float(self.creases.noise.h_c)
+        steps = [np.linalg.norm(np.diff(self.points[c], axis=0), axis=1)
+                 for c in (*self.ridges, *self.ravines)]
+        return float(np.concatenate(steps).mean()) if steps else 1.0
+
+    def _lines(self, kind: str, chains: list[np.ndarray]) -> list[Polyline]:
+        h = self.spacing()
+        out = []
+        for c in chains:
+            pts = self.points[c]
+            out.append(Polyline(points=pts, kind=kind,
+                                strength=line_strength(pts, self.feature_strength[c], h),
+                                closed=bool(len(c) > 2 and c[0] == c[-1]), index=c))
+        return out
+
+    @property
     def cloud_params(self) -> CloudParams:
         """The point-cloud parameters of the run (``params.cloud``)."""
         return self.params.cloud
@@ -154,6 +186,11 @@ class CloudResult:
             "labels": labels,
             "use_normals": self.use_normals,
             "counts": self.counts(),
+            "lines": {kind: [{"points": len(x), "length": round(x.length, 6),
+                              "strength": round(x.strength, 4), "closed": x.closed}
+                             for x in lines]
+                      for kind, lines in (("ridges", self.ridge_lines),
+                                          ("ravines", self.ravine_lines))},
             "poles": dict(self.poles.stats),
             "orientation": dict(self.oriented.stats),
             "reconstruction": rec,

@@ -103,6 +103,7 @@ from voroskel.result import Result, SkeletonResult, StoredResult, read_only
 
 #: The files :func:`write_cloud_outputs` writes for a point cloud, ``summary.json`` last.
 CLOUD_FILES = ("points.ply", "ridges.obj", "ravines.obj", "ridges.ply", "ravines.ply",
+               "ridge_lines.ply", "ridge_lines.obj", "ravine_lines.ply", "ravine_lines.obj",
                "inner_poles.ply", "outer_poles.ply", "summary.json")
 #: The files of a point cloud's reconstruction, written besides when it was made
 #: (``--reconstruct``, or the labels of its surface).
@@ -342,6 +343,10 @@ def write_cloud_outputs(
     ``ridges.ply``         are input points
     ``ravines.obj``        the same for the ravines
     ``ravines.ply``
+    ``ridge_lines.ply``    the same polylines in the curve files of a mesh
+    ``ridge_lines.obj``    (:mod:`voroskel.lines.io`), each with its strength; ``face`` is
+    ``ravine_lines.ply``   -1 (the points are input points, on no surface)
+    ``ravine_lines.obj``
     ``inner_poles.ply``    the poles with ``radius`` and ``index`` (the input row;
     ``outer_poles.ply``    :func:`voroskel.points.orient.write_pole_clouds`)
     ``summary.json``       :meth:`voroskel.cloud.CloudResult.summary`, ``input_kind`` and
@@ -436,6 +441,12 @@ def _write_cloud_files(cloud: Any, stage: Path, out: Path) -> dict[str, Path]:
         used, local = np.unique(e, return_inverse=True)
         write_ply(paths[f"{kind}_ply"], P[used], None, edges=local.reshape(-1, 2),
                   edge_element="edge", comments=[*comments, f"{kind}: feature edges"])
+    from voroskel.lines.io import write_lines_obj, write_lines_ply
+
+    for kind, lines in (("ridge", cloud.ridge_lines), ("ravine", cloud.ravine_lines)):
+        c = [*comments, f"{kind} curves through the input points"]
+        write_lines_ply(paths[f"{kind}_lines_ply"], lines, c)
+        write_lines_obj(paths[f"{kind}_lines_obj"], lines, f"{kind}s", c)
     poles = write_pole_clouds(stage, cloud.oriented)
     if result is not None:
         _write_surface_ply(paths["surface"], surface_export(result),
