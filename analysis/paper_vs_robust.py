@@ -133,7 +133,7 @@ def scan_table(rows: list[dict[str, Any]]) -> str:
             "single-segment share at most 2 %, branching share at most 1 %.", "",
             "| mesh | method | polylines | median length (h) | single-segment share | "
             "branching share | targets |", "|---|---|---|---|---|---|---|"]
-    for r in rows:
+    for r in (r for r in rows if "curves" in r):  # rows of 0.4 have none
         q = r["curves"]
         ok = (q["median_length_h"] >= 12 and q["single_segment_share"] <= 0.02
               and q["branching_share"] <= 0.01)

@@ -156,8 +156,8 @@ def torus_off(tmp_path: Path) -> Path:
 
 
 def test_demo_writes_the_output_files(demo_dir: Path) -> None:
-    """Exactly the six documented files, no temporary leftovers, none empty."""
-    assert len(OUTPUT_FILES) == 8
+    """Exactly the documented files, no temporary leftovers, none empty."""
+    assert len(OUTPUT_FILES) == 13
     assert sorted(p.name for p in demo_dir.iterdir()) == sorted(OUTPUT_FILES)
     for p in demo_dir.iterdir():
         assert p.stat().st_size > 0

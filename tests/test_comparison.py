@@ -216,8 +216,11 @@ def test_quick_report_tables_match_the_csv(quick) -> None:
     assert values == [f"{float(clean[m]['f1_matched']):.2f} ({float(clean[m]['f1']):.2f})"
                       for m in compare.METHODS]
     # the best by the headline is bold, and the last column names the near ones
-    best = max(compare.METHODS, key=lambda m: float(clean[m]["f1_matched"]))
-    assert cells[1 + compare.METHODS.index(best)].startswith("**")
+    # (methods tied at the CSV's precision: the report's full precision picks one)
+    top = max(float(clean[m]["f1_matched"]) for m in compare.METHODS)
+    bold = [m for m in compare.METHODS if cells[1 + compare.METHODS.index(m)].startswith("**")]
+    assert len(bold) == 1 and float(clean[bold[0]]["f1_matched"]) >= top - 1e-6
+    best = bold[0]
     near = [m for m in compare.METHODS if m != best
             and abs(float(clean[m]["f1_matched"]) - float(clean[best]["f1_matched"])) <= 0.005]
     labels = compare.method_records(compare.voroskel.Params())

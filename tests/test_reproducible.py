@@ -70,7 +70,8 @@ def test_extract_repeats_a_run_from_its_own_summary(tmp_path: Path) -> None:
                          creases_gap=3.0).to_flat()
     assert main(["extract", str(mesh), "-o", str(again), "-q", "--params",
                  str(first / "summary.json")]) == 0
-    for name in ("ridges.ply", "ravines.ply", "ridges.obj", "ravines.obj", "surface.ply"):
+    for name in ("ridges.ply", "ravines.ply", "ridges.obj", "ravines.obj", "surface.ply",
+                 "ridge_lines.ply", "ravine_lines.ply", "ridge_lines.obj", "lines_surface.ply"):
         assert (first / name).read_bytes() == (again / name).read_bytes(), name
     assert json.loads((again / "summary.json").read_text())["params"] == summary["params"]
 
@@ -102,6 +103,8 @@ def _changed(value: object, meta: dict, factor: float = 1.25) -> object:
     """Another valid value of a parameter."""
     if isinstance(value, bool):
         return not value
+    if isinstance(value, str):
+        return next(c for c in meta["choices"] if c != value)
     if isinstance(value, int):
         return value + 1 if meta["high"] is None or value + 1 <= meta["high"] else value - 1
     v = float(value) * factor if value else 0.5
