@@ -1,3 +1,3 @@
 """The package version, in a module that imports nothing (read by pyproject.toml too)."""
 
-__version__ = "0.4.0"
+__version__ = "0.5.0"
