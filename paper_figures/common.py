@@ -443,6 +443,54 @@ class Scene:
                          render_lines_as_tubes=True, lighting=True, ambient=0.45,
                          diffuse=0.6, specular=0.2)
 
+    def polylines(self, curves: Sequence[np.ndarray], colors: Sequence[Any],
+                  width: float = 3.0,
+                  lift: Sequence[np.ndarray] | float | None = None) -> None:
+        """Polylines, each its own colour, drawn as shaded tubes ``width`` pixels wide.
+
+        Parameters
+        ----------
+        curves : sequence of (k, 3) float arrays
+            The points of each polyline in order (a closed one repeats its first point);
+            curves with fewer than two points are skipped.
+        colors : sequence
+            One matplotlib colour (name, hex or RGB tuple in 0..1) per curve.
+        width : float
+        lift : sequence of (k, 3) arrays or float, optional
+            As in :meth:`lines`: per curve, offsets added to its points (normals times a
+            small length), or one length toward the camera (call after :meth:`look`).
+        """
+        from matplotlib.colors import to_rgb
+
+        pv = _pv()
+        if len(curves) != len(colors):
+            raise ValueError(f"{len(curves)} curves but {len(colors)} colours")
+        pts, cells, rgb = [], [], []
+        n = 0
+        for i, (P, col) in enumerate(zip(curves, colors, strict=True)):
+            Q = np.asarray(P, dtype=np.float64).reshape(-1, 3)
+            if len(Q) < 2:
+                continue
+            if isinstance(lift, (int, float)):
+                if lift:
+                    assert self.camera is not None, "call look() before lifting toward it"
+                    toward = self.camera[0] - Q
+                    Q = Q + toward / np.linalg.norm(toward, axis=1, keepdims=True) * lift
+            elif lift is not None:
+                Q = Q + np.asarray(lift[i], dtype=np.float64)
+            pts.append(Q)
+            # one polyline cell per curve, so its colour is a cell colour
+            cells.append(np.concatenate([[len(Q)], np.arange(n, n + len(Q))]))
+            rgb.append(np.round(np.asarray(to_rgb(col)) * 255))
+            n += len(Q)
+        if not pts:
+            return
+        poly = pv.PolyData(np.vstack(pts), lines=np.concatenate(cells))
+        poly.cell_data["rgb"] = np.asarray(rgb, dtype=np.uint8)
+        self.pl.add_mesh(poly, scalars="rgb", rgb=True, line_width=width * SUPERSAMPLE,
+                         render_lines_as_tubes=True, lighting=True, ambient=0.45,
+                         diffuse=0.6, specular=0.2)
+
     def points(self, P: np.ndarray, color: str, size: float = 4.0,
                spheres: bool = True) -> None:
         """A point cloud, as shaded spheres ``size`` pixels across."""
