@@ -169,3 +169,288 @@ def test_screenshot_frames_the_model_quietly(run, tmp_path: Path, camera: str,
     # the model spans most of the frame in at least one direction, and is centred
     assert max(np.ptp(rows) / 300, np.ptp(cols) / 400) > 0.7
     assert abs(cols.mean() - 200) < 60 and abs(rows.mean() - 150) < 60
+
+
+# --- issue 24: the curves, on their own surface, coloured by kind or strength ---------
+
+
+def write_off(path: Path, V: np.ndarray, F: np.ndarray) -> Path:
+    path.write_text(f"OFF\n{len(V)} {len(F)} 0\n"
+                    + "".join(f"{float(x)!r} {float(y)!r} {float(z)!r}\n" for x, y, z in V)
+                    + "".join(f"3 {a} {b} {c}\n" for a, b, c in F))
+    return path
+
+
+@pytest.fixture(scope="module")
+def curve_dirs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """``voroskel extract`` (robust, the default) on the lens (one ridge circle) and on
+    the block (17 ridges and 2 ravines, measured), and the block with --preset paper."""
+    from voroskel.datasets import truth
+
+    d = tmp_path_factory.mktemp("curves")
+    out = {}
+    for name, (V, F, _), extra in (
+            ("lens", truth.lens_case(n_rings=12, n_around=48), []),
+            ("block", truth.block_case(), []),
+            ("block_paper", truth.block_case(), ["--preset", "paper"])):
+        mesh = write_off(d / f"{name}.off", V, F)
+        assert main(["extract", str(mesh), "-o", str(d / name), "-q", *extra]) == 0
+        out[name] = d / name
+    return out
+
+
+def summary_lines(out: Path) -> dict:
+    import json
+
+    return json.loads((out / "summary.json").read_text())["features"]["lines"]
+
+
+def check_against_summary(curves, lines: dict) -> None:
+    for kind in ("ridges", "ravines"):
+        got, want = getattr(curves, kind), lines[kind]
+        assert len(got) == len(want)
+        assert [len(x) for x in got] == [w["points"] for w in want]
+        assert [x.closed for x in got] == [w["closed"] for w in want]
+        np.testing.assert_allclose([x.length for x in got], [w["length"] for w in want],
+                                   rtol=1e-6, atol=2e-6)
+        want_s = [np.nan if w["strength"] is None else w["strength"] for w in want]
+        # strengths are float32 in the PLY, rounded to 4 decimals in the summary
+        np.testing.assert_allclose([x.strength for x in got], want_s, rtol=1e-6, atol=1e-4)
+
+
+@pytest.mark.parametrize("name", ["lens", "block", "block_paper"])
+def test_folder_curves_are_the_summarys_lines(curve_dirs: dict[str, Path], name: str
+                                              ) -> None:
+    from voroskel.cli.viewer import folder_curves
+
+    out = curve_dirs[name]
+    lines = summary_lines(out)
+    curves = folder_curves(out)
+    assert curves.source == "lines"
+    check_against_summary(curves, lines)
+    # on their own surface: the input (robust) or the processed one (paper)
+    assert curves.V is not None and curves.F is not None
+    assert (len(curves.V), len(curves.F)) == (lines["surface_vertices"],
+                                              lines["surface_faces"])
+    if name == "block":
+        assert len(curves.ridges) > 1 and len(curves.ravines) > 0
+        assert np.isfinite(curves.strengths()).all()
+    # each point lies where its face and barycentric coordinates put it
+    for x in (*curves.ridges, *curves.ravines):
+        assert x.faces is not None
+        np.testing.assert_allclose(x.placed(curves.V, curves.F), x.points, atol=1e-9)
+
+
+def drawn(actor):
+    """What an actor's mapper draws (pyvista feeds coloured meshes through a filter)."""
+    import pyvista as pv
+
+    alg = actor.mapper.GetInputAlgorithm()
+    alg.Update()
+    return pv.wrap(alg.GetOutputDataObject(0))
+
+
+def test_the_viewer_draws_the_curves_on_their_surface(curve_dirs: dict[str, Path]) -> None:
+    import pyvista as pv
+
+    from voroskel.cli.viewer import build_scene, drawn_surface
+
+    out = curve_dirs["block"]
+    data = from_outdir(out)
+    lines = summary_lines(out)
+    SV = drawn_surface(data)[0]
+    assert len(SV) == lines["surface_vertices"] != len(data.V)  # input, not subdivided
+    for mode in ("kind", "strength"):
+        pl = pv.Plotter(off_screen=True)
+        try:
+            actors = build_scene(data, pl, color_lines=mode)
+            assert drawn(actors["surface"]).n_points == len(SV)
+            for kind in ("ridges", "ravines"):
+                mesh = drawn(actors[kind])
+                want = lines[kind]
+                assert mesh.n_cells == len(want)  # one cell per curve, not per edge
+                assert mesh.n_points == sum(w["points"] for w in want)
+                np.testing.assert_allclose(mesh.cell_data["strength"],
+                                           [w["strength"] for w in want], atol=1e-4,
+                                           rtol=1e-6)
+            if mode == "strength":
+                # two colour maps: one strength gets two colours, one per kind
+                lut = [actors[k].mapper.lookup_table for k in ("ridges", "ravines")]
+                s = float(np.median(data.curves.strengths()))
+                assert np.abs(np.subtract(lut[0].map_value(s), lut[1].map_value(s))
+                              ).max() > 0.3
+                assert set(pl.scalar_bars.keys()) == {"ridge strength", "ravine strength"}
+            else:
+                assert not pl.scalar_bars.keys()
+        finally:
+            pl.close()
+
+
+def test_view_colours_the_curves_by_kind_or_strength(
+        curve_dirs: dict[str, Path], tmp_path: Path,
+        capfd: pytest.CaptureFixture[str]) -> None:
+    from PIL import Image
+
+    out = curve_dirs["lens"]
+    shots = {}
+    for mode in ("kind", "strength"):
+        png = tmp_path / f"{mode}.png"
+        assert main(["view", str(out), "--screenshot", str(png), "--size", "300", "300",
+                     "--line-width", "4", "--color-lines", mode]) == 0
+        assert png.is_file()
+        shots[mode] = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    kind, strength = shots["kind"], shots["strength"]
+    assert kind.shape == strength.shape == (300, 300, 3)
+    assert (np.abs(kind - strength).sum(axis=2) > 30).mean() > 0.002
+    # kind: the ridge circle white; strength: in the warm map (red to yellow: full red,
+    # no blue), which the kind image does not have
+    warm = lambda img: int(((img[..., 0] > 230) & (img[..., 2] < 40)  # noqa: E731
+                            & (img[..., 1] < 200)).sum())
+    assert warm(strength) > 300 and warm(kind) == 0
+    white = lambda img: int((img > 235).all(axis=2).sum())  # noqa: E731
+    assert white(kind) > white(strength) + 300
+    # the default is kind
+    png = tmp_path / "default.png"
+    assert main(["view", str(out), "--screenshot", str(png), "--size", "300", "300",
+                 "--line-width", "4"]) == 0
+    default = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    assert np.array_equal(default, kind)
+    capfd.readouterr()
+    with pytest.raises(SystemExit):  # argparse: not a choice
+        main(["view", str(out), "--screenshot", str(tmp_path / "x.png"),
+              "--color-lines", "width"])
+    assert "--color-lines" in capfd.readouterr().err
+
+
+def test_a_folder_without_curve_files_falls_back_to_the_edges(
+        curve_dirs: dict[str, Path], tmp_path: Path,
+        capfd: pytest.CaptureFixture[str]) -> None:
+    import shutil
+
+    from scipy.spatial import cKDTree
+
+    from voroskel.cli.viewer import drawn_surface, folder_curves
+    from voroskel.mesh.write import read_polylines_obj
+
+    old = tmp_path / "old"  # as voroskel 0.4 wrote it
+    shutil.copytree(curve_dirs["block"], old)
+    for name in ("ridge_lines.ply", "ridge_lines.obj", "ravine_lines.ply",
+                 "ravine_lines.obj", "lines_surface.ply"):
+        (old / name).unlink()
+    curves = folder_curves(old)
+    assert curves.source == "edges" and curves.V is None
+    for kind in ("ridge", "ravine"):
+        W, chains = read_polylines_obj(old / f"{kind}s.obj")
+        got = getattr(curves, f"{kind}s")
+        assert len(got) == len(chains) > 0
+        for x, c in zip(got, chains, strict=True):
+            np.testing.assert_array_equal(x.points, W[c])
+            assert np.isnan(x.strength)
+    data = from_outdir(old)
+    # edge chains: through vertices of surface.ply, unlike the curves of the same run
+    tree = cKDTree(data.V)
+    assert max(tree.query(x.points)[0].max() for x in curves.ridges) < 1e-6  # OBJ: 9 digits
+    assert max(tree.query(x.points)[0].max()
+               for x in folder_curves(curve_dirs["block"]).ridges) > 1e-3
+    assert drawn_surface(data)[0] is data.V  # surface.ply's surface
+    png = tmp_path / "old.png"
+    assert main(["view", str(old), "--screenshot", str(png), "--size", "200", "200"]) == 0
+    assert png.is_file()
+    capfd.readouterr()
+    png = tmp_path / "old_strength.png"
+    assert main(["view", str(old), "--screenshot", str(png), "--color-lines",
+                 "strength"]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "ridge_lines.ply" in err[0] and "--color-lines kind" in err[0]
+    assert not png.exists()
+
+
+def test_the_paper_lines_have_no_strength_to_colour(
+        curve_dirs: dict[str, Path], tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]) -> None:
+    from voroskel.cli import viewer
+
+    out = curve_dirs["block_paper"]
+    png = tmp_path / "p.png"
+    capfd.readouterr()
+    assert main(["view", str(out), "--screenshot", str(png), "--color-lines",
+                 "strength"]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "paper" in err[0] and not png.exists()
+    # refused before the pipeline runs on a mesh
+    ran = []
+    monkeypatch.setattr("voroskel.pipeline.extract", lambda *a, **k: ran.append(a))
+    mesh = write_off(tmp_path / "blob.off", *shapes.demo_shape(2))
+    assert main(["view", str(mesh), "--preset", "paper", "--screenshot", str(png),
+                 "--color-lines", "strength"]) == 2
+    assert ran == [] and "paper" in capfd.readouterr().err
+    # the paper's curves are drawn at the run's percentiles; others redraw the edges
+    seen = []
+    monkeypatch.setattr(viewer, "screenshot", lambda data, path, **kw: seen.append(data)
+                        or Path(path))
+    assert main(["view", str(out), "--screenshot", str(png)]) == 0
+    assert seen[-1].curves is not None and seen[-1].curves.source == "lines"
+    assert main(["view", str(out), "--screenshot", str(png), "--strong-percentile", "5",
+                 "--weak-percentile", "9"]) == 0
+    assert seen[-1].curves is None
+
+
+def test_an_in_memory_result_draws_its_curves(tmp_path: Path) -> None:
+    from voroskel.cli.viewer import drawn_surface
+    from voroskel.datasets import truth
+
+    V, F, _ = truth.lens_case(n_rings=12, n_around=48)
+    r = voroskel.extract((V, F))
+    data = from_result(r)
+    assert data.curves is not None and data.curves.source == "lines"
+    assert len(data.curves.ridges) == len(r.ridge_lines) == 1
+    assert data.curves.ridges[0].strength == r.ridge_lines[0].strength > 0
+    assert drawn_surface(data)[0] is r.line_vertices  # the input surface (robust)
+    # and `voroskel view MESH` colours them by strength
+    mesh = write_off(tmp_path / "lens.off", V, F)
+    png = tmp_path / "mesh.png"
+    assert main(["view", str(mesh), "--screenshot", str(png), "--size", "200", "200",
+                 "--color-lines", "strength"]) == 0
+    assert png.stat().st_size > 1000
+
+
+def test_cloud_folders_keep_their_scene_and_colour_by_strength(
+        tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    import json
+    import shutil
+
+    from PIL import Image
+
+    from voroskel.cli.viewer import CloudViewData, from_cloud_outdir
+    from voroskel.datasets.point_shapes import box_points
+
+    cloud = tmp_path / "box.xyz"
+    np.savetxt(cloud, box_points(1500, seed=0).points)
+    out = tmp_path / "box"
+    assert main(["extract", str(cloud), "-o", str(out), "-q"]) == 0
+    data = from_cloud_outdir(out)
+    assert isinstance(data, CloudViewData) and data.ridge_strength is not None
+    lines = json.loads((out / "summary.json").read_text())["lines"]
+    np.testing.assert_allclose(data.ridge_strength,
+                               [w["strength"] for w in lines["ridges"]], atol=1e-4)
+    shots = {}
+    for mode in ("kind", "strength"):
+        png = tmp_path / f"{mode}.png"
+        assert main(["view", str(out), "--screenshot", str(png), "--size", "250", "250",
+                     "--color-lines", mode]) == 0
+        shots[mode] = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    assert (np.abs(shots["kind"] - shots["strength"]).sum(axis=2) > 30).mean() > 0.002
+    # a cloud folder from before the curve files: drawn as before, no strengths
+    old = tmp_path / "old"
+    shutil.copytree(out, old)
+    for name in ("ridge_lines.ply", "ridge_lines.obj", "ravine_lines.ply",
+                 "ravine_lines.obj"):
+        (old / name).unlink()
+    assert from_cloud_outdir(old).ridge_strength is None
+    png = tmp_path / "old.png"
+    assert main(["view", str(old), "--screenshot", str(png), "--size", "250", "250"]) == 0
+    np.testing.assert_array_equal(np.asarray(Image.open(png).convert("RGB")), shots["kind"])
+    capfd.readouterr()
+    assert main(["view", str(old), "--screenshot", str(tmp_path / "s.png"),
+                 "--color-lines", "strength"]) == 2
+    assert "ridge_lines.ply" in capfd.readouterr().err

@@ -13,6 +13,20 @@ names the line colours, and the background (``--background``) is a blue as far f
 the white ridges as from the black ravines. Without a display (Linux without X or
 Wayland) the window is refused in one line that points to ``--screenshot``.
 
+The lines drawn are the result's feature curves (:func:`folder_curves`: a folder's
+``ridge_lines.ply`` and ``ravine_lines.ply``, or ``result.ridge_lines`` /
+``result.ravine_lines``) on the curves' own surface (``lines_surface.ply``: for the
+robust method the input surface, for the paper's the processed one); the skeletons are
+drawn as before. A folder written by voroskel 0.4, without the curve files, shows its
+edge chains (``ridges.obj``, ``ravines.obj``) on ``surface.ply``; so do the paper's
+lines once the percentiles change (options or sliders: they are recomputed edges).
+``--color-lines strength`` colours each curve by its strength (ridges on a warm colour
+map, ravines on a cool one, one scalar bar each, in place of the legend) instead of
+white ridges and black ravines (``kind``, the default); it needs curves with strengths
+(not the paper's, nor those of a folder written before the curve files were). A point
+cloud's polylines are coloured the same way by their ``*_lines`` strengths (its points
+keep their kinds' colours).
+
 Point clouds (:mod:`voroskel.cloud`): ``voroskel view CLOUD`` runs the cloud path on a
 point-cloud file (:func:`voroskel.cloud.is_point_cloud_file`; ``--use-normals`` as for
 extract) and ``voroskel view OUTDIR`` reads a folder whose ``summary.json`` says
@@ -45,6 +59,7 @@ from voroskel.params import PARAM_FIELDS, Params
 
 if TYPE_CHECKING:  # the command line registers `view` without loading the pipeline
     from voroskel.cloud import CloudResult
+    from voroskel.lines.polyline import Polyline
     from voroskel.result import Result
 
 RIDGE_COLOR = "white"
@@ -58,6 +73,14 @@ OUTER_COLOR = "#e69138"
 #: The points of a cloud that are neither ridge nor ravine points: a mid grey, apart
 #: from the white ridges, the black ravines and the blue background.
 POINT_COLOR = "#a0a0a0"
+#: ``--color-lines``: white ridges and black ravines, or each curve by its strength.
+COLOR_LINES = ("kind", "strength")
+#: The strength colour maps: warm ridges, cool ravines, so that the kinds stay apart
+#: (neither map ends in the background's steel blue nor in the surface's beige).
+RIDGE_CMAP = "autumn"
+RAVINE_CMAP = "winter"
+#: The colour of a curve without a strength (NaN) under ``--color-lines strength``.
+NO_STRENGTH_COLOR = POINT_COLOR
 
 
 @dataclass
@@ -86,6 +109,119 @@ class SideData:
 
 
 @dataclass
+class Curves:
+    """The feature curves the viewer draws and the surface they lie on.
+
+    Attributes
+    ----------
+    ridges, ravines : list of Polyline
+        :class:`voroskel.lines.polyline.Polyline`, each with its ``strength`` (NaN when
+        unknown); a closed one repeats its first point.
+    V, F : arrays or None
+        The curves' own surface (``lines_surface.ply``, ``result.line_vertices`` /
+        ``result.line_faces``) whose triangles the curves' ``faces`` index; None: the
+        viewer's surface (:attr:`ViewData.V`).
+    source : {'lines', 'edges'}
+        ``'lines'``: the ``*_lines`` curves; ``'edges'``: the edge chains of
+        ``ridges.obj`` / ``ravines.obj`` of a folder without them (voroskel 0.4).
+    """
+
+    ridges: list[Polyline]
+    ravines: list[Polyline]
+    V: np.ndarray | None = None
+    F: np.ndarray | None = None
+    source: str = "lines"
+
+    def strengths(self) -> np.ndarray:
+        """The strengths of all curves, ridges first."""
+        return np.array([x.strength for x in (*self.ridges, *self.ravines)], dtype=float)
+
+
+def _read_lines_ply(path: Path, kind: str) -> list[Polyline]:
+    """The polylines of a ``*_lines.ply`` (:mod:`voroskel.lines.io`), a closed one with
+    its first point repeated at the end (as :class:`Polyline` holds it)."""
+    from voroskel.lines.polyline import Polyline
+    from voroskel.mesh.read import read_ply_elements
+
+    el = read_ply_elements(path)
+    v = el["vertex"]
+    P = np.stack([np.asarray(v[c], dtype=np.float64) for c in "xyz"], axis=1)
+    line = np.asarray(v["polyline"], dtype=np.int64)
+    face = np.asarray(v["face"], dtype=np.int64)
+    bary = np.stack([np.asarray(v[f"bary{i}"], dtype=np.float64) for i in range(3)], axis=1)
+    strength = np.asarray(v["strength"], dtype=np.float64)
+    e = el.get("edge", {})
+    first = np.asarray(e.get("vertex1", np.zeros(0)), dtype=np.int64)
+    # an open line of k points has k - 1 edges, a closed one also the edge back: k
+    edges_of = np.bincount(line[first], minlength=int(line.max()) + 1 if len(line) else 0)
+    out = []
+    for i in range(int(line.max()) + 1 if len(line) else 0):
+        idx = np.flatnonzero(line == i)
+        if len(idx) == 0:
+            continue
+        closed = len(idx) > 2 and edges_of[i] == len(idx)
+        if closed:
+            idx = np.r_[idx, idx[0]]
+        f = face[idx]
+        placed = (f >= 0).all()
+        out.append(Polyline(points=P[idx], kind=kind, strength=float(strength[idx[0]]),
+                            closed=bool(closed), faces=f if placed else None,
+                            bary=bary[idx] if placed else None))
+    return out
+
+
+def folder_curves(outdir: str | Path) -> Curves:
+    """The curves a result folder draws, with their strengths.
+
+    ``ridge_lines.ply`` and ``ravine_lines.ply`` on ``lines_surface.ply`` (when it is
+    there), or, in a folder without them (voroskel 0.4), the edge chains of
+    ``ridges.obj`` and ``ravines.obj`` (strength NaN) on ``surface.ply``.
+
+    Raises
+    ------
+    InputError
+        If a file is unreadable.
+    """
+    from voroskel.lines.polyline import Polyline
+    from voroskel.mesh.read import read_ply_elements
+    from voroskel.mesh.write import read_polylines_obj
+
+    out = Path(outdir)
+    try:
+        if all((out / f"{k}_lines.ply").is_file() for k in ("ridge", "ravine")):
+            ridges, ravines = (_read_lines_ply(out / f"{k}_lines.ply", k)
+                               for k in ("ridge", "ravine"))
+            V = F = None
+            if (out / "lines_surface.ply").is_file():
+                el = read_ply_elements(out / "lines_surface.ply")
+                V = np.stack([np.asarray(el["vertex"][c], dtype=np.float64) for c in "xyz"],
+                             axis=1)
+                F = np.asarray(el["face"]["vertex_indices"], dtype=np.int64).reshape(-1, 3)
+            return Curves(ridges, ravines, V, F, "lines")
+        chains = {}
+        for kind in ("ridge", "ravine"):
+            W, lines = read_polylines_obj(out / f"{kind}s.obj")
+            chains[kind] = [Polyline(points=W[c], kind=kind,
+                                     closed=bool(len(c) > 2 and c[0] == c[-1]))
+                            for c in lines if len(c) >= 2]
+        return Curves(chains["ridge"], chains["ravine"], source="edges")
+    except (OSError, KeyError, ValueError, IndexError) as exc:
+        raise InputError(f"{out}: the feature lines cannot be read "
+                         f"({type(exc).__name__}: {exc})") from None
+
+
+def result_curves(result: Result) -> Curves:
+    """The curves of an in-memory result: ``ridge_lines`` / ``ravine_lines`` on
+    ``line_vertices`` / ``line_faces`` (the processed surface when those are None); a
+    result read from a folder: :func:`folder_curves` of its folder."""
+    folder = getattr(result, "folder", None)
+    if folder is not None and not (result.ridge_lines or result.ravine_lines):
+        return folder_curves(folder)
+    return Curves(list(result.ridge_lines), list(result.ravine_lines),
+                  result.line_vertices, result.line_faces, "lines")
+
+
+@dataclass
 class ViewData:
     """Surface and both skeletons, as arrays."""
 
@@ -104,6 +240,8 @@ class ViewData:
     #: The stored ridges and ravines, surface vertex pairs.
     ridges: np.ndarray | None = None
     ravines: np.ndarray | None = None
+    #: The curves drawn (:class:`Curves`); None: the edges of :func:`shown_lines`.
+    curves: Curves | None = None
 
 
 def _view_data(surface: dict[str, np.ndarray], sides: dict[str, dict[str, np.ndarray]],
@@ -151,9 +289,10 @@ def from_result(result: Result) -> ViewData:
     """Viewer data from a :class:`voroskel.result.Result`."""
     from voroskel.output import compact_skeleton, surface_export
 
-    return _view_data(surface_export(result),
+    data = _view_data(surface_export(result),
                       {side: compact_skeleton(result, side) for side in SIDES},
                       result.summary())
+    return dataclasses.replace(data, curves=result_curves(result))
 
 
 def from_outdir(outdir: str | Path) -> ViewData:
@@ -161,7 +300,8 @@ def from_outdir(outdir: str | Path) -> ViewData:
     from voroskel.output import read_outputs
 
     res = read_outputs(outdir)
-    return _view_data(res["surface"], res, res["summary"])
+    return dataclasses.replace(_view_data(res["surface"], res, res["summary"]),
+                               curves=folder_curves(outdir))
 
 
 @dataclass
@@ -192,6 +332,10 @@ class CloudViewData:
     outer_poles: np.ndarray
     #: No faces: the camera takes the stored front convention (:func:`camera_direction`).
     F: None = None
+    #: The strength of each ridge and ravine polyline (``--color-lines strength``); None
+    #: for a folder without ``*_lines`` files (written before they were).
+    ridge_strength: np.ndarray | None = None
+    ravine_strength: np.ndarray | None = None
 
 
 def from_cloud_result(cloud: CloudResult) -> CloudViewData:
@@ -200,7 +344,9 @@ def from_cloud_result(cloud: CloudResult) -> CloudViewData:
     P = cloud.points
     return CloudViewData(P, cloud.ridge.astype(bool), cloud.ravine.astype(bool),
                          cloud.normals, (P, list(cloud.ridges)), (P, list(cloud.ravines)),
-                         poles.inner[poles.inner_valid], poles.outer[poles.outer_valid])
+                         poles.inner[poles.inner_valid], poles.outer[poles.outer_valid],
+                         ridge_strength=np.array([x.strength for x in cloud.ridge_lines]),
+                         ravine_strength=np.array([x.strength for x in cloud.ravine_lines]))
 
 
 def is_cloud_outdir(outdir: str | Path) -> bool:
@@ -232,6 +378,13 @@ def from_cloud_outdir(outdir: str | Path) -> CloudViewData:
         normals = np.stack([np.asarray(v[c], dtype=np.float64) for c in ("nx", "ny", "nz")],
                            axis=1)
         lines = {k: read_polylines_obj(out / f"{k}.obj") for k in ("ridges", "ravines")}
+        # the same polylines with their strengths, in folders written since they are
+        strength: dict[str, np.ndarray | None] = {}
+        for k in ("ridge", "ravine"):
+            path = out / f"{k}_lines.ply"
+            s = (np.array([x.strength for x in _read_lines_ply(path, k)])
+                 if path.is_file() else None)
+            strength[k] = s if s is not None and len(s) == len(lines[f"{k}s"][1]) else None
         poles = {}
         for side in SIDES:
             pole = read_ply_elements(out / f"{side}_poles.ply").get("vertex", {})
@@ -239,7 +392,8 @@ def from_cloud_outdir(outdir: str | Path) -> CloudViewData:
                            if pole else np.zeros((0, 3)))
         return CloudViewData(V, np.asarray(v["ridge"]) > 0, np.asarray(v["ravine"]) > 0,
                              normals, lines["ridges"], lines["ravines"], poles["inner"],
-                             poles["outer"])
+                             poles["outer"], ridge_strength=strength["ridge"],
+                             ravine_strength=strength["ravine"])
     except (OSError, KeyError, ValueError, IndexError) as exc:
         raise InputError(f"{out}: not a complete point-cloud folder written by voroskel "
                          f"extract ({type(exc).__name__}: {exc})") from None
@@ -252,9 +406,14 @@ def _polylines(pv: Any, V: np.ndarray, chains: list[np.ndarray]) -> Any:
 
 
 def build_cloud_scene(data: CloudViewData, plotter: Any, show_poles: bool = False,
-                      line_width: float = 3.0) -> dict[str, Any]:
+                      line_width: float = 3.0, color_lines: str = "kind",
+                      scalar_bar: bool = True) -> dict[str, Any]:
     """Add a cloud's points, polylines and (hidden unless ``show_poles``) pole clouds to
-    a pyvista plotter; returns the actors by name, as :func:`build_scene`."""
+    a pyvista plotter; returns the actors by name, as :func:`build_scene`.
+
+    ``color_lines='strength'`` colours the polylines by their strengths (the points keep
+    their kinds' colours), as :func:`build_scene` does a mesh's curves.
+    """
     import pyvista as pv
 
     diag = float(np.linalg.norm(np.ptp(data.V, axis=0)))
@@ -265,17 +424,26 @@ def build_cloud_scene(data: CloudViewData, plotter: Any, show_poles: bool = Fals
         actors["points"] = plotter.add_mesh(pv.PolyData(data.V[plain]), color=POINT_COLOR,
                                             point_size=size, render_points_as_spheres=True,
                                             name="points")
+    strengths = [s for s in (data.ridge_strength, data.ravine_strength) if s is not None]
+    clim, log = strength_range(np.concatenate(strengths) if strengths else np.zeros(0))
     # the labelled points drawn a little larger, unlit: their colour is the legend's
-    for mask, (LV, chains), color, key in (
-            (data.ridge, data.ridges, RIDGE_COLOR, "ridges"),
-            (data.ravine, data.ravines, RAVINE_COLOR, "ravines")):
+    for mask, (LV, chains), color, key, strength in (
+            (data.ridge, data.ridges, RIDGE_COLOR, "ridges", data.ridge_strength),
+            (data.ravine, data.ravines, RAVINE_COLOR, "ravines", data.ravine_strength)):
         if mask.any():
             actors[f"{key} points"] = plotter.add_mesh(
                 pv.PolyData(data.V[mask]), color=color, point_size=1.5 * size,
                 render_points_as_spheres=True, lighting=False, name=f"{key} points")
-        if chains:
-            actors[key] = plotter.add_mesh(_polylines(pv, LV, chains), color=color,
-                                           line_width=line_width, lighting=False, name=key)
+        if not chains:
+            continue
+        mesh = _polylines(pv, LV, chains)
+        if color_lines == "strength" and strength is not None:
+            mesh.cell_data["strength"] = np.asarray(strength, dtype=np.float64)
+            actors[key] = plotter.add_mesh(mesh, line_width=line_width, name=key,
+                                           **_strength_style(key, clim, log, scalar_bar))
+        else:
+            actors[key] = plotter.add_mesh(mesh, color=color, line_width=line_width,
+                                           lighting=False, name=key)
     centre = data.V.mean(axis=0)
     for X, color, key in ((data.inner_poles, INNER_COLOR, "inner poles"),
                           (data.outer_poles, OUTER_COLOR, "outer poles")):
@@ -319,17 +487,132 @@ def _faces(F: np.ndarray) -> np.ndarray:
     return np.hstack([np.full((len(F), 1), 3), F]).ravel()
 
 
+def drawn_surface(data: ViewData) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The surface the viewer draws, its triangles and vertex normals (None: not
+    stored): the curves' own (:class:`Curves`) when they have one, else the result's."""
+    c = data.curves
+    if c is not None and c.V is not None and c.F is not None:
+        return c.V, c.F, None
+    return data.V, data.F, data.normals
+
+
+def _lifted_curves(data: ViewData, lift: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """The ridge and ravine curves' points a hair (``lift``) off the drawn surface.
+
+    A point placed in a triangle of the curves' own surface moves along that triangle's
+    normal; any other point along the normal of the nearest vertex of the result's
+    surface.
+    """
+    from scipy.spatial import cKDTree
+
+    assert data.curves is not None
+    c = data.curves
+    SV, SF, _ = drawn_surface(data)
+    own = c.V is not None and c.F is not None
+    if own:
+        fn = np.cross(SV[SF[:, 1]] - SV[SF[:, 0]], SV[SF[:, 2]] - SV[SF[:, 0]])
+        fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
+    normals = np.nan_to_num(data.normals)
+    tree = None
+    out: list[list[np.ndarray]] = [[], []]
+    for k, lines in enumerate((c.ridges, c.ravines)):
+        for x in lines:
+            P = np.asarray(x.points, dtype=np.float64)
+            f = x.faces
+            if own and f is not None and len(f) == len(P) and (f >= 0).all() \
+                    and (f < len(SF)).all():
+                n = fn[f]
+            else:
+                tree = cKDTree(data.V) if tree is None else tree
+                n = normals[tree.query(P)[1]]
+            out[k].append(P + lift * n)
+    return out[0], out[1]
+
+
+def _curve_mesh(pv: Any, points: list[np.ndarray], lines: list[Polyline]) -> Any:
+    """Curves as one PolyData of polyline cells, cell data ``strength``."""
+    sizes = np.array([len(p) for p in points], dtype=np.int64)
+    start = np.r_[0, np.cumsum(sizes)[:-1]]
+    cells = np.concatenate([np.r_[k, np.arange(s, s + k)] for s, k in zip(start, sizes,
+                                                                          strict=True)])
+    mesh = pv.PolyData(np.concatenate(points), lines=cells)
+    mesh.cell_data["strength"] = np.array([x.strength for x in lines], dtype=np.float64)
+    return mesh
+
+
+def strength_range(strengths: np.ndarray) -> tuple[tuple[float, float], bool]:
+    """The colour range of ``--color-lines strength`` for the ``strengths`` of all lines,
+    ridges and ravines together so that a colour means one strength, and whether it is
+    on a log scale (positive strengths spanning a decade or more: a line's strength
+    grows with its length)."""
+    s = np.asarray(strengths, dtype=np.float64)
+    s = s[np.isfinite(s)]
+    if len(s) == 0:
+        return (0.0, 1.0), False
+    lo, hi = float(s.min()), float(s.max())
+    log = lo > 0 and hi >= 10 * lo
+    if hi - lo <= 1e-9 * max(abs(hi), 1.0):  # one value: a range around it
+        lo, hi = (lo / 2, hi * 2) if lo > 0 else (lo - 0.5, hi + 0.5)
+    return (lo, hi), log
+
+
+def _strength_style(key: str, clim: tuple[float, float], log: bool, scalar_bar: bool
+                    ) -> dict[str, Any]:
+    """``add_mesh`` keywords of ``--color-lines strength`` for the ``key`` lines
+    (``'ridges'``, ``'ravines'``): their map, the shared range and their scalar bar."""
+    ridges = key == "ridges"
+    # two bars in the lower left corner, the ravines' above the ridges'
+    bar = {"title": "ridge strength" if ridges else "ravine strength", "n_labels": 3,
+           "fmt": "%.3g", "position_x": 0.03, "position_y": 0.03 if ridges else 0.17,
+           "width": 0.42, "height": 0.1, "color": RIDGE_COLOR}
+    # unlit, so that a line's colour is the one of its strength on the bar
+    return {"scalars": "strength", "preference": "cell",
+            "cmap": RIDGE_CMAP if ridges else RAVINE_CMAP, "clim": clim, "log_scale": log,
+            "nan_color": NO_STRENGTH_COLOR, "lighting": False,
+            "show_scalar_bar": scalar_bar, "scalar_bar_args": bar}
+
+
+def _add_curves(pv: Any, data: ViewData, plotter: Any, actors: dict[str, Any],
+                lift: float, line_width: float, color_lines: str, scalar_bar: bool
+                ) -> None:
+    """Draw :attr:`ViewData.curves` (see :func:`build_scene`)."""
+    assert data.curves is not None
+    lifted = _lifted_curves(data, lift)
+    clim, log = strength_range(data.curves.strengths())
+    kinds = (("ridges", data.curves.ridges, RIDGE_COLOR),
+             ("ravines", data.curves.ravines, RAVINE_COLOR))
+    for (key, lines, color), points in zip(kinds, lifted, strict=True):
+        if not lines:
+            continue
+        mesh = _curve_mesh(pv, points, lines)
+        if color_lines == "strength":
+            actors[key] = plotter.add_mesh(mesh, line_width=line_width, name=key,
+                                           **_strength_style(key, clim, log, scalar_bar))
+        else:
+            actors[key] = plotter.add_mesh(mesh, color=color, line_width=line_width,
+                                           name=key)
+
+
 def build_scene(data: ViewData, plotter: Any, show_inner: bool = False,
                 show_outer: bool = False, show_poles: bool = False,
-                line_width: float = 3.0) -> dict[str, Any]:
+                line_width: float = 3.0, color_lines: str = "kind",
+                scalar_bar: bool = True) -> dict[str, Any]:
     """Add the surface, features, skeletons and pole clouds to a pyvista plotter.
+
+    The surface is :func:`drawn_surface`; the lines the curves (:attr:`ViewData.curves`)
+    when there are, else the edges of :func:`shown_lines`. ``color_lines``: one of
+    :data:`COLOR_LINES`; with ``'strength'`` and ``scalar_bar``, a scalar bar per kind.
 
     Returns the actors by name, so widgets can toggle them.
     """
     import pyvista as pv
 
+    if color_lines not in COLOR_LINES:
+        raise InputError(f"color_lines must be one of {', '.join(COLOR_LINES)}, "
+                         f"got {color_lines!r}")
     diag = float(np.linalg.norm(np.ptp(data.V, axis=0)))
-    surf = pv.PolyData(data.V, _faces(data.F))
+    SV, SF, _ = drawn_surface(data)
+    surf = pv.PolyData(SV, _faces(SF))
     # the inner skeleton is inside: see it through a translucent surface
     opacity = 0.35 if (show_inner or show_poles) else 1.0
     actors: dict[str, Any] = {"surface": plotter.add_mesh(
@@ -338,11 +621,15 @@ def build_scene(data: ViewData, plotter: Any, show_inner: bool = False,
     # lines a hair above the surface, so the surface does not hide them
     lifted = data.V + 1e-3 * diag * np.nan_to_num(data.normals)
     actors["lifted"] = lifted
-    for e, color, key in zip(shown_lines(data), (RIDGE_COLOR, RAVINE_COLOR),
-                             ("ridges", "ravines"), strict=True):
-        if len(e):
-            actors[key] = plotter.add_mesh(_lines(pv, lifted, e), color=color,
-                                           line_width=line_width, name=key)
+    if data.curves is not None:
+        _add_curves(pv, data, plotter, actors, 1e-3 * diag, line_width, color_lines,
+                    scalar_bar)
+    else:
+        for e, color, key in zip(shown_lines(data), (RIDGE_COLOR, RAVINE_COLOR),
+                                 ("ridges", "ravines"), strict=True):
+            if len(e):
+                actors[key] = plotter.add_mesh(_lines(pv, lifted, e), color=color,
+                                               line_width=line_width, name=key)
     for side, color, key, show in ((data.inner, INNER_COLOR, "inner skeleton", show_inner),
                                    (data.outer, OUTER_COLOR, "outer skeleton", show_outer)):
         if len(side.F):
@@ -408,14 +695,15 @@ def has_display() -> bool:
 
 
 def _interactive_cloud(data: CloudViewData, title: str, background: Any,
-                       legend: bool, camera: tuple[np.ndarray, np.ndarray] | None) -> None:
+                       legend: bool, camera: tuple[np.ndarray, np.ndarray] | None,
+                       color_lines: str = "kind") -> None:
     """The window of a point cloud: its scene and a check box per pole cloud."""
     import pyvista as pv
 
     pl = pv.Plotter(title=title)
     pl.set_background(background)
-    actors = build_cloud_scene(data, pl)
-    if legend:
+    actors = build_cloud_scene(data, pl, color_lines=color_lines, scalar_bar=legend)
+    if legend and color_lines == "kind":
         add_legend(pl, tuple(pl.window_size), background)
     if camera is not None:
         frame_camera(pl, data.V, camera[0], camera[1], tuple(pl.window_size))
@@ -430,20 +718,21 @@ def _interactive_cloud(data: CloudViewData, title: str, background: Any,
 
 def _interactive(data: ViewData | CloudViewData, title: str,
                  background: Any = BACKGROUND_COLOR,
-                 legend: bool = True, camera: tuple[np.ndarray, np.ndarray] | None = None
-                 ) -> None:
+                 legend: bool = True, camera: tuple[np.ndarray, np.ndarray] | None = None,
+                 color_lines: str = "kind") -> None:
     import pyvista as pv
 
     if isinstance(data, CloudViewData):
-        _interactive_cloud(data, title, background, legend, camera)
+        _interactive_cloud(data, title, background, legend, camera, color_lines)
         return
     pl = pv.Plotter(title=title)
     pl.set_background(background)
-    actors = build_scene(data, pl)
-    if legend:
+    actors = build_scene(data, pl, color_lines=color_lines, scalar_bar=legend)
+    if legend and color_lines == "kind":  # the scalar bars name the strength colours
         add_legend(pl, tuple(pl.window_size), background)
     if camera is not None:
-        frame_camera(pl, data.V, camera[0], camera[1], tuple(pl.window_size))
+        frame_camera(pl, shown_surface(data)[0], camera[0], camera[1],
+                     tuple(pl.window_size))
     else:
         pl.reset_camera(bounds=actors["bounds"])
     toggles = ["inner skeleton", "outer skeleton", "inner skeleton poles",
@@ -617,6 +906,15 @@ def camera_direction(V: np.ndarray, camera: str = "iso", up: str = "auto",
     return d / np.linalg.norm(d), upv
 
 
+def shown_surface(data: ViewData | CloudViewData
+                  ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """The points, triangles and normals the camera frames and faces: a mesh's
+    :func:`drawn_surface`, a cloud's points (no triangles)."""
+    if isinstance(data, CloudViewData):
+        return data.V, None, data.normals
+    return drawn_surface(data)
+
+
 def frame_camera(plotter: Any, V: np.ndarray, direction: np.ndarray, upv: np.ndarray,
                  size: tuple[int, int]) -> None:
     """Point the active renderer's camera along ``-direction`` with a parallel
@@ -654,7 +952,8 @@ def screenshot(data: ViewData | CloudViewData, path: str | Path,
                show_poles: bool = False, camera: str = "iso", up: str = "auto",
                azimuth: float | None = None, elevation: float | None = None,
                line_width: float | None = None, views: int = 1,
-               background: Any = BACKGROUND_COLOR, legend: bool = True) -> Path:
+               background: Any = BACKGROUND_COLOR, legend: bool = True,
+               color_lines: str = "kind") -> Path:
     """Render the viewer's scene off screen to an image, the surface filling the frame.
 
     The file is written whole or not at all (a temporary file renamed into place).
@@ -679,7 +978,11 @@ def screenshot(data: ViewData | CloudViewData, path: str | Path,
     background : colour
         Any colour pyvista takes (name, hex string, RGB).
     legend : bool
-        Draw the line colours' legend (in the first view).
+        Draw the line colours' legend (in the first view): the kinds' colours, or with
+        ``color_lines='strength'`` a scalar bar per kind.
+    color_lines : {'kind', 'strength'}
+        The curves: white ridges and black ravines, or each by its strength
+        (:func:`build_scene`, :func:`build_cloud_scene`).
     """
     import pyvista as pv
     from PIL import Image
@@ -692,7 +995,11 @@ def screenshot(data: ViewData | CloudViewData, path: str | Path,
         raise InputError(f"{out}: the image must end in one of {', '.join(IMAGE_SUFFIXES)}")
     if not 1 <= views <= MAX_VIEWS:
         raise InputError(f"views must be between 1 and {MAX_VIEWS}, got {views}")
-    camera_direction(data.V, camera, up, azimuth, elevation)  # refuses a bad camera, up
+    if color_lines not in COLOR_LINES:
+        raise InputError(f"color_lines must be one of {', '.join(COLOR_LINES)}, "
+                         f"got {color_lines!r}")
+    SV, SF, SN = shown_surface(data)
+    camera_direction(SV, camera, up, azimuth, elevation)  # refuses a bad camera, up
     base_az = {"front": 0.0, "side": 90.0, "top": 0.0, "iso": 45.0}[camera]
     base_az = base_az if azimuth is None else azimuth
     width = line_width if line_width is not None else max(3.0, min(size) / 250)
@@ -705,18 +1012,20 @@ def screenshot(data: ViewData | CloudViewData, path: str | Path,
             for k in range(views):
                 pl.subplot(k // cols, k % cols)
                 az = base_az + 360.0 * k / views
-                direction, upv = camera_direction(data.V, camera, up, az, elevation,
-                                                  data.F, data.normals)
+                direction, upv = camera_direction(SV, camera, up, az, elevation, SF, SN)
+                by_kind = color_lines == "kind"
                 if isinstance(data, CloudViewData):
-                    build_cloud_scene(data, pl, show_poles, width)
+                    build_cloud_scene(data, pl, show_poles, width, color_lines,
+                                      scalar_bar=legend and k == 0)
                 else:
-                    build_scene(data, pl, show_inner, show_outer, show_poles, width)
-                if legend and k == 0:
+                    build_scene(data, pl, show_inner, show_outer, show_poles, width,
+                                color_lines, scalar_bar=legend and k == 0)
+                if legend and k == 0 and by_kind:
                     add_legend(pl, size, background)
                 if views > 1:
                     pl.add_text(f"azimuth {az % 360:g}", position="lower_left",
                                 font_size=8, color=RIDGE_COLOR)
-                frame_camera(pl, data.V, direction, upv, size)
+                frame_camera(pl, SV, direction, upv, size)
             img = pl.screenshot(return_img=True)
         finally:
             pl.close()
@@ -807,27 +1116,62 @@ def run_view_command(args: argparse.Namespace) -> int:
         if weak < strong:
             raise InputError(f"--weak-percentile ({weak}) must be >= --strong-percentile "
                              f"({strong})")
-        data = dataclasses.replace(data, strong_percentile=strong, weak_percentile=weak)
+        # the paper's curves are the chains at the run's percentiles: others redraw edges
+        moved = (strong, weak) != (data.strong_percentile, data.weak_percentile)
+        data = dataclasses.replace(data, strong_percentile=strong, weak_percentile=weak,
+                                   curves=None if moved else data.curves)
     else:
         from voroskel.pipeline import extract
 
         if args.use_normals and not args.quiet:  # as extract says it
             print("voroskel: warning: --use-normals applies to point clouds only; ignored "
                   "for a mesh", file=sys.stderr)
-        data = from_result(extract(target, Params.from_namespace(args)))
+        params = Params.from_namespace(args)
+        if args.color_lines == "strength" and params.method == "paper":  # before the run
+            raise InputError("--color-lines strength: the paper method's lines have no "
+                             "strength; use --color-lines kind")
+        data = from_result(extract(target, params))
+    if args.color_lines == "strength":
+        _check_strengths(data, target)
     if args.screenshot:
         out = screenshot(data, args.screenshot, size=(args.size[0], args.size[1]),
                          show_inner=args.inner, show_outer=args.outer, show_poles=args.poles,
                          camera=args.camera, up=args.up, azimuth=args.azimuth,
                          elevation=args.elevation, line_width=args.line_width,
                          views=args.views, background=background,
-                         legend=not args.no_legend)
+                         legend=not args.no_legend, color_lines=args.color_lines)
         print(f"screenshot written to {out}")
         return 0
-    cam = camera_direction(data.V, args.camera, args.up, args.azimuth, args.elevation,
-                           data.F, data.normals)
-    _interactive(data, f"voroskel: {target.name}", background, not args.no_legend, cam)
+    SV, SF, SN = shown_surface(data)
+    cam = camera_direction(SV, args.camera, args.up, args.azimuth, args.elevation, SF, SN)
+    _interactive(data, f"voroskel: {target.name}", background, not args.no_legend, cam,
+                 color_lines=args.color_lines)
     return 0
+
+
+def _check_strengths(data: ViewData | CloudViewData, target: Path) -> None:
+    """Refuse ``--color-lines strength`` for lines that have no strength to show.
+
+    Raises
+    ------
+    InputError
+        If the lines drawn are edges (other percentiles, or a folder without
+        ``*_lines`` files) or none of the curves has a strength (the paper's method).
+    """
+    why = None
+    if isinstance(data, CloudViewData):
+        if data.ridge_strength is None or data.ravine_strength is None:
+            why = (f"{target} holds no ridge_lines.ply / ravine_lines.ply (written by an "
+                   "earlier voroskel), only polylines without strengths")
+    elif (c := data.curves) is None:
+        why = "the lines at other percentiles are recomputed edges, without strengths"
+    elif c.source == "edges":
+        why = (f"{target} holds no ridge_lines.ply / ravine_lines.ply (written by "
+               "voroskel 0.4?), only edges without strengths")
+    elif len(c.strengths()) and not np.isfinite(c.strengths()).any():
+        why = f"the {data.method} method's lines have no strength"
+    if why is not None:
+        raise InputError(f"--color-lines strength: {why}; use --color-lines kind")
 
 
 def register(sub: Any) -> None:
@@ -875,6 +1219,12 @@ def register(sub: Any) -> None:
                    help=f"background colour, a name or hex code (default: {BACKGROUND_COLOR},"
                    " a blue as far from the white ridges as from the black ravines)")
     p.add_argument("--no-legend", action="store_true",
-                   help="leave out the legend of the line colours")
+                   help="leave out the legend of the line colours (with --color-lines "
+                   "strength, the scalar bars)")
+    p.add_argument("--color-lines", choices=COLOR_LINES, default="kind",
+                   help="colour the feature curves by kind (ridges white, ravines black) "
+                   "or each by its strength, ridges on a warm and ravines on a cool colour "
+                   "map with a scalar bar each (default: kind; strength needs curves that "
+                   "have one: not the paper's method nor a voroskel 0.4 folder)")
     add_common_options(p)
     p.set_defaults(func=run_view_command)
