@@ -247,11 +247,13 @@ def params_record(p: voroskel.Params, result: voroskel.Result | None = None
     """Every parameter of a run as a flat JSON-able dict (percentiles as resolved).
 
     The robust method's section (``Params.robust``) is left out of a run of the
-    paper's method, which never reads it.
+    paper's method, which never reads it, and so is the point clouds' (``Params.cloud``):
+    every figure is of a mesh.
     """
     rec = p.to_dict()
     if p.method == "paper":
         del rec["robust"]  # 84 numbers that change nothing in these figures
+    rec.pop("cloud", None)  # the mesh pipeline reads none of it
     rec["strong_percentile"] = rec.pop("strong_percentile_used")
     rec["weak_percentile"] = rec.pop("weak_percentile_used")
     if p.subdivide is None:
