@@ -66,7 +66,9 @@ def make(data: Path, out: Path, log: Any = print) -> dict[str, Any]:
             t0 = time.perf_counter()
             r = voroskel.extract(mesh, voroskel.Params.preset(preset))
             wall = time.perf_counter() - t0
-            row.append(c.render_features(r, view, size=(520, 520), width=2.5))
+            # each method's drawn lines: the paper's edges, the robust curves (0.5)
+            render = c.render_curves if preset == "robust" else c.render_features
+            row.append(render(r, view, size=(520, 520), width=2.5))
             mask = r.array("e:ridge") | r.array("e:ravine")
             q = curve_quality(r.edges, mask, len(r.vertices))
             s = r.summary()["features"]

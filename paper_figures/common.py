@@ -630,6 +630,29 @@ def render_features(result: voroskel.Result, view: View, width: float = 3.0,
     return sc.image()
 
 
+def render_curves(result: voroskel.Result, view: View, width: float = 3.0,
+                  size: tuple[int, int] = (PANEL, PANEL), fit: np.ndarray | None = None
+                  ) -> Image.Image:
+    """The surface the curves lie on (:attr:`voroskel.Result.line_vertices`, for the
+    robust method the input) with the ridge (white) and ravine (black) curves of
+    ``result.ridge_lines`` / ``ravine_lines`` drawn on it."""
+    from voroskel.mesh.orientation import vertex_normals
+
+    V, F = np.asarray(result.line_vertices), np.asarray(result.line_faces)
+    diag = float(np.linalg.norm(np.ptp(V, axis=0)))
+    N = vertex_normals(V, F)
+    lines = [*result.ravine_lines, *result.ridge_lines]
+    # each point lifted along its triangle's corner normals, as the edges are
+    lifts = [np.einsum("kj,kjd->kd", x.bary, N[F[x.faces]]) * (0.0015 * diag)
+             for x in lines]
+    sc = Scene(size)
+    sc.surface(V, F, SURFACE_DARK, specular=0.2)
+    sc.polylines([x.points for x in lines],
+                 [RIDGE if x.kind == "ridge" else RAVINE for x in lines], width, lifts)
+    sc.look(V if fit is None else fit, view)
+    return sc.image()
+
+
 def render_skeleton(result: voroskel.Result, view: View, side: str = "inner",
                     edge_sets: Sequence[tuple[np.ndarray, str]] = (),
                     width: float = 3.0, fit: np.ndarray | None = None,
