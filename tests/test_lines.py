@@ -268,3 +268,18 @@ def test_point_cloud_curves_are_the_same_polyline_type(tmp_path: Path) -> None:
     assert isinstance(path, trimesh.path.Path3D) and len(path.entities) == len(r.ridges)
     stored = json.loads((tmp_path / "out" / "summary.json").read_text())["lines"]["ridges"]
     assert [x["points"] for x in stored] == [len(c) for c in r.ridges]
+
+
+def test_a_written_folder_reads_back_with_its_curves(lens_out: Path) -> None:
+    from voroskel.output import read_outputs
+
+    stored = read_outputs(lens_out)
+    summary = json.loads((lens_out / "summary.json").read_text())["features"]["lines"]
+    assert stored.lines_on == "input"
+    assert [x.closed for x in stored.ridge_lines] == [x["closed"] for x in summary["ridges"]]
+    assert [len(x) for x in stored.ridge_lines] == [x["points"] for x in summary["ridges"]]
+    for line, rec in zip(stored.ridge_lines, summary["ridges"], strict=True):
+        assert line.strength == pytest.approx(rec["strength"], rel=1e-6)
+        assert line.length == pytest.approx(rec["length"], rel=1e-6)
+        np.testing.assert_allclose(line.placed(stored.line_vertices, stored.line_faces),
+                                   line.points, atol=1e-6)

@@ -664,6 +664,9 @@ def _stored_result(files: dict[str, Any], folder: str) -> StoredResult:
     stats["input"] = summary.get("input")
     for arr in (V, F, edges, edge_faces):
         read_only(arr)
+    # the curves are attributes, not keys of the dict of earlier versions
+    curves = {k: files.pop(k) for k in ("ridge_lines", "ravine_lines", "lines_surface")
+              if k in files}
     return StoredResult(
         vertices=V, faces=F, edges=edges, edge_faces=edge_faces,
         inner=sides["inner"], outer=sides["outer"],
@@ -674,7 +677,13 @@ def _stored_result(files: dict[str, Any], folder: str) -> StoredResult:
         arrays={a: read_only(np.array(s[a])) for a in
                 (prop.V_NORMAL, prop.V_RADIUS_INNER, prop.V_RADIUS_OUTER, prop.E_RIDGE,
                  prop.E_RAVINE, prop.V_FEATURE_STRENGTH) if a in s},
-        folder=folder, stored=summary, files=files)
+        folder=folder, stored=summary, files=files,
+        ridge_lines=curves.get("ridge_lines", []), ravine_lines=curves.get("ravine_lines", []),
+        line_vertices=read_only(curves["lines_surface"][0]) if "lines_surface" in curves
+        else None,
+        line_faces=read_only(curves["lines_surface"][1]) if "lines_surface" in curves
+        else None,
+        lines_on=summary.get("features", {}).get("lines", {}).get("on", "surface"))
 
 
 def _keys(pairs: np.ndarray, n: int) -> np.ndarray:
@@ -724,6 +733,15 @@ def _read_outputs(out: Path) -> dict[str, Any]:
     if _ply_name(prop.V_FEATURE_STRENGTH) in v:  # robust results
         res["surface"][prop.V_FEATURE_STRENGTH] = np.asarray(
             v[_ply_name(prop.V_FEATURE_STRENGTH)], dtype=np.float64)
+    if (out / "ridge_lines.ply").is_file():  # 0.5 and later: the curves and their surface
+        from voroskel.lines.io import read_lines_ply
+
+        for kind in ("ridge", "ravine"):
+            res[f"{kind}_lines"] = read_lines_ply(out / f"{kind}_lines.ply", kind)
+        ls = read_ply_elements(out / "lines_surface.ply")
+        res["lines_surface"] = (
+            np.stack([ls["vertex"][c] for c in ("x", "y", "z")], axis=1),
+            np.asarray(ls["face"]["vertex_indices"], dtype=np.int64).reshape(-1, 3))
     for side in SIDES:
         el = read_ply_elements(out / f"{side}_skeleton.ply")
         v, e = el["vertex"], el["skeletal_edge"]

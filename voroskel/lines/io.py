@@ -73,3 +73,39 @@ def write_lines_obj(path: str | os.PathLike[str], lines: Sequence[Polyline], nam
         start += len(p)
     with atomic_write(path, "w") as fh:
         fh.write("".join(out))
+
+
+def read_lines_ply(path: str | os.PathLike[str], kind: str) -> list[Polyline]:
+    """The polylines of a file :func:`write_lines_ply` wrote (``index`` is not stored).
+
+    A line whose edges close back to its first point is closed (its first point is
+    repeated at the end again, as in memory).
+    """
+    from voroskel.mesh.read import read_ply_elements
+
+    el = read_ply_elements(path)
+    v = el["vertex"]
+    P = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64)
+    if len(P) == 0:
+        return []
+    line_id = np.asarray(v["polyline"], dtype=np.int64)
+    face = np.asarray(v["face"], dtype=np.int64)
+    bary = np.stack([v["bary0"], v["bary1"], v["bary2"]], axis=1).astype(np.float64)
+    strength = np.asarray(v["strength"], dtype=np.float64)
+    e = el.get("edge", {})
+    E = np.stack([e["vertex1"], e["vertex2"]], axis=1).astype(np.int64) if e else \
+        np.zeros((0, 2), dtype=np.int64)
+    edges_per_line = np.bincount(line_id[E[:, 0]], minlength=line_id.max() + 1)
+    starts = np.flatnonzero(np.r_[True, line_id[1:] != line_id[:-1]])
+    ends = np.r_[starts[1:], len(P)]
+    out = []
+    for a, b in zip(starts, ends, strict=True):
+        sl = np.arange(a, b)
+        closed = bool(edges_per_line[line_id[a]] == b - a and b - a > 2)
+        if closed:
+            sl = np.append(sl, a)
+        on = face[a] >= 0
+        out.append(Polyline(points=P[sl], kind=kind, strength=float(strength[a]),
+                            closed=closed, faces=face[sl] if on else None,
+                            bary=bary[sl] if on else None))
+    return out
