@@ -318,6 +318,12 @@ class LineParams:
         "surface; ends, junctions and exact creases stay.",
         "Two rounds take the staircase of per-vertex fits out (noise) and move a curve of "
         "radius R by about 0.5 h^2 / R (h the edge length) at most.", low=0)
+    smooth_creases: bool = _f(
+        False, "Smooth the points of crease lines too (by default only crest lines are "
+        "smoothed; crease points stay where their wedge fit put them).",
+        "Measured (issue 24, one-to-one F1, 3 seeds): smoothing crease points lost 0.03-0.04 "
+        "on fandisk at 0.5 % noise and the block at 1 %; the wedge fit already averages "
+        "over its ball.")
     smooth_weight: float = _f(
         0.5, "Weight of the neighbours' mean in one smoothing round.",
         "Half: the fastest decay of the zigzag between vertices without overshooting.",

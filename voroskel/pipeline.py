@@ -525,10 +525,12 @@ def robust_lines(found: Any, base: Topology, params: Params) -> FeatureLines:
     """The sub-edge polylines (:func:`voroskel.lines.subedge.feature_lines`) of the
     robust detectors' edges on the mesh they ran on, with the edge masks they keep."""
     p = params.robust.scaled()
+    creases = np.zeros(len(base.V), dtype=bool)
+    creases[base.ev[found.crease_ridge | found.crease_ravine].ravel()] = True
     return feature_lines(base, {"ridge": found.ridge, "ravine": found.ravine},
                          {"ridge": found.shift_ridge, "ravine": found.shift_ravine},
                          found.pinned, found.strength, float(found.noise.h_c), p.lines,
-                         p.through_junction_deg)
+                         p.through_junction_deg, creases)
 
 
 def carry_features(found: Any, base: Topology, surface: Topology

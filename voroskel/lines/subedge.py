@@ -24,8 +24,10 @@ Method (parameters: :class:`voroskel.params.LineParams`, lengths in ``h``)
    projected onto the triangles around it (:func:`voroskel.lines.project.project_near`):
    a point of a triangle, with its barycentric coordinates.
 3. **Light smoothing**: ``smooth_rounds`` times, every interior point (two curve
-   neighbours) not on an exact crease goes ``smooth_weight`` of the way to the mean of
-   its neighbours and is projected back onto the surface; ends and junctions stay.
+   neighbours) of a crest goes ``smooth_weight`` of the way to the mean of its
+   neighbours and is projected back onto the surface; ends and junctions stay, and so
+   do crease points (unless ``smooth_creases``): their wedge fit already averages over
+   its ball, and smoothing them measurably lost F1 on noisy CAD parts.
 4. **Strength and selection**: each polyline's strength is the per-vertex feature
    strength integrated over its length in edge lengths
    (:func:`voroskel.lines.polyline.line_strength`); polylines below ``min_strength``
@@ -152,9 +154,11 @@ def _smooth_graph(E: np.ndarray, verts: np.ndarray, n: int) -> sp.csr_matrix:
 
 
 def place_points(mesh: Topology, E: np.ndarray, shift: np.ndarray, pinned: np.ndarray,
-                 h: float, params: LineParams, incidence: sp.csr_matrix | None = None
+                 h: float, params: LineParams, incidence: sp.csr_matrix | None = None,
+                 smooth: np.ndarray | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Sub-edge positions of the vertices of the curve graph ``E`` (steps 2-3).
+    """Sub-edge positions of the vertices of the curve graph ``E`` (steps 2-3);
+    ``smooth`` (n,) bool: the vertices the smoothing may move (default: all).
 
     Returns
     -------
@@ -176,6 +180,8 @@ def place_points(mesh: Topology, E: np.ndarray, shift: np.ndarray, pinned: np.nd
     vf = incidence if incidence is not None else vertex_faces(F, n)
     faces, bary, P = project_near(V[verts] + s, verts, V, F, mesh.ring, vf)
     movable = (deg == 2) & ~pinned[verts]
+    if smooth is not None:
+        movable &= smooth[verts]
     lam = params.smooth_weight
     for _ in range(params.smooth_rounds):
         if not movable.any() or lam == 0:
@@ -190,7 +196,8 @@ def place_points(mesh: Topology, E: np.ndarray, shift: np.ndarray, pinned: np.nd
 
 def feature_lines(mesh: Topology, masks: dict[str, np.ndarray],
                   shifts: dict[str, np.ndarray], pinned: np.ndarray, strength: np.ndarray,
-                  h: float, params: LineParams, through_deg: float) -> FeatureLines:
+                  h: float, params: LineParams, through_deg: float,
+                  creases: np.ndarray | None = None) -> FeatureLines:
     """Sub-edge polylines of the robust detectors' edges (see the module doc).
 
     Parameters
@@ -213,6 +220,9 @@ def feature_lines(mesh: Topology, masks: dict[str, np.ndarray],
         After :meth:`voroskel.params.RobustParams.scaled`.
     through_deg : float
         Largest turn of a chain through a junction (degrees).
+    creases : (n,) bool array, optional
+        The vertices of crease edges: unless ``params.smooth_creases``, the smoothing
+        leaves them where their wedge fit put them.
 
     Returns
     -------
@@ -238,7 +248,9 @@ def feature_lines(mesh: Topology, masks: dict[str, np.ndarray],
             continue
         chains = polylines(E, np.ones(len(E), dtype=bool), n, V, through_deg)
         if params.placement == "subedge":
-            verts, faces, bary, P = place_points(mesh, E, shifts[kind], pinned, h, params, vf)
+            smooth = None if creases is None or params.smooth_creases else ~creases
+            verts, faces, bary, P = place_points(mesh, E, shifts[kind], pinned, h, params, vf,
+                                                 smooth)
             moved += float(row_norms(P - V[verts]).sum())
             moved_n += len(verts)
         else:
