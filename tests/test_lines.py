@@ -283,3 +283,20 @@ def test_a_written_folder_reads_back_with_its_curves(lens_out: Path) -> None:
         assert line.length == pytest.approx(rec["length"], rel=1e-6)
         np.testing.assert_allclose(line.placed(stored.line_vertices, stored.line_faces),
                                    line.points, atol=1e-6)
+
+
+def test_crease_points_are_not_smoothed_unless_asked() -> None:
+    """The noisy lens (a crease): its points do not depend on the smoothing rounds
+    unless lines_smooth_creases is on."""
+    V, F, _ = truths.lens_case(n_rings=16, n_around=64)
+    V = V + np.random.default_rng(3).normal(size=V.shape) * 0.004
+
+    def points(**kw: object) -> np.ndarray:
+        r = voroskel.extract((V, F), subdivide=0, **kw)
+        return np.concatenate([x.points for x in r.ridge_lines])
+
+    np.testing.assert_array_equal(points(lines_smooth_rounds=0),
+                                  points(lines_smooth_rounds=5))
+    a = points(lines_smooth_rounds=0, lines_smooth_creases=True)
+    b = points(lines_smooth_rounds=5, lines_smooth_creases=True)
+    assert a.shape != b.shape or np.abs(a - b).max() > 1e-6
