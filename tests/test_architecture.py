@@ -326,7 +326,8 @@ def test_library_tests_do_not_import_the_analysis_scripts() -> None:
     # analysis scripts themselves import analysis/
     of_analysis = {"test_bench.py", "test_comparison.py", "test_paper_vs_robust.py",
                    "test_points_benchmark.py", "test_points_gallery.py",
-                   "test_compare_points.py", "test_points_speed.py"}
+                   "test_compare_points.py", "test_points_speed.py", "test_lines_gallery.py",
+                   "test_lines_speed.py"}
     for path in sorted((ROOT / "tests").glob("test_*.py")):
         if path.name not in of_analysis:
             assert not any(m == "analysis" or m.startswith("analysis.")
