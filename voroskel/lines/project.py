@@ -85,23 +85,27 @@ def project_near(Q: np.ndarray, vertex: np.ndarray, V: np.ndarray, F: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closest points of ``Q`` on the triangles around their vertices.
 
+    The candidates of a point are the triangles of its vertex and of that vertex's
+    neighbour nearest to the point: a point moved by at most about an edge from its
+    vertex lies over one of them (and on a thin part they are the vertex's own sheet).
+
     Parameters
     ----------
     Q : (k, 3) float array
         Points to place.
     vertex : (k,) int array
-        The mesh vertex each point belongs to: the candidates are the triangles of that
-        vertex and of its neighbours in ``ring``.
+        The mesh vertex each point belongs to.
     V, F : arrays
         The mesh.
     ring : (n, n) sparse matrix
-        Vertex adjacency (any non-zero is a neighbour).
+        Vertex adjacency (any non-zero is a neighbour; the diagonal may be set).
     incidence : (n, f) sparse matrix, optional
         :func:`vertex_faces` of the mesh (built when not given).
 
     Returns
     -------
     faces : (k,) int array
+        -1 for a point whose vertex has no triangle (it stays where it is).
     bary : (k, 3) float array
     points : (k, 3) float array
         The closest points, ``bary`` combinations of the corners of ``faces``.
@@ -110,22 +114,50 @@ def project_near(Q: np.ndarray, vertex: np.ndarray, V: np.ndarray, F: np.ndarray
     if k == 0:
         return np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3))
     n = len(V)
+    F = np.asarray(F, dtype=np.int64)
     vf = incidence if incidence is not None else vertex_faces(F, n)
-    reach = (ring[vertex] != 0).astype(np.int8) + sp.csr_matrix(
-        (np.ones(k, dtype=np.int8), (np.arange(k), vertex)), shape=(k, n))
-    cand = (reach @ vf).tocoo()
-    row, face = cand.row.astype(np.int64), cand.col.astype(np.int64)
-    tri = np.asarray(F, dtype=np.int64)[face]
+    # the neighbour of each vertex nearest to its point (the vertex itself if nearer)
+    rows = ring[vertex].tocsr()
+    count = np.diff(rows.indptr)
+    owner = np.repeat(np.arange(k), count)
+    d = np.einsum("ij,ij->i", V[rows.indices] - Q[owner], V[rows.indices] - Q[owner])
+    nearest = vertex.copy()
+    if len(d):
+        starts = rows.indptr[:-1][count > 0]
+        low = np.minimum.reduceat(d, starts)
+        hit = np.flatnonzero(d == np.repeat(low, count[count > 0]))
+        first = hit[np.r_[True, owner[hit][1:] != owner[hit][:-1]]]
+        nearest[owner[first]] = rows.indices[first]
+    # and the second nearest
+    second = vertex.copy()
+    if len(d):
+        d2n = d.copy()
+        d2n[first] = np.inf
+        low2 = np.minimum.reduceat(d2n, starts)
+        hit2 = np.flatnonzero(d2n == np.repeat(low2, count[count > 0]))
+        first2 = hit2[np.r_[True, owner[hit2][1:] != owner[hit2][:-1]]]
+        ok = np.isfinite(d2n[first2])
+        second[owner[first2[ok]]] = rows.indices[first2[ok]]
+    pick_rows = sp.csr_matrix((np.ones(3 * k, dtype=np.int8),
+                               (np.tile(np.arange(k), 3), np.r_[vertex, nearest, second])),
+                              shape=(k, n))
+    cand = (pick_rows @ vf).tocsr()  # rows in order, each row's triangles once
+    cand.sort_indices()
+    count = np.diff(cand.indptr)
+    row = np.repeat(np.arange(k), count)
+    face = cand.indices.astype(np.int64)
+    tri = F[face]
     bary, d2 = closest_on_triangles(Q[row], V[tri[:, 0]], V[tri[:, 1]], V[tri[:, 2]])
-    # the nearest candidate of each point (ties: the lowest triangle)
-    order = np.lexsort((face, d2, row))
-    first = np.r_[True, row[order][1:] != row[order][:-1]]
-    pick = order[first]
     out_face = np.full(k, -1, dtype=np.int64)
     out_bary = np.zeros((k, 3))
-    out_face[row[pick]], out_bary[row[pick]] = face[pick], bary[pick]
-    missing = out_face < 0  # a vertex of no triangle: stays where it is
-    corners = V[np.asarray(F, dtype=np.int64)[np.maximum(out_face, 0)]]
-    points = np.einsum("kj,kjd->kd", out_bary, corners)
+    if len(d2):
+        # the nearest candidate of each point (ties: the lowest triangle)
+        has = count > 0
+        low = np.minimum.reduceat(d2, cand.indptr[:-1][has])
+        hit = np.flatnonzero(d2 <= np.repeat(low, count[has]))
+        pick = hit[np.r_[True, row[hit][1:] != row[hit][:-1]]]
+        out_face[row[pick]], out_bary[row[pick]] = face[pick], bary[pick]
+    missing = out_face < 0
+    points = np.einsum("kj,kjd->kd", out_bary, V[F[np.maximum(out_face, 0)]])
     points[missing] = Q[missing]
     return out_face, out_bary, points

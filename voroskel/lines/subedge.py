@@ -155,10 +155,12 @@ def _smooth_graph(E: np.ndarray, verts: np.ndarray, n: int) -> sp.csr_matrix:
 
 def place_points(mesh: Topology, E: np.ndarray, shift: np.ndarray, pinned: np.ndarray,
                  h: float, params: LineParams, incidence: sp.csr_matrix | None = None,
-                 smooth: np.ndarray | None = None
+                 smooth: np.ndarray | None = None, corners: np.ndarray | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Sub-edge positions of the vertices of the curve graph ``E`` (steps 2-3);
-    ``smooth`` (n,) bool: the vertices the smoothing may move (default: all).
+    ``smooth`` (n,) bool: the vertices the smoothing may move (default: all);
+    ``incidence`` and ``corners``: :func:`~voroskel.lines.project.vertex_faces` and
+    :func:`~voroskel.lines.polyline.vertex_corners` of the mesh, if at hand.
 
     Returns
     -------
@@ -178,7 +180,15 @@ def place_points(mesh: Topology, E: np.ndarray, shift: np.ndarray, pinned: np.nd
     stay = pinned[verts] | (deg > 2)
     s[stay] = 0.0
     vf = incidence if incidence is not None else vertex_faces(F, n)
-    faces, bary, P = project_near(V[verts] + s, verts, V, F, mesh.ring, vf)
+    # a point that does not move is its vertex: no projection needed
+    corner = (vertex_corners(F, n) if corners is None else corners)[verts]
+    faces, bary, P = corner[:, 0].copy(), np.zeros((len(verts), 3)), V[verts].copy()
+    bary[np.arange(len(verts)), corner[:, 1]] = 1.0
+    moved = (s != 0).any(axis=1) & (corner[:, 0] >= 0)
+    if moved.any():
+        f1, b1, p1 = project_near(V[verts[moved]] + s[moved], verts[moved], V, F, mesh.ring,
+                                  vf)
+        faces[moved], bary[moved], P[moved] = f1, b1, p1
     movable = (deg == 2) & ~pinned[verts]
     if smooth is not None:
         movable &= smooth[verts]
@@ -229,7 +239,7 @@ def feature_lines(mesh: Topology, masks: dict[str, np.ndarray],
     FeatureLines
     """
     V, F, n = mesh.V, mesh.F, len(mesh.V)
-    corner = vertex_corners(F, n) if params.placement == "edges" else None
+    corner = vertex_corners(F, n)
     vf = vertex_faces(F, n) if params.placement == "subedge" else None
     out: dict[str, list[Polyline]] = {}
     kept: dict[str, np.ndarray] = {}
@@ -250,7 +260,7 @@ def feature_lines(mesh: Topology, masks: dict[str, np.ndarray],
         if params.placement == "subedge":
             smooth = None if creases is None or params.smooth_creases else ~creases
             verts, faces, bary, P = place_points(mesh, E, shifts[kind], pinned, h, params, vf,
-                                                 smooth)
+                                                 smooth, corner)
             moved += float(row_norms(P - V[verts]).sum())
             moved_n += len(verts)
         else:
