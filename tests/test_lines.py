@@ -88,10 +88,12 @@ def test_ends_join_across_a_gap_only_when_they_point_at_each_other() -> None:
     V = np.concatenate([V, [[5.0, 3.0, 0.0], [5.0, 6.0, 0.0]]])
     e = np.array([[i, i + 1] for i in range(4)] + [[i, i + 1] for i in range(6, 11)]
                  + [[12, 13]])
-    pairs = join_ends(V, e, len(V), gap=3.5, gap_cos=0.7, through_deg=60.0)
+    pairs = join_ends(V, e, len(V), gap=3.5, gap_cos=0.7, through_deg=60.0,
+                      end_edges=3)
     # 4 -> 6 (aligned, 2 apart) joins; the perpendicular chain 12-13 does not
     assert {tuple(sorted(p)) for p in pairs.tolist()} == {(4, 6)}
-    assert len(join_ends(V, e, len(V), gap=1.5, gap_cos=0.7, through_deg=60.0)) == 0
+    assert len(join_ends(V, e, len(V), gap=1.5, gap_cos=0.7, through_deg=60.0,
+                      end_edges=3)) == 0
 
 
 def test_curve_counts_tell_broken_curves_and_strays() -> None:

@@ -682,8 +682,7 @@ def _stored_result(files: dict[str, Any], folder: str) -> StoredResult:
         line_vertices=read_only(curves["lines_surface"][0]) if "lines_surface" in curves
         else None,
         line_faces=read_only(curves["lines_surface"][1]) if "lines_surface" in curves
-        else None,
-        lines_on=summary.get("features", {}).get("lines", {}).get("on", "surface"))
+        else None)
 
 
 def _keys(pairs: np.ndarray, n: int) -> np.ndarray:

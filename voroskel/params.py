@@ -333,7 +333,11 @@ class LineParams:
         "The crest detector's own gap bound (gap_h): three edges.", low=0.0)
     gap_cos: float = _f(
         0.7, "Two line ends join when each one's direction points at the other within this "
-        "cosine (about 45 degrees).", "The crest detector's gap_cos.", low=-1.0, high=1.0)
+        "cosine (about 45 degrees).", "The crest detector's gap_cos.", low=0.0, high=1.0)
+    end_edges: int = _f(
+        3, "Edges back from a line end over which its direction is taken for the joins.",
+        "Three edges: one edge's direction is the mesh's zigzag, more bends with the "
+        "curve.", low=1)
     min_strength: float = _f(
         2.0, "Polylines whose strength (the feature strength integrated over their length, "
         "in edge lengths at the seed threshold) is below this go (divided by the "

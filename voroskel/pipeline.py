@@ -751,15 +751,11 @@ def _extract_with(job: delaunay_worker.Job | None, mesh_or_path: Any, params: Pa
         for a in (line.points, line.faces, line.bary, line.index):
             if a is not None:
                 read_only(a)
-    on_input = params.method == "robust"
     return Result(vertices=read_only(top.V), faces=read_only(top.F), edges=read_only(top.ev),
                   edge_faces=read_only(top.ef), inner=inner, outer=outer, ridges=ridges,
                   ravines=ravines, params=params, report=report, stats=stats,
                   timings=timer.timings,
                   arrays={k: read_only(v) for k, v in arrays.items()},
                   ridge_lines=ridge_lines, ravine_lines=ravine_lines,
-                  line_vertices=read_only(np.array(line_surface[0]) if on_input
-                                          else line_surface[0]),
-                  line_faces=read_only(np.array(line_surface[1]) if on_input
-                                       else line_surface[1]),
-                  lines_on="input" if on_input else "surface")
+                  line_vertices=read_only(line_surface[0]),
+                  line_faces=read_only(line_surface[1]))

@@ -129,9 +129,9 @@ class Result:
         :attr:`line_faces`.
     line_vertices, line_faces : arrays
         The surface the lines lie on: the repaired, outward-oriented input for the robust
-        method (``lines_on == "input"``), :attr:`vertices` / :attr:`faces` for the
-        paper's (``"surface"``).
-    lines_on : {'input', 'surface'}
+        method (:attr:`lines_on` ``"input"``; the very arrays of :attr:`vertices` and
+        :attr:`faces` when nothing was subdivided), :attr:`vertices` / :attr:`faces`
+        for the paper's (``"surface"``).
     """
 
     vertices: np.ndarray
@@ -151,9 +151,14 @@ class Result:
     ravine_lines: list[Polyline] = field(default_factory=list)
     line_vertices: np.ndarray | None = None
     line_faces: np.ndarray | None = None
-    lines_on: str = "surface"
     _mesh: om.TriMesh | None = field(default=None)
     _attached: bool = field(default=False)
+
+    @property
+    def lines_on(self) -> str:
+        """Which surface the curves lie on: ``"input"`` (the robust method) or
+        ``"surface"`` (the paper's, on :attr:`vertices`)."""
+        return "input" if self.params.method == "robust" else "surface"
 
     @property
     def mesh(self) -> om.TriMesh:

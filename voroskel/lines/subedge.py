@@ -12,9 +12,10 @@ surface.
 Method (parameters: :class:`voroskel.params.LineParams`, lengths in ``h``)
 --------------------------------------------------------------------------
 1. **Whole curves**: chain ends (feature degree 1) at most ``gap`` apart whose end
-   directions (over the last three edges of their chains) both point at the other end
-   within ``gap_cos`` are joined, closest pairs first, each end once; two ends of one
-   chain may join (a loop closing), a chain's two ends of a single edge not. Then the
+   directions (over the last ``end_edges`` edges of their chains) both point at the
+   other end within ``gap_cos`` are joined, closest pairs first, each end once
+   (:func:`voroskel.robust.curves.facing_pairs`, the crest detector's rule); two ends of
+   one chain may join (a loop closing). Then the
    chains (:func:`voroskel.mesh.adjacency.polylines`), straight through junctions
    that turn by less than ``through_deg``; a junction stays a shared point of the
    curves that meet there.
@@ -43,16 +44,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import cKDTree
 
 from voroskel.lines.polyline import KINDS, Polyline, line_strength, vertex_corners
 from voroskel.lines.project import project_near, vertex_faces
 from voroskel.mesh.adjacency import Topology, polylines
 from voroskel.mesh.orientation import row_norms
 from voroskel.params import LineParams
-
-#: Edges back from a chain end over which its direction is taken.
-_END_EDGES = 3
+from voroskel.robust.curves import facing_pairs
 
 
 @dataclass(frozen=True)
@@ -79,7 +77,7 @@ class FeatureLines:
 
 
 def join_ends(V: np.ndarray, e: np.ndarray, n: int, gap: float, gap_cos: float,
-              through_deg: float) -> np.ndarray:
+              through_deg: float, end_edges: int) -> np.ndarray:
     """Pairs of chain ends to join (step 1 of the module doc).
 
     Parameters
@@ -93,52 +91,34 @@ def join_ends(V: np.ndarray, e: np.ndarray, n: int, gap: float, gap_cos: float,
     gap_cos : float
     through_deg : float
         As for :func:`voroskel.mesh.adjacency.polylines`.
+    end_edges : int
+        Edges back from an end over which its direction is taken.
 
     Returns
     -------
     (b, 2) int array
-        Vertex pairs, each vertex at most once.
+        Vertex pairs, each vertex at most once
+        (:func:`voroskel.robust.curves.facing_pairs`).
     """
     none = np.zeros((0, 2), dtype=np.int64)
     if len(e) == 0 or gap <= 0:
         return none
     deg = np.bincount(e.ravel(), minlength=n)
-    end_v, end_dir = [], []
-    for c in polylines(e, np.ones(len(e), dtype=bool), n, V, through_deg):
-        if c[0] == c[-1] and len(c) > 2:
-            continue  # closed
-        j = min(_END_EDGES, len(c) - 1)
-        for v, inner in ((c[0], c[j]), (c[-1], c[-1 - j])):
-            if deg[v] == 1:
-                end_v.append(v)
-                end_dir.append(V[v] - V[inner])
-    if len(end_v) < 2:
-        return none
-    ends = np.asarray(end_v, dtype=np.int64)
-    d = np.asarray(end_dir)
+    chains = polylines(e, np.ones(len(e), dtype=bool), n, V, through_deg)
+    size = np.array([len(c) for c in chains])
+    flat = np.concatenate(chains)
+    start = np.cumsum(size) - size
+    step = np.minimum(end_edges, size - 1)
+    # both ends of every chain, and the vertex end_edges back along it
+    end_v = np.concatenate([flat[start], flat[start + size - 1]])
+    inner = np.concatenate([flat[start + step], flat[start + size - 1 - step]])
+    open_chain = np.tile(flat[start] != flat[start + size - 1], 2)
+    keep = open_chain & (deg[end_v] == 1)  # true ends, not junctions or closed curves
+    end_v, inner = end_v[keep], inner[keep]
+    d = V[end_v] - V[inner]
     d /= np.maximum(row_norms(d), 1e-300)[:, None]
-    pairs = cKDTree(V[ends]).query_pairs(gap, output_type="ndarray")
-    if len(pairs) == 0:
-        return none
-    a, b = pairs[:, 0], pairs[:, 1]
-    g = V[ends[b]] - V[ends[a]]
-    L = row_norms(g)
-    ok = (L > 0) & (np.einsum("ij,ij->i", d[a], g) >= gap_cos * L) \
-        & (np.einsum("ij,ij->i", d[b], -g) >= gap_cos * L)
-    # the two ends of one single-edge chain are no gap
-    key_e = np.sort(e, axis=1)
-    edge_set = set(map(tuple, key_e[(deg[key_e[:, 0]] == 1) & (deg[key_e[:, 1]] == 1)]))
-    order = np.flatnonzero(ok)[np.argsort(L[ok], kind="stable")]
-    used = np.zeros(len(ends), dtype=bool)
-    out = []
-    for i in order:  # closest first, each end once (a few per chain end)
-        ia, ib = a[i], b[i]
-        u, w = int(ends[ia]), int(ends[ib])
-        if used[ia] or used[ib] or (min(u, w), max(u, w)) in edge_set:
-            continue
-        used[ia] = used[ib] = True
-        out.append((u, w))
-    return np.asarray(out, dtype=np.int64).reshape(-1, 2)
+    a, b = facing_pairs(V[end_v], d, gap, gap_cos)
+    return np.stack([end_v[a], end_v[b]], axis=1) if len(a) else none
 
 
 def _smooth_graph(E: np.ndarray, verts: np.ndarray, n: int) -> sp.csr_matrix:
@@ -248,7 +228,8 @@ def feature_lines(mesh: Topology, masks: dict[str, np.ndarray],
     for kind in KINDS:
         mask = np.asarray(masks[kind], dtype=bool)
         e = mesh.ev[mask].astype(np.int64)
-        bridges = join_ends(V, e, n, params.gap * h, params.gap_cos, through_deg)
+        bridges = join_ends(V, e, n, params.gap * h, params.gap_cos, through_deg,
+                            params.end_edges)
         info["bridges"] += len(bridges)
         E = np.concatenate([e, bridges]) if len(bridges) else e
         lines: list[Polyline] = []

@@ -613,28 +613,8 @@ def _close_gaps(mask: np.ndarray, mesh: Topology, tree: cKDTree, along: np.ndarr
     out_dir = V[ends] - V[nb[ends]]
     tan = along[ends] * np.where(np.einsum("ij,ij->i", along[ends], out_dir) < 0,
                                  -1.0, 1.0)[:, None]
-    pr = cKDTree(V[ends]).query_pairs(gap, output_type="ndarray")
-    if len(pr) == 0:
-        return mask
-    a, b = pr[:, 0], pr[:, 1]
-    g = V[ends[b]] - V[ends[a]]
-    dist = row_norms(g)
-    g /= np.maximum(dist[:, None], 1e-300)
-    ok = (np.einsum("ij,ij->i", tan[a], g) > p.gap_cos) & (np.einsum("ij,ij->i", tan[b], -g)
-                                                          > p.gap_cos)
-    a, b, dist = a[ok], b[ok], dist[ok]
-    if len(a) == 0:
-        return mask
-    # every end joined at most once, closest pairs first: a pair is taken when it is
-    # the first of both its ends
-    o = np.argsort(dist, kind="stable")
-    a, b = a[o], b[o]
-    k = np.arange(len(a))
-    first = np.full(len(ends), len(a))
-    np.minimum.at(first, a, k)
-    np.minimum.at(first, b, k)
-    sel = (first[a] == k) & (first[b] == k)
-    a, b = ends[a[sel]], ends[b[sel]]
+    a, b = curves.facing_pairs(V[ends], tan, gap, p.gap_cos)
+    a, b = ends[a], ends[b]
     if len(a) == 0:
         return mask
     t = (np.arange(p.gap_samples + 1) / p.gap_samples)[None, :, None]

@@ -66,6 +66,52 @@ def within(V: np.ndarray, marked: np.ndarray, radius: float) -> np.ndarray:
     return np.isfinite(d)
 
 
+def facing_pairs(points: np.ndarray, directions: np.ndarray, gap: float, gap_cos: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs of curve ends to join: at most ``gap`` apart, each pointing at the other
+    (its unit outward ``direction`` within ``gap_cos`` of the way to it), every end at
+    most once, closest pairs first (a pair is taken when it is the closest of both its
+    ends).
+
+    Parameters
+    ----------
+    points : (k, 3) float array
+        The ends.
+    directions : (k, 3) float array
+        Unit directions in which each end's curve leaves it.
+    gap : float
+    gap_cos : float
+
+    Returns
+    -------
+    a, b : (j,) int arrays
+        Indices into ``points`` of the joined ends.
+    """
+    from scipy.spatial import cKDTree
+
+    none = np.zeros(0, dtype=np.int64)
+    if len(points) < 2:
+        return none, none.copy()
+    pr = cKDTree(points).query_pairs(gap, output_type="ndarray")
+    if len(pr) == 0:
+        return none, none.copy()
+    a, b = pr[:, 0], pr[:, 1]
+    g = points[b] - points[a]
+    dist = row_norms(g)
+    g /= np.maximum(dist[:, None], 1e-300)
+    ok = (np.einsum("ij,ij->i", directions[a], g) > gap_cos) \
+        & (np.einsum("ij,ij->i", directions[b], -g) > gap_cos)
+    a, b, dist = a[ok], b[ok], dist[ok]
+    o = np.argsort(dist, kind="stable")
+    a, b = a[o], b[o]
+    k = np.arange(len(a))
+    first = np.full(len(points), len(a))
+    np.minimum.at(first, a, k)
+    np.minimum.at(first, b, k)
+    sel = (first[a] == k) & (first[b] == k)
+    return a[sel].astype(np.int64), b[sel].astype(np.int64)
+
+
 def drop_short(mask: np.ndarray, V: np.ndarray, edges: np.ndarray, min_length: float
                ) -> np.ndarray:
     """Marked edges whose connected set of marked edges is at least ``min_length`` long."""
