@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from analysis import points_benchmark as pb
+from tests.grids import cube_grid
 from voroskel.baselines import points as bp
 from voroskel.errors import InputError
 
@@ -133,28 +134,9 @@ def test_crease_surface_variation_matches_a_sampled_crease(angle: float) -> None
     assert bp.crease_surface_variation(30.0) == pytest.approx(0.00959, abs=1e-5)
 
 
-def _cube(m: int = 13) -> tuple[np.ndarray, np.ndarray]:
-    """Grid samples of the surface of [0, 1]³, ``m`` per edge, and their distance to the
-    nearest cube edge in grid steps."""
-    g = np.linspace(0.0, 1.0, m)
-    a, b = (x.ravel() for x in np.meshgrid(g, g, indexing="ij"))
-    faces = []
-    for ax in range(3):
-        for v in (0.0, 1.0):
-            P = np.empty((len(a), 3))
-            P[:, ax] = v
-            P[:, [i for i in range(3) if i != ax]] = np.stack([a, b], axis=1)
-            faces.append(P)
-    P = np.unique(np.round(np.concatenate(faces), 12), axis=0)
-    # a point of face x = 0 or 1 is at distance min over the other two coordinates of
-    # their distance to 0 or 1; on the surface, the second smallest of the three
-    dist = np.sort(np.minimum(P, 1.0 - P), axis=1)[:, 1]
-    return P, dist * (m - 1)
-
-
 @pytest.mark.parametrize("name", list(bp.POINT_DETECTORS))
-def test_point_detectors_find_the_edges_of_a_cube(name: str) -> None:
-    P, dist = _cube()
+def test_point_detectors_find_the_edges_of_acube_grid(name: str) -> None:
+    P, dist = cube_grid()
     out = bp.POINT_DETECTORS[name].detect(P)
     assert out.labels.shape == (len(P),) and out.labels.dtype == bool
     assert out.score.shape == (len(P),)
@@ -168,7 +150,7 @@ def test_point_detectors_find_the_edges_of_a_cube(name: str) -> None:
 
 @pytest.mark.parametrize("name", list(bp.POINT_DETECTORS))
 def test_point_detectors_are_scale_and_translation_free(name: str) -> None:
-    P, _ = _cube(9)
+    P, _ = cube_grid(9)
     # jittered by 1e-4 steps: on an exact grid the k-th nearest neighbour is a tie that
     # rounding breaks either way
     P = P + np.random.default_rng(4).normal(scale=1e-4 / 8, size=P.shape)
@@ -224,7 +206,7 @@ def test_point_errors_are_one_line_input_errors() -> None:
 
 
 def _fake_benchmark(folder: Path) -> None:
-    P, dist = _cube(9)
+    P, dist = cube_grid(9)
     truth = dist == 0
     rng = np.random.default_rng(2)
     for name in ("0001", "0002"):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.grids import cube_grid
 from voroskel.datasets import point_shapes as ps
 from voroskel.errors import InputError
 from voroskel.points import creases as pc
@@ -60,17 +61,7 @@ def test_the_normals_point_outward(box, box_found) -> None:
 
 def test_exact_grid_cube_has_every_edge_and_corner_point() -> None:
     m = 13
-    g = np.linspace(0.0, 1.0, m)
-    a, b = (x.ravel() for x in np.meshgrid(g, g, indexing="ij"))
-    faces = []
-    for ax in range(3):
-        for v in (0.0, 1.0):
-            P = np.empty((len(a), 3))
-            P[:, ax] = v
-            P[:, [i for i in range(3) if i != ax]] = np.stack([a, b], axis=1)
-            faces.append(P)
-    P = np.unique(np.round(np.concatenate(faces), 12), axis=0)
-    dist = np.sort(np.minimum(P, 1.0 - P), axis=1)[:, 1] * (m - 1)
+    P, dist = cube_grid(m)
     r = pc.detect_point_creases(P)
     corner = np.all((P < 1e-9) | (P > 1 - 1e-9), axis=1)
     assert corner.sum() == 8

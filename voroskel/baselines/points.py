@@ -43,6 +43,7 @@ from scipy.spatial import cKDTree
 
 from voroskel.baselines import covariance as vcov
 from voroskel.errors import DegenerateInputError, InputError
+from voroskel.points.creases import check_cloud
 
 # --- the crease value of the surface variation -----------------------------------------
 
@@ -211,21 +212,6 @@ class PointDetector:
 # --- helpers ---------------------------------------------------------------------------
 
 
-def check_points(P: np.ndarray, minimum: int = 5) -> np.ndarray:
-    """``P`` as an (n, 3) float64 array, or an :class:`InputError` naming what is wrong."""
-    A = np.asarray(P)
-    if A.ndim != 2 or A.shape[1] != 3:
-        raise InputError(f"points must be an (n, 3) array, got shape {A.shape}")
-    if not np.issubdtype(A.dtype, np.number):
-        raise InputError(f"points must be numbers, got dtype {A.dtype}")
-    A = A.astype(np.float64, copy=False)
-    if not np.isfinite(A).all():
-        raise InputError("points must be finite (NaN or infinity found)")
-    if len(A) < minimum:
-        raise DegenerateInputError(f"{len(A)} points: at least {minimum} are needed")
-    return A
-
-
 def median_spacing(P: np.ndarray, tree: cKDTree | None = None) -> float:
     """Median distance of each point to its nearest other point (coincident copies ignored).
 
@@ -273,7 +259,7 @@ def surface_variation(P: np.ndarray, k: int = 16) -> np.ndarray:
 
 
 def _run_surface_variation(P: np.ndarray, p: SurfaceVariationParams) -> PointLabels:
-    P = check_points(P, max(5, p.k))
+    P = check_cloud(P, max(5, p.k))
     t0 = time.perf_counter()
     score = surface_variation(P, p.k)
     t = p.threshold
@@ -283,7 +269,7 @@ def _run_surface_variation(P: np.ndarray, p: SurfaceVariationParams) -> PointLab
 
 
 def _run_vcm_points(P: np.ndarray, p: VCMPointsParams) -> PointLabels:
-    P = check_points(P)
+    P = check_cloud(P, 5)
     timings: dict[str, float] = {}
     h = median_spacing(P, cKDTree(P))
     R, r = p.offset_radius * h, p.convolution_radius * h
@@ -327,7 +313,6 @@ __all__ = [
     "PointLabels",
     "SurfaceVariationParams",
     "VCMPointsParams",
-    "check_points",
     "crease_surface_variation",
     "median_spacing",
     "surface_variation",
