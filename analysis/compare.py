@@ -132,7 +132,7 @@ def method_records(params: voroskel.Params) -> dict[str, dict[str, Any]]:
     for name, det in DETECTORS.items():
         out[name] = {"label": det.label, "summary": det.summary,
                      "threshold_name": det.threshold_name, "default": det.default,
-                     "sweep": list(det.sweep)}
+                     "sweep": list(det.sweep), "params": dict(det.params)}
     return out
 
 

@@ -277,3 +277,19 @@ def test_every_detector_returns_the_common_form(ellipsoid, name: str) -> None:
         got = {tuple(sorted(p)) for line in lines for p in itertools.pairwise(line)}
         assert got == {tuple(sorted(e)) for e in f.edges[mask]}
     assert f.timings["total"] >= 0
+
+
+def test_every_fixed_number_of_a_detector_is_in_its_record() -> None:
+    """Each baseline module's upper-case numeric constants are its threshold default or
+    in its record's params (recorded with the comparison's results)."""
+    import importlib
+
+    for name, det in DETECTORS.items():
+        module = importlib.import_module(det.prepare.__module__)
+        consts = {k: v for k, v in vars(module).items() if k.isupper()
+                  and isinstance(v, (int, float)) and not isinstance(v, bool)}
+        own = {k: v for k, v in consts.items() if k.startswith(("DEFAULT_", "TYPING_"))}
+        assert own, name
+        recorded = [det.default, *det.params.values()]
+        for k, v in own.items():
+            assert v in recorded, (name, k)

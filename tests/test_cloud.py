@@ -314,3 +314,14 @@ def test_a_too_small_reconstruction_gives_no_lines_and_says_so(
     else:
         assert not (tmp_path / "out" / "surface.ply").exists()
     assert len(read_ply_elements(tmp_path / "out" / "points.ply")["vertex"]["x"]) == n
+
+
+def test_min_crease_points_is_a_parameter_of_the_run() -> None:
+    """Too few points for the crease labels: a warning naming the parameter's value."""
+    from voroskel.params import Params
+
+    X = box_points(n=60, seed=0).points
+    few = extract_cloud(X, Params().replace(cloud_min_crease_points=100))
+    assert any("at least 100" in w for w in few.warnings) and not few.ridge.any()
+    assert few.summary()["params"]["cloud"]["min_crease_points"] == 100
+    assert not any("at least" in w for w in extract_cloud(X).warnings)

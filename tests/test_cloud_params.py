@@ -27,9 +27,9 @@ from voroskel.params import (
     PointParams,
 )
 
-#: The cloud's leaves: 6 of its own, 6 poles/orientation, 4 Cocone, 24 crease labels,
+#: The cloud's leaves: 7 of its own, 6 poles/orientation, 4 Cocone, 25 crease labels,
 #: 8 polylines.
-N_CLOUD = 48
+N_CLOUD = 50
 
 
 @pytest.fixture(scope="module")

@@ -238,6 +238,7 @@ def test_comparison_methods_come_from_the_detector_registry() -> None:
     assert list(rec) == list(compare.METHODS)
     for name, det in DETECTORS.items():
         assert rec[name]["label"] == det.label and rec[name]["sweep"] == list(det.sweep)
+        assert rec[name]["params"] == det.params  # every fixed number is recorded
     # voroskel's prose is read from Params, not typed in
     assert "≥ 1,234 vertices" in compare.voroskel_summary(Params(min_vertices=1234))
 

@@ -50,10 +50,6 @@ from voroskel.points.poles import PointPoles, point_poles
 from voroskel.points.read import PointCloud, PointCloudError, as_point_cloud, read_point_cloud
 from voroskel.result import Result
 
-#: Fewest distinct points the crease labels run on (a ball of a few spacings must hold
-#: points of two sheets; :func:`voroskel.points.creases.check_cloud`'s minimum).
-MIN_CREASE_POINTS = 10
-
 
 @dataclass
 class CloudResult:
@@ -323,9 +319,9 @@ def extract_cloud(path_or_array: Any, params: Params | None = None, *,
     ridges: list[np.ndarray] = []
     ravines: list[np.ndarray] = []
     creases = None
-    if labels == "points" and m < MIN_CREASE_POINTS:
+    if labels == "points" and m < cp.min_crease_points:
         warnings.append(f"{counted(m, 'distinct point')}: the crease labels need at least "
-                        f"{MIN_CREASE_POINTS}; no ridges or ravines")
+                        f"{cp.min_crease_points}; no ridges or ravines")
     elif labels == "points":
         creases = stage("creases", lambda: detect_point_creases(X, _sensitive(cp.creases,
                                                                               params)))

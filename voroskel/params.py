@@ -442,7 +442,6 @@ class PointParams:
         "(6|vol| / (|b||c||d|)) has no reliable circumcenter and gives no pole.",
         "The mesh pipeline's value (degenerate_tolerance): flat tetrahedra of cospherical "
         "points sit at 1e-16, real ones far above.", low=0.0)
-    # voroskel.points.read.MERGE_TOLERANCE (this module imports no geometry code)
     merge_tolerance: float = _f(
         1e-9, "Points nearer than this many bounding-box diagonals are one point when a "
         "cloud is read.",
@@ -549,6 +548,11 @@ class PointCreaseParams:
         "The truth of sharp points is one point wide: the points on the edge, the next "
         "row about one spacing off (0.87 h on a hexagonal sampling); half a spacing is "
         "the midpoint between them.", above=0.0)
+    max_score: float = _f(
+        10.0, "Largest score of a point (half_width over its distance to the crease): the "
+        "feature strength of the points nearest their crease line.",
+        "Within a twentieth of a spacing a point is on its crease: closer, rounding of the "
+        "positions alone would move a score of 1 / distance.", above=1.0)
     link_radius: float = _f(
         2.0, "Sharp points within this distance (h_c) are linked into one crease piece.",
         "Sharp points of one crease are within about a spacing of each other along it; "
@@ -712,6 +716,11 @@ class CloudParams:
         "On the nine PCED development clouds it measured 0-0.17 clean and 0.22-0.41 under "
         "the benchmark's noise (but 0 on two noisy ones, whose reconstruction broke up "
         "too far to fit: hence also fragment_warning).", low=0.0)
+    min_crease_points: int = _f(
+        10, "Fewest distinct points the crease labels run on (fewer: a warning and no "
+        "ridges or ravines).",
+        "The labels' balls of a few spacings must hold a plane's worth of neighbours on "
+        "each side of a crease; below ten points none does.", low=5)
     fragment_warning: float = _f(
         0.4, "Boundary edges of the reconstruction per point above which the same warning "
         "says it has fallen apart.",

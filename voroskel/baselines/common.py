@@ -119,6 +119,9 @@ class Detector:
         Thresholds tried for the per-case tuned upper bound of the comparison.
     summary : str
         The fixed parameters in words (for the comparison report).
+    params : dict
+        Every other fixed number of the detector by name (its module's ``DEFAULT_*``),
+        recorded with the comparison's results (``config.methods``).
     """
 
     name: str
@@ -128,6 +131,7 @@ class Detector:
     default: float
     sweep: tuple[float, ...]
     summary: str
+    params: dict[str, float] = field(default_factory=dict)
 
     def detect(self, V: np.ndarray, F: np.ndarray, threshold: float | None = None
                ) -> Features:

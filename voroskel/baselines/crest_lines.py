@@ -277,4 +277,5 @@ DETECTOR = Detector(
     threshold_name="ridgeness", default=DEFAULT_RIDGENESS,
     sweep=(0.0, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0),
     summary=f"libigl curvature ({DEFAULT_RADIUS}-ring), quadratic fit of dk/ds on the "
-    f"{DEFAULT_DERIVATIVE_RINGS}-ring, ridgeness ∫|k|ds ≥ {DEFAULT_RIDGENESS:g}")
+    f"{DEFAULT_DERIVATIVE_RINGS}-ring, ridgeness ∫|k|ds ≥ {DEFAULT_RIDGENESS:g}",
+    params={"radius": DEFAULT_RADIUS, "derivative_rings": DEFAULT_DERIVATIVE_RINGS})

@@ -115,4 +115,4 @@ DETECTOR = Detector(
     threshold_name="percentile", default=DEFAULT_PERCENTILE,
     sweep=(50.0, 60.0, 70.0, 75.0, 80.0, 85.0, 90.0, 92.5, 95.0, 97.5, 99.0),
     summary=f"k_max (-k_min) ≥ its {DEFAULT_PERCENTILE:g}th percentile, both edge ends "
-    f"(libigl curvature, {DEFAULT_RADIUS}-ring)")
+    f"(libigl curvature, {DEFAULT_RADIUS}-ring)", params={"radius": DEFAULT_RADIUS})

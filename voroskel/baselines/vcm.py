@@ -193,4 +193,7 @@ DETECTOR = Detector(
     sweep=(0.06, 0.08, 0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22, 0.25, 0.28, 0.32, 0.36, 0.4),
     summary=f"VCM (ours, after CGAL's compute_vcm) with R = {DEFAULT_OFFSET_RADIUS:g} h, "
     f"r = {DEFAULT_CONVOLUTION_RADIUS:g} h; λ1/Σλ ≥ {DEFAULT_THRESHOLD:g} at both edge ends, "
-    "typed by the 2-ring's height along the outward VCM normal")
+    f"typed by the {TYPING_RINGS}-ring's height along the outward VCM normal",
+    params={"offset_radius": DEFAULT_OFFSET_RADIUS,
+            "convolution_radius": DEFAULT_CONVOLUTION_RADIUS, "spacing": DEFAULT_SPACING,
+            "typing_rings": TYPING_RINGS})

@@ -109,9 +109,6 @@ from voroskel.robust.noise import quadric_residuals
 
 _MESH = CreaseParams()
 _NO_FACES = np.zeros((0, 3), dtype=np.int64)
-#: The largest :attr:`PointCreases.score`: within a twentieth of a spacing a point is on its
-#: crease line (closer, rounding of the positions would move a score of 1 / distance).
-_MAX_SCORE = 10.0
 
 
 @dataclass(frozen=True)
@@ -151,7 +148,7 @@ class PointCreases:
         Distance to the fitted crease line along the sheet (``h_c``; inf off the band).
     score : (n,) float array
         ``half_width / distance`` on the pieces the hysteresis keeps (at most
-        :data:`_MAX_SCORE`), 0 elsewhere: ``ridge | ravine`` is ``score >= 1``, and a
+        ``max_score``), 0 elsewhere: ``ridge | ravine`` is ``score >= 1``, and a
         threshold ``x`` of it labels the points within ``half_width / x``.
     band : (n,) bool array
         ``strength > band_strength``.
@@ -465,7 +462,7 @@ def detect_point_creases(points: object, params: PointCreaseParams | None = None
     kept |= closer
     # the score: half-width over distance on the kept pieces, so that sharp = score >= 1
     score = np.zeros(n)
-    score[kept] = p.half_width / np.maximum(distance[kept], p.half_width / _MAX_SCORE)
+    score[kept] = p.half_width / np.maximum(distance[kept], p.half_width / p.max_score)
     sharp = score >= 1.0
     angle = np.zeros(n)
     angle[bidx] = np.degrees(2.0 * np.arctan(np.abs(fits.slope)))

@@ -30,6 +30,7 @@ import numpy as np
 
 from voroskel.errors import InputError, MeshReadError, counted
 from voroskel.mesh.read import read_ply_elements
+from voroskel.params import PointParams
 
 #: Suffixes :func:`read_points` reads (in any case).
 POINT_SUFFIXES = (".ply", ".xyz", ".pts", ".npy")
@@ -38,10 +39,10 @@ POINT_SUFFIXES = (".ply", ".xyz", ".pts", ".npy")
 #: whose every vertex is on the hull: no pole is then bounded).
 MIN_POINTS = 5
 
-#: Points nearer each other than this fraction of the bounding-box diagonal are merged:
-#: both Delaunay backends treat points that close as coincident (their relative
-#: tolerances are about 1e-10) and would leave one of them out.
-MERGE_TOLERANCE = 1e-9
+#: Points nearer each other than this fraction of the bounding-box diagonal are merged
+#: by default: the parameter ``cloud.points.merge_tolerance`` (both Delaunay backends
+#: treat points that close as coincident and would leave one of them out).
+MERGE_TOLERANCE = PointParams.merge_tolerance
 
 #: A cloud is flat when its smallest singular value is below this fraction of its
 #: largest (the test of :mod:`voroskel.skeleton.voronoi`, so both refuse the same clouds).
