@@ -38,7 +38,7 @@ import numpy as np
 
 from voroskel._version import __version__
 from voroskel.errors import InputError, counted
-from voroskel.lines.polyline import Polyline, line_strength
+from voroskel.lines.polyline import Polyline, line_strength, records
 from voroskel.mesh import properties as prop
 from voroskel.params import CloudParams, Params, PointCreaseParams
 from voroskel.pipeline import ProgressCallback
@@ -182,11 +182,8 @@ class CloudResult:
             "labels": labels,
             "use_normals": self.use_normals,
             "counts": self.counts(),
-            "lines": {kind: [{"points": len(x), "length": round(x.length, 6),
-                              "strength": round(x.strength, 4), "closed": x.closed}
-                             for x in lines]
-                      for kind, lines in (("ridges", self.ridge_lines),
-                                          ("ravines", self.ravine_lines))},
+            "lines": {"ridges": records(self.ridge_lines),
+                      "ravines": records(self.ravine_lines)},
             "poles": dict(self.poles.stats),
             "orientation": dict(self.oriented.stats),
             "reconstruction": rec,

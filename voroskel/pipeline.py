@@ -138,7 +138,7 @@ def prepare_surface(
             surface = Topology.from_arrays(V, F, edges)
         elif params.method == "robust":
             # the robust detectors run on the input and their edges are carried through
-            # every level (robust_features): keep each level's edges
+            # every level (carry_features): keep each level's edges
             levels = [Topology.from_arrays(V, F, edges)]
             for Vk, Fk in loop_levels(V, F, rounds):
                 levels.append(Topology.from_arrays(Vk, Fk, manifold=True))
@@ -461,28 +461,6 @@ def sparse_input_warning(n_input: int, rounds: int) -> str:
             f"needed {counted(rounds, 'Loop round')}): detail a few input edges wide is "
             "below their scale; --preset paper works on the subdivided surface and may show "
             "more on a clean, coarse mesh")
-
-
-def robust_features(surface: Topology, normals: np.ndarray, params: Params,
-                    timer: _Timer | None = None
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-    """Ridges and ravines of the robust method (:mod:`voroskel.robust`) on ``surface``.
-
-    The detectors run on the repaired input mesh (``surface.coarser[0]`` when the
-    surface was subdivided), turned to the outward orientation the poles used, and
-    their edges are carried through every Loop round to the surface's edges.
-
-    Returns
-    -------
-    ridge, ravine : (m,) bool arrays
-        Per surface edge.
-    strength : (n,) float array
-        ``v:feature_strength`` per surface vertex.
-    info : dict
-        The noise level and the detectors' counts, for the summary.
-    """
-    base = detector_mesh(surface, normals)
-    return carry_features(_detect(base, params, timer or _Timer(None)), base, surface)
 
 
 def detector_mesh(surface: Topology, normals: np.ndarray | None) -> Topology:

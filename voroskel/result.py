@@ -257,10 +257,9 @@ def lines_summary(result: Result) -> dict[str, Any]:
                            else len(result.line_vertices),
                            "surface_faces": 0 if result.line_faces is None
                            else len(result.line_faces)}
-    for kind, lines in (("ridges", result.ridge_lines), ("ravines", result.ravine_lines)):
-        out[kind] = [{"points": len(x), "length": round(x.length, 6),
-                      "strength": round(x.strength, 4) if np.isfinite(x.strength) else None,
-                      "closed": x.closed} for x in lines]
+    from voroskel.lines.polyline import records
+
+    out["ridges"], out["ravines"] = records(result.ridge_lines), records(result.ravine_lines)
     return out
 
 

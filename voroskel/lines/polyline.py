@@ -179,13 +179,12 @@ def as_edges(lines: Sequence[Polyline], points: Sequence[np.ndarray] | None = No
     return np.concatenate(P), np.concatenate(E), ridge, ~ridge
 
 
-def counts(lines: Sequence[Polyline]) -> dict[str, float]:
-    """Number of polylines, their points, total length and median strength."""
-    s = np.array([line.strength for line in lines], dtype=np.float64)
-    return {"polylines": len(lines), "points": int(sum(len(x) for x in lines)),
-            "length": float(sum(x.length for x in lines)),
-            "median_strength": float(np.nanmedian(s)) if len(s) and np.isfinite(s).any()
-            else float("nan")}
+def records(lines: Sequence[Polyline]) -> list[dict[str, object]]:
+    """Each line's points, length, strength (None when unknown) and closedness, as the
+    summaries record them."""
+    return [{"points": len(x), "length": round(x.length, 6),
+             "strength": round(x.strength, 4) if np.isfinite(x.strength) else None,
+             "closed": x.closed} for x in lines]
 
 
 def line_quality(lines: Sequence[Polyline], h: float) -> dict[str, float]:
