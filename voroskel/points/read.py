@@ -31,22 +31,17 @@ import numpy as np
 from voroskel.errors import InputError, MeshReadError, counted
 from voroskel.mesh.read import read_ply_elements
 from voroskel.params import PointParams
+from voroskel.skeleton.voronoi import MIN_POINTS, flatness
 
 #: Suffixes :func:`read_points` reads (in any case).
 POINT_SUFFIXES = (".ply", ".xyz", ".pts", ".npy")
 
-#: Fewest points with a 3D Delaunay tetrahedralization (four span one tetrahedron,
-#: whose every vertex is on the hull: no pole is then bounded).
-MIN_POINTS = 5
 
 #: Points nearer each other than this fraction of the bounding-box diagonal are merged
 #: by default: the parameter ``cloud.points.merge_tolerance`` (both Delaunay backends
 #: treat points that close as coincident and would leave one of them out).
 MERGE_TOLERANCE = PointParams.merge_tolerance
 
-#: A cloud is flat when its smallest singular value is below this fraction of its
-#: largest (the test of :mod:`voroskel.skeleton.voronoi`, so both refuse the same clouds).
-FLAT_TOLERANCE = 1e-12
 
 
 class PointCloudError(InputError):
@@ -186,12 +181,8 @@ def as_point_cloud(obj: Any, normals: Any = None, name: str = "points",
         raise PointCloudError(f"{name}: {counted(len(kept), 'point')}{merged} "
                               f"{'is' if len(kept) == 1 else 'are'} too few for a 3D "
                               f"Delaunay tetrahedralization (need {MIN_POINTS})")
-    centred = kept - kept.mean(axis=0)
-    # the smallest singular value measures the thickness of the cloud (on a subsample:
-    # the SVD of millions of rows costs more than it tells)
-    sv = np.linalg.svd(centred[:: max(1, len(kept) // 100_000)], compute_uv=False)
-    if sv[-1] <= FLAT_TOLERANCE * sv[0]:
-        kind = "collinear" if sv[1] <= FLAT_TOLERANCE * sv[0] else "coplanar"
+    kind = flatness(kept)  # the mesh pipeline's test: both refuse the same clouds
+    if kind:
         raise PointCloudError(f"{name}: all {len(kept):,} points are {kind}: they span no "
                               "volume, so they have no Delaunay tetrahedralization")
     return PointCloud(points=kept, normals=None if N is None else N[index], index=index,

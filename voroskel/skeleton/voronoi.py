@@ -68,20 +68,37 @@ class Tetrahedralization:
     exact: bool = False
 
 
+#: Fewest points with a 3D Delaunay tetrahedralization that bounds a pole (four span
+#: one tetrahedron, whose every vertex is on the hull).
+MIN_POINTS = 5
+#: A point set is flat when its smallest singular value is below this fraction of its
+#: largest: the backends' own relative tolerances are about 1e-10.
+FLAT_TOLERANCE = 1e-12
+
+
+def flatness(points: np.ndarray) -> str | None:
+    """``"collinear"`` or ``"coplanar"`` when the points span no volume (see
+    :data:`FLAT_TOLERANCE`), else None."""
+    centred = points - points.mean(axis=0)
+    # the smallest singular value measures the thickness of the point set (on a
+    # subsample: the SVD of millions of rows costs more than it tells)
+    sv = np.linalg.svd(centred[:: max(1, len(points) // 100_000)], compute_uv=False)
+    if sv[-1] > FLAT_TOLERANCE * sv[0]:
+        return None
+    return "collinear" if sv[1] <= FLAT_TOLERANCE * sv[0] else "coplanar"
+
+
 def _check_points(points: np.ndarray) -> np.ndarray:
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3:
         raise DegenerateInputError(f"points must have shape (n, 3), got {points.shape}")
-    if len(points) < 5:
+    if len(points) < MIN_POINTS:
         raise DegenerateInputError(
             f"{counted(len(points), 'point')} {'is' if len(points) == 1 else 'are'} too few "
-            "for a 3D Delaunay tetrahedralization (need 5)"
+            f"for a 3D Delaunay tetrahedralization (need {MIN_POINTS})"
         )
-    centred = points - points.mean(axis=0)
-    # The smallest singular value measures the thickness of the point set.
-    sv = np.linalg.svd(centred[:: max(1, len(points) // 100_000)], compute_uv=False)
-    if sv[-1] <= 1e-12 * sv[0]:
-        kind = "collinear" if sv[1] <= 1e-12 * sv[0] else "coplanar"
+    kind = flatness(points)
+    if kind:
         raise DegenerateInputError(f"all vertices are {kind}: the points span no volume")
     return points
 
